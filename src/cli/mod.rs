@@ -1,0 +1,30 @@
+//! Command-line parsing (clap) and dispatch to one module per subcommand.
+
+mod env_cmd;
+
+use clap::{Parser, Subcommand};
+
+/// The error a subcommand reports: printed on stderr, exit code 1.
+pub type CliError = Box<dyn std::error::Error>;
+
+/// Clausal: interpretable reinforcement learning with Regression Tsetlin Machines.
+#[derive(Debug, Parser)]
+#[command(name = "clausal", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect and drive the embedded environments.
+    #[command(subcommand)]
+    Env(env_cmd::EnvCommand),
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Env(cmd) => env_cmd::run(cmd),
+    }
+}

@@ -1,0 +1,270 @@
+//! Embedded control environments, step-for-step identical to Gymnasium 1.x.
+//!
+//! `CartPole-v1`, `CartPole-v0` and `MountainCar-v0` keep a float64 state, hand out float32
+//! observations, and apply Gymnasium's termination rules, rewards and `TimeLimit` truncation. Resets are
+//! seeded exactly as Gymnasium seeds them (see [`seeding`]), so a trace recorded from Gymnasium replays
+//! here bit for bit. Each environment describes itself with an [`EnvSpec`] (feature names, units,
+//! bounds, action names, limits, what counts as a win) so encoders and explanations can speak its
+//! language.
+
+mod cartpole;
+mod mountain_car;
+pub mod seeding;
+
+pub use cartpole::CartPole;
+pub use mountain_car::MountainCar;
+
+use serde::Serialize;
+
+/// Why an environment call was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    /// The environment name is not one Clausal embeds.
+    #[error("unknown environment {name:?}; known: {known}")]
+    UnknownEnvironment {
+        /// The name that was asked for.
+        name: String,
+        /// The names that exist, comma separated.
+        known: String,
+    },
+    /// The action index is not in `0..n_actions`.
+    #[error("action {action} is out of range for {env}: expected 0..{n_actions}")]
+    InvalidAction {
+        /// The environment's name.
+        env: &'static str,
+        /// The rejected action.
+        action: usize,
+        /// How many actions the environment has.
+        n_actions: usize,
+    },
+    /// An explicit state had the wrong length or a non-finite component.
+    #[error("invalid state for {env}: {reason}")]
+    InvalidState {
+        /// The environment's name.
+        env: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// `step` was called before `reset`, or after the episode ended.
+    #[error("{env} needs a reset: the episode has ended or not started")]
+    NeedsReset {
+        /// The environment's name.
+        env: &'static str,
+    },
+}
+
+/// How an episode counts as a success for win-rate reporting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WinRule {
+    /// Surviving until the time limit truncates the episode (CartPole).
+    ReachTimeLimit,
+    /// Terminating by reaching the goal (MountainCar's flag).
+    ReachGoal,
+}
+
+impl WinRule {
+    /// Whether an episode that ended with these flags is a win.
+    pub fn is_win(self, terminated: bool, truncated: bool) -> bool {
+        match self {
+            WinRule::ReachTimeLimit => truncated && !terminated,
+            WinRule::ReachGoal => terminated,
+        }
+    }
+}
+
+/// One observation feature: its name, unit and the bounds of Gymnasium's observation space.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FeatureSpec {
+    /// Snake-case name used in rules, e.g. `pole_angle`.
+    pub name: &'static str,
+    /// Physical unit, e.g. `rad/s`.
+    pub unit: &'static str,
+    /// Lower bound of the observation space, `None` when unbounded.
+    pub low: Option<f64>,
+    /// Upper bound of the observation space, `None` when unbounded.
+    pub high: Option<f64>,
+}
+
+/// Everything a client or an encoder needs to know about an environment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvSpec {
+    /// Gymnasium id, e.g. `CartPole-v1`.
+    pub name: &'static str,
+    /// Family shared by versions, e.g. `cartpole`.
+    pub family: &'static str,
+    /// Observation features, in observation order.
+    pub observations: &'static [FeatureSpec],
+    /// Action names, indexed by action.
+    pub actions: &'static [&'static str],
+    /// Steps after which `TimeLimit` truncates an episode.
+    pub max_episode_steps: u32,
+    /// Mean return over 100 episodes that counts as solving the task.
+    pub solved_threshold: f64,
+    /// What counts as a win.
+    pub win: WinRule,
+    /// Reward per step, for documentation and Q-value ranges.
+    pub reward_per_step: f64,
+}
+
+impl EnvSpec {
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Length of an observation.
+    pub fn obs_dim(&self) -> usize {
+        self.observations.len()
+    }
+}
+
+/// The result of one `step`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// Reward for this transition.
+    pub reward: f64,
+    /// The MDP reached a terminal state (no bootstrapping from it).
+    pub terminated: bool,
+    /// The time limit cut the episode (the next state still has value).
+    pub truncated: bool,
+}
+
+impl StepOutcome {
+    /// The episode is over for either reason.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// A Gymnasium-style environment with a time limit.
+///
+/// The observation is read through [`Environment::observation`] so stepping never allocates.
+pub trait Environment: Send {
+    /// The static description of this environment.
+    fn spec(&self) -> &'static EnvSpec;
+    /// Starts an episode. `Some(seed)` reseeds exactly as Gymnasium's `reset(seed=seed)`; `None`
+    /// continues the current random stream.
+    fn reset(&mut self, seed: Option<u64>);
+    /// Starts an episode from an explicit float64 state.
+    fn reset_to(&mut self, state: &[f64]) -> Result<(), EnvError>;
+    /// Applies an action.
+    fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError>;
+    /// The float64 internal state.
+    fn state(&self) -> &[f64];
+    /// The float32 observation of the current state.
+    fn observation(&self) -> &[f32];
+    /// Steps taken in the current episode.
+    fn elapsed_steps(&self) -> u32;
+    /// A boxed copy with the same state and random stream.
+    fn boxed_clone(&self) -> Box<dyn Environment>;
+}
+
+/// Every environment Clausal embeds.
+pub fn specs() -> [&'static EnvSpec; 3] {
+    [
+        &cartpole::CARTPOLE_V1,
+        &cartpole::CARTPOLE_V0,
+        &mountain_car::MOUNTAIN_CAR_V0,
+    ]
+}
+
+/// Looks up an environment's description by its Gymnasium id.
+pub fn spec(name: &str) -> Result<&'static EnvSpec, EnvError> {
+    specs()
+        .into_iter()
+        .find(|s| s.name == name)
+        .ok_or_else(|| EnvError::UnknownEnvironment {
+            name: name.to_string(),
+            known: specs().map(|s| s.name).join(", "),
+        })
+}
+
+/// Creates an environment by its Gymnasium id. It must be reset before the first step.
+pub fn make(name: &str) -> Result<Box<dyn Environment>, EnvError> {
+    let spec = spec(name)?;
+    Ok(match spec.family {
+        "cartpole" => Box::new(CartPole::new(spec)),
+        _ => Box::new(MountainCar::new()),
+    })
+}
+
+/// The bookkeeping every environment shares: its random stream, the `TimeLimit` step counter and
+/// whether the episode is still running.
+#[derive(Debug, Clone)]
+pub(crate) struct EpisodeClock {
+    /// Gymnasium's `np_random`, reseeded on `reset(Some(seed))`.
+    pub rng: seeding::NumpyRng,
+    /// Steps in the current episode.
+    pub elapsed: u32,
+    /// The time limit.
+    pub limit: u32,
+    /// Steps are allowed (reset done, episode not over).
+    pub running: bool,
+}
+
+impl EpisodeClock {
+    /// A clock that needs a reset before the first step; the stream is Gymnasium's unseeded default
+    /// replaced by seed 0 so runs are reproducible even without an explicit seed.
+    pub fn new(limit: u32) -> Self {
+        Self {
+            rng: seeding::NumpyRng::from_seed(0),
+            elapsed: 0,
+            limit,
+            running: false,
+        }
+    }
+
+    /// Begins an episode, reseeding when asked.
+    pub fn start(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            self.rng = seeding::NumpyRng::from_seed(seed);
+        }
+        self.elapsed = 0;
+        self.running = true;
+    }
+
+    /// Checks that a step may be taken with this action.
+    pub fn check_step(&self, spec: &'static EnvSpec, action: usize) -> Result<(), EnvError> {
+        if action >= spec.n_actions() {
+            return Err(EnvError::InvalidAction {
+                env: spec.name,
+                action,
+                n_actions: spec.n_actions(),
+            });
+        }
+        if !self.running {
+            return Err(EnvError::NeedsReset { env: spec.name });
+        }
+        Ok(())
+    }
+
+    /// Counts a step and turns the physics' termination into a full outcome with truncation.
+    pub fn finish_step(&mut self, reward: f64, terminated: bool) -> StepOutcome {
+        self.elapsed += 1;
+        let truncated = self.elapsed >= self.limit;
+        self.running = !(terminated || truncated);
+        StepOutcome {
+            reward,
+            terminated,
+            truncated,
+        }
+    }
+}
+
+/// Validates an explicit state: the right length and every component finite.
+pub(crate) fn check_state(spec: &'static EnvSpec, state: &[f64]) -> Result<(), EnvError> {
+    if state.len() != spec.obs_dim() {
+        return Err(EnvError::InvalidState {
+            env: spec.name,
+            reason: format!("expected {} values, got {}", spec.obs_dim(), state.len()),
+        });
+    }
+    if let Some(i) = state.iter().position(|v| !v.is_finite()) {
+        return Err(EnvError::InvalidState {
+            env: spec.name,
+            reason: format!("{} is not finite ({})", spec.observations[i].name, state[i]),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,11 @@
+//! Clausal: a server that trains and serves interpretable reinforcement-learning agents built on
+//! Regression Tsetlin Machines.
+//!
+//! # Layout
+//!
+//! Each layer only uses the ones below it; nothing here knows about async, HTTP or storage.
+//!
+//! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
+//!   Gymnasium-compatible seeding.
+
+pub mod env;

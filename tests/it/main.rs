@@ -1,0 +1,4 @@
+//! Clausal's one integration-test binary: each module tests one layer through its public interface.
+
+mod env;
+mod support;
