@@ -7,5 +7,8 @@
 //!
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding.
+//! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
+//!   regression machines, explanations.
 
 pub mod env;
+pub mod tm;

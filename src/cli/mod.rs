@@ -1,5 +1,6 @@
 //! Command-line parsing (clap) and dispatch to one module per subcommand.
 
+mod bench_cmd;
 mod env_cmd;
 
 use clap::{Parser, Subcommand};
@@ -20,11 +21,15 @@ enum Command {
     /// Inspect and drive the embedded environments.
     #[command(subcommand)]
     Env(env_cmd::EnvCommand),
+    /// Benchmarks that print JSON lines comparable with the peer libraries.
+    #[command(subcommand)]
+    Bench(bench_cmd::BenchCommand),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Env(cmd) => env_cmd::run(cmd),
+        Command::Bench(cmd) => bench_cmd::run(cmd),
     }
 }

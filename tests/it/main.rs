@@ -2,3 +2,4 @@
 
 mod env;
 mod support;
+mod tm;

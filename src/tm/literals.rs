@@ -1,0 +1,103 @@
+//! Packed literals: for o input bits, 2·o literals (x₀ … x_{o−1}, then ¬x₀ … ¬x_{o−1}) in u64 words.
+//!
+//! Padding bits past the last literal are always 0, so word-wise operations never see them as true.
+
+use serde::{Deserialize, Serialize};
+
+/// Number of u64 words that hold `2 · n_features` literals.
+pub fn words_for(n_features: usize) -> usize {
+    (2 * n_features).div_ceil(64)
+}
+
+/// The mask of real (non-padding) literal bits in word `k` of `words_for(n_features)` words.
+pub fn valid_mask(n_features: usize, k: usize) -> u64 {
+    let n_literals = 2 * n_features;
+    let start = 64 * k;
+    match n_literals.saturating_sub(start) {
+        0 => 0,
+        n if n >= 64 => u64::MAX,
+        n => (1u64 << n) - 1,
+    }
+}
+
+/// One input as packed literals, reusable without allocation via [`Literals::fill`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Literals {
+    n_features: usize,
+    words: Vec<u64>,
+}
+
+impl Literals {
+    /// All-zero input bits (every negated literal true) for `n_features` bits.
+    pub fn new(n_features: usize) -> Self {
+        let mut lits = Self {
+            n_features,
+            words: vec![0; words_for(n_features)],
+        };
+        lits.fill(|_| false);
+        lits
+    }
+
+    /// Literals for the given input bits.
+    pub fn from_bits(bits: &[bool]) -> Self {
+        let mut lits = Self::new(bits.len());
+        lits.fill(|i| bits[i]);
+        lits
+    }
+
+    /// Overwrites the input with `bit(i)` for every feature i, in place.
+    pub fn fill(&mut self, mut bit: impl FnMut(usize) -> bool) {
+        self.words.fill(0);
+        let o = self.n_features;
+        for i in 0..o {
+            let literal = if bit(i) { i } else { o + i };
+            self.words[literal / 64] |= 1 << (literal % 64);
+        }
+    }
+
+    /// Number of input bits (half the number of literals).
+    pub fn n_features(&self) -> usize {
+        self.n_features
+    }
+
+    /// The packed literal words.
+    pub fn words(&self) -> &[u64] {
+        &self.words
+    }
+
+    /// Whether literal `l` (in `0..2·n_features`) is true.
+    pub fn literal(&self, l: usize) -> bool {
+        self.words[l / 64] >> (l % 64) & 1 == 1
+    }
+
+    /// Whether input bit `i` is set.
+    pub fn bit(&self, i: usize) -> bool {
+        self.literal(i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negations_follow_the_positive_literals() {
+        let lits = Literals::from_bits(&[true, false, true]);
+        assert_eq!(lits.words(), &[0b01_0101]);
+        assert!(lits.bit(0) && !lits.bit(1) && lits.bit(2));
+        assert!(!lits.literal(3) && lits.literal(4) && !lits.literal(5));
+    }
+
+    #[test]
+    fn padding_stays_zero_across_words() {
+        let bits: Vec<bool> = (0..40).map(|i| i % 3 == 0).collect();
+        let lits = Literals::from_bits(&bits);
+        assert_eq!(lits.words().len(), 2);
+        assert_eq!(lits.words()[1] & !valid_mask(40, 1), 0);
+        let ones: u32 = lits.words().iter().map(|w| w.count_ones()).sum();
+        assert_eq!(ones, 40, "exactly one of x and ¬x per feature");
+        assert_eq!(valid_mask(40, 0), u64::MAX);
+        assert_eq!(valid_mask(40, 1), (1 << 16) - 1);
+        assert_eq!(valid_mask(32, 1), 0);
+    }
+}

@@ -1,0 +1,284 @@
+//! The Regression Tsetlin Machine, plain or integer-weighted.
+//!
+//! Prediction: v = Σⱼ wⱼ·Cⱼ(X) clipped to [0, T], ŷ = y_min + v·(y_max − y_min)/T, where empty clauses
+//! output 0. Unweighted machines have every wⱼ = 1.
+//!
+//! Learning one sample (X, y): the target is scaled into [0, T], e = v − target with v computed in
+//! learning mode (empty clauses output 1). Every clause independently gets feedback with probability
+//! (e/T)² (or |e|/T), times an optional importance factor. e > 0 gives the firing clauses Type II
+//! feedback (and, weighted, wⱼ −= 1 but never below 1); e < 0 gives Type I feedback (and, weighted,
+//! wⱼ += 1 on Type Ia, up to the weight cap).
+
+use serde::{Deserialize, Serialize};
+
+use super::bank::{ClauseBank, LANES, blocks_for};
+use super::config::{TmConfig, TmError};
+use super::explain::Explanation;
+use super::feedback::{TypeI, TypeIParams, type_i, type_ii};
+use super::literals::Literals;
+use super::random::{BernoulliWords, Streams, select_clauses};
+
+/// A Regression Tsetlin Machine over a fixed number of input bits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Regressor {
+    config: TmConfig,
+    bank: ClauseBank,
+    /// One weight per clause, padded with zeros to whole evaluation blocks; all 1 and never changed
+    /// when the machine is unweighted.
+    weights: Vec<u32>,
+    rng: Streams,
+}
+
+impl Regressor {
+    /// A fresh machine for inputs of `n_features` bits.
+    pub fn new(config: TmConfig, n_features: usize) -> Result<Self, TmError> {
+        config.validate()?;
+        Ok(Self {
+            bank: ClauseBank::new(config.clauses, n_features, config.state_bits()),
+            weights: padded_weights(config.clauses, 1),
+            rng: Streams::new(config.seed),
+            config,
+        })
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &TmConfig {
+        &self.config
+    }
+
+    /// The clause bank (automaton states and include masks).
+    pub fn bank(&self) -> &ClauseBank {
+        &self.bank
+    }
+
+    /// The clause weights.
+    pub fn weights(&self) -> &[u32] {
+        &self.weights[..self.config.clauses]
+    }
+
+    /// Checks that an input has the number of bits this machine was built for.
+    pub fn check_input(&self, input: &Literals) -> Result<(), TmError> {
+        check_input(&self.bank, input)
+    }
+
+    /// The clipped vote sum when predicting (empty clauses vote 0).
+    pub fn votes(&self, input: &Literals) -> i64 {
+        self.clipped_votes(input.words(), false)
+    }
+
+    fn clipped_votes(&self, lits: &[u64], learning: bool) -> i64 {
+        // Per-lane partial sums, added up once at the end, keep the loop free of horizontal adds.
+        let mut lanes = [0u64; LANES];
+        self.bank.for_each_block(lits, learning, |b, masks| {
+            let weights = &self.weights[LANES * b..LANES * (b + 1)];
+            for i in 0..LANES {
+                lanes[i] += u64::from(weights[i]) & masks[i];
+            }
+        });
+        let sum: u64 = lanes.iter().sum();
+        sum.min(u64::from(self.config.threshold)) as i64
+    }
+
+    /// The prediction ŷ for one input.
+    pub fn predict(&self, input: &Literals) -> f64 {
+        self.config.output(self.votes(input))
+    }
+
+    /// Predictions for many inputs, appended to `out`.
+    pub fn predict_batch(&self, inputs: &[Literals], out: &mut Vec<f64>) {
+        out.extend(inputs.iter().map(|x| self.predict(x)));
+    }
+
+    /// One learning step toward target `y`.
+    pub fn fit(&mut self, input: &Literals, y: f64) {
+        self.fit_weighted(input, y, 1.0);
+    }
+
+    /// One learning step toward target `y` with the feedback probability scaled by `importance`
+    /// (prioritized replay's importance-sampling weight; 1 is a plain update).
+    pub fn fit_weighted(&mut self, input: &Literals, y: f64, importance: f64) {
+        let lits = input.words();
+        let error = self.clipped_votes(lits, true) as f64 - self.config.target_votes(y);
+        if error == 0.0 {
+            return;
+        }
+        let p = self.config.feedback_probability(error, importance);
+        let params = type_i_params(&self.config);
+        let Self {
+            bank,
+            weights,
+            rng,
+            config,
+        } = self;
+        let Streams { clauses, literals } = rng;
+        select_clauses(clauses, bank.n_clauses(), p, |j| {
+            let fired = bank.fires_learning(j, lits);
+            if error > 0.0 {
+                if fired {
+                    if config.weighted && weights[j] > 1 {
+                        weights[j] -= 1;
+                    }
+                    type_ii(bank, j, lits);
+                }
+            } else if type_i(bank, j, lits, fired, &params, literals) == TypeI::Ia
+                && config.weighted
+            {
+                weights[j] = (weights[j] + 1).min(config.weight_cap);
+            }
+        });
+    }
+
+    /// Importance of every literal: Σ weight over the clauses that include it.
+    pub fn literal_importance(&self) -> Vec<f64> {
+        super::explain::literal_importance(&self.bank, |j| i64::from(self.weights[j]))
+    }
+
+    /// The clauses that fire for `input` with their weights and vote shares.
+    pub fn explain(&self, input: &Literals) -> Explanation {
+        let votes = self.votes(input);
+        Explanation::from_bank(
+            &self.bank,
+            input,
+            |j| i64::from(self.weights[j]),
+            0,
+            self.config.output(votes),
+            votes,
+        )
+    }
+}
+
+/// `n` weights of value `w`, padded with zeros to whole evaluation blocks.
+fn padded_weights(n: usize, w: u32) -> Vec<u32> {
+    let mut weights = vec![0; blocks_for(n) * LANES];
+    weights[..n].fill(w);
+    weights
+}
+
+/// The Type I constants derived from a configuration.
+pub(super) fn type_i_params(config: &TmConfig) -> TypeIParams {
+    TypeIParams {
+        forget: BernoulliWords::new(1.0 / config.s),
+        boost_true_positive: config.boost_true_positive,
+        literal_budget: config.literal_budget(),
+    }
+}
+
+/// Checks an input's bit count against a bank.
+pub(super) fn check_input(bank: &ClauseBank, input: &Literals) -> Result<(), TmError> {
+    if input.n_features() != bank.n_features() {
+        return Err(TmError::InputSize {
+            expected: bank.n_features(),
+            got: input.n_features(),
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_clause(weighted: bool) -> Regressor {
+        let config = TmConfig {
+            clauses: 1,
+            threshold: 4,
+            s: 1.0,
+            weighted,
+            weight_cap: 3,
+            y_min: 0.0,
+            y_max: 4.0,
+            ..TmConfig::default()
+        };
+        Regressor::new(config, 2).unwrap()
+    }
+
+    #[test]
+    fn weights_grow_on_type_ia_up_to_the_cap_and_shrink_on_type_ii_never_below_one() {
+        let mut m = one_clause(true);
+        let x = Literals::from_bits(&[true, false]);
+        // Votes 1 (empty clause, learning), target 4: e = -3, p = 9/16; repeat until capped.
+        for _ in 0..200 {
+            m.fit(&x, 4.0);
+        }
+        assert_eq!(m.weights(), &[3]);
+        // Target 0: Type II on the firing clause: the weight drops to 1, never 0, and the excluded
+        // false literals climb until one is included and the clause stops firing on x.
+        let mut steps = 0;
+        while m.predict(&x) > 0.0 && steps < 100_000 {
+            m.fit(&x, 0.0);
+            steps += 1;
+            assert!(m.weights()[0] >= 1);
+        }
+        assert_eq!(m.weights(), &[1]);
+        assert_eq!(m.predict(&x), 0.0);
+    }
+
+    #[test]
+    fn unweighted_machines_keep_unit_weights() {
+        let mut m = one_clause(false);
+        let x = Literals::from_bits(&[true, false]);
+        for _ in 0..100 {
+            m.fit(&x, 4.0);
+        }
+        assert_eq!(m.weights(), &[1]);
+    }
+
+    #[test]
+    fn type_ia_with_s_1_includes_exactly_the_true_literals() {
+        let mut m = one_clause(false);
+        let x = Literals::from_bits(&[true, false]);
+        // Votes 1 vs target 4 → Type I; s = 1 → true literals +1 (boost), false literals −1.
+        while m.bank().included_count(0) == 0 {
+            m.fit(&x, 4.0);
+        }
+        let included: Vec<usize> = m.bank().included_literals(0).collect();
+        assert_eq!(included, vec![0, 3], "x0 and ¬x1, the true literals");
+        assert_eq!(m.predict(&x), 1.0);
+        assert_eq!(m.predict(&Literals::from_bits(&[false, false])), 0.0);
+    }
+
+    #[test]
+    fn invalid_configurations_are_typed_errors() {
+        let bad = [
+            TmConfig {
+                clauses: 0,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                s: 0.5,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                s: f64::NAN,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                states: 100,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                threshold: 0,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                y_min: 1.0,
+                y_max: 1.0,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                feedback_cap: 0.0,
+                ..TmConfig::default()
+            },
+            TmConfig {
+                max_included_literals: Some(0),
+                ..TmConfig::default()
+            },
+        ];
+        for config in bad {
+            assert!(matches!(
+                Regressor::new(config, 4),
+                Err(TmError::InvalidConfig { .. })
+            ));
+        }
+    }
+}
