@@ -7,8 +7,12 @@
 //!
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding.
+//! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
+//! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
 //!   regression machines, explanations.
 
+pub mod encode;
 pub mod env;
+pub mod rl;
 pub mod tm;

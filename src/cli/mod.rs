@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod env_cmd;
+mod train_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +25,8 @@ enum Command {
     /// Benchmarks that print JSON lines comparable with the peer libraries.
     #[command(subcommand)]
     Bench(bench_cmd::BenchCommand),
+    /// Train an agent headless from a preset or a JSON configuration.
+    Train(train_cmd::TrainArgs),
 }
 
 /// Runs the parsed command.
@@ -31,5 +34,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Env(cmd) => env_cmd::run(cmd),
         Command::Bench(cmd) => bench_cmd::run(cmd),
+        Command::Train(args) => train_cmd::run(args),
     }
 }

@@ -55,6 +55,18 @@ impl Literals {
         }
     }
 
+    /// Sets input bit `i` to `value` (and its negated literal to the opposite).
+    #[inline]
+    pub fn assign(&mut self, i: usize, value: bool) {
+        let (set, clear) = if value {
+            (i, self.n_features + i)
+        } else {
+            (self.n_features + i, i)
+        };
+        self.words[set / 64] |= 1 << (set % 64);
+        self.words[clear / 64] &= !(1 << (clear % 64));
+    }
+
     /// Number of input bits (half the number of literals).
     pub fn n_features(&self) -> usize {
         self.n_features

@@ -1,0 +1,419 @@
+//! Binarizers: continuous observations → input bits for a Tsetlin machine, each bit with a readable
+//! meaning so that clauses print as rules (`pole_angle ≥ 0.031`, `cart_velocity in [0.2, 0.4)`).
+//!
+//! * The thesis's four binarizers exactly as its Algorithms 3–6 ([`thesis`]).
+//! * Thermometer codes with evenly spaced thresholds, and quantile thermometers whose thresholds are
+//!   fitted from a warm-up rollout ([`thermometer`]).
+//! * One-hot binning with half-open bins, the corrected form of the thesis's unsigned binning.
+//!
+//! Values outside a feature's range are clamped into it first; NaN is an error.
+
+mod ranges;
+mod thermometer;
+mod thesis;
+
+pub use ranges::{RangeSpec, default_ranges, thesis_ranges};
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::EnvSpec;
+use crate::tm::Literals;
+
+/// Why an encoder could not be built or could not encode an observation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EncodeError {
+    /// A configuration value is out of range.
+    #[error("invalid encoder: {0}")]
+    InvalidConfig(String),
+    /// An observation value is NaN.
+    #[error("observation value {index} ({feature}) is NaN")]
+    NotANumber {
+        /// Position in the observation.
+        index: usize,
+        /// Feature name.
+        feature: String,
+    },
+    /// The observation has the wrong number of values.
+    #[error("observation has {got} values, expected {expected}")]
+    WrongLength {
+        /// Values expected.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+}
+
+/// Which binarizer to use, as it appears in an agent's JSON configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EncoderConfig {
+    /// Algorithm 3: bins over |x|, closed on both sides.
+    ThesisUnsigned {
+        /// Bins per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// Algorithm 4: a sign bit, then bins over |x|.
+    ThesisSignedBins {
+        /// Bins per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// Algorithm 5: a sign bit, then |x| ≥ threshold bits.
+    ThesisGreaterThan {
+        /// Bins per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// Algorithm 6: x ≤ threshold bits.
+    ThesisLessThan {
+        /// Bins per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// One bit per half-open bin [lo, hi) (the last bin closed): exactly one bit set per feature.
+    Onehot {
+        /// Bins per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// Bits x ≥ tᵢ for `bins` evenly spaced interior thresholds.
+    Thermometer {
+        /// Thresholds per feature.
+        bins: usize,
+        /// Per-feature ranges.
+        #[serde(default)]
+        ranges: RangeSpec,
+    },
+    /// Bits x ≥ tᵢ with thresholds at the quantiles of a warm-up rollout's observations.
+    QuantileThermometer {
+        /// Thresholds per feature.
+        bins: usize,
+        /// Random-policy steps observed to fit the thresholds.
+        #[serde(default = "default_warmup_steps")]
+        warmup_steps: usize,
+    },
+}
+
+fn default_warmup_steps() -> usize {
+    5000
+}
+
+/// Largest number of bits per feature.
+pub const MAX_BINS: usize = 256;
+
+impl EncoderConfig {
+    /// Bits or thresholds per feature.
+    pub fn bins(&self) -> usize {
+        match self {
+            EncoderConfig::ThesisUnsigned { bins, .. }
+            | EncoderConfig::ThesisSignedBins { bins, .. }
+            | EncoderConfig::ThesisGreaterThan { bins, .. }
+            | EncoderConfig::ThesisLessThan { bins, .. }
+            | EncoderConfig::Onehot { bins, .. }
+            | EncoderConfig::Thermometer { bins, .. }
+            | EncoderConfig::QuantileThermometer { bins, .. } => *bins,
+        }
+    }
+
+    /// Checks the configuration against an environment.
+    pub fn validate(&self, spec: &EnvSpec) -> Result<(), EncodeError> {
+        let bins = self.bins();
+        if !(1..=MAX_BINS).contains(&bins) {
+            return Err(EncodeError::InvalidConfig(format!(
+                "bins must be in 1..={MAX_BINS}, got {bins}"
+            )));
+        }
+        match self {
+            EncoderConfig::QuantileThermometer { warmup_steps, .. } => {
+                if !(100..=1_000_000).contains(warmup_steps) {
+                    return Err(EncodeError::InvalidConfig(format!(
+                        "warmup_steps must be in 100..=1000000, got {warmup_steps}"
+                    )));
+                }
+                Ok(())
+            }
+            EncoderConfig::ThesisUnsigned { ranges, .. }
+            | EncoderConfig::ThesisSignedBins { ranges, .. }
+            | EncoderConfig::ThesisGreaterThan { ranges, .. }
+            | EncoderConfig::ThesisLessThan { ranges, .. }
+            | EncoderConfig::Onehot { ranges, .. }
+            | EncoderConfig::Thermometer { ranges, .. } => ranges.resolve(spec).map(|_| ()),
+        }
+    }
+}
+
+/// The meaning of one input bit, in both polarities.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BitMeaning {
+    /// Observation feature the bit reads.
+    pub feature: usize,
+    /// What the bit being 1 means, e.g. `pole_angle ≥ 0.031`.
+    pub when_set: String,
+    /// What the bit being 0 means, e.g. `pole_angle < 0.031`.
+    pub when_clear: String,
+}
+
+/// How one feature turns into bits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "rule", rename_all = "snake_case")]
+enum FeatureRule {
+    /// Thesis Algorithms 3–6.
+    Thesis {
+        algorithm: thesis::Algorithm,
+        lo: f64,
+        hi: f64,
+        bins: usize,
+    },
+    /// Half-open one-hot bins over [lo, hi].
+    Onehot { lo: f64, hi: f64, bins: usize },
+    /// Bits x ≥ tᵢ.
+    Thermometer {
+        lo: f64,
+        hi: f64,
+        thresholds: Vec<f64>,
+    },
+}
+
+impl FeatureRule {
+    fn n_bits(&self) -> usize {
+        match self {
+            FeatureRule::Thesis {
+                algorithm, bins, ..
+            } => algorithm.n_bits(*bins),
+            FeatureRule::Onehot { bins, .. } => *bins,
+            FeatureRule::Thermometer { thresholds, .. } => thresholds.len(),
+        }
+    }
+
+    fn encode(&self, x: f64, bit: &mut dyn FnMut(usize, bool)) {
+        match self {
+            FeatureRule::Thesis {
+                algorithm,
+                lo,
+                hi,
+                bins,
+            } => algorithm.encode(x.clamp(*lo, *hi), *lo, *hi, *bins, bit),
+            FeatureRule::Onehot { lo, hi, bins } => {
+                let x = x.clamp(*lo, *hi);
+                let index = (((x - lo) / (hi - lo)) * *bins as f64) as usize;
+                let index = index.min(bins - 1);
+                (0..*bins).for_each(|i| bit(i, i == index));
+            }
+            FeatureRule::Thermometer { lo, hi, thresholds } => {
+                let x = x.clamp(*lo, *hi);
+                thresholds
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, &t)| bit(i, x >= t));
+            }
+        }
+    }
+
+    fn meanings(&self, name: &str) -> Vec<(String, String)> {
+        match self {
+            FeatureRule::Thesis {
+                algorithm,
+                lo,
+                hi,
+                bins,
+            } => algorithm.meanings(name, *lo, *hi, *bins),
+            FeatureRule::Onehot { lo, hi, bins } => (0..*bins)
+                .map(|i| {
+                    let (a, b) = bin_edges(*lo, *hi, *bins, i);
+                    let close = if i + 1 == *bins { "]" } else { ")" };
+                    let set = format!("{name} in [{}, {}{close}", fmt(a), fmt(b));
+                    (set.clone(), format!("NOT {set}"))
+                })
+                .collect(),
+            FeatureRule::Thermometer { thresholds, .. } => thresholds
+                .iter()
+                .map(|&t| {
+                    (
+                        format!("{name} ≥ {}", fmt(t)),
+                        format!("{name} < {}", fmt(t)),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Edges of bin `i` of `bins` equal bins over [lo, hi].
+fn bin_edges(lo: f64, hi: f64, bins: usize, i: usize) -> (f64, f64) {
+    let delta = (hi - lo) / bins as f64;
+    (lo + i as f64 * delta, lo + (i + 1) as f64 * delta)
+}
+
+/// A threshold printed with 3 significant digits (enough to read, short enough for a rule).
+fn fmt(x: f64) -> String {
+    if x == 0.0 {
+        return "0".to_string();
+    }
+    let digits = (3 - 1 - x.abs().log10().floor() as i32).max(0) as usize;
+    let text = format!("{x:.digits$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
+/// A built encoder for one environment: per-feature rules and the meaning of every bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Encoder {
+    rules: Vec<FeatureRule>,
+    /// Observation names, for error messages.
+    names: Vec<String>,
+    meanings: Vec<BitMeaning>,
+}
+
+impl Encoder {
+    /// Builds an encoder. Quantile thermometers fit their thresholds from `warmup` (observations of a
+    /// warm-up rollout); other encoders ignore it.
+    pub fn build(
+        config: &EncoderConfig,
+        spec: &EnvSpec,
+        warmup: &[Vec<f32>],
+    ) -> Result<Self, EncodeError> {
+        config.validate(spec)?;
+        let bins = config.bins();
+        let rules: Vec<FeatureRule> = match config {
+            EncoderConfig::QuantileThermometer { .. } => {
+                let bounds = default_ranges(spec);
+                (0..spec.obs_dim())
+                    .map(|f| {
+                        let values: Vec<f64> = warmup.iter().map(|o| f64::from(o[f])).collect();
+                        let [lo, hi] = bounds[f];
+                        let thresholds = thermometer::quantile_thresholds(&values, bins, lo, hi);
+                        FeatureRule::Thermometer { lo, hi, thresholds }
+                    })
+                    .collect()
+            }
+            EncoderConfig::Thermometer { ranges, .. } => ranges
+                .resolve(spec)?
+                .into_iter()
+                .map(|[lo, hi]| FeatureRule::Thermometer {
+                    lo,
+                    hi,
+                    thresholds: thermometer::even_thresholds(lo, hi, bins),
+                })
+                .collect(),
+            EncoderConfig::Onehot { ranges, .. } => ranges
+                .resolve(spec)?
+                .into_iter()
+                .map(|[lo, hi]| FeatureRule::Onehot { lo, hi, bins })
+                .collect(),
+            EncoderConfig::ThesisUnsigned { ranges, .. }
+            | EncoderConfig::ThesisSignedBins { ranges, .. }
+            | EncoderConfig::ThesisGreaterThan { ranges, .. }
+            | EncoderConfig::ThesisLessThan { ranges, .. } => {
+                let algorithm = thesis::Algorithm::of(config).expect("a thesis encoder");
+                ranges
+                    .resolve(spec)?
+                    .into_iter()
+                    .map(|[lo, hi]| FeatureRule::Thesis {
+                        algorithm,
+                        lo,
+                        hi,
+                        bins,
+                    })
+                    .collect()
+            }
+        };
+        let names: Vec<String> = spec
+            .observations
+            .iter()
+            .map(|f| f.name.to_string())
+            .collect();
+        let meanings = rules
+            .iter()
+            .enumerate()
+            .flat_map(|(f, rule)| {
+                rule.meanings(&names[f])
+                    .into_iter()
+                    .map(move |(when_set, when_clear)| BitMeaning {
+                        feature: f,
+                        when_set,
+                        when_clear,
+                    })
+            })
+            .collect();
+        Ok(Self {
+            rules,
+            names,
+            meanings,
+        })
+    }
+
+    /// Total number of bits.
+    pub fn n_bits(&self) -> usize {
+        self.meanings.len()
+    }
+
+    /// Meaning of every bit, in bit order.
+    pub fn meanings(&self) -> &[BitMeaning] {
+        &self.meanings
+    }
+
+    /// Names of the observation features.
+    pub fn feature_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Encodes an observation into `out` (which must have `n_bits()` features) without allocating.
+    pub fn encode(&self, obs: &[f32], out: &mut Literals) -> Result<(), EncodeError> {
+        self.check(obs)?;
+        if out.n_features() != self.n_bits() {
+            return Err(EncodeError::WrongLength {
+                expected: self.n_bits(),
+                got: out.n_features(),
+            });
+        }
+        let mut offset = 0;
+        for (rule, &x) in self.rules.iter().zip(obs) {
+            rule.encode(f64::from(x), &mut |i, b| out.assign(offset + i, b));
+            offset += rule.n_bits();
+        }
+        Ok(())
+    }
+
+    /// Encodes an observation into fresh literals.
+    pub fn literals(&self, obs: &[f32]) -> Result<Literals, EncodeError> {
+        let mut out = Literals::new(self.n_bits());
+        self.encode(obs, &mut out)?;
+        Ok(out)
+    }
+
+    /// The bits of an observation, for tests and inspection.
+    pub fn bits(&self, obs: &[f32]) -> Result<Vec<bool>, EncodeError> {
+        let lits = self.literals(obs)?;
+        Ok((0..self.n_bits()).map(|i| lits.bit(i)).collect())
+    }
+
+    fn check(&self, obs: &[f32]) -> Result<(), EncodeError> {
+        if obs.len() != self.rules.len() {
+            return Err(EncodeError::WrongLength {
+                expected: self.rules.len(),
+                got: obs.len(),
+            });
+        }
+        if let Some(index) = obs.iter().position(|x| x.is_nan()) {
+            return Err(EncodeError::NotANumber {
+                index,
+                feature: self.names[index].clone(),
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,66 @@
+//! Per-feature value ranges for binarizers: Clausal's defaults, the thesis's Tables 5.1 and 5.2, or
+//! explicit ranges.
+
+use serde::{Deserialize, Serialize};
+
+use super::EncodeError;
+use crate::env::EnvSpec;
+
+/// Where an encoder's per-feature ranges come from.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RangeSpec {
+    /// Ranges that cover what the environment visits, so values spread over the bins.
+    #[default]
+    Default,
+    /// The thesis's "experimental ranges" (Tables 5.1 and 5.2), used exactly as written.
+    Thesis,
+    /// One `[low, high]` per observation feature.
+    Explicit(Vec<[f64; 2]>),
+}
+
+impl RangeSpec {
+    /// The ranges for an environment, checked.
+    pub fn resolve(&self, spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
+        let ranges = match self {
+            RangeSpec::Default => default_ranges(spec),
+            RangeSpec::Thesis => thesis_ranges(spec),
+            RangeSpec::Explicit(r) => r.clone(),
+        };
+        if ranges.len() != spec.obs_dim() {
+            return Err(EncodeError::InvalidConfig(format!(
+                "{} ranges given, {} has {} observation features",
+                ranges.len(),
+                spec.name,
+                spec.obs_dim()
+            )));
+        }
+        for (f, [lo, hi]) in ranges.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(EncodeError::InvalidConfig(format!(
+                    "range of {} must be finite with low < high, got [{lo}, {hi}]",
+                    spec.observations[f].name
+                )));
+            }
+        }
+        Ok(ranges)
+    }
+}
+
+/// Clausal's default ranges: CartPole's termination bounds for position and angle and the speeds a
+/// balancing run reaches; MountainCar's full observation space.
+pub fn default_ranges(spec: &EnvSpec) -> Vec<[f64; 2]> {
+    match spec.family {
+        "cartpole" => vec![[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]],
+        _ => vec![[-1.2, 0.6], [-0.07, 0.07]],
+    }
+}
+
+/// Tables 5.1 and 5.2 of the thesis, as written (the angle range is in the units the code applied it
+/// to, radians, although the table says degrees).
+pub fn thesis_ranges(spec: &EnvSpec) -> Vec<[f64; 2]> {
+    match spec.family {
+        "cartpole" => vec![[-1.5, 1.5], [-100.0, 100.0], [-15.0, 15.0], [-100.0, 100.0]],
+        _ => vec![[-1.2, 1.2], [-0.1, 0.1]],
+    }
+}

@@ -1,0 +1,242 @@
+//! Q-function approximators behind one interface: one RTM per action (plain or integer-weighted), a
+//! multi-output machine shared by all actions, or an MLP.
+//!
+//! Tsetlin machines are trained sample by sample toward the target y: a sample's importance weight
+//! (prioritized replay) scales the probability that each clause receives feedback, which is how a
+//! gradient-free learner can make rare, surprising transitions count for less when they are
+//! over-sampled. The MLP takes the batch at once and multiplies its loss by the weight.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::{AgentConfig, ApproximatorConfig, ConfigError};
+use super::mlp::Mlp;
+use crate::encode::{EncodeError, Encoder, default_ranges};
+use crate::env::Environment;
+use crate::tm::{Explanation, Literals, MultiOutputRegressor, Regressor};
+
+/// A Q-function: Q-values for an observation, trainable toward targets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Approximator {
+    /// One regressor per action.
+    PerAction {
+        /// Observation binarizer.
+        encoder: Encoder,
+        /// Machine `a` estimates Q(·, a).
+        machines: Vec<Regressor>,
+    },
+    /// One bank, one output per action.
+    Shared {
+        /// Observation binarizer.
+        encoder: Encoder,
+        /// Output `a` estimates Q(·, a).
+        machine: MultiOutputRegressor,
+    },
+    /// The DQN baseline.
+    Mlp(Mlp),
+}
+
+/// One training sample: observation, action, target value and importance weight.
+pub type TrainSample<'a> = (&'a [f32], usize, f64, f64);
+
+impl Approximator {
+    /// Builds the approximator an agent configuration describes. `warmup` is a rollout's observations,
+    /// used by encoders that fit thresholds.
+    pub fn build(config: &AgentConfig, warmup: &[Vec<f32>]) -> Result<Self, ConfigError> {
+        let spec = config.spec()?;
+        let n_actions = spec.n_actions();
+        let err = |field: &str, e: &dyn std::fmt::Display| ConfigError {
+            field: field.to_string(),
+            message: e.to_string(),
+        };
+        if let ApproximatorConfig::Mlp {
+            hidden,
+            learning_rate,
+            max_grad_norm,
+        } = &config.approximator
+        {
+            let scale = default_ranges(spec)
+                .iter()
+                .map(|[_, hi]| hi.abs() as f32)
+                .collect();
+            return Ok(Approximator::Mlp(Mlp::new(
+                spec.obs_dim(),
+                hidden,
+                n_actions,
+                scale,
+                *learning_rate,
+                *max_grad_norm,
+                config.seed,
+            )));
+        }
+        let (encoder_config, tm, _) = config.approximator.tm_parts().expect("a Tsetlin machine");
+        let encoder = Encoder::build(encoder_config, spec, warmup)
+            .map_err(|e| err("approximator.encoder", &e))?;
+        let q_range = config.q_range()?;
+        let bits = encoder.n_bits();
+        let tm_err = |e: crate::tm::TmError| err("approximator.tm", &e);
+        Ok(match &config.approximator {
+            ApproximatorConfig::MultiOutput { .. } => Approximator::Shared {
+                machine: MultiOutputRegressor::new(
+                    tm.machine(q_range, true, config.seed),
+                    bits,
+                    n_actions,
+                )
+                .map_err(tm_err)?,
+                encoder,
+            },
+            other => {
+                let weighted = matches!(other, ApproximatorConfig::IwRtm { .. });
+                let machines = (0..n_actions)
+                    .map(|a| {
+                        let seed = config.seed.wrapping_mul(1000).wrapping_add(a as u64);
+                        Regressor::new(tm.machine(q_range, weighted, seed), bits)
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(tm_err)?;
+                Approximator::PerAction { encoder, machines }
+            }
+        })
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        match self {
+            Approximator::PerAction { machines, .. } => machines.len(),
+            Approximator::Shared { machine, .. } => machine.outputs(),
+            Approximator::Mlp(net) => net.outputs(),
+        }
+    }
+
+    /// The encoder of a Tsetlin-machine approximator.
+    pub fn encoder(&self) -> Option<&Encoder> {
+        match self {
+            Approximator::PerAction { encoder, .. } | Approximator::Shared { encoder, .. } => {
+                Some(encoder)
+            }
+            Approximator::Mlp(_) => None,
+        }
+    }
+
+    /// A reusable literal buffer for [`Self::q_values_with`] (empty for the MLP).
+    pub fn scratch(&self) -> Literals {
+        Literals::new(self.encoder().map_or(0, Encoder::n_bits))
+    }
+
+    /// Q-values of every action for an observation, using `scratch` to avoid allocating.
+    pub fn q_values_with(
+        &self,
+        obs: &[f32],
+        scratch: &mut Literals,
+        out: &mut [f64],
+    ) -> Result<(), EncodeError> {
+        match self {
+            Approximator::PerAction { encoder, machines } => {
+                encoder.encode(obs, scratch)?;
+                for (q, m) in out.iter_mut().zip(machines) {
+                    *q = m.predict(scratch);
+                }
+            }
+            Approximator::Shared { encoder, machine } => {
+                encoder.encode(obs, scratch)?;
+                machine.predict_all(scratch, out);
+            }
+            Approximator::Mlp(net) => {
+                if obs.iter().any(|x| x.is_nan()) {
+                    return Err(EncodeError::NotANumber {
+                        index: obs.iter().position(|x| x.is_nan()).unwrap_or(0),
+                        feature: "observation".into(),
+                    });
+                }
+                net.q_values(obs, out)
+            }
+        }
+        Ok(())
+    }
+
+    /// Q-values of every action for an observation.
+    pub fn q_values(&self, obs: &[f32]) -> Result<Vec<f64>, EncodeError> {
+        let mut out = vec![0.0; self.n_actions()];
+        self.q_values_with(obs, &mut self.scratch(), &mut out)?;
+        Ok(out)
+    }
+
+    /// Trains on a batch; `td` receives each sample's TD error (target − Q before the update).
+    pub fn train(&mut self, batch: &[TrainSample<'_>], scratch: &mut Literals, td: &mut Vec<f64>) {
+        td.clear();
+        match self {
+            Approximator::PerAction { encoder, machines } => {
+                for &(obs, action, target, weight) in batch {
+                    encoder
+                        .encode(obs, scratch)
+                        .expect("replayed observations are valid");
+                    let machine = &mut machines[action];
+                    td.push(target - machine.predict(scratch));
+                    machine.fit_weighted(scratch, target, weight);
+                }
+            }
+            Approximator::Shared { encoder, machine } => {
+                for &(obs, action, target, weight) in batch {
+                    encoder
+                        .encode(obs, scratch)
+                        .expect("replayed observations are valid");
+                    td.push(target - machine.predict(scratch, action));
+                    machine.fit_weighted(scratch, action, target, weight);
+                }
+            }
+            Approximator::Mlp(net) => net.train(batch, td),
+        }
+    }
+
+    /// For Tsetlin machines: per action, the clauses that fired for `obs` and their vote shares.
+    pub fn explain(&self, obs: &[f32]) -> Result<Option<Vec<Explanation>>, EncodeError> {
+        Ok(match self {
+            Approximator::PerAction { encoder, machines } => {
+                let lits = encoder.literals(obs)?;
+                Some(machines.iter().map(|m| m.explain(&lits)).collect())
+            }
+            Approximator::Shared { encoder, machine } => {
+                let lits = encoder.literals(obs)?;
+                Some(
+                    (0..machine.outputs())
+                        .map(|a| machine.explain(&lits, a))
+                        .collect(),
+                )
+            }
+            Approximator::Mlp(_) => None,
+        })
+    }
+}
+
+/// The greedy action: the largest Q-value, lowest index on ties.
+pub fn greedy(q: &[f64]) -> usize {
+    let mut best = 0;
+    for (a, &v) in q.iter().enumerate() {
+        if v > q[best] {
+            best = a;
+        }
+    }
+    best
+}
+
+/// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
+/// resets seeded `seed`, `seed + 1`, ….
+pub fn warmup_observations(env: &mut dyn Environment, steps: usize, seed: u64) -> Vec<Vec<f32>> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = crate::tm::random::TmRng::seed_from_u64(seed ^ 0x5eed);
+    let n_actions = env.spec().n_actions();
+    let mut out = Vec::with_capacity(steps);
+    let mut episode = 0;
+    env.reset(Some(seed));
+    while out.len() < steps {
+        out.push(env.observation().to_vec());
+        let outcome = env
+            .step(rng.random_range(0..n_actions))
+            .expect("a valid action");
+        if outcome.done() {
+            episode += 1;
+            env.reset(Some(seed.wrapping_add(episode)));
+        }
+    }
+    out
+}

@@ -1,0 +1,432 @@
+//! An agent's full configuration: environment, approximator, encoder, replay, exploration, targets and
+//! cadence. This is the JSON the REST API and `clausal train --config` take; every field has a default
+//! except the environment and approximator, and [`AgentConfig::validate`] explains what is wrong.
+
+use serde::{Deserialize, Serialize};
+
+use super::replay::ReplayConfig;
+use super::schedule::Schedule;
+use crate::encode::EncoderConfig;
+use crate::env::{self, EnvSpec};
+use crate::tm::{FeedbackRule, TmConfig};
+
+/// A configuration error: the field (as a JSON path) and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct ConfigError {
+    /// Path of the offending field, e.g. `approximator.tm.clauses`.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+fn error(field: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        field: field.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Tsetlin-machine hyperparameters of an agent (the Q range, seed and weighting come from the agent).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TmParams {
+    /// Clauses per machine.
+    pub clauses: usize,
+    /// Vote threshold T.
+    #[serde(rename = "T")]
+    pub threshold: u32,
+    /// Specificity.
+    pub s: f64,
+    /// Automaton states (a power of two).
+    pub states: u32,
+    /// Boost true-positive feedback.
+    pub boost_true_positive: bool,
+    /// Literal budget per clause.
+    pub max_included_literals: Option<u32>,
+    /// Feedback probability rule.
+    pub feedback: FeedbackRule,
+    /// Cap on the feedback probability.
+    pub feedback_cap: f64,
+    /// Largest weight magnitude.
+    pub weight_cap: u32,
+}
+
+impl Default for TmParams {
+    fn default() -> Self {
+        let d = TmConfig::default();
+        Self {
+            clauses: d.clauses,
+            threshold: d.threshold,
+            s: d.s,
+            states: d.states,
+            boost_true_positive: d.boost_true_positive,
+            max_included_literals: d.max_included_literals,
+            feedback: d.feedback,
+            feedback_cap: d.feedback_cap,
+            weight_cap: d.weight_cap,
+        }
+    }
+}
+
+impl TmParams {
+    /// The machine configuration for a Q range, weighting and seed.
+    pub fn machine(&self, q_range: [f64; 2], weighted: bool, seed: u64) -> TmConfig {
+        TmConfig {
+            clauses: self.clauses,
+            threshold: self.threshold,
+            s: self.s,
+            states: self.states,
+            boost_true_positive: self.boost_true_positive,
+            max_included_literals: self.max_included_literals,
+            feedback: self.feedback,
+            feedback_cap: self.feedback_cap,
+            weighted,
+            weight_cap: self.weight_cap,
+            y_min: q_range[0],
+            y_max: q_range[1],
+            seed,
+        }
+    }
+}
+
+/// Which Q-function approximator, with its own settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ApproximatorConfig {
+    /// One plain RTM per action.
+    Rtm {
+        /// Observation binarizer.
+        encoder: EncoderConfig,
+        /// Machine hyperparameters.
+        #[serde(default)]
+        tm: TmParams,
+        /// Q range the votes map onto; eq. 4.1 when absent.
+        #[serde(default)]
+        q_range: Option<[f64; 2]>,
+    },
+    /// One integer-weighted RTM per action.
+    IwRtm {
+        /// Observation binarizer.
+        encoder: EncoderConfig,
+        /// Machine hyperparameters.
+        #[serde(default)]
+        tm: TmParams,
+        /// Q range the votes map onto; eq. 4.1 when absent.
+        #[serde(default)]
+        q_range: Option<[f64; 2]>,
+    },
+    /// One clause bank shared by all actions, a signed weight per clause and action.
+    MultiOutput {
+        /// Observation binarizer.
+        encoder: EncoderConfig,
+        /// Machine hyperparameters.
+        #[serde(default)]
+        tm: TmParams,
+        /// Q range the votes map onto; eq. 4.1 when absent.
+        #[serde(default)]
+        q_range: Option<[f64; 2]>,
+    },
+    /// An MLP Q-network (the DQN baseline).
+    Mlp {
+        /// Hidden layer widths.
+        #[serde(default = "default_hidden")]
+        hidden: Vec<usize>,
+        /// Adam learning rate.
+        #[serde(default = "default_lr")]
+        learning_rate: f64,
+        /// Gradient-norm clip.
+        #[serde(default = "default_grad_norm")]
+        max_grad_norm: f64,
+    },
+}
+
+fn default_hidden() -> Vec<usize> {
+    vec![64, 64]
+}
+fn default_lr() -> f64 {
+    1e-3
+}
+fn default_grad_norm() -> f64 {
+    10.0
+}
+
+impl ApproximatorConfig {
+    /// A short name of the approximator kind (`rtm`, `iw_rtm`, `multi_output`, `mlp`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ApproximatorConfig::Rtm { .. } => "rtm",
+            ApproximatorConfig::IwRtm { .. } => "iw_rtm",
+            ApproximatorConfig::MultiOutput { .. } => "multi_output",
+            ApproximatorConfig::Mlp { .. } => "mlp",
+        }
+    }
+
+    /// The Tsetlin-machine parts, when this is a Tsetlin machine.
+    pub fn tm_parts(&self) -> Option<(&EncoderConfig, &TmParams, Option<[f64; 2]>)> {
+        match self {
+            ApproximatorConfig::Rtm {
+                encoder,
+                tm,
+                q_range,
+            }
+            | ApproximatorConfig::IwRtm {
+                encoder,
+                tm,
+                q_range,
+            }
+            | ApproximatorConfig::MultiOutput {
+                encoder,
+                tm,
+                q_range,
+            } => Some((encoder, tm, *q_range)),
+            ApproximatorConfig::Mlp { .. } => None,
+        }
+    }
+}
+
+/// When and how learning happens.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainingConfig {
+    /// Environment steps before the first update.
+    pub learning_starts: u64,
+    /// Environment steps between training rounds.
+    pub train_every: u64,
+    /// Transitions per sampled batch.
+    pub batch_size: usize,
+    /// Batches per training round.
+    pub updates_per_train: usize,
+    /// Train once after each episode instead of every `train_every` steps (thesis Algorithm 2).
+    pub per_episode: bool,
+    /// n of n-step returns.
+    pub n_step: usize,
+    /// Copy the online approximator to the target one every this many batches (0: no target copy,
+    /// bootstrap from the online approximator).
+    pub target_sync_every: u64,
+    /// Double Q-learning: the online approximator picks the bootstrap action, the target values it.
+    pub double_q: bool,
+    /// α of eq. 3.4: the target is Q + α·(y − Q); 1 regresses straight onto y.
+    pub q_learning_rate: f64,
+}
+
+impl Default for TrainingConfig {
+    fn default() -> Self {
+        Self {
+            learning_starts: 1000,
+            train_every: 1,
+            batch_size: 32,
+            updates_per_train: 1,
+            per_episode: false,
+            n_step: 1,
+            target_sync_every: 500,
+            double_q: false,
+            q_learning_rate: 1.0,
+        }
+    }
+}
+
+/// Everything that defines an agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Gymnasium environment id.
+    pub env: String,
+    /// Seed of everything random: environment resets, exploration, sampling, machines.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Discount γ.
+    #[serde(default = "default_gamma")]
+    pub gamma: f64,
+    /// The Q-function approximator.
+    pub approximator: ApproximatorConfig,
+    /// Replay memory.
+    #[serde(default = "default_replay")]
+    pub replay: ReplayConfig,
+    /// ε schedule.
+    #[serde(default = "default_exploration")]
+    pub exploration: Schedule,
+    /// Learning cadence and targets.
+    #[serde(default)]
+    pub training: TrainingConfig,
+    /// First seed of greedy evaluation episodes (episode i uses eval_seed + i).
+    #[serde(default = "default_eval_seed")]
+    pub eval_seed: u64,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_gamma() -> f64 {
+    0.99
+}
+fn default_replay() -> ReplayConfig {
+    ReplayConfig::Uniform { capacity: 50_000 }
+}
+fn default_exploration() -> Schedule {
+    Schedule::Linear {
+        start: 1.0,
+        end: 0.05,
+        duration: 10_000,
+        per: super::schedule::Per::Step,
+    }
+}
+fn default_eval_seed() -> u64 {
+    1_000_000
+}
+
+/// Largest clauses × actions an agent may have (the server's limit too).
+pub const MAX_CLAUSES_TIMES_ACTIONS: usize = 200_000;
+
+impl AgentConfig {
+    /// The environment's description (the name has been validated).
+    pub fn spec(&self) -> Result<&'static EnvSpec, ConfigError> {
+        env::spec(&self.env).map_err(|e| error("env", e.to_string()))
+    }
+
+    /// The Q range an RTM maps its votes onto: the explicit one, else eq. 4.1.
+    pub fn q_range(&self) -> Result<[f64; 2], ConfigError> {
+        let spec = self.spec()?;
+        if let Some((_, _, Some(range))) = self.approximator.tm_parts() {
+            return Ok(range);
+        }
+        Ok(q_range_eq_4_1(spec, self.gamma))
+    }
+
+    /// Checks every field, naming the first one that is wrong.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let spec = self.spec()?;
+        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(error(
+                "gamma",
+                format!("must be in (0, 1], got {}", self.gamma),
+            ));
+        }
+        self.replay.validate().map_err(|m| error("replay", m))?;
+        self.exploration
+            .validate()
+            .map_err(|m| error("exploration", m))?;
+        let t = &self.training;
+        if !(1..=4096).contains(&t.batch_size) {
+            return Err(error(
+                "training.batch_size",
+                format!("must be in 1..=4096, got {}", t.batch_size),
+            ));
+        }
+        if !(1..=1024).contains(&t.updates_per_train) {
+            return Err(error(
+                "training.updates_per_train",
+                format!("must be in 1..=1024, got {}", t.updates_per_train),
+            ));
+        }
+        if t.train_every == 0 {
+            return Err(error("training.train_every", "must be at least 1"));
+        }
+        if !(1..=100).contains(&t.n_step) {
+            return Err(error(
+                "training.n_step",
+                format!("must be in 1..=100, got {}", t.n_step),
+            ));
+        }
+        if !(t.q_learning_rate > 0.0 && t.q_learning_rate <= 1.0) {
+            return Err(error(
+                "training.q_learning_rate",
+                format!("must be in (0, 1], got {}", t.q_learning_rate),
+            ));
+        }
+        if t.double_q && t.target_sync_every == 0 {
+            return Err(error(
+                "training.double_q",
+                "needs a target approximator (target_sync_every > 0)",
+            ));
+        }
+        match &self.approximator {
+            ApproximatorConfig::Mlp {
+                hidden,
+                learning_rate,
+                max_grad_norm,
+            } => {
+                if hidden.is_empty()
+                    || hidden.len() > 8
+                    || hidden.iter().any(|&h| !(1..=4096).contains(&h))
+                {
+                    return Err(error(
+                        "approximator.hidden",
+                        "1 to 8 layers of 1..=4096 units",
+                    ));
+                }
+                if !(*learning_rate > 0.0 && *learning_rate < 1.0) {
+                    return Err(error("approximator.learning_rate", "must be in (0, 1)"));
+                }
+                if !(*max_grad_norm > 0.0 && max_grad_norm.is_finite()) {
+                    return Err(error("approximator.max_grad_norm", "must be positive"));
+                }
+            }
+            approximator => {
+                let (encoder, tm, q_range) = approximator.tm_parts().expect("a Tsetlin machine");
+                encoder
+                    .validate(spec)
+                    .map_err(|e| error("approximator.encoder", e.to_string()))?;
+                if let Some([lo, hi]) = q_range
+                    && !(lo.is_finite() && hi.is_finite() && lo < hi)
+                {
+                    return Err(error("approximator.q_range", "need finite low < high"));
+                }
+                let machine = tm.machine(self.q_range()?, true, self.seed);
+                machine.validate().map_err(|e| match e {
+                    crate::tm::TmError::InvalidConfig { field, message } => {
+                        error(&format!("approximator.tm.{field}"), message)
+                    }
+                    other => error("approximator.tm", other.to_string()),
+                })?;
+                let per_action = !matches!(approximator, ApproximatorConfig::MultiOutput { .. });
+                let total = if per_action {
+                    tm.clauses * spec.n_actions()
+                } else {
+                    tm.clauses
+                };
+                if total > MAX_CLAUSES_TIMES_ACTIONS {
+                    return Err(error(
+                        "approximator.tm.clauses",
+                        format!(
+                            "clauses × machines is {total}, at most {MAX_CLAUSES_TIMES_ACTIONS}"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Eq. 4.1: Q ∈ [r, r·(1 − γⁿ)/(1 − γ)] for a per-step reward r and n steps (n·r when γ = 1), with the
+/// ends swapped when r < 0.
+pub fn q_range_eq_4_1(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
+    let r = spec.reward_per_step;
+    let n = f64::from(spec.max_episode_steps);
+    let sum = if gamma == 1.0 {
+        n * r
+    } else {
+        r * (1.0 - gamma.powf(n)) / (1.0 - gamma)
+    };
+    [r.min(sum), r.max(sum)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq_4_1_gives_the_known_ranges() {
+        let cart = env::spec("CartPole-v0").unwrap();
+        let [lo, hi] = q_range_eq_4_1(cart, 0.99);
+        assert_eq!(lo, 1.0);
+        assert!((hi - 86.602).abs() < 1e-3);
+        let [_, hi] = q_range_eq_4_1(env::spec("CartPole-v1").unwrap(), 0.99);
+        assert!((hi - 99.343).abs() < 1e-3);
+        let [lo, hi] = q_range_eq_4_1(env::spec("MountainCar-v0").unwrap(), 0.99);
+        assert!((lo + 86.602).abs() < 1e-3);
+        assert_eq!(hi, -1.0);
+        assert_eq!(q_range_eq_4_1(cart, 1.0), [1.0, 200.0]);
+    }
+}

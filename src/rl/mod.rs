@@ -1,0 +1,21 @@
+//! Q-learning with Tsetlin-machine (and MLP) approximators: the thesis's Algorithm 2 done right.
+//!
+//! * [`config`]: the agent configuration (JSON), its validation and eq. 4.1's Q range.
+//! * [`presets`]: named configurations (the thesis's agents, the DQN baseline, Clausal's best).
+//! * [`schedule`]: ε schedules (eq. 3.5, eq. 3.6, linear).
+//! * [`replay`]: uniform and prioritized replay, n-step returns.
+//! * [`approximator`]: per-action RTMs, the shared multi-output machine, the MLP.
+//! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
+//! * [`trainer`]: the training loop and greedy evaluation.
+
+pub mod approximator;
+pub mod config;
+pub mod mlp;
+pub mod presets;
+pub mod replay;
+pub mod schedule;
+pub mod trainer;
+
+pub use approximator::Approximator;
+pub use config::{AgentConfig, ConfigError};
+pub use trainer::{EpisodeReport, EvaluationReport, Trainer};

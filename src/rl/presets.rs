@@ -1,0 +1,298 @@
+//! Named agent configurations. Names start with the environment family; the thesis's agents contain
+//! `thesis`, the MLP baselines `dqn`.
+//!
+//! * `*-thesis-{rtm,iwrtm}-{er,per}`: the four agents of the thesis's Table 6.1 (RTM with 2000 clauses,
+//!   IW-RTM with 1000, T = 1, s = 5, unsigned binning with 32 input bits over the Table 5.1/5.2 ranges,
+//!   stretched-exponential ε with α = 0.4, β = 0.3, δ = 0.3 over 300 episodes, one replay batch after
+//!   each episode, no target network), implemented correctly (terminal steps do not bootstrap, targets
+//!   are not truncated, automata start on exclude).
+//! * `*-dqn`: an rl-zoo-like MLP DQN.
+//! * `*-tm`: Clausal's best Tsetlin-machine agent for the environment.
+
+use super::config::{AgentConfig, ApproximatorConfig, TmParams, TrainingConfig};
+use super::replay::ReplayConfig;
+use super::schedule::{Per, Schedule};
+use crate::encode::{EncoderConfig, RangeSpec};
+
+/// A named configuration with a one-line description.
+#[derive(Debug, Clone)]
+pub struct Preset {
+    /// The name, e.g. `cartpole-tm`.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// The configuration.
+    pub config: AgentConfig,
+}
+
+fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
+    let bins = if env.starts_with("CartPole") { 8 } else { 16 };
+    let encoder = EncoderConfig::ThesisUnsigned {
+        bins,
+        ranges: RangeSpec::Thesis,
+    };
+    let tm = TmParams {
+        clauses: if weighted { 1000 } else { 2000 },
+        threshold: 1,
+        s: 5.0,
+        ..TmParams::default()
+    };
+    let approximator = if weighted {
+        ApproximatorConfig::IwRtm {
+            encoder,
+            tm,
+            q_range: None,
+        }
+    } else {
+        ApproximatorConfig::Rtm {
+            encoder,
+            tm,
+            q_range: None,
+        }
+    };
+    let capacity = 10_000;
+    AgentConfig {
+        env: env.to_string(),
+        seed: 1,
+        gamma: 0.99,
+        approximator,
+        replay: if prioritized {
+            ReplayConfig::Prioritized {
+                capacity,
+                alpha: 0.6,
+                beta0: 0.4,
+                beta_steps: 60_000,
+                epsilon: 1e-3,
+            }
+        } else {
+            ReplayConfig::Uniform { capacity }
+        },
+        exploration: Schedule::StretchedExponential {
+            alpha: 0.4,
+            beta: 0.3,
+            delta: 0.3,
+            eps_min: 0.01,
+            eps_max: 1.0,
+            horizon: 300,
+            per: Per::Episode,
+        },
+        training: TrainingConfig {
+            learning_starts: 25,
+            batch_size: 25,
+            per_episode: true,
+            target_sync_every: 0,
+            ..TrainingConfig::default()
+        },
+        eval_seed: 1_000_000,
+    }
+}
+
+fn cartpole_dqn() -> AgentConfig {
+    AgentConfig {
+        env: "CartPole-v1".into(),
+        seed: 1,
+        gamma: 0.99,
+        approximator: ApproximatorConfig::Mlp {
+            hidden: vec![64, 64],
+            learning_rate: 2.3e-3,
+            max_grad_norm: 10.0,
+        },
+        replay: ReplayConfig::Uniform { capacity: 100_000 },
+        exploration: Schedule::Linear {
+            start: 1.0,
+            end: 0.04,
+            duration: 8_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 1000,
+            train_every: 256,
+            batch_size: 64,
+            updates_per_train: 128,
+            target_sync_every: 128,
+            ..TrainingConfig::default()
+        },
+        eval_seed: 1_000_000,
+    }
+}
+
+fn mountaincar_dqn() -> AgentConfig {
+    AgentConfig {
+        env: "MountainCar-v0".into(),
+        gamma: 0.98,
+        approximator: ApproximatorConfig::Mlp {
+            hidden: vec![128, 128],
+            learning_rate: 4e-3,
+            max_grad_norm: 10.0,
+        },
+        replay: ReplayConfig::Uniform { capacity: 10_000 },
+        exploration: Schedule::Linear {
+            start: 1.0,
+            end: 0.07,
+            duration: 24_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 1000,
+            train_every: 16,
+            batch_size: 128,
+            updates_per_train: 8,
+            target_sync_every: 38,
+            ..TrainingConfig::default()
+        },
+        ..cartpole_dqn()
+    }
+}
+
+fn cartpole_tm() -> AgentConfig {
+    AgentConfig {
+        env: "CartPole-v1".into(),
+        seed: 1,
+        gamma: 0.99,
+        approximator: ApproximatorConfig::IwRtm {
+            encoder: EncoderConfig::Thermometer {
+                bins: 16,
+                ranges: RangeSpec::Default,
+            },
+            tm: TmParams {
+                clauses: 1000,
+                threshold: 2000,
+                s: 3.0,
+                ..TmParams::default()
+            },
+            q_range: None,
+        },
+        replay: ReplayConfig::Uniform { capacity: 50_000 },
+        exploration: Schedule::Linear {
+            start: 1.0,
+            end: 0.02,
+            duration: 10_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 1000,
+            train_every: 1,
+            batch_size: 16,
+            updates_per_train: 1,
+            target_sync_every: 250,
+            n_step: 1,
+            ..TrainingConfig::default()
+        },
+        eval_seed: 1_000_000,
+    }
+}
+
+fn mountaincar_tm() -> AgentConfig {
+    AgentConfig {
+        env: "MountainCar-v0".into(),
+        approximator: ApproximatorConfig::IwRtm {
+            encoder: EncoderConfig::Thermometer {
+                bins: 24,
+                ranges: RangeSpec::Default,
+            },
+            tm: TmParams {
+                clauses: 1000,
+                threshold: 2000,
+                s: 3.0,
+                ..TmParams::default()
+            },
+            q_range: None,
+        },
+        exploration: Schedule::Linear {
+            start: 1.0,
+            end: 0.05,
+            duration: 30_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            n_step: 8,
+            ..cartpole_tm().training
+        },
+        ..cartpole_tm()
+    }
+}
+
+/// Every preset.
+pub fn all() -> Vec<Preset> {
+    let mut presets = Vec::new();
+    for (family, env) in [
+        ("cartpole", "CartPole-v0"),
+        ("mountaincar", "MountainCar-v0"),
+    ] {
+        for (weighted, w_name) in [(false, "rtm"), (true, "iwrtm")] {
+            for (prioritized, r_name) in [(false, "er"), (true, "per")] {
+                let name = format!("{family}-thesis-{w_name}-{r_name}");
+                let description = format!(
+                    "Thesis Table 6.1 agent on {env}: {} with {}, T = 1, s = 5, 32 unsigned-binned bits, SED ε, one batch per episode",
+                    if weighted {
+                        "IW-RTM, 1000 clauses"
+                    } else {
+                        "RTM, 2000 clauses"
+                    },
+                    if prioritized {
+                        "prioritized replay"
+                    } else {
+                        "uniform replay"
+                    },
+                );
+                presets.push(Preset {
+                    name,
+                    description,
+                    config: thesis(env, weighted, prioritized),
+                });
+            }
+        }
+    }
+    presets.push(Preset {
+        name: "cartpole-dqn".into(),
+        description: "MLP DQN baseline on CartPole-v1 (rl-zoo-like: 64x64 ReLU, Adam 2.3e-3, Huber, target network)".into(),
+        config: cartpole_dqn(),
+    });
+    presets.push(Preset {
+        name: "mountaincar-dqn".into(),
+        description: "MLP DQN baseline on MountainCar-v0 (rl-zoo-like: 128x128 ReLU, Adam 4e-3, Huber, target network)".into(),
+        config: mountaincar_dqn(),
+    });
+    presets.push(Preset {
+        name: "cartpole-tm".into(),
+        description: "Clausal's Tsetlin-machine agent for CartPole-v1: IW-RTM per action, thermometer bits, target copy".into(),
+        config: cartpole_tm(),
+    });
+    presets.push(Preset {
+        name: "mountaincar-tm".into(),
+        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: IW-RTM per action, thermometer bits, 8-step returns".into(),
+        config: mountaincar_tm(),
+    });
+    presets
+}
+
+/// Looks a preset up by name.
+pub fn get(name: &str) -> Option<Preset> {
+    all().into_iter().find(|p| p.name == name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_is_valid_and_named_by_convention() {
+        for p in all() {
+            p.config
+                .validate()
+                .unwrap_or_else(|e| panic!("{}: {e}", p.name));
+            let family = crate::env::spec(&p.config.env).unwrap().family;
+            assert!(p.name.starts_with(family), "{}", p.name);
+            assert!(
+                p.name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+            );
+        }
+        assert_eq!(
+            all().iter().filter(|p| p.name.contains("thesis")).count(),
+            8
+        );
+        assert!(get("cartpole-dqn").is_some());
+    }
+}

@@ -1,0 +1,376 @@
+//! The Q-learning loop: ε-greedy steps in the environment, n-step transitions into replay, batches of
+//! targets from the target approximator, and greedy evaluation on separate seeds.
+//!
+//! Targets: y = R + d · max_a Q_target(s′, a), where R is the (n-step) return and d the stored
+//! discount (0 after termination, γᵏ otherwise, so truncated episodes still bootstrap). With double Q
+//! the online approximator picks a and the target values it. With `q_learning_rate` α < 1 the target is
+//! softened to Q(s, a) + α·(y − Q(s, a)) as in the thesis's eq. 3.4.
+//!
+//! Everything random is drawn from seeded generators, so the same configuration gives the same
+//! episodes, run after run.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+use super::approximator::{Approximator, TrainSample, greedy, warmup_observations};
+use super::config::{AgentConfig, ConfigError};
+use super::replay::{NStep, Replay, Sampled};
+use crate::encode::EncoderConfig;
+use crate::env::{self, EnvSpec, Environment};
+use crate::tm::Literals;
+use crate::tm::random::TmRng;
+
+/// One finished training episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeReport {
+    /// 1-based episode number.
+    pub episode: u64,
+    /// Sum of rewards.
+    #[serde(rename = "return")]
+    pub episode_return: f64,
+    /// Steps in the episode.
+    pub steps: u32,
+    /// Environment steps since training began.
+    pub total_steps: u64,
+    /// ε during the episode's last step.
+    pub epsilon: f64,
+    /// Whether the episode counts as a win for its environment.
+    pub win: bool,
+    /// Seconds since the trainer was created.
+    pub wall_s: f64,
+}
+
+/// Greedy evaluation results.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluationReport {
+    /// Training episodes completed before the evaluation.
+    pub after_episode: u64,
+    /// Environment steps completed before the evaluation.
+    pub total_steps: u64,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Population standard deviation of the returns.
+    pub std_return: f64,
+    /// Fraction of episodes won.
+    pub win_rate: f64,
+    /// Episodes run.
+    pub episodes: u32,
+}
+
+/// The outcome of greedy episodes, before it is tied to a point in training.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Return of each episode.
+    pub returns: Vec<f64>,
+    /// Wins.
+    pub wins: u32,
+}
+
+impl Evaluation {
+    /// The report at a point in training.
+    pub fn report(&self, after_episode: u64, total_steps: u64) -> EvaluationReport {
+        let n = self.returns.len().max(1) as f64;
+        let mean = self.returns.iter().sum::<f64>() / n;
+        let var = self
+            .returns
+            .iter()
+            .map(|r| (r - mean) * (r - mean))
+            .sum::<f64>()
+            / n;
+        EvaluationReport {
+            after_episode,
+            total_steps,
+            mean_return: mean,
+            std_return: var.sqrt(),
+            win_rate: f64::from(self.wins) / n,
+            episodes: self.returns.len() as u32,
+        }
+    }
+}
+
+/// Runs `episodes` greedy episodes of `approximator` on `env_name`, episode i reset with
+/// `first_seed + i`.
+pub fn evaluate(
+    approximator: &Approximator,
+    spec: &'static EnvSpec,
+    episodes: u32,
+    first_seed: u64,
+) -> Evaluation {
+    let mut environment = env::make(spec.name).expect("a known environment");
+    let mut scratch = approximator.scratch();
+    let mut q = vec![0.0; spec.n_actions()];
+    let mut evaluation = Evaluation {
+        returns: Vec::with_capacity(episodes as usize),
+        wins: 0,
+    };
+    for i in 0..episodes {
+        environment.reset(Some(first_seed.wrapping_add(u64::from(i))));
+        let mut total = 0.0;
+        loop {
+            approximator
+                .q_values_with(environment.observation(), &mut scratch, &mut q)
+                .expect("environment observations are valid");
+            let outcome = environment.step(greedy(&q)).expect("a valid action");
+            total += outcome.reward;
+            if outcome.done() {
+                evaluation.wins +=
+                    u32::from(spec.win.is_win(outcome.terminated, outcome.truncated));
+                break;
+            }
+        }
+        evaluation.returns.push(total);
+    }
+    evaluation
+}
+
+/// An agent in training: environment, approximators, replay and counters.
+pub struct Trainer {
+    config: AgentConfig,
+    spec: &'static EnvSpec,
+    env: Box<dyn Environment>,
+    online: Approximator,
+    target: Option<Approximator>,
+    replay: Replay,
+    nstep: NStep,
+    rng: TmRng,
+    episodes: u64,
+    steps: u64,
+    updates: u64,
+    episode_return: f64,
+    episode_steps: u32,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    started: Instant,
+    scratch: Literals,
+    q: Vec<f64>,
+    sampled: Vec<Sampled>,
+    targets: Vec<f64>,
+    td: Vec<f64>,
+}
+
+impl Trainer {
+    /// A trainer for a validated configuration, with the first episode reset.
+    pub fn new(config: AgentConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let spec = config.spec()?;
+        let warmup = match config.approximator.tm_parts() {
+            Some((EncoderConfig::QuantileThermometer { warmup_steps, .. }, _, _)) => {
+                let mut env = env::make(spec.name).expect("a known environment");
+                warmup_observations(env.as_mut(), *warmup_steps, config.seed.wrapping_add(7_777))
+            }
+            _ => Vec::new(),
+        };
+        let online = Approximator::build(&config, &warmup)?;
+        let target = (config.training.target_sync_every > 0).then(|| online.clone());
+        let mut env = env::make(spec.name).expect("a known environment");
+        env.reset(Some(config.seed));
+        let dim = spec.obs_dim();
+        Ok(Self {
+            replay: Replay::new(config.replay.clone(), dim),
+            nstep: NStep::new(config.training.n_step, config.gamma, dim),
+            rng: TmRng::seed_from_u64(config.seed ^ 0xc1a0_5a1),
+            episodes: 0,
+            steps: 0,
+            updates: 0,
+            episode_return: 0.0,
+            episode_steps: 0,
+            obs: env.observation().to_vec(),
+            next_obs: vec![0.0; dim],
+            started: Instant::now(),
+            scratch: online.scratch(),
+            q: vec![0.0; spec.n_actions()],
+            sampled: Vec::new(),
+            targets: Vec::new(),
+            td: Vec::new(),
+            env,
+            online,
+            target,
+            spec,
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AgentConfig {
+        &self.config
+    }
+
+    /// The environment's description.
+    pub fn spec(&self) -> &'static EnvSpec {
+        self.spec
+    }
+
+    /// The approximator being trained.
+    pub fn online(&self) -> &Approximator {
+        &self.online
+    }
+
+    /// Completed training episodes.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
+    /// Environment steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The current exploration rate.
+    pub fn epsilon(&self) -> f64 {
+        self.config.exploration.epsilon(self.episodes, self.steps)
+    }
+
+    /// Greedy evaluation of the current approximator on the configured evaluation seeds.
+    pub fn evaluate(&self, episodes: u32) -> EvaluationReport {
+        evaluate(&self.online, self.spec, episodes, self.config.eval_seed)
+            .report(self.episodes, self.steps)
+    }
+
+    /// Takes one environment step (and trains when the cadence says so); returns the episode's report
+    /// when this step ended it.
+    pub fn step(&mut self) -> Option<EpisodeReport> {
+        let epsilon = self.epsilon();
+        let n_actions = self.spec.n_actions();
+        let action = if self.rng.random::<f64>() < epsilon {
+            self.rng.random_range(0..n_actions)
+        } else {
+            self.online
+                .q_values_with(&self.obs, &mut self.scratch, &mut self.q)
+                .expect("environment observations are valid");
+            greedy(&self.q)
+        };
+        let outcome = self
+            .env
+            .step(action)
+            .expect("a valid action on a running episode");
+        self.next_obs.copy_from_slice(self.env.observation());
+        let Self {
+            nstep,
+            replay,
+            obs,
+            next_obs,
+            ..
+        } = self;
+        nstep.push(
+            obs,
+            action,
+            outcome.reward,
+            outcome.terminated,
+            outcome.truncated,
+            |t| replay.push(t.obs, t.action, t.ret, next_obs, t.discount),
+        );
+        self.steps += 1;
+        self.episode_return += outcome.reward;
+        self.episode_steps += 1;
+        let training = &self.config.training;
+        let warm = self.steps >= training.learning_starts;
+        if !training.per_episode && warm && self.steps % training.train_every == 0 {
+            self.train_round();
+        }
+        std::mem::swap(&mut self.obs, &mut self.next_obs);
+        if !outcome.done() {
+            return None;
+        }
+        self.episodes += 1;
+        let report = EpisodeReport {
+            episode: self.episodes,
+            episode_return: self.episode_return,
+            steps: self.episode_steps,
+            total_steps: self.steps,
+            epsilon,
+            win: self.spec.win.is_win(outcome.terminated, outcome.truncated),
+            wall_s: self.started.elapsed().as_secs_f64(),
+        };
+        if self.config.training.per_episode && warm {
+            self.train_round();
+        }
+        self.episode_return = 0.0;
+        self.episode_steps = 0;
+        self.env.reset(None);
+        self.obs.copy_from_slice(self.env.observation());
+        Some(report)
+    }
+
+    /// Runs steps until the current episode ends.
+    pub fn run_episode(&mut self) -> EpisodeReport {
+        loop {
+            if let Some(report) = self.step() {
+                return report;
+            }
+        }
+    }
+
+    fn train_round(&mut self) {
+        for _ in 0..self.config.training.updates_per_train {
+            self.train_batch();
+        }
+    }
+
+    fn train_batch(&mut self) {
+        let training = &self.config.training;
+        self.replay.sample(
+            &mut self.rng,
+            training.batch_size,
+            self.steps,
+            &mut self.sampled,
+        );
+        if self.sampled.is_empty() {
+            return;
+        }
+        let bootstrap = self.target.as_ref().unwrap_or(&self.online);
+        self.targets.clear();
+        let mut q_next = vec![0.0; self.spec.n_actions()];
+        for s in &self.sampled {
+            let discount = self.replay.discount(s.index);
+            let mut y = self.replay.ret(s.index);
+            if discount > 0.0 {
+                let next = self.replay.next_obs(s.index);
+                bootstrap
+                    .q_values_with(next, &mut self.scratch, &mut q_next)
+                    .expect("replayed observations are valid");
+                let value = if training.double_q {
+                    let mut q_online = vec![0.0; q_next.len()];
+                    self.online
+                        .q_values_with(next, &mut self.scratch, &mut q_online)
+                        .expect("replayed observations are valid");
+                    q_next[greedy(&q_online)]
+                } else {
+                    q_next.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                };
+                y += discount * value;
+            }
+            if training.q_learning_rate < 1.0 {
+                self.online
+                    .q_values_with(self.replay.obs(s.index), &mut self.scratch, &mut q_next)
+                    .expect("replayed observations are valid");
+                let q = q_next[self.replay.action(s.index)];
+                y = q + training.q_learning_rate * (y - q);
+            }
+            self.targets.push(y);
+        }
+        let batch: Vec<TrainSample<'_>> = self
+            .sampled
+            .iter()
+            .zip(&self.targets)
+            .map(|(s, &y)| {
+                (
+                    self.replay.obs(s.index),
+                    self.replay.action(s.index),
+                    y,
+                    s.weight,
+                )
+            })
+            .collect();
+        self.online.train(&batch, &mut self.scratch, &mut self.td);
+        for (s, &td) in self.sampled.iter().zip(&self.td) {
+            self.replay.update_priority(s.index, td);
+        }
+        self.updates += 1;
+        let sync = self.config.training.target_sync_every;
+        if sync > 0 && self.updates % sync == 0 {
+            self.target = Some(self.online.clone());
+        }
+    }
+}
