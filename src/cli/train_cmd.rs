@@ -46,6 +46,9 @@ pub struct TrainArgs {
     /// One JSON line per episode and evaluation, and a summary, on stdout.
     #[arg(long)]
     json: bool,
+    /// Print the resolved configuration as JSON (for editing into a --config file) and exit.
+    #[arg(long)]
+    print_config: bool,
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
@@ -114,6 +117,10 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         return Ok(());
     }
     let config = load_config(&args)?;
+    if args.print_config {
+        println!("{}", serde_json::to_string_pretty(&config)?);
+        return Ok(());
+    }
     if args.eval_episodes == 0 || args.eval_episodes > 10_000 {
         return Err("--eval-episodes must be in 1..=10000".into());
     }

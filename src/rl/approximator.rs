@@ -30,10 +30,10 @@ pub enum Approximator {
         /// Observation binarizer.
         encoder: Encoder,
         /// Output `a` estimates Q(·, a).
-        machine: MultiOutputRegressor,
+        machine: Box<MultiOutputRegressor>,
     },
     /// The DQN baseline.
-    Mlp(Mlp),
+    Mlp(Box<Mlp>),
 }
 
 /// One training sample: observation, action, target value and importance weight.
@@ -59,7 +59,7 @@ impl Approximator {
                 .iter()
                 .map(|[_, hi]| hi.abs() as f32)
                 .collect();
-            return Ok(Approximator::Mlp(Mlp::new(
+            return Ok(Approximator::Mlp(Box::new(Mlp::new(
                 spec.obs_dim(),
                 hidden,
                 n_actions,
@@ -67,7 +67,7 @@ impl Approximator {
                 *learning_rate,
                 *max_grad_norm,
                 config.seed,
-            )));
+            ))));
         }
         let (encoder_config, tm, _) = config.approximator.tm_parts().expect("a Tsetlin machine");
         let encoder = Encoder::build(encoder_config, spec, warmup)
@@ -77,12 +77,14 @@ impl Approximator {
         let tm_err = |e: crate::tm::TmError| err("approximator.tm", &e);
         Ok(match &config.approximator {
             ApproximatorConfig::MultiOutput { .. } => Approximator::Shared {
-                machine: MultiOutputRegressor::new(
-                    tm.machine(q_range, true, config.seed),
-                    bits,
-                    n_actions,
-                )
-                .map_err(tm_err)?,
+                machine: Box::new(
+                    MultiOutputRegressor::new(
+                        tm.machine(q_range, true, config.seed),
+                        bits,
+                        n_actions,
+                    )
+                    .map_err(tm_err)?,
+                ),
                 encoder,
             },
             other => {

@@ -155,13 +155,10 @@ impl Mlp {
                 if i > 0 {
                     next_delta.clear();
                     next_delta.resize(layer.inputs, 0.0);
-                    for o in 0..layer.outputs {
-                        if delta[o] == 0.0 {
-                            continue;
-                        }
-                        let row = &layer.weights[o * layer.inputs..(o + 1) * layer.inputs];
+                    let rows = layer.weights.chunks_exact(layer.inputs);
+                    for (&d, row) in delta.iter().zip(rows).filter(|(d, _)| **d != 0.0) {
                         for (nd, w) in next_delta.iter_mut().zip(row) {
-                            *nd += delta[o] * w;
+                            *nd += d * w;
                         }
                     }
                     // ReLU derivative of the layer below.

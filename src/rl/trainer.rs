@@ -170,7 +170,7 @@ impl Trainer {
         Ok(Self {
             replay: Replay::new(config.replay.clone(), dim),
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
-            rng: TmRng::seed_from_u64(config.seed ^ 0xc1a0_5a1),
+            rng: TmRng::seed_from_u64(config.seed ^ 0x0c1a_05a1),
             episodes: 0,
             steps: 0,
             updates: 0,
@@ -205,6 +205,11 @@ impl Trainer {
     /// The approximator being trained.
     pub fn online(&self) -> &Approximator {
         &self.online
+    }
+
+    /// The replay memory.
+    pub fn replay(&self) -> &Replay {
+        &self.replay
     }
 
     /// Completed training episodes.
@@ -266,7 +271,7 @@ impl Trainer {
         self.episode_steps += 1;
         let training = &self.config.training;
         let warm = self.steps >= training.learning_starts;
-        if !training.per_episode && warm && self.steps % training.train_every == 0 {
+        if !training.per_episode && warm && self.steps.is_multiple_of(training.train_every) {
             self.train_round();
         }
         std::mem::swap(&mut self.obs, &mut self.next_obs);
@@ -369,7 +374,7 @@ impl Trainer {
         }
         self.updates += 1;
         let sync = self.config.training.target_sync_every;
-        if sync > 0 && self.updates % sync == 0 {
+        if sync > 0 && self.updates.is_multiple_of(sync) {
             self.target = Some(self.online.clone());
         }
     }

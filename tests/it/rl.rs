@@ -1,0 +1,310 @@
+//! The Q-learning engine through its public API: encoders, configuration validation, targets at
+//! episode ends, determinism of training.
+
+use clausal::encode::{Encoder, EncoderConfig, RangeSpec};
+use clausal::env;
+use clausal::rl::{AgentConfig, Trainer, presets};
+use serde_json::json;
+
+use crate::support::{clausal, stdout_json_lines};
+
+fn encoder(config: serde_json::Value, env_name: &str) -> Encoder {
+    let config: EncoderConfig = serde_json::from_value(config).unwrap();
+    Encoder::build(&config, env::spec(env_name).unwrap(), &[]).unwrap()
+}
+
+fn ones(bits: &[bool]) -> Vec<usize> {
+    bits.iter()
+        .enumerate()
+        .filter(|(_, b)| **b)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+#[test]
+fn thesis_unsigned_binning_is_algorithm_3() {
+    // MountainCar with explicit ranges [0, 1] and [-0.1, 0.1], 4 bins: δ = 0.25 and 0.05.
+    let e = encoder(
+        json!({"kind": "thesis_unsigned", "bins": 4, "ranges": {"explicit": [[0.0, 1.0], [-0.1, 0.1]]}}),
+        "MountainCar-v0",
+    );
+    assert_eq!(e.n_bits(), 8);
+    // 0.3 → bin 1 ([0.25, 0.5]); velocity −0.03: |x| = 0.03 lies in [−0.05, 0.0]? no; in [0.0, 0.05] → bin 2.
+    assert_eq!(ones(&e.bits(&[0.3, -0.03]).unwrap()), vec![1, 6]);
+    // An interior edge is in two closed bins: 0.5 sets bins 1 and 2.
+    assert_eq!(ones(&e.bits(&[0.5, 0.06]).unwrap()), vec![1, 2, 7]);
+    // Out of range clamps: 2.0 → 1.0 → the last bin.
+    assert_eq!(ones(&e.bits(&[2.0, 0.06]).unwrap())[0], 3);
+    assert_eq!(e.meanings()[1].when_set, "|position| in [0.25, 0.5]");
+}
+
+#[test]
+fn thesis_sign_bit_greater_than_and_less_than_binarizers() {
+    let ranges = json!({"explicit": [[0.0, 1.0], [0.0, 0.1]]});
+    let signed = encoder(
+        json!({"kind": "thesis_signed_bins", "bins": 4, "ranges": ranges}),
+        "MountainCar-v0",
+    );
+    assert_eq!(signed.n_bits(), 10);
+    // 0.3 → sign bit 0 clear, magnitude bin 1 (bit 2); 0.0 → not negative, magnitude bin 0 (bit 6).
+    assert_eq!(ones(&signed.bits(&[0.3, 0.0]).unwrap()), vec![2, 6]);
+    let greater = encoder(
+        json!({"kind": "thesis_greater_than", "bins": 4, "ranges": {"explicit": [[-1.0, 1.0], [-0.1, 0.1]]}}),
+        "MountainCar-v0",
+    );
+    // x = −0.6: sign bit 1; |x| = 0.6 ≥ −1, −0.5, 0, 0.5 → all four thresholds.
+    let bits = greater.bits(&[-0.6, 0.0]).unwrap();
+    assert_eq!(ones(&bits[..5]), vec![0, 1, 2, 3, 4]);
+    // x = 0: not negative; |x| ≥ −0.1, −0.05, 0 but not 0.05.
+    assert_eq!(ones(&bits[5..]), vec![1, 2, 3]);
+    let less = encoder(
+        json!({"kind": "thesis_less_than", "bins": 4, "ranges": {"explicit": [[-1.0, 1.0], [-0.1, 0.1]]}}),
+        "MountainCar-v0",
+    );
+    // Thresholds −1, −0.5, 0, 0.5: −0.6 ≤ −0.5, 0, 0.5.
+    assert_eq!(ones(&less.bits(&[-0.6, 0.1]).unwrap()), vec![1, 2, 3]);
+    assert_eq!(less.meanings()[2].when_set, "position ≤ 0");
+    assert_eq!(less.meanings()[2].when_clear, "position > 0");
+}
+
+#[test]
+fn thermometer_onehot_and_quantile_encoders() {
+    let thermo = encoder(
+        json!({"kind": "thermometer", "bins": 3, "ranges": {"explicit": [[-1.0, 1.0], [0.0, 0.04]]}}),
+        "MountainCar-v0",
+    );
+    // Thresholds −0.5, 0, 0.5 and 0.01, 0.02, 0.03.
+    assert_eq!(ones(&thermo.bits(&[0.1, 0.025]).unwrap()), vec![0, 1, 3, 4]);
+    assert_eq!(thermo.meanings()[2].when_set, "position ≥ 0.5");
+    assert_eq!(thermo.meanings()[2].when_clear, "position < 0.5");
+    let onehot = encoder(
+        json!({"kind": "onehot", "bins": 4, "ranges": {"explicit": [[0.0, 1.0], [0.0, 1.0]]}}),
+        "MountainCar-v0",
+    );
+    // Half-open bins, exactly one bit per feature, the top value in the last bin.
+    assert_eq!(ones(&onehot.bits(&[0.5, 1.0]).unwrap()), vec![2, 7]);
+    let spec = env::spec("CartPole-v1").unwrap();
+    let warmup: Vec<Vec<f32>> = (0..1000).map(|i| vec![i as f32 / 1000.0; 4]).collect();
+    let config = EncoderConfig::QuantileThermometer {
+        bins: 3,
+        warmup_steps: 1000,
+    };
+    let quantile = Encoder::build(&config, spec, &warmup).unwrap();
+    let t: f64 = quantile.meanings()[1]
+        .when_set
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (t - 0.5).abs() < 0.01,
+        "the median of the warm-up values, got {t}"
+    );
+}
+
+#[test]
+fn encoders_reject_nan_and_wrong_lengths() {
+    let e = encoder(json!({"kind": "thermometer", "bins": 4}), "CartPole-v1");
+    assert!(e.bits(&[0.0, f32::NAN, 0.0, 0.0]).is_err());
+    assert!(e.bits(&[0.0, 0.0]).is_err());
+    let bad = EncoderConfig::Thermometer {
+        bins: 0,
+        ranges: RangeSpec::Default,
+    };
+    assert!(Encoder::build(&bad, env::spec("CartPole-v1").unwrap(), &[]).is_err());
+}
+
+fn small_config() -> AgentConfig {
+    let mut config = presets::get("cartpole-tm").unwrap().config;
+    if let clausal::rl::config::ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator {
+        tm.clauses = 50;
+        tm.threshold = 100;
+    }
+    config.training.learning_starts = 100;
+    config
+}
+
+#[test]
+fn the_same_config_and_seed_give_identical_episodes() {
+    let run = |seed: u64| -> Vec<f64> {
+        let mut config = small_config();
+        config.seed = seed;
+        let mut trainer = Trainer::new(config).unwrap();
+        (0..15)
+            .map(|_| trainer.run_episode().episode_return)
+            .collect()
+    };
+    let a = run(3);
+    assert_eq!(a, run(3));
+    assert_ne!(a, run(4));
+    let mut dqn = presets::get("cartpole-dqn").unwrap().config;
+    dqn.training.learning_starts = 200;
+    dqn.training.train_every = 16;
+    dqn.training.updates_per_train = 2;
+    let dqn_run = || {
+        let mut trainer = Trainer::new(dqn.clone()).unwrap();
+        (0..15)
+            .map(|_| trainer.run_episode().episode_return)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(dqn_run(), dqn_run());
+}
+
+#[test]
+fn configuration_errors_name_the_field() {
+    let base = serde_json::to_value(small_config()).unwrap();
+    let cases = [
+        (
+            "/approximator/tm/clauses",
+            json!(0),
+            "approximator.tm.clauses",
+        ),
+        ("/approximator/tm/s", json!(0.5), "approximator.tm.s"),
+        (
+            "/approximator/encoder/bins",
+            json!(0),
+            "approximator.encoder",
+        ),
+        ("/gamma", json!(1.5), "gamma"),
+        ("/training/batch_size", json!(0), "training.batch_size"),
+        ("/training/n_step", json!(0), "training.n_step"),
+        ("/env", json!("Pong-v5"), "env"),
+        ("/exploration/end", json!(2.0), "exploration"),
+        ("/replay/capacity", json!(0), "replay"),
+        (
+            "/approximator/tm/clauses",
+            json!(100_001),
+            "approximator.tm.clauses",
+        ),
+    ];
+    for (pointer, value, field) in cases {
+        let mut v = base.clone();
+        *v.pointer_mut(pointer).unwrap() = value;
+        let config: AgentConfig = serde_json::from_value(v).unwrap();
+        let err = config.validate().expect_err(pointer);
+        assert_eq!(err.field, field, "{pointer}: {err}");
+        assert!(!err.message.is_empty());
+    }
+    // 70 000 clauses per action are fine alone, but not for MountainCar's three machines.
+    let mut v = base.clone();
+    v["env"] = json!("MountainCar-v0");
+    *v.pointer_mut("/approximator/tm/clauses").unwrap() = json!(70_000);
+    let err = serde_json::from_value::<AgentConfig>(v)
+        .unwrap()
+        .validate()
+        .unwrap_err();
+    assert!(err.message.contains("clauses × machines"), "{err}");
+    let mut v = base.clone();
+    v["surprise"] = json!(1);
+    assert!(
+        serde_json::from_value::<AgentConfig>(v)
+            .unwrap_err()
+            .to_string()
+            .contains("unknown field")
+    );
+}
+
+#[test]
+fn terminal_steps_do_not_bootstrap_but_truncated_ones_do() {
+    // Learning is off, so replay holds exactly the episode's 1-step transitions.
+    let mut config = small_config();
+    config.training.learning_starts = u64::MAX;
+    let mut cart = Trainer::new(config.clone()).unwrap();
+    let report = cart.run_episode();
+    assert!(!report.win, "a random CartPole episode falls");
+    let replay = cart.replay();
+    let n = replay.len();
+    assert_eq!(n, report.steps as usize);
+    assert_eq!(
+        replay.discount(n - 1),
+        0.0,
+        "the step where the pole fell does not bootstrap"
+    );
+    assert!((0..n - 1).all(|i| replay.discount(i) == config.gamma));
+    assert!((0..n).all(|i| replay.ret(i) == 1.0));
+    // MountainCar under a random policy runs into the 200-step limit: every step bootstraps.
+    config.env = "MountainCar-v0".into();
+    let mut car = Trainer::new(config.clone()).unwrap();
+    let report = car.run_episode();
+    assert_eq!(report.steps, 200);
+    assert!(!report.win);
+    assert!((0..200).all(|i| car.replay().discount(i) == config.gamma));
+    // With 3-step returns, the last steps before a truncation bootstrap with γ² and γ.
+    config.training.n_step = 3;
+    let mut car = Trainer::new(config.clone()).unwrap();
+    car.run_episode();
+    let g = config.gamma;
+    assert_eq!(car.replay().discount(0), g * g * g);
+    assert_eq!(car.replay().discount(198), g * g);
+    assert_eq!(car.replay().discount(199), g);
+    assert_eq!(car.replay().ret(0), -1.0 - g - g * g);
+}
+
+#[test]
+fn train_cli_prints_json_lines_and_a_final_evaluation() {
+    let out = clausal(
+        &[
+            "train",
+            "--preset",
+            "cartpole-tm",
+            "--episodes",
+            "3",
+            "--eval-episodes",
+            "2",
+            "--json",
+            "--seed",
+            "5",
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = stdout_json_lines(&out);
+    let kinds: Vec<&str> = lines.iter().map(|l| l["type"].as_str().unwrap()).collect();
+    assert_eq!(
+        kinds,
+        vec!["episode", "episode", "episode", "evaluation", "summary"]
+    );
+    for field in [
+        "episode",
+        "return",
+        "steps",
+        "total_steps",
+        "epsilon",
+        "win",
+        "wall_s",
+    ] {
+        assert!(lines[0].get(field).is_some(), "episode line has {field}");
+    }
+    for field in [
+        "after_episode",
+        "total_steps",
+        "mean_return",
+        "std_return",
+        "win_rate",
+        "episodes",
+    ] {
+        assert!(lines[3].get(field).is_some(), "evaluation line has {field}");
+    }
+    assert_eq!(lines[3]["episodes"], 2);
+    let list = clausal(&["train", "--list-presets"], None);
+    let text = String::from_utf8_lossy(&list.stdout);
+    assert!(text.lines().all(|l| l.split('\t').count() == 2));
+    assert!(text.contains("cartpole-dqn\t"));
+    let wrong_family = clausal(
+        &[
+            "train",
+            "--preset",
+            "cartpole-tm",
+            "--env",
+            "MountainCar-v0",
+        ],
+        None,
+    );
+    assert!(!wrong_family.status.success());
+    assert!(String::from_utf8_lossy(&wrong_family.stderr).contains("not a version"));
+}
