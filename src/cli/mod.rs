@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod env_cmd;
+mod serve_cmd;
 mod train_cmd;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +28,10 @@ enum Command {
     Bench(bench_cmd::BenchCommand),
     /// Train an agent headless from a preset or a JSON configuration.
     Train(train_cmd::TrainArgs),
+    /// Run the HTTP server (REST API, WebSocket streams, dashboard).
+    Serve(serve_cmd::ServeArgs),
+    /// Print the OpenAPI contract.
+    Openapi,
 }
 
 /// Runs the parsed command.
@@ -35,5 +40,10 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Env(cmd) => env_cmd::run(cmd),
         Command::Bench(cmd) => bench_cmd::run(cmd),
         Command::Train(args) => train_cmd::run(args),
+        Command::Serve(args) => serve_cmd::run(args),
+        Command::Openapi => {
+            print!("{}", serve_cmd::OPENAPI);
+            Ok(())
+        }
     }
 }

@@ -5,11 +5,13 @@
 //! * [`schedule`]: ε schedules (eq. 3.5, eq. 3.6, linear).
 //! * [`replay`]: uniform and prioritized replay, n-step returns.
 //! * [`approximator`]: per-action RTMs, the shared multi-output machine, the MLP.
+//! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
 //! * [`trainer`]: the training loop and greedy evaluation.
 
 pub mod approximator;
 pub mod config;
+pub mod interpret;
 pub mod mlp;
 pub mod presets;
 pub mod replay;

@@ -1,0 +1,551 @@
+//! REST handlers: environments, presets, agents and their lifecycle, history, evaluation, acting with
+//! explanations, clause summaries and rollouts.
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::extract::{FromRequestParts, Path, Query, State};
+use axum::http::StatusCode;
+use axum::http::request::Parts;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::AppState;
+use super::errors::{ApiError, ApiJson};
+use crate::env::{self, EnvSpec};
+use crate::hub::{Agent, TrainRequest};
+use crate::rl::interpret::{ClauseOrder, clause_report, decide};
+use crate::rl::trainer::evaluate as run_evaluation;
+use crate::rl::{AgentConfig, presets as preset_list};
+
+/// Query parameters whose rejections use the API's error shape.
+pub struct ApiQuery<T>(pub T);
+
+impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, ApiError> {
+        Query::<T>::from_request_parts(parts, state)
+            .await
+            .map(|Query(q)| ApiQuery(q))
+            .map_err(|e| ApiError::invalid(e.body_text()))
+    }
+}
+
+/// `limit` and `cursor` of every list endpoint.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PageParams {
+    limit: Option<usize>,
+    cursor: Option<String>,
+}
+
+/// One page of `items`: `{"items": […], "next_cursor": "…" | null}`. The cursor is the offset of the
+/// next item.
+fn page<T: Serialize>(items: &[T], params: &PageParams) -> Result<Json<Value>, ApiError> {
+    let limit = params.limit.unwrap_or(100);
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::invalid(format!(
+            "limit must be in 1..=1000, got {limit}"
+        )));
+    }
+    let start = match &params.cursor {
+        None => 0,
+        Some(c) => c
+            .parse::<usize>()
+            .ok()
+            .filter(|&n| n <= items.len())
+            .ok_or_else(|| ApiError::invalid(format!("invalid cursor {c:?}")))?,
+    };
+    let end = (start + limit).min(items.len());
+    let next = (end < items.len()).then(|| end.to_string());
+    Ok(Json(
+        json!({"items": &items[start..end], "next_cursor": next}),
+    ))
+}
+
+pub(super) async fn health(State(state): State<AppState>) -> Json<Value> {
+    Json(json!({
+        "status": "ok",
+        "version": env!("CARGO_PKG_VERSION"),
+        "agents": state.hub.len(),
+    }))
+}
+
+pub(super) async fn environments(
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    page(&env::specs(), &params)
+}
+
+#[derive(Serialize)]
+struct PresetView {
+    name: String,
+    description: String,
+    config: AgentConfig,
+}
+
+pub(super) async fn presets(
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    let items: Vec<PresetView> = preset_list::all()
+        .into_iter()
+        .map(|p| PresetView {
+            name: p.name,
+            description: p.description,
+            config: p.config,
+        })
+        .collect();
+    page(&items, &params)
+}
+
+/// Body of `POST /v1/agents`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CreateAgent {
+    name: Option<String>,
+    preset: Option<String>,
+    config: Option<Value>,
+}
+
+/// RFC 7386 JSON merge patch: objects merge key by key, `null` removes, anything else replaces.
+fn merge_patch(target: &mut Value, patch: &Value) {
+    match (target, patch) {
+        (Value::Object(t), Value::Object(p)) => {
+            for (k, v) in p {
+                if v.is_null() {
+                    t.remove(k);
+                } else {
+                    merge_patch(t.entry(k.clone()).or_insert(Value::Null), v);
+                }
+            }
+        }
+        (t, p) => *t = p.clone(),
+    }
+}
+
+/// Turns a creation request into a configuration.
+fn resolve_config(body: &CreateAgent) -> Result<AgentConfig, ApiError> {
+    let invalid = |m: String| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_config", m);
+    let value = match (&body.preset, &body.config) {
+        (None, None) => return Err(invalid("give a preset, a config, or both".into())),
+        (Some(name), patch) => {
+            let preset = preset_list::get(name).ok_or_else(|| {
+                ApiError::new(
+                    StatusCode::UNPROCESSABLE_ENTITY,
+                    "unknown_preset",
+                    format!("unknown preset {name:?}; GET /v1/presets lists them"),
+                )
+            })?;
+            let mut value = serde_json::to_value(preset.config).expect("presets serialize");
+            if let Some(patch) = patch {
+                if !patch.is_object() {
+                    return Err(invalid("config must be a JSON object".into()));
+                }
+                merge_patch(&mut value, patch);
+            }
+            value
+        }
+        (None, Some(config)) => config.clone(),
+    };
+    let config: AgentConfig =
+        serde_json::from_value(value).map_err(|e| invalid(format!("config: {e}")))?;
+    config.validate().map_err(|e| invalid(e.to_string()))?;
+    Ok(config)
+}
+
+#[derive(Serialize)]
+pub(super) struct AgentView {
+    id: String,
+    name: Option<String>,
+    preset: Option<String>,
+    env: String,
+    approximator: &'static str,
+    status: crate::hub::Status,
+    reason: Option<String>,
+    created_at: f64,
+    progress: Value,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    config: Option<AgentConfig>,
+}
+
+fn view(agent: &Agent, with_config: bool) -> AgentView {
+    let state = agent.state();
+    AgentView {
+        id: agent.id.clone(),
+        name: agent.name.clone(),
+        preset: agent.preset.clone(),
+        env: agent.config.env.clone(),
+        approximator: agent.config.approximator.kind(),
+        status: state.status,
+        reason: state.reason.clone(),
+        created_at: agent.created_at,
+        progress: json!({
+            "episodes": state.episodes,
+            "steps": state.steps,
+            "steps_per_s": state.steps_per_s,
+            "last_evaluation": state.last_evaluation,
+            "job": state.job,
+        }),
+        config: with_config.then(|| agent.config.clone()),
+    }
+}
+
+pub(super) async fn create(
+    State(state): State<AppState>,
+    ApiJson(body): ApiJson<CreateAgent>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    if let Some(name) = &body.name
+        && (name.is_empty() || name.chars().count() > 64)
+    {
+        return Err(ApiError::invalid("name must be 1 to 64 characters"));
+    }
+    let config = resolve_config(&body)?;
+    let hub = state.hub.clone();
+    let agent = state
+        .blocking(move || hub.create(body.name, body.preset, config))
+        .await??;
+    Ok((StatusCode::CREATED, Json(view(&agent, true))))
+}
+
+pub(super) async fn list(
+    State(state): State<AppState>,
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    let views: Vec<AgentView> = state.hub.list().iter().map(|a| view(a, false)).collect();
+    page(&views, &params)
+}
+
+pub(super) async fn detail(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<AgentView>, ApiError> {
+    Ok(Json(view(&*state.hub.get(&id)?, true)))
+}
+
+pub(super) async fn delete(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    state.hub.delete(&id)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+pub(super) async fn train(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(job): ApiJson<TrainRequest>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    state.hub.train(&id, job)?;
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(view(&*state.hub.get(&id)?, false)),
+    ))
+}
+
+async fn control(
+    state: &AppState,
+    id: &str,
+    command: impl FnOnce(&crate::hub::Hub, &str) -> Result<(), crate::hub::HubError>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    command(&state.hub, id)?;
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(view(&*state.hub.get(id)?, false)),
+    ))
+}
+
+pub(super) async fn pause(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    control(&state, &id, crate::hub::Hub::pause).await
+}
+
+pub(super) async fn resume(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    control(&state, &id, crate::hub::Hub::resume).await
+}
+
+pub(super) async fn stop(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    control(&state, &id, crate::hub::Hub::stop).await
+}
+
+pub(super) async fn episodes(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let history = agent.history.lock().expect("history lock");
+    page(&history.episodes, &params)
+}
+
+pub(super) async fn evaluations(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let history = agent.history.lock().expect("history lock");
+    page(&history.evaluations, &params)
+}
+
+/// Body of `POST …/evaluate`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct EvaluateRequest {
+    episodes: u32,
+    seed: Option<u64>,
+}
+
+pub(super) async fn evaluate(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(body): ApiJson<EvaluateRequest>,
+) -> Result<Json<Value>, ApiError> {
+    if !(1..=1000).contains(&body.episodes) {
+        return Err(ApiError::invalid(format!(
+            "episodes must be in 1..=1000, got {}",
+            body.episodes
+        )));
+    }
+    let agent = state.hub.get(&id)?;
+    let snapshot = agent.snapshot();
+    let seed = body.seed.unwrap_or(agent.config.eval_seed);
+    let spec = agent.spec;
+    let result = state
+        .blocking(move || {
+            let evaluation = run_evaluation(&snapshot.approximator, spec, body.episodes, seed);
+            (
+                evaluation.report(snapshot.episodes, snapshot.steps),
+                evaluation.returns,
+            )
+        })
+        .await?;
+    let mut value = serde_json::to_value(&result.0).expect("reports serialize");
+    value["returns"] = json!(result.1);
+    value["seed"] = json!(seed);
+    Ok(Json(value))
+}
+
+/// Body of `POST …/act`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ActRequest {
+    observation: Vec<f64>,
+    #[serde(default)]
+    explain: bool,
+}
+
+/// Checks an observation against an environment and converts it to float32.
+fn observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, ApiError> {
+    if values.len() != spec.obs_dim() {
+        return Err(ApiError::invalid(format!(
+            "observation must have {} values for {} ({}), got {}",
+            spec.obs_dim(),
+            spec.name,
+            spec.observations
+                .iter()
+                .map(|f| f.name)
+                .collect::<Vec<_>>()
+                .join(", "),
+            values.len()
+        )));
+    }
+    let obs: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+    if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+        return Err(ApiError::invalid(format!(
+            "observation value {i} ({}) is not a finite float32",
+            spec.observations[i].name
+        )));
+    }
+    Ok(obs)
+}
+
+pub(super) async fn act(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(body): ApiJson<ActRequest>,
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let obs = observation(agent.spec, &body.observation)?;
+    let snapshot = agent.snapshot();
+    let spec = agent.spec;
+    let decision = if body.explain {
+        state
+            .blocking(move || {
+                decide(&snapshot.approximator, spec, &obs, true).map(|d| (d, snapshot.episodes))
+            })
+            .await?
+    } else {
+        decide(&snapshot.approximator, spec, &obs, false).map(|d| (d, snapshot.episodes))
+    }
+    .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let mut value = serde_json::to_value(&decision.0).expect("decisions serialize");
+    value["agent"] = json!(id);
+    value["snapshot_episode"] = json!(decision.1);
+    Ok(Json(value))
+}
+
+/// Query of `GET …/clauses`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ClauseQuery {
+    action: Option<String>,
+    limit: Option<usize>,
+    sort: Option<ClauseOrder>,
+}
+
+fn not_interpretable(agent: &Agent) -> ApiError {
+    ApiError::new(
+        StatusCode::CONFLICT,
+        "not_interpretable",
+        format!(
+            "agent {} uses an {} approximator, which has no clauses",
+            agent.id,
+            agent.config.approximator.kind()
+        ),
+    )
+}
+
+pub(super) async fn clauses(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<ClauseQuery>,
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let spec = agent.spec;
+    let action = match &query.action {
+        None => None,
+        Some(a) => Some(
+            a.parse::<usize>()
+                .ok()
+                .filter(|&i| i < spec.n_actions())
+                .or_else(|| spec.actions.iter().position(|n| n == a))
+                .ok_or_else(|| {
+                    ApiError::invalid(format!(
+                        "action {a:?} is not an index below {} or one of {:?}",
+                        spec.n_actions(),
+                        spec.actions
+                    ))
+                })?,
+        ),
+    };
+    let limit = query.limit.unwrap_or(20);
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::invalid(format!(
+            "limit must be in 1..=1000, got {limit}"
+        )));
+    }
+    let snapshot = agent.snapshot();
+    let order = query.sort.unwrap_or_default();
+    let report = state
+        .blocking(move || {
+            clause_report(
+                &snapshot.approximator,
+                spec,
+                action,
+                limit,
+                order,
+                &snapshot.recent,
+            )
+            .map(|r| (r, snapshot.episodes))
+        })
+        .await?
+        .ok_or_else(|| not_interpretable(&agent))?;
+    let mut value = serde_json::to_value(&report.0).expect("reports serialize");
+    value["agent"] = json!(id);
+    value["snapshot_episode"] = json!(report.1);
+    Ok(Json(value))
+}
+
+/// Query of `GET …/rollout`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RolloutQuery {
+    seed: Option<u64>,
+}
+
+pub(super) async fn rollout(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<RolloutQuery>,
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let snapshot = agent.snapshot();
+    let spec = agent.spec;
+    let seed = query.seed.unwrap_or(agent.config.eval_seed);
+    let frames = state
+        .blocking(move || rollout_frames(&snapshot, spec, seed))
+        .await?;
+    Ok(Json(
+        json!({"agent": id, "env": spec.name, "seed": seed, "frames": frames.0, "return": frames.1}),
+    ))
+}
+
+/// One greedy episode: per frame the state, observation, Q-values, action and (for Tsetlin machines)
+/// the top clauses that fired for the chosen action.
+fn rollout_frames(
+    snapshot: &Arc<crate::hub::Snapshot>,
+    spec: &'static EnvSpec,
+    seed: u64,
+) -> (Vec<Value>, f64) {
+    let mut environment = env::make(spec.name).expect("a known environment");
+    environment.reset(Some(seed));
+    let mut frames = Vec::new();
+    let mut total = 0.0;
+    loop {
+        let obs = environment.observation().to_vec();
+        let decision =
+            decide(&snapshot.approximator, spec, &obs, true).expect("valid observations");
+        let fired: Vec<Value> = decision
+            .explanation
+            .as_ref()
+            .map(|e| {
+                e[decision.action]
+                    .fired
+                    .iter()
+                    .take(5)
+                    .map(|f| json!({"clause": f.rule.clause, "rule": f.rule.rule, "weight": f.rule.weight, "share": f.share}))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let state_now = environment.state().to_vec();
+        let outcome = environment.step(decision.action).expect("a valid action");
+        total += outcome.reward;
+        frames.push(json!({
+            "t": frames.len(),
+            "state": state_now,
+            "observation": obs,
+            "q_values": decision.q_values,
+            "action": decision.action,
+            "action_name": decision.action_name,
+            "fired": fired,
+            "reward": outcome.reward,
+            "terminated": outcome.terminated,
+            "truncated": outcome.truncated,
+        }));
+        if outcome.done() {
+            return (frames, total);
+        }
+    }
+}
+
+pub(super) async fn unknown_route() -> ApiError {
+    ApiError::not_found("no such route; see openapi.yaml")
+}
+
+pub(super) async fn method_not_allowed() -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method_not_allowed",
+        "method not allowed on this route",
+    )
+}

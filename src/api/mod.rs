@@ -1,0 +1,171 @@
+//! The HTTP API: an axum router over the hub, with bearer-token auth, body-size and time limits,
+//! request metrics, WebSocket event streams and the static dashboard.
+//!
+//! Handlers are thin: they validate the request into domain types (bad input never reaches the hub),
+//! call the hub, and render JSON. CPU-heavy work runs on tokio's blocking pool behind a semaphore, so
+//! a burst of evaluations is answered with 503 rather than starving the runtime.
+
+mod agents;
+mod auth;
+pub mod errors;
+mod metrics;
+mod stream;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::routing::{MethodRouter, get, post};
+use tokio::net::TcpListener;
+use tokio::sync::Semaphore;
+use tokio_util::sync::CancellationToken;
+use tower_http::timeout::TimeoutLayer;
+
+use crate::hub::Hub;
+pub use errors::ApiError;
+
+/// Server settings that shape the API.
+#[derive(Debug, Clone)]
+pub struct ApiOptions {
+    /// Bearer token every `/v1` route but health requires, when set.
+    pub token: Option<String>,
+    /// Largest request body.
+    pub max_body_bytes: usize,
+    /// Longest a request may take.
+    pub request_timeout: Duration,
+    /// Largest WebSocket message a client may send.
+    pub max_ws_message_bytes: usize,
+    /// CPU-heavy requests (evaluate, rollout, explain, create) running at once.
+    pub blocking_slots: usize,
+    /// Where the dashboard's files are.
+    pub static_dir: PathBuf,
+}
+
+impl Default for ApiOptions {
+    fn default() -> Self {
+        Self {
+            token: None,
+            max_body_bytes: 1 << 20,
+            request_timeout: Duration::from_secs(60),
+            max_ws_message_bytes: 64 << 10,
+            blocking_slots: 8,
+            static_dir: PathBuf::from("static"),
+        }
+    }
+}
+
+/// What every handler can reach.
+#[derive(Clone)]
+pub struct AppState {
+    /// The agents.
+    pub hub: Hub,
+    /// API settings.
+    pub options: Arc<ApiOptions>,
+    /// Request counters.
+    pub metrics: Arc<metrics::Metrics>,
+    /// Admission control for CPU-heavy requests.
+    pub blocking: Arc<Semaphore>,
+    /// Cancelled when the server shuts down (closes WebSockets).
+    pub shutdown: CancellationToken,
+}
+
+impl AppState {
+    /// State for a hub and options.
+    pub fn new(hub: Hub, options: ApiOptions, shutdown: CancellationToken) -> Self {
+        Self {
+            blocking: Arc::new(Semaphore::new(options.blocking_slots.max(1))),
+            hub,
+            options: Arc::new(options),
+            metrics: Arc::new(metrics::Metrics::default()),
+            shutdown,
+        }
+    }
+
+    /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when too many already run.
+    pub async fn blocking<T: Send + 'static>(
+        &self,
+        work: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, ApiError> {
+        let permit = self.blocking.clone().try_acquire_owned().map_err(|_| {
+            ApiError::unavailable("too many CPU-heavy requests at once; retry shortly")
+        })?;
+        tokio::task::spawn_blocking(move || {
+            let _permit = permit;
+            work()
+        })
+        .await
+        .map_err(|e| {
+            ApiError::new(
+                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+                "internal",
+                e.to_string(),
+            )
+        })
+    }
+}
+
+/// Every API route: its path and method router. The OpenAPI parity test reads this list.
+pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
+    vec![
+        ("/v1/health", get(agents::health)),
+        ("/v1/environments", get(agents::environments)),
+        ("/v1/presets", get(agents::presets)),
+        ("/v1/agents", post(agents::create).get(agents::list)),
+        (
+            "/v1/agents/{id}",
+            get(agents::detail).delete(agents::delete),
+        ),
+        ("/v1/agents/{id}/train", post(agents::train)),
+        ("/v1/agents/{id}/pause", post(agents::pause)),
+        ("/v1/agents/{id}/resume", post(agents::resume)),
+        ("/v1/agents/{id}/stop", post(agents::stop)),
+        ("/v1/agents/{id}/episodes", get(agents::episodes)),
+        ("/v1/agents/{id}/evaluations", get(agents::evaluations)),
+        ("/v1/agents/{id}/evaluate", post(agents::evaluate)),
+        ("/v1/agents/{id}/act", post(agents::act)),
+        ("/v1/agents/{id}/clauses", get(agents::clauses)),
+        ("/v1/agents/{id}/rollout", get(agents::rollout)),
+        ("/v1/agents/{id}/stream", get(stream::agent_stream)),
+        ("/v1/stream", get(stream::all_stream)),
+        ("/metrics", get(metrics::render)),
+    ]
+}
+
+/// The full application: routes, limits, auth, metrics and the dashboard.
+pub fn router(state: AppState) -> Router {
+    let mut api = Router::new();
+    for (path, route) in routes() {
+        api = api.route(path, route);
+    }
+    let dashboard = tower_http::services::ServeDir::new(&state.options.static_dir);
+    api.route("/v1/{*rest}", axum::routing::any(agents::unknown_route))
+        .method_not_allowed_fallback(agents::method_not_allowed)
+        .fallback_service(dashboard)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            metrics::count,
+        ))
+        .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
+        .layer(TimeoutLayer::with_status_code(
+            axum::http::StatusCode::REQUEST_TIMEOUT,
+            state.options.request_timeout,
+        ))
+        .with_state(state)
+}
+
+/// Serves `state`'s API on `listener` until `shutdown` is cancelled, then stops accepting, closes
+/// WebSockets and waits for in-flight requests.
+pub async fn serve(listener: TcpListener, state: AppState) -> std::io::Result<()> {
+    let shutdown = state.shutdown.clone();
+    let app = router(state).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, app)
+        .with_graceful_shutdown(async move { shutdown.cancelled().await })
+        .await
+}

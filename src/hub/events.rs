@@ -1,0 +1,54 @@
+//! The event bus: what workers announce (episodes, evaluations, status changes, clause summaries),
+//! serialized once and fanned out to every subscriber through a broadcast channel.
+
+use std::sync::Arc;
+
+use serde::Serialize;
+use tokio::sync::broadcast;
+
+/// One event, already rendered as the JSON text subscribers receive.
+#[derive(Debug, Clone)]
+pub struct BusEvent {
+    /// The agent it is about.
+    pub agent: String,
+    /// The event type (`episode`, `evaluation`, `status`, `clauses`).
+    pub kind: &'static str,
+    /// The JSON object sent to subscribers.
+    pub json: Arc<str>,
+}
+
+/// The sending side of the bus, shared by the hub and its workers.
+#[derive(Debug, Clone)]
+pub struct EventBus {
+    sender: broadcast::Sender<BusEvent>,
+}
+
+impl EventBus {
+    /// A bus that keeps up to `capacity` events for slow subscribers before they lag.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            sender: broadcast::channel(capacity).0,
+        }
+    }
+
+    /// A new subscription receiving every event from now on.
+    pub fn subscribe(&self) -> broadcast::Receiver<BusEvent> {
+        self.sender.subscribe()
+    }
+
+    /// Publishes `payload` (a struct serializing to a JSON object) as event `kind` about `agent`,
+    /// adding the `type` and `agent` fields.
+    pub fn publish(&self, agent: &str, kind: &'static str, payload: &impl Serialize) {
+        let mut value = serde_json::to_value(payload).unwrap_or_else(|_| serde_json::json!({}));
+        if let Some(object) = value.as_object_mut() {
+            object.insert("type".into(), kind.into());
+            object.insert("agent".into(), agent.into());
+        }
+        // No subscribers is fine: the event is simply not delivered.
+        let _ = self.sender.send(BusEvent {
+            agent: agent.to_string(),
+            kind,
+            json: value.to_string().into(),
+        });
+    }
+}

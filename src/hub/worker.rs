@@ -1,0 +1,224 @@
+//! The worker thread of one training request: wait for a slot, step the trainer until the budget is
+//! spent or a command ends it, and publish episodes, evaluations, clause summaries, snapshots and
+//! status changes. Commands take effect at the next step boundary.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::HubInner;
+use super::agent::{Agent, Command, Snapshot, Status, TrainRequest};
+use crate::rl::Trainer;
+use crate::rl::interpret::{ClauseOrder, clause_report};
+
+/// Episodes between policy snapshots.
+const SNAPSHOT_EVERY: u64 = 1;
+/// Episodes between clause-summary events.
+const CLAUSES_EVERY: u64 = 5;
+/// Top clauses per action in a clause-summary event.
+const CLAUSES_IN_EVENT: usize = 5;
+
+#[derive(Serialize)]
+struct StatusEvent<'a> {
+    status: Status,
+    reason: Option<&'a str>,
+    episodes: u64,
+    steps: u64,
+}
+
+/// Sets an agent's status (and reason) and announces it.
+pub(super) fn set_status(hub: &HubInner, agent: &Agent, status: Status, reason: Option<String>) {
+    let (episodes, steps) = {
+        let mut state = agent.state.lock().expect("agent state lock");
+        state.status = status;
+        state.reason = reason.clone();
+        if !matches!(status, Status::Queued | Status::Training | Status::Paused) {
+            state.job = None;
+        }
+        (state.episodes, state.steps)
+    };
+    hub.bus.publish(
+        &agent.id,
+        "status",
+        &StatusEvent {
+            status,
+            reason: reason.as_deref(),
+            episodes,
+            steps,
+        },
+    );
+}
+
+/// How a training request ended.
+enum Ending {
+    Finished,
+    Stopped,
+    Interrupted,
+}
+
+/// Runs one training request to its end on the calling thread.
+pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>, job: TrainRequest) {
+    let cancelled = || agent.control.get() == Command::Stop || hub.shutdown.load(Ordering::Acquire);
+    let Some(_permit) = hub.slots.acquire(cancelled) else {
+        let interrupted = hub.shutdown.load(Ordering::Acquire);
+        set_status(
+            &hub,
+            &agent,
+            if interrupted {
+                Status::Paused
+            } else {
+                Status::Stopped
+            },
+            interrupted.then(|| "server shut down while queued".to_string()),
+        );
+        return;
+    };
+    let Some(mut trainer) = agent.trainer.lock().expect("trainer lock").take() else {
+        set_status(&hub, &agent, Status::Failed, Some("trainer missing".into()));
+        return;
+    };
+    set_status(&hub, &agent, Status::Training, None);
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let ending = train(&hub, &agent, &mut trainer, &job);
+        (ending, trainer)
+    }));
+    match outcome {
+        Ok((ending, trainer)) => {
+            agent.publish_snapshot(Snapshot::of(&trainer));
+            *agent.trainer.lock().expect("trainer lock") = Some(trainer);
+            match ending {
+                Ending::Finished => set_status(&hub, &agent, Status::Finished, None),
+                Ending::Stopped => set_status(&hub, &agent, Status::Stopped, None),
+                Ending::Interrupted => set_status(
+                    &hub,
+                    &agent,
+                    Status::Paused,
+                    Some("server shut down during training".into()),
+                ),
+            }
+        }
+        Err(panic) => {
+            let message = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            set_status(
+                &hub,
+                &agent,
+                Status::Failed,
+                Some(format!("training panicked: {message}")),
+            );
+        }
+    }
+}
+
+fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainRequest) -> Ending {
+    let start_episodes = trainer.episodes();
+    let start_steps = trainer.steps();
+    let started = Instant::now();
+    let budget_spent = |t: &Trainer| {
+        job.episodes
+            .is_some_and(|n| t.episodes() - start_episodes >= n)
+            || job.steps.is_some_and(|n| t.steps() - start_steps >= n)
+    };
+    loop {
+        if hub.shutdown.load(Ordering::Acquire) {
+            return Ending::Interrupted;
+        }
+        match agent.control.get() {
+            Command::Stop => return Ending::Stopped,
+            Command::Pause => {
+                set_status(hub, agent, Status::Paused, None);
+                let after = agent
+                    .control
+                    .wait_while_paused(|| hub.shutdown.load(Ordering::Acquire));
+                if hub.shutdown.load(Ordering::Acquire) {
+                    return Ending::Interrupted;
+                }
+                if after == Command::Stop {
+                    return Ending::Stopped;
+                }
+                set_status(hub, agent, Status::Training, None);
+            }
+            Command::Run => {}
+        }
+        if budget_spent(trainer) {
+            let evaluation = trainer.evaluate(job.eval_episodes);
+            record_evaluation(hub, agent, evaluation);
+            return Ending::Finished;
+        }
+        let Some(report) = trainer.step() else {
+            continue;
+        };
+        hub.env_steps
+            .fetch_add(u64::from(report.steps), Ordering::Relaxed);
+        {
+            let mut state = agent.state.lock().expect("agent state lock");
+            state.episodes = report.episode;
+            state.steps = report.total_steps;
+            state.steps_per_s = (report.total_steps - start_steps) as f64
+                / started.elapsed().as_secs_f64().max(1e-9);
+        }
+        hub.bus.publish(&agent.id, "episode", &report);
+        agent
+            .history
+            .lock()
+            .expect("history lock")
+            .episodes
+            .push(report.clone());
+        if report.episode % SNAPSHOT_EVERY == 0 {
+            agent.publish_snapshot(Snapshot::of(trainer));
+        }
+        if report.episode % CLAUSES_EVERY == 0 {
+            let snapshot = agent.snapshot();
+            if let Some(clauses) = clause_report(
+                &snapshot.approximator,
+                agent.spec,
+                None,
+                CLAUSES_IN_EVENT,
+                ClauseOrder::Weight,
+                &snapshot.recent,
+            ) {
+                #[derive(Serialize)]
+                struct ClausesEvent<'a> {
+                    episode: u64,
+                    #[serde(flatten)]
+                    report: &'a crate::rl::interpret::ClauseReport,
+                }
+                hub.bus.publish(
+                    &agent.id,
+                    "clauses",
+                    &ClausesEvent {
+                        episode: report.episode,
+                        report: &clauses,
+                    },
+                );
+            }
+        }
+        if job.eval_every > 0
+            && (report.episode - start_episodes) % job.eval_every == 0
+            && !budget_spent(trainer)
+        {
+            let evaluation = trainer.evaluate(job.eval_episodes);
+            record_evaluation(hub, agent, evaluation);
+        }
+    }
+}
+
+fn record_evaluation(hub: &HubInner, agent: &Agent, evaluation: crate::rl::EvaluationReport) {
+    hub.bus.publish(&agent.id, "evaluation", &evaluation);
+    agent
+        .state
+        .lock()
+        .expect("agent state lock")
+        .last_evaluation = Some(evaluation.clone());
+    agent
+        .history
+        .lock()
+        .expect("history lock")
+        .evaluations
+        .push(evaluation);
+}

@@ -1,0 +1,309 @@
+//! Readable explanations of a Tsetlin-machine agent: clauses as rules written with the encoder's bit
+//! meanings, the clauses behind one decision with their vote shares, and which features matter.
+//!
+//! A rule joins its literals with ` AND `; a negated literal is written as its complement where the
+//! encoder has one (`pole_angle < 0.03` rather than `NOT pole_angle ≥ 0.03`).
+
+use serde::Serialize;
+
+use super::approximator::{Approximator, greedy};
+use crate::encode::{EncodeError, Encoder};
+use crate::env::EnvSpec;
+use crate::tm::{ClauseBank, LiteralRef, Literals};
+
+/// One clause written out.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rule {
+    /// Clause index in its bank.
+    pub clause: usize,
+    /// The rule text.
+    pub rule: String,
+    /// Its literals: input bit and polarity.
+    pub literals: Vec<LiteralRef>,
+    /// Its weight for the action (signed in a shared machine).
+    pub weight: i64,
+}
+
+/// A fired clause's part in one decision.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FiredRule {
+    /// The clause.
+    #[serde(flatten)]
+    pub rule: Rule,
+    /// weight / Σ |weight| over the clauses that fired for this action.
+    pub share: f64,
+}
+
+/// Why one action got its Q-value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ActionExplanation {
+    /// Action index.
+    pub action: usize,
+    /// Action name.
+    pub action_name: &'static str,
+    /// Q-value.
+    pub q_value: f64,
+    /// The clauses that fired, largest |weight| first.
+    pub fired: Vec<FiredRule>,
+}
+
+/// An agent's decision for one observation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Decision {
+    /// The greedy action.
+    pub action: usize,
+    /// Its name.
+    pub action_name: &'static str,
+    /// Q-value of every action.
+    pub q_values: Vec<f64>,
+    /// Per action, the clauses behind its Q-value (Tsetlin machines only, when asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub explanation: Option<Vec<ActionExplanation>>,
+}
+
+/// Writes literal `l` of a bank over the encoder's bits as text.
+pub fn literal_text(encoder: &Encoder, literal: LiteralRef) -> String {
+    let meaning = &encoder.meanings()[literal.feature];
+    if literal.negated {
+        meaning.when_clear.clone()
+    } else {
+        meaning.when_set.clone()
+    }
+}
+
+/// A rule's text from its literals.
+pub fn rule_text(encoder: &Encoder, literals: &[LiteralRef]) -> String {
+    literals
+        .iter()
+        .map(|&l| literal_text(encoder, l))
+        .collect::<Vec<_>>()
+        .join(" AND ")
+}
+
+/// The greedy decision for `obs`, with the clauses behind it when `explain` is set.
+pub fn decide(
+    approximator: &Approximator,
+    spec: &'static EnvSpec,
+    obs: &[f32],
+    explain: bool,
+) -> Result<Decision, EncodeError> {
+    let q_values = approximator.q_values(obs)?;
+    let action = greedy(&q_values);
+    let explanation = match (explain, approximator.encoder()) {
+        (true, Some(encoder)) => approximator.explain(obs)?.map(|per_action| {
+            per_action
+                .into_iter()
+                .enumerate()
+                .map(|(a, e)| ActionExplanation {
+                    action: a,
+                    action_name: spec.actions[a],
+                    q_value: e.value,
+                    fired: e
+                        .fired
+                        .into_iter()
+                        .map(|c| FiredRule {
+                            share: c.share,
+                            rule: Rule {
+                                clause: c.clause,
+                                rule: rule_text(encoder, &c.literals),
+                                literals: c.literals,
+                                weight: c.weight,
+                            },
+                        })
+                        .collect(),
+                })
+                .collect()
+        }),
+        _ => None,
+    };
+    Ok(Decision {
+        action,
+        action_name: spec.actions[action],
+        q_values,
+        explanation,
+    })
+}
+
+/// How clause summaries are ordered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClauseOrder {
+    /// Largest |weight| first.
+    #[default]
+    Weight,
+    /// Most often fired on recent observations first.
+    Fired,
+}
+
+/// A clause with how often it fired on recent observations.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClauseSummary {
+    /// The clause.
+    #[serde(flatten)]
+    pub rule: Rule,
+    /// Recent observations it fired on.
+    pub fired: u32,
+}
+
+/// The top clauses of one action.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ActionClauses {
+    /// Action index.
+    pub action: usize,
+    /// Action name.
+    pub action_name: &'static str,
+    /// Non-empty clauses with a non-zero weight.
+    pub total_clauses: usize,
+    /// The top clauses.
+    pub clauses: Vec<ClauseSummary>,
+}
+
+/// How much each observation feature is used by the clauses (Σ |weight| over included literals).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FeatureImportance {
+    /// Feature name.
+    pub feature: String,
+    /// Importance summed over the feature's bits, both polarities, all actions.
+    pub importance: f64,
+    /// Per bit of the feature: (when-set text, importance of x, importance of ¬x).
+    pub bits: Vec<BitImportance>,
+}
+
+/// Importance of one input bit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BitImportance {
+    /// What the bit means when set.
+    pub meaning: String,
+    /// Importance of the positive literal.
+    pub positive: f64,
+    /// Importance of the negated literal.
+    pub negative: f64,
+}
+
+/// Clause summaries of a Tsetlin-machine agent.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClauseReport {
+    /// Per action (or only the asked-for one).
+    pub actions: Vec<ActionClauses>,
+    /// Per observation feature.
+    pub literal_importance: Vec<FeatureImportance>,
+}
+
+/// The banks and weight functions of an approximator, one per action.
+fn banks(approximator: &Approximator) -> Vec<(&ClauseBank, Box<dyn Fn(usize) -> i64 + '_>)> {
+    match approximator {
+        Approximator::PerAction { machines, .. } => machines
+            .iter()
+            .map(|m| {
+                let weights = m.weights();
+                (
+                    m.bank(),
+                    Box::new(move |j: usize| i64::from(weights[j])) as Box<dyn Fn(usize) -> i64>,
+                )
+            })
+            .collect(),
+        Approximator::Shared { machine, .. } => (0..machine.outputs())
+            .map(|a| {
+                (
+                    machine.bank(),
+                    Box::new(move |j: usize| i64::from(machine.clause_weights(j)[a]))
+                        as Box<dyn Fn(usize) -> i64>,
+                )
+            })
+            .collect(),
+        Approximator::Mlp(_) => Vec::new(),
+    }
+}
+
+/// Summarises the clauses of every action (or just `action`), the top `limit` per action in `order`,
+/// with firing counts over `recent` observations. `None` for an MLP.
+pub fn clause_report(
+    approximator: &Approximator,
+    spec: &'static EnvSpec,
+    action: Option<usize>,
+    limit: usize,
+    order: ClauseOrder,
+    recent: &[Vec<f32>],
+) -> Option<ClauseReport> {
+    let encoder = approximator.encoder()?;
+    let recent_lits: Vec<Literals> = recent
+        .iter()
+        .filter_map(|o| encoder.literals(o).ok())
+        .collect();
+    let per_action = banks(approximator);
+    let mut importance = vec![0.0; 2 * encoder.n_bits()];
+    let mut actions = Vec::new();
+    for (a, (bank, weight)) in per_action.iter().enumerate() {
+        for (l, v) in crate::tm::explain::literal_importance(bank, weight)
+            .into_iter()
+            .enumerate()
+        {
+            importance[l] += v;
+        }
+        if action.is_some_and(|wanted| wanted != a) {
+            continue;
+        }
+        let mut clauses: Vec<ClauseSummary> = (0..bank.n_clauses())
+            .filter(|&j| weight(j) != 0 && bank.included_count(j) > 0)
+            .map(|j| {
+                let literals = crate::tm::explain::clause_literals(bank, j);
+                ClauseSummary {
+                    fired: recent_lits
+                        .iter()
+                        .filter(|x| bank.fires_predicting(j, x.words()))
+                        .count() as u32,
+                    rule: Rule {
+                        clause: j,
+                        rule: rule_text(encoder, &literals),
+                        literals,
+                        weight: weight(j),
+                    },
+                }
+            })
+            .collect();
+        let total_clauses = clauses.len();
+        match order {
+            ClauseOrder::Weight => {
+                clauses.sort_by_key(|c| (std::cmp::Reverse(c.rule.weight.abs()), c.rule.clause))
+            }
+            ClauseOrder::Fired => {
+                clauses.sort_by_key(|c| (std::cmp::Reverse(c.fired), c.rule.clause))
+            }
+        }
+        clauses.truncate(limit);
+        actions.push(ActionClauses {
+            action: a,
+            action_name: spec.actions[a],
+            total_clauses,
+            clauses,
+        });
+    }
+    let n_bits = encoder.n_bits();
+    let literal_importance = encoder
+        .feature_names()
+        .iter()
+        .enumerate()
+        .map(|(f, name)| {
+            let bits: Vec<BitImportance> = encoder
+                .meanings()
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| m.feature == f)
+                .map(|(i, m)| BitImportance {
+                    meaning: m.when_set.clone(),
+                    positive: importance[i],
+                    negative: importance[n_bits + i],
+                })
+                .collect();
+            FeatureImportance {
+                feature: name.clone(),
+                importance: bits.iter().map(|b| b.positive + b.negative).sum(),
+                bits,
+            }
+        })
+        .collect();
+    Some(ClauseReport {
+        actions,
+        literal_importance,
+    })
+}
