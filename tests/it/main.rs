@@ -1,5 +1,7 @@
 //! Clausal's one integration-test binary: each module tests one layer through its public interface.
 
+mod api;
+mod bad_input;
 mod env;
 mod rl;
 mod support;

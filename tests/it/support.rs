@@ -52,3 +52,127 @@ pub fn stdout_json_lines(output: &Output) -> Vec<serde_json::Value> {
         .map(|l| serde_json::from_str(l).expect("stdout line is JSON"))
         .collect()
 }
+
+/// A server running in this process on a free port, for tests over real sockets.
+pub struct TestApp {
+    /// `http://127.0.0.1:PORT`.
+    pub base: String,
+    /// `ws://127.0.0.1:PORT`.
+    pub ws_base: String,
+    /// The hub behind it.
+    pub hub: clausal::hub::Hub,
+    /// Cancelling it shuts the server down.
+    pub shutdown: tokio_util::sync::CancellationToken,
+    /// The server task; finishes after shutdown.
+    pub server: tokio::task::JoinHandle<std::io::Result<()>>,
+    /// An HTTP client.
+    pub http: reqwest::Client,
+}
+
+/// Starts a server with these hub and API options on 127.0.0.1:0.
+pub async fn spawn_app_with(
+    hub_options: clausal::hub::HubOptions,
+    api_options: clausal::api::ApiOptions,
+) -> TestApp {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("local addr");
+    let hub = clausal::hub::Hub::new(hub_options);
+    let shutdown = tokio_util::sync::CancellationToken::new();
+    let state = clausal::api::AppState::new(hub.clone(), api_options, shutdown.clone());
+    let server = tokio::spawn(clausal::api::serve(listener, state));
+    TestApp {
+        base: format!("http://{addr}"),
+        ws_base: format!("ws://{addr}"),
+        hub,
+        shutdown,
+        server,
+        http: reqwest::Client::new(),
+    }
+}
+
+/// Starts a server with default options (2 workers).
+pub async fn spawn_app() -> TestApp {
+    spawn_app_with(
+        clausal::hub::HubOptions {
+            workers: 2,
+            ..Default::default()
+        },
+        clausal::api::ApiOptions::default(),
+    )
+    .await
+}
+
+impl TestApp {
+    /// `GET path`, returning status and JSON body (Null when empty).
+    pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
+        let response = self
+            .http
+            .get(format!("{}{path}", self.base))
+            .send()
+            .await
+            .expect("request");
+        Self::parse(response).await
+    }
+
+    /// `POST path` with a JSON body.
+    pub async fn post(&self, path: &str, body: serde_json::Value) -> (u16, serde_json::Value) {
+        let response = self
+            .http
+            .post(format!("{}{path}", self.base))
+            .json(&body)
+            .send()
+            .await
+            .expect("request");
+        Self::parse(response).await
+    }
+
+    /// `DELETE path`.
+    pub async fn delete(&self, path: &str) -> (u16, serde_json::Value) {
+        let response = self
+            .http
+            .delete(format!("{}{path}", self.base))
+            .send()
+            .await
+            .expect("request");
+        Self::parse(response).await
+    }
+
+    async fn parse(response: reqwest::Response) -> (u16, serde_json::Value) {
+        let status = response.status().as_u16();
+        let text = response.text().await.expect("body");
+        let body = if text.is_empty() {
+            serde_json::Value::Null
+        } else {
+            serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text))
+        };
+        (status, body)
+    }
+
+    /// Creates an agent from a body and returns its id.
+    pub async fn create(&self, body: serde_json::Value) -> String {
+        let (status, agent) = self.post("/v1/agents", body).await;
+        assert_eq!(status, 201, "{agent}");
+        agent["id"].as_str().expect("an id").to_string()
+    }
+
+    /// Stops the server and its trainers.
+    pub async fn stop(self) {
+        self.shutdown.cancel();
+        self.server.await.expect("server task").expect("server ran");
+        let hub = self.hub.clone();
+        tokio::task::spawn_blocking(move || hub.shutdown())
+            .await
+            .expect("hub shutdown");
+    }
+}
+
+/// A small, fast Tsetlin-machine agent body for tests.
+pub fn small_agent(name: &str) -> serde_json::Value {
+    serde_json::json!({
+        "name": name,
+        "preset": "cartpole-tm",
+        "config": {"approximator": {"tm": {"clauses": 40, "T": 80}}, "training": {"learning_starts": 100}}
+    })
+}
