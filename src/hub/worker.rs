@@ -13,8 +13,6 @@ use super::agent::{Agent, Command, Snapshot, Status, TrainRequest};
 use crate::rl::Trainer;
 use crate::rl::interpret::{ClauseOrder, clause_report};
 
-/// Episodes between policy snapshots.
-const SNAPSHOT_EVERY: u64 = 1;
 /// Episodes between clause-summary events.
 const CLAUSES_EVERY: u64 = 5;
 /// Top clauses per action in a clause-summary event.
@@ -169,10 +167,9 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
             .expect("history lock")
             .episodes
             .push(report.clone());
-        if report.episode % SNAPSHOT_EVERY == 0 {
-            agent.publish_snapshot(Snapshot::of(trainer));
-        }
-        if report.episode % CLAUSES_EVERY == 0 {
+        // A fresh policy after every episode: cheap next to the episode itself.
+        agent.publish_snapshot(Snapshot::of(trainer));
+        if report.episode.is_multiple_of(CLAUSES_EVERY) {
             let snapshot = agent.snapshot();
             if let Some(clauses) = clause_report(
                 &snapshot.approximator,
@@ -199,7 +196,7 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
             }
         }
         if job.eval_every > 0
-            && (report.episode - start_episodes) % job.eval_every == 0
+            && (report.episode - start_episodes).is_multiple_of(job.eval_every)
             && !budget_spent(trainer)
         {
             let evaluation = trainer.evaluate(job.eval_episodes);

@@ -189,8 +189,11 @@ pub struct ClauseReport {
     pub literal_importance: Vec<FeatureImportance>,
 }
 
+/// A clause bank with the weight of each of its clauses for one action.
+type ActionBank<'a> = (&'a ClauseBank, Box<dyn Fn(usize) -> i64 + 'a>);
+
 /// The banks and weight functions of an approximator, one per action.
-fn banks(approximator: &Approximator) -> Vec<(&ClauseBank, Box<dyn Fn(usize) -> i64 + '_>)> {
+fn banks(approximator: &Approximator) -> Vec<ActionBank<'_>> {
     match approximator {
         Approximator::PerAction { machines, .. } => machines
             .iter()
