@@ -7,7 +7,9 @@
 use std::time::Duration;
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
+use axum::extract::rejection::WebSocketUpgradeRejection;
 use axum::extract::{Path, State};
+use axum::http::StatusCode;
 use axum::response::Response;
 use tokio::sync::broadcast::error::RecvError;
 
@@ -29,9 +31,10 @@ pub(super) async fn all_stream(
 pub(super) async fn agent_stream(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    upgrade: WebSocketUpgrade,
+    upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     state.hub.get(&id)?;
+    let upgrade = handshake(upgrade)?;
     let limit = state.options.max_ws_message_bytes;
     Ok(upgrade
         .max_message_size(limit)

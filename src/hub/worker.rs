@@ -13,8 +13,12 @@ use super::agent::{Agent, Command, Snapshot, Status, TrainRequest};
 use crate::rl::Trainer;
 use crate::rl::interpret::{ClauseOrder, clause_report};
 
+/// Shortest time between two policy snapshots while training (one is always published at the end).
+const SNAPSHOT_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
 /// Episodes between clause-summary events.
 const CLAUSES_EVERY: u64 = 5;
+/// Shortest time between two clause-summary events (summaries scan every clause).
+const CLAUSES_PERIOD: std::time::Duration = std::time::Duration::from_secs(1);
 /// Top clauses per action in a clause-summary event.
 const CLAUSES_IN_EVENT: usize = 5;
 
@@ -117,6 +121,8 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
     let start_episodes = trainer.episodes();
     let start_steps = trainer.steps();
     let started = Instant::now();
+    let mut last_snapshot = Instant::now();
+    let mut last_clauses: Option<Instant> = None;
     let budget_spent = |t: &Trainer| {
         job.episodes
             .is_some_and(|n| t.episodes() - start_episodes >= n)
@@ -167,9 +173,14 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
             .expect("history lock")
             .episodes
             .push(report.clone());
-        // A fresh policy after every episode: cheap next to the episode itself.
-        agent.publish_snapshot(Snapshot::of(trainer));
-        if report.episode.is_multiple_of(CLAUSES_EVERY) {
+        // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD.
+        if last_snapshot.elapsed() >= SNAPSHOT_PERIOD {
+            agent.publish_snapshot(Snapshot::of(trainer));
+            last_snapshot = Instant::now();
+        }
+        let clauses_due = last_clauses.is_none_or(|t: Instant| t.elapsed() >= CLAUSES_PERIOD);
+        if report.episode.is_multiple_of(CLAUSES_EVERY) && clauses_due {
+            last_clauses = Some(Instant::now());
             let snapshot = agent.snapshot();
             if let Some(clauses) = clause_report(
                 &snapshot.approximator,
