@@ -6,8 +6,8 @@
 
 use std::time::Duration;
 
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
-use axum::extract::rejection::WebSocketUpgradeRejection;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use axum::response::Response;
@@ -17,15 +17,29 @@ use super::{ApiError, AppState};
 
 const PING_EVERY: Duration = Duration::from_secs(20);
 
+/// A request that is not a WebSocket handshake gets the API's error shape.
+fn handshake(
+    upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<WebSocketUpgrade, ApiError> {
+    upgrade.map_err(|e| {
+        ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "websocket_required",
+            format!("this route is a WebSocket stream: {}", e.body_text()),
+        )
+    })
+}
+
 pub(super) async fn all_stream(
     State(state): State<AppState>,
-    upgrade: WebSocketUpgrade,
-) -> Response {
+    upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<Response, ApiError> {
+    let upgrade = handshake(upgrade)?;
     let limit = state.options.max_ws_message_bytes;
-    upgrade
+    Ok(upgrade
         .max_message_size(limit)
         .max_frame_size(limit)
-        .on_upgrade(move |socket| forward(socket, state, None))
+        .on_upgrade(move |socket| forward(socket, state, None)))
 }
 
 pub(super) async fn agent_stream(
