@@ -2,5 +2,681 @@ openapi: 3.1.0
 info:
   title: Clausal
   version: 0.1.0
-  description: Train and serve interpretable reinforcement-learning agents built on Regression Tsetlin Machines.
-paths: {}
+  description: |
+    Train and serve interpretable reinforcement-learning agents built on Regression Tsetlin Machines.
+    Every error has the body `{"error": {"code", "message"}}`. With a token configured, every `/v1`
+    route but `/v1/health` needs `Authorization: Bearer <token>` (WebSocket clients may pass
+    `?token=`). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
+    (1..=1000) and `cursor`.
+servers:
+  - url: http://127.0.0.1:8080
+security:
+  - bearer: []
+  - {}
+paths:
+  /v1/health:
+    get:
+      operationId: health
+      summary: Liveness and a count of agents (never needs a token).
+      security: []
+      responses:
+        "200":
+          description: The server is up.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, version, agents]
+                properties:
+                  status: {type: string, const: ok}
+                  version: {type: string}
+                  agents: {type: integer, minimum: 0}
+  /v1/environments:
+    get:
+      operationId: listEnvironments
+      summary: The embedded environments and how they describe themselves.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of environments.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/EnvironmentPage"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/presets:
+    get:
+      operationId: listPresets
+      summary: Named agent configurations.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of presets.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/PresetPage"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents:
+    post:
+      operationId: createAgent
+      summary: Create an agent from a preset, a full config, or a preset with a merge-patch config.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/CreateAgent"}
+      responses:
+        "201":
+          description: The new agent, with its resolved configuration.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Agent"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "429": {$ref: "#/components/responses/OverCapacity"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    get:
+      operationId: listAgents
+      summary: Every agent, in creation order.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of agents (without their configurations).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/AgentPage"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents/{id}:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: getAgent
+      summary: One agent with configuration, status and progress.
+      responses:
+        "200":
+          description: The agent.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Agent"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      operationId: deleteAgent
+      summary: Stop (if training) and remove an agent.
+      responses:
+        "204": {description: Deleted.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/agents/{id}/train:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: trainAgent
+      summary: Start a training request; the agent becomes queued, then training.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/TrainRequest"}
+      responses:
+        "202": {$ref: "#/components/responses/AgentAccepted"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/pause:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: pauseAgent
+      summary: Pause a queued or training agent at its next step boundary.
+      responses:
+        "202": {$ref: "#/components/responses/AgentAccepted"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+  /v1/agents/{id}/resume:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: resumeAgent
+      summary: Resume a paused agent.
+      responses:
+        "202": {$ref: "#/components/responses/AgentAccepted"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+  /v1/agents/{id}/stop:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: stopAgent
+      summary: Stop a queued, training or paused agent.
+      responses:
+        "202": {$ref: "#/components/responses/AgentAccepted"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+  /v1/agents/{id}/episodes:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: listEpisodes
+      summary: Training episodes, oldest first.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of episodes.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [items, next_cursor]
+                properties:
+                  items: {type: array, items: {$ref: "#/components/schemas/Episode"}}
+                  next_cursor: {type: [string, "null"]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents/{id}/evaluations:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: listEvaluations
+      summary: Greedy evaluations made during training, oldest first.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of evaluations.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [items, next_cursor]
+                properties:
+                  items: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+                  next_cursor: {type: [string, "null"]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents/{id}/evaluate:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: evaluateAgent
+      summary: Run greedy episodes on the latest policy snapshot (off the async runtime).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [episodes]
+              properties:
+                episodes: {type: integer, minimum: 1, maximum: 1000}
+                seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
+      responses:
+        "200":
+          description: The evaluation, with every episode's return.
+          content:
+            application/json:
+              schema:
+                allOf:
+                  - {$ref: "#/components/schemas/Evaluation"}
+                  - type: object
+                    required: [returns, seed]
+                    properties:
+                      returns: {type: array, items: {type: number}}
+                      seed: {type: integer}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/act:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: act
+      summary: The greedy action for an observation, all Q-values, and optionally the clauses behind them.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [observation]
+              properties:
+                observation: {type: array, items: {type: number}}
+                explain: {type: boolean, default: false}
+      responses:
+        "200":
+          description: The decision.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Decision"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/clauses:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: clauses
+      summary: Clause summaries per action (rules, literals, weights, recent firing counts) and literal importance.
+      parameters:
+        - name: action
+          in: query
+          description: An action index or name.
+          schema: {type: string}
+        - name: limit
+          in: query
+          schema: {type: integer, minimum: 1, maximum: 1000, default: 20}
+        - name: sort
+          in: query
+          schema: {type: string, enum: [weight, fired], default: weight}
+      responses:
+        "200":
+          description: The summaries.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/ClauseReport"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/rollout:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: rollout
+      summary: One greedy episode's frames (state, action, Q-values, fired clauses) for replay.
+      parameters:
+        - name: seed
+          in: query
+          schema: {type: integer, minimum: 0, maximum: 18446744073709551615}
+      responses:
+        "200":
+          description: The episode.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Rollout"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/stream:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: agentStream
+      summary: WebSocket stream of one agent's events (see x-websocket-events).
+      responses:
+        "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
+        "400": {$ref: "#/components/responses/NotWebSocket"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+      x-websocket-events: {$ref: "#/components/schemas/Event"}
+  /v1/stream:
+    get:
+      operationId: stream
+      summary: WebSocket stream of every agent's events (see x-websocket-events).
+      responses:
+        "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
+        "400": {$ref: "#/components/responses/NotWebSocket"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+      x-websocket-events: {$ref: "#/components/schemas/Event"}
+  /metrics:
+    get:
+      operationId: metrics
+      summary: Prometheus metrics (requests by route and status, agents by status, env steps, steps/s).
+      security: []
+      responses:
+        "200":
+          description: Prometheus text format.
+          content:
+            text/plain:
+              schema: {type: string}
+components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+  parameters:
+    id:
+      name: id
+      in: path
+      required: true
+      schema: {type: string}
+    limit:
+      name: limit
+      in: query
+      schema: {type: integer, minimum: 1, maximum: 1000, default: 100}
+    cursor:
+      name: cursor
+      in: query
+      description: The next_cursor of the previous page.
+      schema: {type: string}
+  responses:
+    Malformed:
+      description: The body is not valid JSON.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Unauthorized:
+      description: A token is configured and the request lacks it or has a wrong one.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    NotFound:
+      description: No such agent or route.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Conflict:
+      description: The agent's status does not allow this (code invalid_state), or it has no clauses (not_interpretable).
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    TooLarge:
+      description: The body is over the size limit.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    UnsupportedMediaType:
+      description: The body is not declared as application/json.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Invalid:
+      description: A value is out of range, of the wrong type or unknown (invalid_value, invalid_config, unknown_preset).
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    OverCapacity:
+      description: The server hosts as many agents as it may.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Unavailable:
+      description: Too many CPU-heavy requests at once, or shutting down.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    NotWebSocket:
+      description: The request is not a WebSocket handshake.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    AgentAccepted:
+      description: Accepted; the command takes effect at the next step boundary.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Agent"}}}
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code: {type: string}
+            message: {type: string}
+    Feature:
+      type: object
+      required: [name, unit, low, high]
+      properties:
+        name: {type: string}
+        unit: {type: string}
+        low: {type: [number, "null"]}
+        high: {type: [number, "null"]}
+    Environment:
+      type: object
+      required: [name, family, observations, actions, max_episode_steps, solved_threshold, win, reward_per_step]
+      properties:
+        name: {type: string}
+        family: {type: string}
+        observations: {type: array, items: {$ref: "#/components/schemas/Feature"}}
+        actions: {type: array, items: {type: string}}
+        max_episode_steps: {type: integer}
+        solved_threshold: {type: number}
+        win: {type: string, enum: [reach_time_limit, reach_goal]}
+        reward_per_step: {type: number}
+    EnvironmentPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Environment"}}
+        next_cursor: {type: [string, "null"]}
+    AgentConfig:
+      type: object
+      description: |
+        The agent configuration (see `clausal train --print-config`): env, seed, gamma, approximator
+        (kind rtm | iw_rtm | multi_output with encoder, tm and q_range; or kind mlp), replay (uniform |
+        prioritized), exploration (constant | exponential | stretched_exponential | linear), training
+        (cadence, n-step, target sync, double Q) and eval_seed. Unknown fields are rejected.
+      required: [env, approximator]
+      properties:
+        env: {type: string}
+        seed: {type: integer, minimum: 0}
+        gamma: {type: number}
+        approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, mlp]}}}
+        replay: {type: object, required: [kind], properties: {kind: {type: string, enum: [uniform, prioritized]}}}
+        exploration: {type: object, required: [kind], properties: {kind: {type: string, enum: [constant, exponential, stretched_exponential, linear]}}}
+        training: {type: object}
+        eval_seed: {type: integer, minimum: 0}
+    Preset:
+      type: object
+      required: [name, description, config]
+      properties:
+        name: {type: string}
+        description: {type: string}
+        config: {$ref: "#/components/schemas/AgentConfig"}
+    PresetPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Preset"}}
+        next_cursor: {type: [string, "null"]}
+    CreateAgent:
+      type: object
+      additionalProperties: false
+      description: A preset, a full config, or a preset with a partial config merged into it (JSON merge patch).
+      properties:
+        name: {type: string, minLength: 1, maxLength: 64}
+        preset: {type: string}
+        config: {type: object}
+    Status:
+      type: string
+      enum: [created, queued, training, paused, finished, stopped, failed]
+    TrainRequest:
+      type: object
+      additionalProperties: false
+      description: Exactly one of episodes or steps.
+      properties:
+        episodes: {type: integer, minimum: 1, maximum: 100000000}
+        steps: {type: integer, minimum: 1, maximum: 100000000}
+        eval_every: {type: integer, minimum: 0}
+        eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+    Agent:
+      type: object
+      required: [id, name, preset, env, approximator, status, reason, created_at, progress]
+      properties:
+        id: {type: string}
+        name: {type: [string, "null"]}
+        preset: {type: [string, "null"]}
+        env: {type: string}
+        approximator: {type: string, enum: [rtm, iw_rtm, multi_output, mlp]}
+        status: {$ref: "#/components/schemas/Status"}
+        reason: {type: [string, "null"]}
+        created_at: {type: number, description: Seconds since the Unix epoch.}
+        progress:
+          type: object
+          required: [episodes, steps, steps_per_s, last_evaluation, job]
+          properties:
+            episodes: {type: integer}
+            steps: {type: integer}
+            steps_per_s: {type: number}
+            last_evaluation:
+              oneOf:
+                - {$ref: "#/components/schemas/Evaluation"}
+                - {type: "null"}
+            job:
+              oneOf:
+                - {$ref: "#/components/schemas/TrainRequest"}
+                - {type: "null"}
+        config: {$ref: "#/components/schemas/AgentConfig"}
+    AgentPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Agent"}}
+        next_cursor: {type: [string, "null"]}
+    Episode:
+      type: object
+      required: [episode, return, steps, total_steps, epsilon, win, wall_s]
+      properties:
+        episode: {type: integer}
+        return: {type: number}
+        steps: {type: integer}
+        total_steps: {type: integer}
+        epsilon: {type: number}
+        win: {type: boolean}
+        wall_s: {type: number}
+    Evaluation:
+      type: object
+      required: [after_episode, total_steps, mean_return, std_return, win_rate, episodes]
+      properties:
+        after_episode: {type: integer}
+        total_steps: {type: integer}
+        mean_return: {type: number}
+        std_return: {type: number}
+        win_rate: {type: number, minimum: 0, maximum: 1}
+        episodes: {type: integer}
+    Literal:
+      type: object
+      required: [feature, negated]
+      properties:
+        feature: {type: integer, description: Index of the input bit.}
+        negated: {type: boolean}
+    FiredRule:
+      type: object
+      required: [clause, rule, literals, weight, share]
+      properties:
+        clause: {type: integer}
+        rule: {type: string, description: "Literals joined with AND, e.g. pole_angle ≥ 0.03 AND cart_velocity < 0.4"}
+        literals: {type: array, items: {$ref: "#/components/schemas/Literal"}}
+        weight: {type: integer}
+        share: {type: number}
+    Decision:
+      type: object
+      required: [agent, action, action_name, q_values, snapshot_episode]
+      properties:
+        agent: {type: string}
+        action: {type: integer}
+        action_name: {type: string}
+        q_values: {type: array, items: {type: number}}
+        snapshot_episode: {type: integer}
+        explanation:
+          type: array
+          items:
+            type: object
+            required: [action, action_name, q_value, fired]
+            properties:
+              action: {type: integer}
+              action_name: {type: string}
+              q_value: {type: number}
+              fired: {type: array, items: {$ref: "#/components/schemas/FiredRule"}}
+    ClauseReport:
+      type: object
+      required: [agent, snapshot_episode, actions, literal_importance]
+      properties:
+        agent: {type: string}
+        snapshot_episode: {type: integer}
+        actions:
+          type: array
+          items:
+            type: object
+            required: [action, action_name, total_clauses, clauses]
+            properties:
+              action: {type: integer}
+              action_name: {type: string}
+              total_clauses: {type: integer}
+              clauses:
+                type: array
+                items:
+                  type: object
+                  required: [clause, rule, literals, weight, fired]
+                  properties:
+                    clause: {type: integer}
+                    rule: {type: string}
+                    literals: {type: array, items: {$ref: "#/components/schemas/Literal"}}
+                    weight: {type: integer}
+                    fired: {type: integer, description: Recent observations the clause fired on.}
+        literal_importance:
+          type: array
+          items:
+            type: object
+            required: [feature, importance, bits]
+            properties:
+              feature: {type: string}
+              importance: {type: number}
+              bits:
+                type: array
+                items:
+                  type: object
+                  required: [meaning, positive, negative]
+                  properties:
+                    meaning: {type: string}
+                    positive: {type: number}
+                    negative: {type: number}
+    Rollout:
+      type: object
+      required: [agent, env, seed, frames, return]
+      properties:
+        agent: {type: string}
+        env: {type: string}
+        seed: {type: integer}
+        return: {type: number}
+        frames:
+          type: array
+          items:
+            type: object
+            required: [t, state, observation, q_values, action, action_name, fired, reward, terminated, truncated]
+            properties:
+              t: {type: integer}
+              state: {type: array, items: {type: number}}
+              observation: {type: array, items: {type: number}}
+              q_values: {type: array, items: {type: number}}
+              action: {type: integer}
+              action_name: {type: string}
+              fired:
+                type: array
+                items:
+                  type: object
+                  required: [clause, rule, weight, share]
+                  properties:
+                    clause: {type: integer}
+                    rule: {type: string}
+                    weight: {type: integer}
+                    share: {type: number}
+              reward: {type: number}
+              terminated: {type: boolean}
+              truncated: {type: boolean}
+    Event:
+      description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`.
+      oneOf:
+        - allOf:
+            - {$ref: "#/components/schemas/Episode"}
+            - {type: object, required: [type, agent], properties: {type: {const: episode}, agent: {type: string}}}
+        - allOf:
+            - {$ref: "#/components/schemas/Evaluation"}
+            - {type: object, required: [type, agent], properties: {type: {const: evaluation}, agent: {type: string}}}
+        - type: object
+          required: [type, agent, status, reason, episodes, steps]
+          properties:
+            type: {const: status}
+            agent: {type: string}
+            status: {$ref: "#/components/schemas/Status"}
+            reason: {type: [string, "null"]}
+            episodes: {type: integer}
+            steps: {type: integer}
+        - type: object
+          required: [type, agent, episode, actions, literal_importance]
+          description: Top clauses per action and literal importance, every few episodes.
+          properties:
+            type: {const: clauses}
+            agent: {type: string}
+            episode: {type: integer}
+            actions: {type: array}
+            literal_importance: {type: array}
+        - type: object
+          required: [type, skipped]
+          description: This subscriber fell behind and missed `skipped` events; the stream continues.
+          properties:
+            type: {const: lagged}
+            skipped: {type: integer, minimum: 1}

@@ -3,6 +3,7 @@
 mod api;
 mod bad_input;
 mod env;
+mod openapi;
 mod rl;
 mod support;
 mod tm;

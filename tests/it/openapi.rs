@@ -1,0 +1,85 @@
+//! The contract and the router agree: every routed path is in `openapi.yaml` and every documented path
+//! is routed, and on a live server each path answers exactly the documented methods (others get 405).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::support::spawn_app;
+
+/// Paths and their methods from `openapi.yaml` (its `paths:` section, two-space-indented keys).
+fn documented() -> BTreeMap<String, BTreeSet<String>> {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
+    let mut paths = BTreeMap::new();
+    let mut current: Option<String> = None;
+    let mut in_paths = false;
+    for line in text.lines() {
+        if !line.starts_with(' ') {
+            in_paths = line.starts_with("paths:");
+            current = None;
+            continue;
+        }
+        if !in_paths {
+            continue;
+        }
+        if let Some(path) = line.strip_prefix("  /").and_then(|l| l.strip_suffix(':')) {
+            let path = format!("/{path}");
+            paths.insert(path.clone(), BTreeSet::new());
+            current = Some(path);
+        } else if let (Some(path), Some(method)) = (
+            &current,
+            line.strip_prefix("    ").and_then(|l| l.strip_suffix(':')),
+        ) {
+            if ["get", "post", "put", "delete", "patch"].contains(&method) {
+                paths.get_mut(path).unwrap().insert(method.to_uppercase());
+            }
+        }
+    }
+    paths
+}
+
+#[test]
+fn every_route_is_documented_and_every_documented_path_is_routed() {
+    let routed: BTreeSet<String> = clausal::api::routes()
+        .into_iter()
+        .map(|(p, _)| p.to_string())
+        .collect();
+    let spec: BTreeSet<String> = documented().into_keys().collect();
+    assert_eq!(routed, spec, "router paths vs openapi.yaml paths");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn each_path_answers_exactly_its_documented_methods() {
+    let app = spawn_app().await;
+    for (path, methods) in documented() {
+        let url = format!("{}{}", app.base, path.replace("{id}", "unknown-id"));
+        for method in ["GET", "POST", "PUT", "DELETE", "PATCH"] {
+            let status = app
+                .http
+                .request(method.parse().unwrap(), &url)
+                .header("content-type", "application/json")
+                .body("{}")
+                .send()
+                .await
+                .unwrap()
+                .status()
+                .as_u16();
+            if methods.contains(method) {
+                assert_ne!(status, 405, "{method} {path} is documented but not routed");
+            } else {
+                assert_eq!(status, 405, "{method} {path} is routed but not documented");
+            }
+        }
+    }
+    app.stop().await;
+}
+
+#[test]
+fn clausal_openapi_prints_the_contract() {
+    let out = crate::support::clausal(&["openapi"], None);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        text,
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap()
+    );
+}
