@@ -28,10 +28,9 @@ fn documented() -> BTreeMap<String, BTreeSet<String>> {
         } else if let (Some(path), Some(method)) = (
             &current,
             line.strip_prefix("    ").and_then(|l| l.strip_suffix(':')),
-        ) {
-            if ["get", "post", "put", "delete", "patch"].contains(&method) {
-                paths.get_mut(path).unwrap().insert(method.to_uppercase());
-            }
+        ) && ["get", "post", "put", "delete", "patch"].contains(&method)
+        {
+            paths.get_mut(path).unwrap().insert(method.to_uppercase());
         }
     }
     paths
