@@ -60,10 +60,10 @@ impl Status {
 #[serde(deny_unknown_fields)]
 pub struct TrainRequest {
     /// Train this many more episodes.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub episodes: Option<u64>,
     /// Or this many more environment steps (finishing the episode under way).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u64>,
     /// Greedy evaluation every this many episodes (0: only at the end).
     #[serde(default)]

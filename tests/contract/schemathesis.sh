@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Contract test: runs schemathesis against a live `clausal serve` with openapi.yaml, checking that no
+# request causes a server error and that every status, content type and body matches the contract.
+# Installs schemathesis into a virtualenv outside the repo on first use.
+#   tests/contract/schemathesis.sh [extra schemathesis args]
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/../.." && pwd)"
+venv="${CLAUSAL_CONTRACT_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/clausal-contract-venv}"
+if [ ! -x "$venv/bin/schemathesis" ]; then
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet 'schemathesis==4.32.5'
+fi
+cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
+port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+base="http://127.0.0.1:$port"
+log="$(mktemp)"
+"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --static-dir "$repo/static" >"$log" 2>&1 &
+server=$!
+trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -f "$log"' EXIT
+# Wait for the listener (bounded), then give the run agents to find: one Tsetlin machine, one MLP.
+python3 - "$base" <<'PY'
+import json, sys, time, urllib.request
+base = sys.argv[1]
+for _ in range(200):
+    try:
+        urllib.request.urlopen(base + "/v1/health", timeout=1)
+        break
+    except OSError:
+        time.sleep(0.05)
+else:
+    sys.exit("server did not start")
+for preset in ("cartpole-tm", "cartpole-dqn"):
+    req = urllib.request.Request(base + "/v1/agents", data=json.dumps({"preset": preset}).encode(),
+                                 headers={"content-type": "application/json"})
+    urllib.request.urlopen(req, timeout=30)
+PY
+"$venv/bin/schemathesis" run "$repo/openapi.yaml" --url "$base" \
+  --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance \
+  --exclude-path-regex 'stream$' \
+  --max-examples 25 --seed 1 --phases examples,coverage,fuzzing \
+  --no-color "$@"
