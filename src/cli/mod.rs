@@ -4,6 +4,7 @@ mod bench_cmd;
 mod env_cmd;
 mod serve_cmd;
 mod train_cmd;
+mod watch_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -32,6 +33,8 @@ enum Command {
     Serve(serve_cmd::ServeArgs),
     /// Print the OpenAPI contract.
     Openapi,
+    /// Print a server's live events as JSON lines.
+    Watch(watch_cmd::WatchArgs),
 }
 
 /// Runs the parsed command.
@@ -41,6 +44,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Bench(cmd) => bench_cmd::run(cmd),
         Command::Train(args) => train_cmd::run(args),
         Command::Serve(args) => serve_cmd::run(args),
+        Command::Watch(args) => watch_cmd::run(args),
         Command::Openapi => {
             print!("{}", serve_cmd::OPENAPI);
             Ok(())
