@@ -356,6 +356,21 @@ impl Encoder {
         })
     }
 
+    /// Checks that a deserialized encoder is consistent with an environment.
+    pub fn check_integrity(&self, spec: &EnvSpec) -> Result<(), EncodeError> {
+        let bits: usize = self.rules.iter().map(FeatureRule::n_bits).sum();
+        if self.rules.len() != spec.obs_dim()
+            || self.names.len() != spec.obs_dim()
+            || bits != self.meanings.len()
+            || self.meanings.iter().any(|m| m.feature >= spec.obs_dim())
+        {
+            return Err(EncodeError::InvalidConfig(
+                "encoder does not match the environment".into(),
+            ));
+        }
+        Ok(())
+    }
+
     /// Total number of bits.
     pub fn n_bits(&self) -> usize {
         self.meanings.len()

@@ -5,7 +5,8 @@
 //! Reward is 1 for every step, including the one that terminates.
 
 use super::{
-    EnvError, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule, check_state,
+    EnvError, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule,
+    check_state,
 };
 
 const GRAVITY: f64 = 9.8;
@@ -158,7 +159,13 @@ impl Environment for CartPole {
         self.clock.elapsed
     }
 
-    fn boxed_clone(&self) -> Box<dyn Environment> {
-        Box::new(self.clone())
+    fn snapshot(&self) -> EnvSnapshot {
+        self.clock.snapshot(self.spec, &self.state)
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let state = self.clock.restore(self.spec, snapshot)?;
+        self.set_state([state[0], state[1], state[2], state[3]]);
+        Ok(())
     }
 }

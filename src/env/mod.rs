@@ -156,8 +156,25 @@ pub trait Environment: Send {
     fn observation(&self) -> &[f32];
     /// Steps taken in the current episode.
     fn elapsed_steps(&self) -> u32;
-    /// A boxed copy with the same state and random stream.
-    fn boxed_clone(&self) -> Box<dyn Environment>;
+    /// Everything needed to continue exactly where this environment is (for checkpoints).
+    fn snapshot(&self) -> EnvSnapshot;
+    /// Continues from a snapshot taken of the same environment.
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError>;
+}
+
+/// An environment's complete state: its float64 state, the `TimeLimit` clock and the random stream.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EnvSnapshot {
+    /// The environment's id.
+    pub env: String,
+    /// Its float64 state.
+    pub state: Vec<f64>,
+    /// Steps into the current episode.
+    pub elapsed: u32,
+    /// Whether an episode is running.
+    pub running: bool,
+    /// The reset random stream.
+    pub rng: seeding::NumpyRng,
 }
 
 /// Every environment Clausal embeds.
@@ -249,6 +266,38 @@ impl EpisodeClock {
             terminated,
             truncated,
         }
+    }
+}
+
+impl EpisodeClock {
+    /// The snapshot of an environment with this clock and state.
+    pub fn snapshot(&self, spec: &'static EnvSpec, state: &[f64]) -> EnvSnapshot {
+        EnvSnapshot {
+            env: spec.name.to_string(),
+            state: state.to_vec(),
+            elapsed: self.elapsed,
+            running: self.running,
+            rng: self.rng.clone(),
+        }
+    }
+
+    /// Restores the clock from a snapshot after checking it belongs to `spec`; returns the state.
+    pub fn restore<'a>(
+        &mut self,
+        spec: &'static EnvSpec,
+        snapshot: &'a EnvSnapshot,
+    ) -> Result<&'a [f64], EnvError> {
+        if snapshot.env != spec.name {
+            return Err(EnvError::InvalidState {
+                env: spec.name,
+                reason: format!("snapshot is of {}", snapshot.env),
+            });
+        }
+        check_state(spec, &snapshot.state)?;
+        self.elapsed = snapshot.elapsed;
+        self.running = snapshot.running;
+        self.rng = snapshot.rng.clone();
+        Ok(&snapshot.state)
     }
 }
 

@@ -5,7 +5,8 @@
 //! at position 0.5, truncated after 200 steps.
 
 use super::{
-    EnvError, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule, check_state,
+    EnvError, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule,
+    check_state,
 };
 
 const MIN_POSITION: f64 = -1.2;
@@ -123,8 +124,14 @@ impl Environment for MountainCar {
         self.clock.elapsed
     }
 
-    fn boxed_clone(&self) -> Box<dyn Environment> {
-        Box::new(self.clone())
+    fn snapshot(&self) -> EnvSnapshot {
+        self.clock.snapshot(&MOUNTAIN_CAR_V0, &self.state)
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let state = self.clock.restore(&MOUNTAIN_CAR_V0, snapshot)?;
+        self.set_state([state[0], state[1]]);
+        Ok(())
     }
 }
 

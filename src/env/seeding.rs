@@ -94,9 +94,25 @@ const PCG_MULTIPLIER: u128 = 0x2360_ed05_1fc6_5da4_4385_df64_9fcc_f645;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NumpyRng {
     /// The 128-bit LCG state.
+    #[serde(with = "u128_text")]
     state: u128,
     /// The LCG increment (always odd).
+    #[serde(with = "u128_text")]
     inc: u128,
+}
+
+/// 128-bit integers as decimal strings: JSON numbers (and `serde_json::Value`) stop at 64 bits.
+mod u128_text {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &u128, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&v.to_string())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u128, D::Error> {
+        let text = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
 }
 
 impl NumpyRng {

@@ -8,10 +8,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::config::{AgentConfig, ApproximatorConfig, ConfigError};
+use super::config::{AgentConfig, ApproximatorConfig, ConfigError, TmParams};
 use super::mlp::Mlp;
 use crate::encode::{EncodeError, Encoder, default_ranges};
-use crate::env::Environment;
+use crate::env::{EnvSpec, Environment};
 use crate::tm::{Explanation, Literals, MultiOutputRegressor, Regressor};
 
 /// A Q-function: Q-values for an observation, trainable toward targets.
@@ -99,6 +99,71 @@ impl Approximator {
                 Approximator::PerAction { encoder, machines }
             }
         })
+    }
+
+    /// Checks that a deserialized approximator fits an environment and is internally consistent.
+    pub fn check_integrity(&self, spec: &EnvSpec) -> Result<(), String> {
+        if self.n_actions() != spec.n_actions() {
+            return Err(format!(
+                "approximator has {} actions, {} has {}",
+                self.n_actions(),
+                spec.name,
+                spec.n_actions()
+            ));
+        }
+        let fits = |encoder: &Encoder, n_features: usize| -> Result<(), String> {
+            encoder.check_integrity(spec).map_err(|e| e.to_string())?;
+            if encoder.n_bits() != n_features {
+                return Err("encoder and machine disagree on the number of bits".into());
+            }
+            Ok(())
+        };
+        match self {
+            Approximator::PerAction { encoder, machines } => machines.iter().try_for_each(|m| {
+                m.check_integrity().map_err(|e| e.to_string())?;
+                fits(encoder, m.bank().n_features())
+            }),
+            Approximator::Shared { encoder, machine } => {
+                machine.check_integrity().map_err(|e| e.to_string())?;
+                fits(encoder, machine.bank().n_features())
+            }
+            Approximator::Mlp(net) => net.check_integrity(spec.obs_dim(), spec.n_actions()),
+        }
+    }
+
+    /// Whether every Tsetlin machine has these hyperparameters (always true for the MLP).
+    pub fn machines_match(&self, params: &TmParams) -> bool {
+        let same = |c: &crate::tm::TmConfig| {
+            c.clauses == params.clauses
+                && c.threshold == params.threshold
+                && c.s == params.s
+                && c.states == params.states
+                && c.boost_true_positive == params.boost_true_positive
+                && c.max_included_literals == params.max_included_literals
+                && c.feedback == params.feedback
+                && c.feedback_cap == params.feedback_cap
+                && c.weight_cap == params.weight_cap
+        };
+        match self {
+            Approximator::PerAction { machines, .. } => machines.iter().all(|m| same(m.config())),
+            Approximator::Shared { machine, .. } => same(machine.config()),
+            Approximator::Mlp(_) => true,
+        }
+    }
+
+    /// The configuration kind this approximator implements (`rtm`, `iw_rtm`, `multi_output`, `mlp`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Approximator::PerAction { machines, .. } => {
+                if machines.first().is_some_and(|m| m.config().weighted) {
+                    "iw_rtm"
+                } else {
+                    "rtm"
+                }
+            }
+            Approximator::Shared { .. } => "multi_output",
+            Approximator::Mlp(_) => "mlp",
+        }
     }
 
     /// Number of actions.

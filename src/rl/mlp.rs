@@ -84,6 +84,30 @@ impl Mlp {
         }
     }
 
+    /// Checks that a deserialized network is consistent: `inputs` in, `outputs` out, every layer and
+    /// optimizer array sized to match.
+    pub fn check_integrity(&self, inputs: usize, outputs: usize) -> Result<(), String> {
+        let mut width = inputs;
+        let mut params = 0;
+        for layer in &self.layers {
+            if layer.inputs != width
+                || layer.weights.len() != layer.inputs * layer.outputs
+                || layer.biases.len() != layer.outputs
+            {
+                return Err("network layers do not fit together".into());
+            }
+            width = layer.outputs;
+            params += layer.weights.len() + layer.biases.len();
+        }
+        if width != outputs || self.layers.is_empty() || self.input_scale.len() != inputs {
+            return Err("network has the wrong number of inputs or outputs".into());
+        }
+        if self.adam.m.len() != params || self.adam.v.len() != params {
+            return Err("optimizer state does not match the network".into());
+        }
+        Ok(())
+    }
+
     /// Number of outputs (actions).
     pub fn outputs(&self) -> usize {
         self.layers.last().map_or(0, |l| l.outputs)

@@ -103,6 +103,7 @@ impl ReplayConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SumTree {
     /// Leaves start at `capacity.next_power_of_two()`; node i has children 2i and 2i+1; node 1 is the root.
+    #[serde(with = "crate::tm::packed")]
     nodes: Vec<f64>,
     leaves: usize,
 }
@@ -169,10 +170,15 @@ pub struct Replay {
     dim: usize,
     len: usize,
     next: usize,
+    #[serde(with = "crate::tm::packed")]
     obs: Vec<f32>,
+    #[serde(with = "crate::tm::packed")]
     next_obs: Vec<f32>,
+    #[serde(with = "crate::tm::packed")]
     actions: Vec<u32>,
+    #[serde(with = "crate::tm::packed")]
     returns: Vec<f64>,
+    #[serde(with = "crate::tm::packed")]
     discounts: Vec<f64>,
     /// Present for prioritized replay.
     tree: Option<SumTree>,
@@ -197,6 +203,32 @@ impl Replay {
             discounts: vec![0.0; capacity],
             tree,
             max_priority: 1.0,
+        }
+    }
+
+    /// Checks that a deserialized memory is consistent for observations of `dim` values.
+    pub fn check_integrity(&self, dim: usize) -> Result<(), String> {
+        self.config.validate()?;
+        let capacity = self.config.capacity();
+        let sized = self.dim == dim
+            && self.len <= capacity
+            && self.next < capacity
+            && self.obs.len() == capacity * dim
+            && self.next_obs.len() == capacity * dim
+            && self.actions.len() == capacity
+            && self.returns.len() == capacity
+            && self.discounts.len() == capacity;
+        let tree_ok = match (&self.config, &self.tree) {
+            (ReplayConfig::Prioritized { .. }, Some(t)) => {
+                t.leaves >= capacity && t.nodes.len() == 2 * t.leaves
+            }
+            (ReplayConfig::Uniform { .. }, None) => true,
+            _ => false,
+        };
+        if sized && tree_ok {
+            Ok(())
+        } else {
+            Err("replay memory arrays do not match its capacity".into())
         }
     }
 
@@ -341,6 +373,23 @@ impl NStep {
             rewards: vec![0.0; n],
             head: 0,
             len: 0,
+        }
+    }
+
+    /// Checks that a deserialized accumulator is consistent for observations of `dim` values.
+    pub fn check_integrity(&self, n: usize, dim: usize) -> Result<(), String> {
+        let ok = self.n == n
+            && self.dim == dim
+            && self.obs.len() == n * dim
+            && self.actions.len() == n
+            && self.rewards.len() == n
+            && self.head < n
+            && self.len < n.max(1) + 1
+            && self.len <= n;
+        if ok {
+            Ok(())
+        } else {
+            Err("n-step buffer does not match the configuration".into())
         }
     }
 

@@ -12,13 +12,13 @@
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::approximator::{Approximator, TrainSample, greedy, warmup_observations};
 use super::config::{AgentConfig, ConfigError};
 use super::replay::{NStep, Replay, Sampled};
 use crate::encode::EncoderConfig;
-use crate::env::{self, EnvSpec, Environment};
+use crate::env::{self, EnvSnapshot, EnvSpec, Environment};
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
 
@@ -125,6 +125,38 @@ pub fn evaluate(
     evaluation
 }
 
+/// Everything a trainer needs to continue exactly where it was: approximators, replay (optional),
+/// random streams, counters, the episode under way and the environment's state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The agent's configuration.
+    pub config: AgentConfig,
+    /// The approximator being trained.
+    pub online: Approximator,
+    /// The target copy, when the configuration uses one.
+    pub target: Option<Approximator>,
+    /// The replay memory; without it a resumed run refills replay and diverges from an uninterrupted one.
+    pub replay: Option<Replay>,
+    /// Pending n-step transitions of the episode under way.
+    pub nstep: NStep,
+    /// Exploration and sampling stream.
+    pub rng: TmRng,
+    /// Completed episodes.
+    pub episodes: u64,
+    /// Environment steps.
+    pub steps: u64,
+    /// Training batches.
+    pub updates: u64,
+    /// Return so far of the episode under way.
+    pub episode_return: f64,
+    /// Steps so far of the episode under way.
+    pub episode_steps: u32,
+    /// The current observation.
+    pub obs: Vec<f32>,
+    /// The environment.
+    pub env: EnvSnapshot,
+}
+
 /// An agent in training: environment, approximators, replay and counters.
 pub struct Trainer {
     config: AgentConfig,
@@ -187,6 +219,100 @@ impl Trainer {
             env,
             online,
             target,
+            spec,
+            config,
+        })
+    }
+
+    /// A checkpoint of the whole trainer, with or without the replay memory.
+    pub fn checkpoint(&self, include_replay: bool) -> Checkpoint {
+        Checkpoint {
+            config: self.config.clone(),
+            online: self.online.clone(),
+            target: self.target.clone(),
+            replay: include_replay.then(|| self.replay.clone()),
+            nstep: self.nstep.clone(),
+            rng: self.rng.clone(),
+            episodes: self.episodes,
+            steps: self.steps,
+            updates: self.updates,
+            episode_return: self.episode_return,
+            episode_steps: self.episode_steps,
+            obs: self.obs.clone(),
+            env: self.env.snapshot(),
+        }
+    }
+
+    /// A trainer that continues from a checkpoint, after checking that every part fits the
+    /// configuration (a corrupt checkpoint is an error, never a panic later).
+    pub fn from_checkpoint(checkpoint: Checkpoint) -> Result<Self, ConfigError> {
+        let config = checkpoint.config;
+        config.validate()?;
+        let spec = config.spec()?;
+        let corrupt = |message: String| ConfigError {
+            field: "checkpoint".into(),
+            message,
+        };
+        checkpoint.online.check_integrity(spec).map_err(corrupt)?;
+        if checkpoint.online.kind() != config.approximator.kind() {
+            return Err(corrupt(
+                "the approximator is not of the configured kind".into(),
+            ));
+        }
+        if let Some((_, params, _)) = config.approximator.tm_parts()
+            && !checkpoint.online.machines_match(params)
+        {
+            return Err(corrupt(
+                "the machines do not have the configured hyperparameters".into(),
+            ));
+        }
+        match (&checkpoint.target, config.training.target_sync_every > 0) {
+            (Some(target), true) => target.check_integrity(spec).map_err(corrupt)?,
+            (None, false) => {}
+            _ => {
+                return Err(corrupt(
+                    "target approximator does not match the configuration".into(),
+                ));
+            }
+        }
+        let dim = spec.obs_dim();
+        let replay = match checkpoint.replay {
+            Some(replay) => {
+                replay.check_integrity(dim).map_err(corrupt)?;
+                replay
+            }
+            None => Replay::new(config.replay.clone(), dim),
+        };
+        checkpoint
+            .nstep
+            .check_integrity(config.training.n_step, dim)
+            .map_err(corrupt)?;
+        if checkpoint.obs.len() != dim || checkpoint.obs.iter().any(|x| !x.is_finite()) {
+            return Err(corrupt("observation does not fit the environment".into()));
+        }
+        let mut env = env::make(spec.name).expect("a known environment");
+        env.restore(&checkpoint.env)
+            .map_err(|e| corrupt(e.to_string()))?;
+        Ok(Self {
+            replay,
+            nstep: checkpoint.nstep,
+            rng: checkpoint.rng,
+            episodes: checkpoint.episodes,
+            steps: checkpoint.steps,
+            updates: checkpoint.updates,
+            episode_return: checkpoint.episode_return,
+            episode_steps: checkpoint.episode_steps,
+            obs: checkpoint.obs,
+            next_obs: vec![0.0; dim],
+            started: Instant::now(),
+            scratch: checkpoint.online.scratch(),
+            q: vec![0.0; spec.n_actions()],
+            sampled: Vec::new(),
+            targets: Vec::new(),
+            td: Vec::new(),
+            env,
+            online: checkpoint.online,
+            target: checkpoint.target,
             spec,
             config,
         })

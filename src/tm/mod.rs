@@ -15,7 +15,7 @@ pub mod explain;
 pub mod feedback;
 mod literals;
 mod multi;
-mod packed;
+pub mod packed;
 pub mod random;
 mod regressor;
 

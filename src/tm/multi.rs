@@ -22,7 +22,7 @@ use super::explain::Explanation;
 use super::feedback::{TypeI, type_i, type_ii};
 use super::literals::Literals;
 use super::random::{Streams, select_clauses};
-use super::regressor::{check_input, type_i_params};
+use super::regressor::{check_bank, check_input, corrupt, type_i_params};
 
 /// A regression Tsetlin machine with `outputs` outputs over one shared clause bank.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,6 +77,19 @@ impl MultiOutputRegressor {
     /// Clause `j`'s weights, one per output.
     pub fn clause_weights(&self, j: usize) -> &[i32] {
         &self.weights[j * self.outputs..(j + 1) * self.outputs]
+    }
+
+    /// Checks that a deserialized machine is consistent, so a corrupt checkpoint is an error rather
+    /// than a panic later.
+    pub fn check_integrity(&self) -> Result<(), TmError> {
+        self.config.validate()?;
+        check_bank(&self.bank, &self.config)?;
+        if !(1..=64).contains(&self.outputs)
+            || self.weights.len() != blocks_for(self.config.clauses) * LANES * self.outputs
+        {
+            return Err(corrupt("weights do not match the clauses and outputs"));
+        }
+        Ok(())
     }
 
     /// Checks an input's bit count and an output index.

@@ -56,6 +56,17 @@ impl Regressor {
         &self.weights[..self.config.clauses]
     }
 
+    /// Checks that a deserialized machine is consistent (its configuration valid, its parts sized to
+    /// it), so a corrupt checkpoint is an error rather than a panic later.
+    pub fn check_integrity(&self) -> Result<(), TmError> {
+        self.config.validate()?;
+        check_bank(&self.bank, &self.config)?;
+        if self.weights.len() != blocks_for(self.config.clauses) * LANES {
+            return Err(corrupt("weights do not match the number of clauses"));
+        }
+        Ok(())
+    }
+
     /// Checks that an input has the number of bits this machine was built for.
     pub fn check_input(&self, input: &Literals) -> Result<(), TmError> {
         check_input(&self.bank, input)
@@ -161,6 +172,22 @@ pub(super) fn type_i_params(config: &TmConfig) -> TypeIParams {
         boost_true_positive: config.boost_true_positive,
         literal_budget: config.literal_budget(),
     }
+}
+
+/// An integrity error.
+pub(super) fn corrupt(message: &str) -> TmError {
+    TmError::InvalidConfig {
+        field: "machine",
+        message: message.to_string(),
+    }
+}
+
+/// Checks a bank's dimensions against a configuration.
+pub(super) fn check_bank(bank: &ClauseBank, config: &TmConfig) -> Result<(), TmError> {
+    if bank.n_clauses() != config.clauses || bank.n_states() != config.states {
+        return Err(corrupt("clause bank does not match the configuration"));
+    }
+    Ok(())
 }
 
 /// Checks an input's bit count against a bank.

@@ -308,3 +308,70 @@ fn train_cli_prints_json_lines_and_a_final_evaluation() {
     assert!(!wrong_family.status.success());
     assert!(String::from_utf8_lossy(&wrong_family.stderr).contains("not a version"));
 }
+
+#[test]
+fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
+    use clausal::rl::trainer::Checkpoint;
+    for preset in ["cartpole-tm", "cartpole-dqn"] {
+        let mut config = presets::get(preset).unwrap().config;
+        config.training.learning_starts = 200;
+        if let clausal::rl::config::ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator
+        {
+            tm.clauses = 60;
+        }
+        config.training.train_every = config.training.train_every.min(8);
+        config.training.updates_per_train = config.training.updates_per_train.min(2);
+        let mut straight = Trainer::new(config.clone()).unwrap();
+        let all: Vec<f64> = (0..24)
+            .map(|_| straight.run_episode().episode_return)
+            .collect();
+
+        let mut first = Trainer::new(config).unwrap();
+        let mut resumed: Vec<f64> = (0..12)
+            .map(|_| first.run_episode().episode_return)
+            .collect();
+        // Stop mid-episode too: a few steps into episode 13.
+        let mut partial = None;
+        for _ in 0..5 {
+            partial = partial.or(first.step());
+        }
+        assert!(partial.is_none(), "episode 13 lasts more than 5 steps");
+        let text = serde_json::to_string(&first.checkpoint(true)).unwrap();
+        let checkpoint: Checkpoint = serde_json::from_str(&text).unwrap();
+        let mut second = Trainer::from_checkpoint(checkpoint).unwrap();
+        resumed.extend((0..12).map(|_| second.run_episode().episode_return));
+        assert_eq!(
+            resumed, all,
+            "{preset}: resuming from a checkpoint changes nothing"
+        );
+    }
+}
+
+#[test]
+fn corrupt_checkpoints_are_errors() {
+    use clausal::rl::trainer::Checkpoint;
+    let trainer = Trainer::new(small_config()).unwrap();
+    let good = serde_json::to_value(trainer.checkpoint(true)).unwrap();
+    let mutations: Vec<(&str, serde_json::Value)> = vec![
+        ("/obs", json!([0.0, 0.0])),
+        ("/env/env", json!("MountainCar-v0")),
+        ("/env/state", json!([0.0, 1.0])),
+        ("/replay/len", json!(999_999_999)),
+        ("/online/machines", json!([])),
+        ("/nstep/n", json!(7)),
+        ("/config/approximator/tm/clauses", json!(51)),
+    ];
+    for (pointer, value) in mutations {
+        let mut v = good.clone();
+        *v.pointer_mut(pointer)
+            .unwrap_or_else(|| panic!("{pointer} exists")) = value;
+        let result = serde_json::from_value::<Checkpoint>(v)
+            .map_err(|e| e.to_string())
+            .and_then(|c| {
+                Trainer::from_checkpoint(c)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            });
+        assert!(result.is_err(), "{pointer} should be rejected");
+    }
+}
