@@ -323,6 +323,41 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
       x-websocket-events: {$ref: "#/components/schemas/Event"}
+  /v1/agents/{id}/export:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: exportAgent
+      summary: One self-contained file (checkpoint with configuration, plus history) to import elsewhere.
+      responses:
+        "200":
+          description: The export file (served as an attachment).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/ExportFile"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/import:
+    post:
+      operationId: importAgent
+      summary: A new agent (new id) from an export file; a corrupt, truncated or foreign file changes nothing.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/ExportFile"}
+      responses:
+        "201":
+          description: The imported agent.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Agent"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "429": {$ref: "#/components/responses/OverCapacity"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/stream:
     get:
       operationId: stream
@@ -647,6 +682,30 @@ components:
               reward: {type: number}
               terminated: {type: boolean}
               truncated: {type: boolean}
+    ExportFile:
+      type: object
+      required: [format, version, source_id, name, preset, exported_at, checkpoint, history]
+      properties:
+        format: {type: string, const: clausal-agent}
+        version: {type: integer, const: 1}
+        source_id: {type: string}
+        name: {type: [string, "null"]}
+        preset: {type: [string, "null"]}
+        exported_at: {type: number}
+        checkpoint:
+          type: object
+          description: The whole trainer (configuration, approximators, replay, random streams, counters, environment).
+          required: [config, episodes, steps]
+          properties:
+            config: {$ref: "#/components/schemas/AgentConfig"}
+            episodes: {type: integer}
+            steps: {type: integer}
+        history:
+          type: object
+          required: [episodes, evaluations]
+          properties:
+            episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
+            evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
     Event:
       description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`.
       oneOf:

@@ -11,6 +11,7 @@
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
 //! * [`hub`]: the agent registry: lifecycle, worker threads, event bus, policy snapshots.
 //! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer.
+//! * [`store`]: SQLite persistence of agents, history and checkpoints.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
 //!   regression machines, explanations.
 
@@ -19,4 +20,5 @@ pub mod encode;
 pub mod env;
 pub mod hub;
 pub mod rl;
+pub mod store;
 pub mod tm;

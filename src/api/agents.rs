@@ -192,6 +192,11 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
     }
 }
 
+/// An agent's full JSON view (with configuration).
+pub(super) fn agent_json(agent: &Agent) -> Json<AgentView> {
+    Json(view(agent, true))
+}
+
 pub(super) async fn create(
     State(state): State<AppState>,
     ApiJson(body): ApiJson<CreateAgent>,

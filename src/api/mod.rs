@@ -10,6 +10,7 @@ mod auth;
 pub mod errors;
 mod metrics;
 mod stream;
+mod transfer;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -107,6 +108,9 @@ impl AppState {
     }
 }
 
+/// Largest export file `POST /v1/agents/import` takes (a checkpoint with a large replay memory).
+pub const IMPORT_BODY_LIMIT: usize = 512 << 20;
+
 /// Every API route: its path and method router. The OpenAPI parity test reads this list.
 pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
     vec![
@@ -129,6 +133,11 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/clauses", get(agents::clauses)),
         ("/v1/agents/{id}/rollout", get(agents::rollout)),
         ("/v1/agents/{id}/stream", get(stream::agent_stream)),
+        ("/v1/agents/{id}/export", get(transfer::export)),
+        (
+            "/v1/agents/import",
+            post(transfer::import).layer(DefaultBodyLimit::max(IMPORT_BODY_LIMIT)),
+        ),
         ("/v1/stream", get(stream::all_stream)),
         ("/metrics", get(metrics::render)),
     ]

@@ -2,11 +2,13 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
 use clausal::api::{self, ApiOptions, AppState};
 use clausal::hub::{Hub, HubOptions};
+use clausal::store::Store;
 use tokio_util::sync::CancellationToken;
 
 use super::CliError;
@@ -37,6 +39,23 @@ pub struct ServeArgs {
     /// Folder with the dashboard's files.
     #[arg(long, default_value = "static")]
     static_dir: PathBuf,
+    /// Where the SQLite database (agents, history, checkpoints) lives.
+    #[arg(long, default_value = "data")]
+    data_dir: PathBuf,
+    /// Restart the training of agents that were interrupted by the last shutdown or crash.
+    #[arg(long)]
+    resume: bool,
+    /// Episodes between checkpoints while training (at most one every 2 s; also at pause, stop,
+    /// finish and shutdown).
+    #[arg(long, default_value_t = 10)]
+    checkpoint_every: u64,
+    /// Shortest time between two periodic checkpoints, in seconds.
+    #[arg(long, default_value_t = 2.0)]
+    checkpoint_interval_s: f64,
+    /// Leave the replay memory out of checkpoints (smaller, but a resumed run then differs from an
+    /// uninterrupted one).
+    #[arg(long)]
+    no_checkpoint_replay: bool,
 }
 
 pub fn run(args: ServeArgs) -> Result<(), CliError> {
@@ -64,7 +83,52 @@ async fn serve(args: ServeArgs) -> Result<(), CliError> {
         }
         hub_options.workers = workers;
     }
-    let hub = Hub::new(hub_options);
+    hub_options.checkpoint_every = args.checkpoint_every.max(1);
+    hub_options.checkpoint_replay = !args.no_checkpoint_replay;
+    if !(args.checkpoint_interval_s.is_finite() && args.checkpoint_interval_s >= 0.0) {
+        return Err("--checkpoint-interval-s must be a non-negative number".into());
+    }
+    hub_options.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
+    let store = Arc::new(Store::open(&args.data_dir)?);
+    tracing::info!(database = %store.path().display(), "store opened");
+    let hub = Hub::with_recorder(
+        hub_options,
+        Some(store.clone() as Arc<dyn clausal::hub::Recorder>),
+    );
+    let stored = tokio::task::spawn_blocking({
+        let store = store.clone();
+        move || store.load()
+    })
+    .await??;
+    let mut interrupted = Vec::new();
+    for agent in stored {
+        let id = agent.id.clone();
+        let hub = hub.clone();
+        match tokio::task::spawn_blocking(move || hub.restore(agent)).await? {
+            Ok(agent) => {
+                if agent.state().status == clausal::hub::Status::Paused
+                    && agent.state().job.is_some()
+                {
+                    interrupted.push(agent.id.clone());
+                }
+            }
+            Err(e) => {
+                tracing::error!(agent = %id, error = %e, "could not restore an agent; its data is left untouched")
+            }
+        }
+    }
+    tracing::info!(
+        agents = hub.len(),
+        interrupted = interrupted.len(),
+        "agents restored"
+    );
+    if args.resume {
+        for id in &interrupted {
+            if let Err(e) = hub.resume(id) {
+                tracing::error!(agent = %id, error = %e, "could not resume");
+            }
+        }
+    }
     let shutdown = CancellationToken::new();
     let options = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
@@ -81,7 +145,11 @@ async fn serve(args: ServeArgs) -> Result<(), CliError> {
     tokio::spawn(wait_for_signal(shutdown.clone()));
     api::serve(listener, state).await?;
     tracing::info!("stopping trainers at their next step boundary");
-    tokio::task::spawn_blocking(move || hub.shutdown()).await?;
+    tokio::task::spawn_blocking(move || {
+        hub.shutdown();
+        store.close();
+    })
+    .await?;
     tracing::info!("shut down cleanly");
     Ok(())
 }

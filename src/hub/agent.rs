@@ -212,11 +212,45 @@ pub struct Agent {
     pub trainer: Mutex<Option<Trainer>>,
     /// Episodes and evaluations.
     pub history: Mutex<History>,
+    /// The latest serialized checkpoint (for export).
+    pub last_checkpoint: Mutex<Option<Arc<Vec<u8>>>>,
 }
 
 impl Agent {
     /// A new agent around a freshly built trainer.
     pub fn new(id: String, name: Option<String>, preset: Option<String>, trainer: Trainer) -> Self {
+        let created_at = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0);
+        Self::restored(
+            id,
+            name,
+            preset,
+            created_at,
+            trainer,
+            Status::Created,
+            None,
+            None,
+            Vec::new(),
+            Vec::new(),
+        )
+    }
+
+    /// An agent with a known past: its trainer, status, pending training request and history.
+    #[allow(clippy::too_many_arguments)]
+    pub fn restored(
+        id: String,
+        name: Option<String>,
+        preset: Option<String>,
+        created_at: f64,
+        trainer: Trainer,
+        status: Status,
+        reason: Option<String>,
+        job: Option<TrainRequest>,
+        episodes: Vec<EpisodeReport>,
+        evaluations: Vec<EvaluationReport>,
+    ) -> Self {
         let config = trainer.config().clone();
         let spec = trainer.spec();
         let snapshot = Arc::new(Snapshot::of(&trainer));
@@ -226,23 +260,24 @@ impl Agent {
             preset,
             config,
             spec,
-            created_at: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_secs_f64())
-                .unwrap_or(0.0),
+            created_at,
             state: Mutex::new(AgentState {
-                status: Status::Created,
-                reason: None,
-                episodes: 0,
-                steps: 0,
+                status,
+                reason,
+                episodes: trainer.episodes(),
+                steps: trainer.steps(),
                 steps_per_s: 0.0,
-                last_evaluation: None,
-                job: None,
+                last_evaluation: evaluations.last().cloned(),
+                job,
             }),
             control: Control::default(),
             snapshot: RwLock::new(snapshot),
             trainer: Mutex::new(Some(trainer)),
-            history: Mutex::new(History::default()),
+            history: Mutex::new(History {
+                episodes,
+                evaluations,
+            }),
+            last_checkpoint: Mutex::new(None),
         }
     }
 

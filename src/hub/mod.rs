@@ -8,6 +8,7 @@
 
 pub mod agent;
 pub mod events;
+mod recorder;
 mod slots;
 mod worker;
 
@@ -19,6 +20,7 @@ use rand::{Rng, SeedableRng};
 
 pub use agent::{Agent, Command, Snapshot, Status, TrainRequest};
 pub use events::{BusEvent, EventBus};
+pub use recorder::Recorder;
 
 use crate::rl::{AgentConfig, ConfigError, Trainer};
 use crate::tm::random::TmRng;
@@ -53,8 +55,14 @@ pub struct HubOptions {
     pub workers: usize,
     /// Agents hosted at once.
     pub max_agents: usize,
-    /// Events kept for slow subscribers.
+    /// Events kept for slow subscribers (before they are told they lagged).
     pub event_capacity: usize,
+    /// Episodes between checkpoints while training (also at pause, stop, finish and shutdown).
+    pub checkpoint_every: u64,
+    /// Shortest time between two periodic checkpoints.
+    pub checkpoint_interval: std::time::Duration,
+    /// Whether checkpoints include the replay memory (needed for exact resumption).
+    pub checkpoint_replay: bool,
 }
 
 impl Default for HubOptions {
@@ -63,6 +71,9 @@ impl Default for HubOptions {
             workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
             max_agents: 100,
             event_capacity: 1024,
+            checkpoint_every: 10,
+            checkpoint_interval: std::time::Duration::from_secs(2),
+            checkpoint_replay: true,
         }
     }
 }
@@ -77,6 +88,7 @@ pub(crate) struct HubInner {
     workers: Mutex<Vec<JoinHandle<()>>>,
     ids: Mutex<TmRng>,
     env_steps: AtomicU64,
+    recorder: Option<Arc<dyn Recorder>>,
 }
 
 /// The agent registry.
@@ -86,8 +98,13 @@ pub struct Hub {
 }
 
 impl Hub {
-    /// An empty hub.
+    /// An empty hub that keeps nothing on disk.
     pub fn new(options: HubOptions) -> Self {
+        Self::with_recorder(options, None)
+    }
+
+    /// An empty hub that reports every change to `recorder` (the store).
+    pub fn with_recorder(options: HubOptions, recorder: Option<Arc<dyn Recorder>>) -> Self {
         let seed = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
@@ -102,6 +119,7 @@ impl Hub {
                 workers: Mutex::new(Vec::new()),
                 ids: Mutex::new(TmRng::seed_from_u64(seed)),
                 env_steps: AtomicU64::new(0),
+                recorder,
             }),
         }
     }
@@ -135,6 +153,33 @@ impl Hub {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));
         }
         let trainer = Trainer::new(config)?;
+        self.host(name, preset, trainer, Vec::new(), Vec::new())
+    }
+
+    /// Hosts an imported agent under a new id: its trainer (from the imported checkpoint) and history.
+    pub fn import(
+        &self,
+        name: Option<String>,
+        preset: Option<String>,
+        trainer: Trainer,
+        episodes: Vec<crate::rl::EpisodeReport>,
+        evaluations: Vec<crate::rl::EvaluationReport>,
+    ) -> Result<Arc<Agent>, HubError> {
+        if self.inner.shutdown.load(Ordering::Acquire) {
+            return Err(HubError::ShuttingDown);
+        }
+        self.host(name, preset, trainer, episodes, evaluations)
+    }
+
+    /// Registers a new agent under a fresh id, records it, checkpoints it.
+    fn host(
+        &self,
+        name: Option<String>,
+        preset: Option<String>,
+        trainer: Trainer,
+        episodes: Vec<crate::rl::EpisodeReport>,
+        evaluations: Vec<crate::rl::EvaluationReport>,
+    ) -> Result<Arc<Agent>, HubError> {
         let mut agents = self.inner.agents.write().expect("agents lock");
         if agents.len() >= self.inner.options.max_agents {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));
@@ -146,10 +191,127 @@ impl Hub {
                 break id;
             }
         };
-        let agent = Arc::new(Agent::new(id, name, preset, trainer));
+        let status = if trainer.episodes() == 0 {
+            Status::Created
+        } else {
+            Status::Finished
+        };
+        let created_at = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0);
+        let agent = Arc::new(Agent::restored(
+            id,
+            name,
+            preset,
+            created_at,
+            trainer,
+            status,
+            None,
+            None,
+            episodes,
+            evaluations,
+        ));
         agents.push(agent.clone());
         drop(agents);
-        worker::set_status(&self.inner, &agent, Status::Created, None);
+        if let Some(recorder) = &self.inner.recorder {
+            recorder.agent_created(
+                &agent.id,
+                agent.name.as_deref(),
+                agent.preset.as_deref(),
+                &agent.config,
+                agent.created_at,
+            );
+            let history = agent.history.lock().expect("history lock");
+            history
+                .episodes
+                .iter()
+                .for_each(|e| recorder.episode(&agent.id, e));
+            history
+                .evaluations
+                .iter()
+                .for_each(|e| recorder.evaluation(&agent.id, e));
+        }
+        worker::save_checkpoint_of_parked(&self.inner, &agent, None);
+        worker::set_status(&self.inner, &agent, status, None);
+        Ok(agent)
+    }
+
+    /// Hosts an agent read back from the store. Its trainer continues from the stored checkpoint;
+    /// history past the checkpoint is dropped (a resumed run produces it again). An agent that was
+    /// queued, training or paused comes back `paused`, with the rest of its training request.
+    pub fn restore(&self, stored: crate::store::StoredAgent) -> Result<Arc<Agent>, String> {
+        let crate::store::StoredAgent {
+            id,
+            name,
+            preset,
+            config,
+            status,
+            reason,
+            created_at,
+            checkpoint,
+            mut episodes,
+            mut evaluations,
+        } = stored;
+        let (trainer, job) = match checkpoint {
+            Some((_, _, job, data)) => {
+                let checkpoint = serde_json::from_slice(&data)
+                    .map_err(|e| format!("agent {id}: checkpoint: {e}"))?;
+                (
+                    Trainer::from_checkpoint(checkpoint).map_err(|e| format!("agent {id}: {e}"))?,
+                    job,
+                )
+            }
+            None => (
+                Trainer::new(config).map_err(|e| format!("agent {id}: {e}"))?,
+                None,
+            ),
+        };
+        let at = trainer.episodes();
+        episodes.retain(|e| e.episode <= at);
+        evaluations.retain(|e| e.after_episode <= at);
+        if let Some(recorder) = &self.inner.recorder {
+            recorder.truncate(&id, at);
+        }
+        let (status, reason, job) = match status {
+            Status::Queued | Status::Training | Status::Paused => match job {
+                Some(job) => (
+                    Status::Paused,
+                    Some("interrupted by a restart; resume to continue".to_string()),
+                    Some(job),
+                ),
+                None => (Status::Finished, None, None),
+            },
+            other => (other, reason, None),
+        };
+        let agent = Arc::new(Agent::restored(
+            id,
+            name,
+            preset,
+            created_at,
+            trainer,
+            status,
+            reason,
+            job,
+            episodes,
+            evaluations,
+        ));
+        self.inner
+            .agents
+            .write()
+            .expect("agents lock")
+            .push(agent.clone());
+        let state = agent.state();
+        if let Some(recorder) = &self.inner.recorder {
+            recorder.status(
+                &agent.id,
+                state.status,
+                state.reason.as_deref(),
+                state.job.as_ref(),
+                state.episodes,
+                state.steps,
+            );
+        }
         Ok(agent)
     }
 
@@ -190,6 +352,9 @@ impl Hub {
             .write()
             .expect("agents lock")
             .retain(|a| a.id != id);
+        if let Some(recorder) = &self.inner.recorder {
+            recorder.deleted(id);
+        }
         Ok(())
     }
 
@@ -239,11 +404,16 @@ impl Hub {
             state.status = Status::Queued;
             state.job = Some(job.clone());
         }
+        self.start_worker(agent, job)
+    }
+
+    /// Queues `agent` (whose trainer no worker holds) and starts its worker thread.
+    fn start_worker(&self, agent: Arc<Agent>, job: TrainRequest) -> Result<(), HubError> {
         agent.control.set(Command::Run);
         worker::set_status(&self.inner, &agent, Status::Queued, None);
         let inner = self.inner.clone();
         let handle = std::thread::Builder::new()
-            .name(format!("train-{id}"))
+            .name(format!("train-{}", agent.id))
             .spawn(move || worker::run(inner, agent, job))
             .map_err(|e| HubError::Conflict(format!("cannot start a worker: {e}")))?;
         let mut workers = self.inner.workers.lock().expect("workers lock");
@@ -262,9 +432,26 @@ impl Hub {
         )
     }
 
-    /// Resumes a paused agent.
+    /// Resumes a paused agent: its worker continues, or, for an agent restored paused after a restart,
+    /// a new worker takes up the rest of its training request.
     pub fn resume(&self, id: &str) -> Result<(), HubError> {
-        self.command(id, Command::Run, &[Status::Paused], "resume")
+        let agent = self.get(id)?;
+        let parked_job = {
+            let mut state = agent.state.lock().expect("agent state lock");
+            let parked = state.status == Status::Paused
+                && agent.trainer.lock().expect("trainer lock").is_some();
+            match (parked, state.job.clone()) {
+                (true, Some(job)) => {
+                    state.status = Status::Queued;
+                    Some(job)
+                }
+                _ => None,
+            }
+        };
+        match parked_job {
+            Some(job) => self.start_worker(agent, job),
+            None => self.command(id, Command::Run, &[Status::Paused], "resume"),
+        }
     }
 
     /// Stops a queued, training or paused agent.
@@ -311,6 +498,9 @@ impl Hub {
             std::mem::take(&mut *self.inner.workers.lock().expect("workers lock"));
         for handle in handles {
             let _ = handle.join();
+        }
+        if let Some(recorder) = &self.inner.recorder {
+            recorder.flush();
         }
     }
 }

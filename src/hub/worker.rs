@@ -32,15 +32,25 @@ struct StatusEvent<'a> {
 
 /// Sets an agent's status (and reason) and announces it.
 pub(super) fn set_status(hub: &HubInner, agent: &Agent, status: Status, reason: Option<String>) {
-    let (episodes, steps) = {
+    let (episodes, steps, job) = {
         let mut state = agent.state.lock().expect("agent state lock");
         state.status = status;
         state.reason = reason.clone();
         if !matches!(status, Status::Queued | Status::Training | Status::Paused) {
             state.job = None;
         }
-        (state.episodes, state.steps)
+        (state.episodes, state.steps, state.job.clone())
     };
+    if let Some(recorder) = &hub.recorder {
+        recorder.status(
+            &agent.id,
+            status,
+            reason.as_deref(),
+            job.as_ref(),
+            episodes,
+            steps,
+        );
+    }
     hub.bus.publish(
         &agent.id,
         "status",
@@ -51,6 +61,59 @@ pub(super) fn set_status(hub: &HubInner, agent: &Agent, status: Status, reason: 
             steps,
         },
     );
+}
+
+/// Serializes the trainer, keeps it as the agent's latest checkpoint, and hands it to the store.
+fn save_checkpoint(
+    hub: &HubInner,
+    agent: &Agent,
+    trainer: &Trainer,
+    job_remaining: Option<&TrainRequest>,
+) {
+    let checkpoint = trainer.checkpoint(hub.options.checkpoint_replay);
+    let data = Arc::new(serde_json::to_vec(&checkpoint).expect("checkpoints serialize"));
+    *agent.last_checkpoint.lock().expect("checkpoint lock") = Some(data.clone());
+    if let Some(recorder) = &hub.recorder {
+        recorder.checkpoint(
+            &agent.id,
+            trainer.episodes(),
+            trainer.steps(),
+            job_remaining,
+            data,
+        );
+    }
+}
+
+/// Checkpoints an agent whose trainer no worker holds (a new or restored agent).
+pub(super) fn save_checkpoint_of_parked(
+    hub: &HubInner,
+    agent: &Agent,
+    job_remaining: Option<&TrainRequest>,
+) {
+    if let Some(trainer) = agent.trainer.lock().expect("trainer lock").as_ref() {
+        save_checkpoint(hub, agent, trainer, job_remaining);
+    }
+}
+
+/// What is left of `job` after the trainer moved on from `start_episodes`/`start_steps`; `None` when
+/// the budget is spent.
+fn remaining(
+    job: &TrainRequest,
+    trainer: &Trainer,
+    start_episodes: u64,
+    start_steps: u64,
+) -> Option<TrainRequest> {
+    let left = |budget: Option<u64>, done: u64| budget.map(|b| b.saturating_sub(done));
+    let episodes = left(job.episodes, trainer.episodes() - start_episodes);
+    let steps = left(job.steps, trainer.steps() - start_steps);
+    if episodes == Some(0) || steps == Some(0) {
+        return None;
+    }
+    Some(TrainRequest {
+        episodes,
+        steps,
+        ..job.clone()
+    })
 }
 
 /// How a training request ended.
@@ -83,11 +146,20 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>, job: TrainRequest) {
     };
     set_status(&hub, &agent, Status::Training, None);
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let start = (trainer.episodes(), trainer.steps());
         let ending = train(&hub, &agent, &mut trainer, &job);
-        (ending, trainer)
+        let left = match ending {
+            Ending::Interrupted => remaining(&job, &trainer, start.0, start.1),
+            _ => None,
+        };
+        (ending, trainer, left)
     }));
     match outcome {
-        Ok((ending, trainer)) => {
+        Ok((ending, trainer, left)) => {
+            if let Ending::Interrupted = ending {
+                agent.state.lock().expect("agent state lock").job = left.clone();
+            }
+            save_checkpoint(&hub, &agent, &trainer, left.as_ref());
             agent.publish_snapshot(Snapshot::of(&trainer));
             *agent.trainer.lock().expect("trainer lock") = Some(trainer);
             match ending {
@@ -123,6 +195,7 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
     let started = Instant::now();
     let mut last_snapshot = Instant::now();
     let mut last_clauses: Option<Instant> = None;
+    let mut last_checkpoint = Instant::now();
     let budget_spent = |t: &Trainer| {
         job.episodes
             .is_some_and(|n| t.episodes() - start_episodes >= n)
@@ -135,6 +208,8 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
         match agent.control.get() {
             Command::Stop => return Ending::Stopped,
             Command::Pause => {
+                let left = remaining(job, trainer, start_episodes, start_steps);
+                save_checkpoint(hub, agent, trainer, left.as_ref());
                 set_status(hub, agent, Status::Paused, None);
                 let after = agent
                     .control
@@ -167,6 +242,9 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
                 / started.elapsed().as_secs_f64().max(1e-9);
         }
         hub.bus.publish(&agent.id, "episode", &report);
+        if let Some(recorder) = &hub.recorder {
+            recorder.episode(&agent.id, &report);
+        }
         agent
             .history
             .lock()
@@ -206,6 +284,10 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
                 );
             }
         }
+        let periodic = report
+            .episode
+            .is_multiple_of(hub.options.checkpoint_every.max(1))
+            && last_checkpoint.elapsed() >= hub.options.checkpoint_interval;
         if job.eval_every > 0
             && (report.episode - start_episodes).is_multiple_of(job.eval_every)
             && !budget_spent(trainer)
@@ -213,11 +295,19 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
             let evaluation = trainer.evaluate(job.eval_episodes);
             record_evaluation(hub, agent, evaluation);
         }
+        if periodic {
+            let left = remaining(job, trainer, start_episodes, start_steps);
+            save_checkpoint(hub, agent, trainer, left.as_ref());
+            last_checkpoint = Instant::now();
+        }
     }
 }
 
 fn record_evaluation(hub: &HubInner, agent: &Agent, evaluation: crate::rl::EvaluationReport) {
     hub.bus.publish(&agent.id, "evaluation", &evaluation);
+    if let Some(recorder) = &hub.recorder {
+        recorder.evaluation(&agent.id, &evaluation);
+    }
     agent
         .state
         .lock()

@@ -23,7 +23,7 @@ use crate::tm::Literals;
 use crate::tm::random::TmRng;
 
 /// One finished training episode.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeReport {
     /// 1-based episode number.
     pub episode: u64,
@@ -43,7 +43,7 @@ pub struct EpisodeReport {
 }
 
 /// Greedy evaluation results.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvaluationReport {
     /// Training episodes completed before the evaluation.
     pub after_episode: u64,

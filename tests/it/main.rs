@@ -4,6 +4,7 @@ mod api;
 mod bad_input;
 mod env;
 mod openapi;
+mod persist;
 mod rl;
 mod support;
 mod tm;

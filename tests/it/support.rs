@@ -176,3 +176,58 @@ pub fn small_agent(name: &str) -> serde_json::Value {
         "config": {"approximator": {"tm": {"clauses": 40, "T": 80}}, "training": {"learning_starts": 100}}
     })
 }
+
+/// A fresh, empty directory under the system temp dir, removed when dropped.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    /// A new directory named after `label`.
+    pub fn new(label: &str) -> Self {
+        use std::sync::atomic::{AtomicU32, Ordering};
+        static COUNTER: AtomicU32 = AtomicU32::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("clausal-{label}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        Self(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A server backed by a store in `data_dir`, restoring what the store holds.
+pub async fn spawn_persistent_app(
+    data_dir: &std::path::Path,
+    hub_options: clausal::hub::HubOptions,
+) -> (TestApp, std::sync::Arc<clausal::store::Store>) {
+    let store = std::sync::Arc::new(clausal::store::Store::open(data_dir).expect("store opens"));
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("bind");
+    let addr = listener.local_addr().expect("local addr");
+    let recorder: std::sync::Arc<dyn clausal::hub::Recorder> = store.clone();
+    let hub = clausal::hub::Hub::with_recorder(hub_options, Some(recorder));
+    for agent in store.load().expect("store loads") {
+        hub.restore(agent).expect("agent restores");
+    }
+    let shutdown = tokio_util::sync::CancellationToken::new();
+    let state = clausal::api::AppState::new(
+        hub.clone(),
+        clausal::api::ApiOptions::default(),
+        shutdown.clone(),
+    );
+    let server = tokio::spawn(clausal::api::serve(listener, state));
+    let app = TestApp {
+        base: format!("http://{addr}"),
+        ws_base: format!("ws://{addr}"),
+        hub,
+        shutdown,
+        server,
+        http: reqwest::Client::new(),
+    };
+    (app, store)
+}

@@ -1,0 +1,500 @@
+//! SQLite persistence: agents, episodes, evaluations and checkpoints in one WAL-mode database in the
+//! data directory, with schema migrations under `migrations/`.
+//!
+//! Writes arrive through the hub's [`Recorder`] interface and are queued to one writer thread, which
+//! commits them in batches (one transaction per batch), so trainers and request handlers never wait
+//! for the disk. Checkpoints are rows replaced inside a transaction, so a crash leaves either the old
+//! checkpoint or the new one, never half of one.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use rusqlite::{Connection, OptionalExtension, params};
+
+use crate::hub::{Recorder, Status, TrainRequest};
+use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
+
+/// The schema, one migration per entry, applied in order and tracked with `PRAGMA user_version`.
+const MIGRATIONS: &[&str] = &[include_str!("migrations/001_init.sql")];
+
+/// Why the store could not do something.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// The data directory cannot be used.
+    #[error("data directory {path}: {message}")]
+    DataDir {
+        /// The directory.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// SQLite failed.
+    #[error("database: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// A stored row does not parse.
+    #[error("stored {what} of agent {agent} is unreadable: {message}")]
+    Corrupt {
+        /// What kind of row.
+        what: &'static str,
+        /// Its agent.
+        agent: String,
+        /// The parse error.
+        message: String,
+    },
+}
+
+/// An agent as stored: everything needed to host it again.
+#[derive(Debug)]
+pub struct StoredAgent {
+    /// Its id.
+    pub id: String,
+    /// Optional name.
+    pub name: Option<String>,
+    /// Preset it was made from.
+    pub preset: Option<String>,
+    /// Configuration.
+    pub config: AgentConfig,
+    /// Last recorded status.
+    pub status: Status,
+    /// Reason for that status.
+    pub reason: Option<String>,
+    /// Creation time.
+    pub created_at: f64,
+    /// Latest checkpoint: (episodes, steps, remaining job, checkpoint JSON).
+    pub checkpoint: Option<(u64, u64, Option<TrainRequest>, Vec<u8>)>,
+    /// Episodes, in order.
+    pub episodes: Vec<EpisodeReport>,
+    /// Evaluations, in order.
+    pub evaluations: Vec<EvaluationReport>,
+}
+
+/// One queued write.
+enum Write {
+    Agent {
+        id: String,
+        name: Option<String>,
+        preset: Option<String>,
+        config: String,
+        created_at: f64,
+    },
+    Status {
+        id: String,
+        status: Status,
+        reason: Option<String>,
+        job: Option<String>,
+        episodes: u64,
+        steps: u64,
+    },
+    Episode {
+        id: String,
+        episode: u64,
+        report: String,
+    },
+    Evaluation {
+        id: String,
+        after_episode: u64,
+        report: String,
+    },
+    Checkpoint {
+        id: String,
+        episodes: u64,
+        steps: u64,
+        job_remaining: Option<String>,
+        data: std::sync::Arc<Vec<u8>>,
+    },
+    Truncate {
+        id: String,
+        episodes: u64,
+    },
+    Delete {
+        id: String,
+    },
+    Flush(Sender<()>),
+}
+
+/// The database and its writer thread.
+pub struct Store {
+    path: PathBuf,
+    sender: Mutex<Option<Sender<Write>>>,
+    writer: Mutex<Option<JoinHandle<()>>>,
+}
+
+fn now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+fn open_connection(path: &Path) -> Result<Connection, StoreError> {
+    let conn = Connection::open(path)?;
+    conn.busy_timeout(Duration::from_secs(10))?;
+    conn.pragma_update(None, "journal_mode", "WAL")?;
+    conn.pragma_update(None, "synchronous", "NORMAL")?;
+    conn.pragma_update(None, "foreign_keys", "ON")?;
+    Ok(conn)
+}
+
+impl Store {
+    /// Opens (creating if needed) the database in `data_dir`, applies migrations, proves it can write,
+    /// and starts the writer thread. A read-only or full directory is an error here, at start.
+    pub fn open(data_dir: &Path) -> Result<Self, StoreError> {
+        let dir_error = |message: String| StoreError::DataDir {
+            path: data_dir.to_path_buf(),
+            message,
+        };
+        std::fs::create_dir_all(data_dir)
+            .map_err(|e| dir_error(format!("cannot create it: {e}")))?;
+        let path = data_dir.join("clausal.db");
+        let conn = open_connection(&path)
+            .map_err(|e| dir_error(format!("cannot open the database: {e}")))?;
+        let version: usize = conn
+            .pragma_query_value(None, "user_version", |r| r.get(0))
+            .map_err(|e| dir_error(format!("cannot read the database: {e}")))?;
+        if version > MIGRATIONS.len() {
+            return Err(dir_error(format!(
+                "the database has schema version {version}, newer than this Clausal ({})",
+                MIGRATIONS.len()
+            )));
+        }
+        for (i, sql) in MIGRATIONS.iter().enumerate().skip(version) {
+            let migrate = || -> Result<(), rusqlite::Error> {
+                let tx = conn.unchecked_transaction()?;
+                tx.execute_batch(sql)?;
+                tx.pragma_update(None, "user_version", i + 1)?;
+                tx.commit()
+            };
+            migrate().map_err(|e| dir_error(format!("cannot initialise the database: {e}")))?;
+        }
+        // Prove the directory takes writes now rather than failing later, mid-training.
+        conn.execute_batch("CREATE TABLE IF NOT EXISTS write_probe (x); DROP TABLE write_probe;")
+            .map_err(|e| dir_error(format!("cannot write to the database: {e}")))?;
+        let (sender, receiver) = mpsc::channel();
+        let writer = std::thread::Builder::new()
+            .name("store-writer".into())
+            .spawn(move || write_loop(conn, receiver))
+            .map_err(|e| dir_error(format!("cannot start the writer: {e}")))?;
+        Ok(Self {
+            path,
+            sender: Mutex::new(Some(sender)),
+            writer: Mutex::new(Some(writer)),
+        })
+    }
+
+    /// The database file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn send(&self, write: Write) {
+        if let Some(sender) = self.sender.lock().expect("store lock").as_ref() {
+            let _ = sender.send(write);
+        }
+    }
+
+    /// Reads every stored agent with its history and checkpoint, in creation order.
+    pub fn load(&self) -> Result<Vec<StoredAgent>, StoreError> {
+        self.flush();
+        let conn = open_connection(&self.path)?;
+        let mut agents = Vec::new();
+        let mut stmt = conn.prepare(
+            "SELECT id, name, preset, config, status, reason, created_at FROM agents ORDER BY seq",
+        )?;
+        let rows = stmt.query_map([], |r| {
+            Ok((
+                r.get::<_, String>(0)?,
+                r.get::<_, Option<String>>(1)?,
+                r.get::<_, Option<String>>(2)?,
+                r.get::<_, String>(3)?,
+                r.get::<_, String>(4)?,
+                r.get::<_, Option<String>>(5)?,
+                r.get::<_, f64>(6)?,
+            ))
+        })?;
+        for row in rows {
+            let (id, name, preset, config, status, reason, created_at) = row?;
+            let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
+                what,
+                agent: id.clone(),
+                message: e.to_string(),
+            };
+            let config: AgentConfig =
+                serde_json::from_str(&config).map_err(|e| corrupt("config", &e))?;
+            let status: Status = serde_json::from_value(serde_json::Value::String(status))
+                .map_err(|e| corrupt("status", &e))?;
+            let checkpoint = conn
+                .query_row(
+                    "SELECT episodes, steps, job_remaining, data FROM checkpoints WHERE agent_id = ?1",
+                    [&id],
+                    |r| {
+                        Ok((
+                            r.get::<_, i64>(0)? as u64,
+                            r.get::<_, i64>(1)? as u64,
+                            r.get::<_, Option<String>>(2)?,
+                            r.get::<_, Vec<u8>>(3)?,
+                        ))
+                    },
+                )
+                .optional()?;
+            let checkpoint = match checkpoint {
+                Some((e, s, job, data)) => {
+                    let job = job
+                        .map(|j| serde_json::from_str(&j))
+                        .transpose()
+                        .map_err(|err| corrupt("job", &err))?;
+                    Some((e, s, job, data))
+                }
+                None => None,
+            };
+            let mut episodes = Vec::new();
+            let mut q =
+                conn.prepare("SELECT report FROM episodes WHERE agent_id = ?1 ORDER BY episode")?;
+            for report in q.query_map([&id], |r| r.get::<_, String>(0))? {
+                episodes.push(serde_json::from_str(&report?).map_err(|e| corrupt("episode", &e))?);
+            }
+            let mut evaluations = Vec::new();
+            let mut q =
+                conn.prepare("SELECT report FROM evaluations WHERE agent_id = ?1 ORDER BY seq")?;
+            for report in q.query_map([&id], |r| r.get::<_, String>(0))? {
+                evaluations
+                    .push(serde_json::from_str(&report?).map_err(|e| corrupt("evaluation", &e))?);
+            }
+            agents.push(StoredAgent {
+                id,
+                name,
+                preset,
+                config,
+                status,
+                reason,
+                created_at,
+                checkpoint,
+                episodes,
+                evaluations,
+            });
+        }
+        Ok(agents)
+    }
+
+    /// Commits everything queued so far, then stops the writer thread.
+    pub fn close(&self) {
+        self.flush();
+        self.sender.lock().expect("store lock").take();
+        if let Some(writer) = self.writer.lock().expect("store lock").take() {
+            let _ = writer.join();
+        }
+    }
+}
+
+impl Drop for Store {
+    fn drop(&mut self) {
+        self.close();
+    }
+}
+
+impl Recorder for Store {
+    fn agent_created(
+        &self,
+        id: &str,
+        name: Option<&str>,
+        preset: Option<&str>,
+        config: &AgentConfig,
+        created_at: f64,
+    ) {
+        self.send(Write::Agent {
+            id: id.to_string(),
+            name: name.map(String::from),
+            preset: preset.map(String::from),
+            config: serde_json::to_string(config).expect("configs serialize"),
+            created_at,
+        });
+    }
+
+    fn status(
+        &self,
+        id: &str,
+        status: Status,
+        reason: Option<&str>,
+        job: Option<&TrainRequest>,
+        episodes: u64,
+        steps: u64,
+    ) {
+        self.send(Write::Status {
+            id: id.to_string(),
+            status,
+            reason: reason.map(String::from),
+            job: job.map(|j| serde_json::to_string(j).expect("jobs serialize")),
+            episodes,
+            steps,
+        });
+    }
+
+    fn episode(&self, id: &str, report: &EpisodeReport) {
+        self.send(Write::Episode {
+            id: id.to_string(),
+            episode: report.episode,
+            report: serde_json::to_string(report).expect("reports serialize"),
+        });
+    }
+
+    fn evaluation(&self, id: &str, report: &EvaluationReport) {
+        self.send(Write::Evaluation {
+            id: id.to_string(),
+            after_episode: report.after_episode,
+            report: serde_json::to_string(report).expect("reports serialize"),
+        });
+    }
+
+    fn checkpoint(
+        &self,
+        id: &str,
+        episodes: u64,
+        steps: u64,
+        job_remaining: Option<&TrainRequest>,
+        data: std::sync::Arc<Vec<u8>>,
+    ) {
+        self.send(Write::Checkpoint {
+            id: id.to_string(),
+            episodes,
+            steps,
+            job_remaining: job_remaining.map(|j| serde_json::to_string(j).expect("jobs serialize")),
+            data,
+        });
+    }
+
+    fn truncate(&self, id: &str, episodes: u64) {
+        self.send(Write::Truncate {
+            id: id.to_string(),
+            episodes,
+        });
+    }
+
+    fn deleted(&self, id: &str) {
+        self.send(Write::Delete { id: id.to_string() });
+    }
+
+    fn flush(&self) {
+        let (done, wait) = mpsc::channel();
+        self.send(Write::Flush(done));
+        let _ = wait.recv_timeout(Duration::from_secs(60));
+    }
+}
+
+/// Longest a write waits before its batch is committed.
+const BATCH_WINDOW: Duration = Duration::from_millis(50);
+/// Most writes in one transaction.
+const BATCH_MAX: usize = 2000;
+
+fn write_loop(mut conn: Connection, receiver: Receiver<Write>) {
+    while let Ok(first) = receiver.recv() {
+        let mut batch = vec![first];
+        let deadline = Instant::now() + BATCH_WINDOW;
+        while batch.len() < BATCH_MAX {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match receiver.recv_timeout(left) {
+                Ok(Write::Flush(done)) => {
+                    batch.push(Write::Flush(done));
+                    break;
+                }
+                Ok(write) => batch.push(write),
+                Err(_) => break,
+            }
+        }
+        if let Err(e) = apply(&mut conn, &mut batch) {
+            tracing::error!(error = %e, "store: a batch of writes failed");
+        }
+        for write in batch {
+            if let Write::Flush(done) = write {
+                let _ = done.send(());
+            }
+        }
+    }
+}
+
+fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Error> {
+    let tx = conn.transaction()?;
+    for write in batch.iter() {
+        match write {
+            Write::Agent {
+                id,
+                name,
+                preset,
+                config,
+                created_at,
+            } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO agents (id, seq, name, preset, config, status, created_at, updated_at)
+                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM agents), ?2, ?3, ?4, 'created', ?5, ?5)",
+                    params![id, name, preset, config, created_at],
+                )?;
+            }
+            Write::Status {
+                id,
+                status,
+                reason,
+                job,
+                episodes,
+                steps,
+            } => {
+                tx.execute(
+                    "UPDATE agents SET status = ?2, reason = ?3, job = ?4, episodes = ?5, steps = ?6, updated_at = ?7
+                     WHERE id = ?1",
+                    params![id, status.name(), reason, job, *episodes as i64, *steps as i64, now()],
+                )?;
+            }
+            Write::Episode {
+                id,
+                episode,
+                report,
+            } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO episodes (agent_id, episode, report) SELECT ?1, ?2, ?3
+                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                    params![id, *episode as i64, report],
+                )?;
+            }
+            Write::Evaluation {
+                id,
+                after_episode,
+                report,
+            } => {
+                tx.execute(
+                    "INSERT INTO evaluations (agent_id, seq, after_episode, report)
+                     SELECT ?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM evaluations WHERE agent_id = ?1), ?2, ?3
+                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                    params![id, *after_episode as i64, report],
+                )?;
+            }
+            Write::Checkpoint {
+                id,
+                episodes,
+                steps,
+                job_remaining,
+                data,
+            } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO checkpoints (agent_id, episodes, steps, job_remaining, created_at, data)
+                     SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                    params![id, *episodes as i64, *steps as i64, job_remaining, now(), data.as_slice()],
+                )?;
+            }
+            Write::Truncate { id, episodes } => {
+                tx.execute(
+                    "DELETE FROM episodes WHERE agent_id = ?1 AND episode > ?2",
+                    params![id, *episodes as i64],
+                )?;
+                tx.execute(
+                    "DELETE FROM evaluations WHERE agent_id = ?1 AND after_episode > ?2",
+                    params![id, *episodes as i64],
+                )?;
+            }
+            Write::Delete { id } => {
+                tx.execute("DELETE FROM agents WHERE id = ?1", [id])?;
+            }
+            Write::Flush(_) => {}
+        }
+    }
+    tx.commit()
+}

@@ -1,0 +1,438 @@
+//! Nothing is lost: restarts, crashes, export and import, and unusable data directories.
+
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use clausal::hub::HubOptions;
+use clausal::rl::{AgentConfig, Trainer};
+use serde_json::{Value, json};
+
+use crate::support::{TempDir, TestApp, small_agent, spawn_app, spawn_persistent_app};
+
+fn options() -> HubOptions {
+    HubOptions {
+        workers: 1,
+        checkpoint_every: 5,
+        checkpoint_interval: Duration::ZERO,
+        ..HubOptions::default()
+    }
+}
+
+async fn history(app: &TestApp, id: &str) -> (Vec<Value>, Vec<Value>) {
+    let (_, episodes) = app
+        .get(&format!("/v1/agents/{id}/episodes?limit=1000"))
+        .await;
+    let (_, evaluations) = app
+        .get(&format!("/v1/agents/{id}/evaluations?limit=1000"))
+        .await;
+    (
+        episodes["items"].as_array().unwrap().clone(),
+        evaluations["items"].as_array().unwrap().clone(),
+    )
+}
+
+/// Returns of episodes, ignoring wall-clock fields.
+fn returns(episodes: &[Value]) -> Vec<(u64, f64, u64)> {
+    episodes
+        .iter()
+        .map(|e| {
+            (
+                e["episode"].as_u64().unwrap(),
+                e["return"].as_f64().unwrap(),
+                e["total_steps"].as_u64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+async fn wait_for_status(app: &TestApp, id: &str, status: &str) -> Value {
+    // Bounded polling: the agent's status is a property of the hub, not an event this client holds.
+    for _ in 0..6000 {
+        let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+        if agent["status"] == status {
+            return agent;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("agent {id} never became {status}");
+}
+
+async fn wait_for_episodes(app: &TestApp, id: &str, at_least: u64) {
+    for _ in 0..6000 {
+        let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+        if agent["progress"]["episodes"].as_u64().unwrap() >= at_least {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("agent {id} never reached {at_least} episodes");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupted_run() {
+    let dir = TempDir::new("restart");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let id = app.create(small_agent("restart")).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    let config: AgentConfig = serde_json::from_value(agent["config"].clone()).unwrap();
+    let (status, _) = app
+        .post(
+            &format!("/v1/agents/{id}/train"),
+            json!({"episodes": 60, "eval_every": 10, "eval_episodes": 2}),
+        )
+        .await;
+    assert_eq!(status, 202);
+    wait_for_episodes(&app, &id, 25).await;
+    app.stop().await;
+    store.close();
+    drop(store);
+
+    // The first server's view after shutdown, from a fresh read of the store.
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(agent["status"], "paused");
+    assert!(agent["reason"].as_str().unwrap().contains("restart"));
+    let stopped_at = agent["progress"]["episodes"].as_u64().unwrap();
+    assert!((25..60).contains(&stopped_at), "stopped at {stopped_at}");
+    let (episodes, evaluations) = history(&app, &id).await;
+    assert_eq!(
+        episodes.len() as u64,
+        stopped_at,
+        "every episode up to the shutdown is kept"
+    );
+    assert_eq!(evaluations.len() as u64, stopped_at / 10);
+    assert_eq!(
+        agent["progress"]["job"]["episodes"].as_u64().unwrap(),
+        60 - stopped_at
+    );
+
+    // A second restart without training in between changes nothing.
+    app.stop().await;
+    store.close();
+    drop(store);
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    assert_eq!(
+        history(&app, &id).await,
+        (episodes.clone(), evaluations.clone())
+    );
+
+    // Resume: the episode count continues and the returns are those of an uninterrupted run.
+    let (status, body) = app
+        .post(&format!("/v1/agents/{id}/resume"), json!({}))
+        .await;
+    assert_eq!(status, 202, "{body}");
+    let agent = wait_for_status(&app, &id, "finished").await;
+    assert_eq!(agent["progress"]["episodes"], 60);
+    let (episodes, evaluations) = history(&app, &id).await;
+    let mut uninterrupted = Trainer::new(config).unwrap();
+    let expected: Vec<(u64, f64, u64)> = (0..60)
+        .map(|_| {
+            let r = uninterrupted.run_episode();
+            (r.episode, r.episode_return, r.total_steps)
+        })
+        .collect();
+    assert_eq!(returns(&episodes), expected);
+    assert_eq!(
+        evaluations.len(),
+        6,
+        "evaluations at 10, 20, …, 50 and the final one"
+    );
+    app.stop().await;
+    store.close();
+}
+
+/// Starts `clausal serve` on a free port with a data directory; returns the child and base URL.
+async fn start_server(data_dir: &std::path::Path, extra: &[&str]) -> (Child, String) {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_clausal"))
+        .args([
+            "serve",
+            "--addr",
+            &format!("127.0.0.1:{port}"),
+            "--workers",
+            "1",
+        ])
+        .arg("--data-dir")
+        .arg(data_dir)
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let base = format!("http://127.0.0.1:{port}");
+    let client = reqwest::Client::new();
+    for _ in 0..3000 {
+        if client.get(format!("{base}/v1/health")).send().await.is_ok() {
+            return (child, base);
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    panic!("server did not start");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_checkpoint() {
+    let dir = TempDir::new("crash");
+    let flags = ["--checkpoint-every", "5", "--checkpoint-interval-s", "0"];
+    let (mut child, base) = start_server(&dir.0, &flags).await;
+    let http = reqwest::Client::new();
+    let agent: Value = http
+        .post(format!("{base}/v1/agents"))
+        .json(&small_agent("crash"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = agent["id"].as_str().unwrap().to_string();
+    http.post(format!("{base}/v1/agents/{id}/train"))
+        .json(&json!({"episodes": 10_000_000}))
+        .send()
+        .await
+        .unwrap();
+    loop {
+        let a: Value = http
+            .get(format!("{base}/v1/agents/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if a["progress"]["episodes"].as_u64().unwrap() >= 40 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    child.kill().unwrap(); // SIGKILL: no shutdown, no final checkpoint
+    child.wait().unwrap();
+
+    let (mut child, base) = start_server(&dir.0, &flags).await;
+    let a: Value = http
+        .get(format!("{base}/v1/agents/{id}"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(a["status"], "paused");
+    let at = a["progress"]["episodes"].as_u64().unwrap();
+    assert!(
+        at >= 5,
+        "a periodic checkpoint was taken before the kill (at {at})"
+    );
+    let page: Value = http
+        .get(format!("{base}/v1/agents/{id}/episodes?limit=1000"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let numbers: Vec<u64> = page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["episode"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        numbers,
+        (1..=at).collect::<Vec<_>>(),
+        "history is exactly the checkpoint's, no gap, no duplicate"
+    );
+    let r = http
+        .post(format!("{base}/v1/agents/{id}/resume"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    loop {
+        let a: Value = http
+            .get(format!("{base}/v1/agents/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if a["progress"]["episodes"].as_u64().unwrap() >= at + 10 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    http.post(format!("{base}/v1/agents/{id}/stop"))
+        .send()
+        .await
+        .unwrap();
+    let page: Value = http
+        .get(format!("{base}/v1/agents/{id}/episodes?limit=1000"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let numbers: Vec<u64> = page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["episode"].as_u64().unwrap())
+        .collect();
+    assert!(numbers.len() as u64 >= at + 10);
+    assert_eq!(
+        numbers,
+        (1..=numbers.len() as u64).collect::<Vec<_>>(),
+        "resumed episodes continue the count"
+    );
+    // SIGTERM: a graceful shutdown exits 0.
+    send_sigterm(&child);
+    assert!(child.wait().unwrap().success());
+}
+
+/// Sends SIGTERM to a child process.
+fn send_sigterm(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn export_then_import_gives_an_identical_policy() {
+    let app = spawn_app().await;
+    let id = app.create(small_agent("exported")).await;
+    app.post(&format!("/v1/agents/{id}/train"), json!({"episodes": 30}))
+        .await;
+    wait_for_status(&app, &id, "finished").await;
+    let file = app
+        .http
+        .get(format!("{}/v1/agents/{id}/export", app.base))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(file.status().as_u16(), 200);
+    assert!(
+        file.headers()["content-disposition"]
+            .to_str()
+            .unwrap()
+            .contains("attachment")
+    );
+    let bytes = file.bytes().await.unwrap();
+    let imported = app
+        .http
+        .post(format!("{}/v1/agents/import", app.base))
+        .body(bytes.clone())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(imported.status().as_u16(), 201);
+    let imported: Value = imported.json().await.unwrap();
+    let copy = imported["id"].as_str().unwrap().to_string();
+    assert_ne!(copy, id);
+    assert_eq!(imported["progress"]["episodes"], 30);
+    assert_eq!(history(&app, &copy).await, history(&app, &id).await);
+    let original = app.hub.get(&id).unwrap().snapshot();
+    let restored = app.hub.get(&copy).unwrap().snapshot();
+    let mut rng = 12345u64;
+    for _ in 0..1000 {
+        let obs: Vec<f32> = (0..4)
+            .map(|_| {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((rng >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 2.0
+            })
+            .collect();
+        let a = original.approximator.q_values(&obs).unwrap();
+        let b = restored.approximator.q_values(&obs).unwrap();
+        assert_eq!(a, b);
+    }
+    // Acting over HTTP agrees too.
+    let (_, x) = app
+        .post(
+            &format!("/v1/agents/{id}/act"),
+            json!({"observation": [0.1, 0.2, 0.03, -0.4]}),
+        )
+        .await;
+    let (_, y) = app
+        .post(
+            &format!("/v1/agents/{copy}/act"),
+            json!({"observation": [0.1, 0.2, 0.03, -0.4]}),
+        )
+        .await;
+    assert_eq!(
+        (x["action"].clone(), x["q_values"].clone()),
+        (y["action"].clone(), y["q_values"].clone())
+    );
+
+    // Corrupt, truncated and foreign files are refused, and nothing is created.
+    let before = app.hub.len();
+    let text = String::from_utf8(bytes.to_vec()).unwrap();
+    let mut flipped = text.clone().into_bytes();
+    let middle = flipped.len() / 2;
+    flipped[middle] = b'#';
+    let truncated = text[..text.len() / 3].to_string();
+    let foreign = json!({"format": "keras-model", "version": 1}).to_string();
+    let future = text.replacen("\"version\":1", "\"version\":99", 1);
+    let mut wrong_dims: Value = serde_json::from_str(&text).unwrap();
+    wrong_dims["checkpoint"]["obs"] = json!([0.0]);
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        ("corrupt", flipped),
+        ("truncated", truncated.into_bytes()),
+        ("foreign", foreign.into_bytes()),
+        ("future version", future.into_bytes()),
+        ("inconsistent", wrong_dims.to_string().into_bytes()),
+        ("empty", Vec::new()),
+        ("binary", vec![0xff, 0x00, 0x13, 0x37]),
+    ];
+    for (name, body) in cases {
+        let r = app
+            .http
+            .post(format!("{}/v1/agents/import", app.base))
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 422, "{name}");
+        let body: Value = r.json().await.unwrap();
+        assert_eq!(body["error"]["code"], "invalid_import", "{name}: {body}");
+        assert_eq!(app.hub.len(), before, "{name} created nothing");
+    }
+    app.stop().await;
+}
+
+#[test]
+fn unusable_data_directories_fail_at_start_with_a_clear_error() {
+    let full = TempDir::new("full");
+    std::os::unix::fs::symlink("/dev/full", full.0.join("clausal.db")).unwrap();
+    let file = TempDir::new("file");
+    let not_a_dir = file.0.join("plain-file");
+    std::fs::write(&not_a_dir, b"x").unwrap();
+    let cases = [
+        (
+            std::path::PathBuf::from("/proc/clausal-read-only"),
+            "cannot create it",
+        ),
+        (full.0.clone(), "full"),
+        (not_a_dir, "cannot create it"),
+    ];
+    for (dir, message) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_clausal"))
+            .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{}", dir.display());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(message), "{}: {stderr}", dir.display());
+    }
+}
