@@ -7,7 +7,11 @@ use std::time::Instant;
 
 use clap::{ArgGroup, Args};
 use clausal::env;
+use clausal::hub::{Recorder, Status};
 use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, Trainer, presets};
+use clausal::store::Store;
+use clausal::tm::random::TmRng;
+use rand::{Rng, SeedableRng};
 use serde_json::json;
 
 use super::CliError;
@@ -49,6 +53,13 @@ pub struct TrainArgs {
     /// Print the resolved configuration as JSON (for editing into a --config file) and exit.
     #[arg(long)]
     print_config: bool,
+    /// Also record the run (agent, episodes, evaluations, final checkpoint) in this data directory,
+    /// so it shows up in `clausal serve --data-dir` as a finished agent.
+    #[arg(long)]
+    data_dir: Option<PathBuf>,
+    /// Name of the recorded agent (with --data-dir).
+    #[arg(long)]
+    name: Option<String>,
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
@@ -125,6 +136,10 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         return Err("--eval-episodes must be in 1..=10000".into());
     }
     let mut trainer = Trainer::new(config)?;
+    let record = match &args.data_dir {
+        Some(dir) => Some(Recording::start(dir, &args, &trainer)?),
+        None => None,
+    };
     let (max_episodes, max_steps) = match (args.episodes, args.steps) {
         (None, None) => (Some(300), None),
         budget => budget,
@@ -143,6 +158,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
                 line["type"] = json!("evaluation");
                 writeln!(out, "{line}")?;
             }
+            if let Some(r) = &record {
+                r.store.evaluation(&r.id, report);
+            }
             Ok(())
         };
     let mut wins = 0u64;
@@ -155,6 +173,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         }
         let report = trainer.run_episode();
         wins += u64::from(report.win);
+        if let Some(r) = &record {
+            r.store.episode(&r.id, &report);
+        }
         if args.json {
             let mut line = serde_json::to_value(&report)?;
             line["type"] = json!("episode");
@@ -176,6 +197,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             e
         }
     };
+    if let Some(r) = &record {
+        r.finish(&trainer);
+    }
     let summary = json!({
         "type": "summary",
         "env": trainer.config().env,
@@ -186,6 +210,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         "training_win_rate": wins as f64 / trainer.episodes().max(1) as f64,
         "wall_s": started.elapsed().as_secs_f64(),
         "final_evaluation": final_eval,
+        "agent": record.as_ref().map(|r| r.id.clone()),
     });
     if terminal {
         eprintln!();
@@ -196,4 +221,62 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         writeln!(stdout, "{}", serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(())
+}
+
+/// A headless run recorded in a data directory as an agent.
+struct Recording {
+    store: Store,
+    id: String,
+}
+
+impl Recording {
+    fn start(dir: &std::path::Path, args: &TrainArgs, trainer: &Trainer) -> Result<Self, CliError> {
+        let store = Store::open(dir)?;
+        let taken: Vec<String> = store.load()?.into_iter().map(|a| a.id).collect();
+        let seed = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let mut rng = TmRng::seed_from_u64(seed);
+        let id = loop {
+            let id = format!("{:08x}", rng.random::<u32>());
+            if !taken.contains(&id) {
+                break id;
+            }
+        };
+        let created_at = seed as f64 / 1e9;
+        store.agent_created(
+            &id,
+            args.name.as_deref(),
+            args.preset.as_deref(),
+            trainer.config(),
+            created_at,
+        );
+        store.status(
+            &id,
+            Status::Training,
+            Some("headless clausal train"),
+            None,
+            0,
+            0,
+        );
+        Ok(Self { store, id })
+    }
+
+    fn finish(&self, trainer: &Trainer) {
+        let data = std::sync::Arc::new(
+            serde_json::to_vec(&trainer.checkpoint(true)).expect("checkpoints serialize"),
+        );
+        self.store
+            .checkpoint(&self.id, trainer.episodes(), trainer.steps(), None, data);
+        self.store.status(
+            &self.id,
+            Status::Finished,
+            None,
+            None,
+            trainer.episodes(),
+            trainer.steps(),
+        );
+        self.store.close();
+    }
 }

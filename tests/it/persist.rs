@@ -436,3 +436,53 @@ fn unusable_data_directories_fail_at_start_with_a_clear_error() {
         assert!(stderr.contains(message), "{}: {stderr}", dir.display());
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn headless_training_runs_show_up_in_the_server() {
+    let dir = TempDir::new("headless");
+    let out = crate::support::clausal(
+        &[
+            "train",
+            "--preset",
+            "cartpole-tm",
+            "--episodes",
+            "7",
+            "--eval-episodes",
+            "3",
+            "--json",
+            "--name",
+            "headless",
+            "--data-dir",
+            dir.0.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = crate::support::stdout_json_lines(&out);
+    let id = lines.last().unwrap()["agent"].as_str().unwrap().to_string();
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(agent["name"], "headless");
+    assert_eq!(agent["status"], "finished");
+    assert_eq!(agent["progress"]["episodes"], 7);
+    let (episodes, evaluations) = history(&app, &id).await;
+    let printed: Vec<f64> = lines
+        .iter()
+        .filter(|l| l["type"] == "episode")
+        .map(|l| l["return"].as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        episodes
+            .iter()
+            .map(|e| e["return"].as_f64().unwrap())
+            .collect::<Vec<_>>(),
+        printed
+    );
+    assert_eq!(evaluations.len(), 1);
+    app.stop().await;
+    store.close();
+}
