@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod env_cmd;
+mod health_cmd;
 mod serve_cmd;
 mod train_cmd;
 mod watch_cmd;
@@ -35,6 +36,8 @@ enum Command {
     Openapi,
     /// Print a server's live events as JSON lines.
     Watch(watch_cmd::WatchArgs),
+    /// Check that a server is up (exit 0) or not (exit 1).
+    Health(health_cmd::HealthArgs),
 }
 
 /// Runs the parsed command.
@@ -45,6 +48,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Train(args) => train_cmd::run(args),
         Command::Serve(args) => serve_cmd::run(args),
         Command::Watch(args) => watch_cmd::run(args),
+        Command::Health(args) => health_cmd::run(args),
         Command::Openapi => {
             print!("{}", serve_cmd::OPENAPI);
             Ok(())

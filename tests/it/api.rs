@@ -348,3 +348,27 @@ async fn graceful_shutdown_closes_streams_and_parks_trainers_at_a_step_boundary(
         "the trainer is parked, not lost"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn clausal_health_reports_a_running_server_and_a_missing_one() {
+    let app = spawn_app().await;
+    let addr = app.base.trim_start_matches("http://").to_string();
+    let up = tokio::task::spawn_blocking(move || {
+        crate::support::clausal(&["health", "--addr", &addr], None)
+    })
+    .await
+    .unwrap();
+    assert!(
+        up.status.success(),
+        "{}",
+        String::from_utf8_lossy(&up.stderr)
+    );
+    app.stop().await;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let down = crate::support::clausal(&["health", "--addr", &format!("127.0.0.1:{port}")], None);
+    assert!(!down.status.success());
+}

@@ -1,0 +1,53 @@
+//! Checkpoint size and write time for a CartPole agent with 2000 clauses per action: serializing the
+//! trainer (with and without its replay memory of 20 000 transitions) and committing it to SQLite.
+
+use clausal::hub::Recorder;
+use clausal::rl::config::ApproximatorConfig;
+use clausal::rl::{Trainer, presets};
+use divan::Bencher;
+
+fn main() {
+    divan::main();
+}
+
+fn trained() -> Trainer {
+    let mut config = presets::get("cartpole-tm").unwrap().config;
+    if let ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator {
+        tm.clauses = 2000;
+    }
+    let mut trainer = Trainer::new(config).unwrap();
+    while trainer.steps() < 20_000 {
+        trainer.step();
+    }
+    let with = serde_json::to_vec(&trainer.checkpoint(true)).unwrap().len();
+    let without = serde_json::to_vec(&trainer.checkpoint(false))
+        .unwrap()
+        .len();
+    eprintln!("checkpoint bytes: {with} with replay, {without} without");
+    trainer
+}
+
+#[divan::bench(args = [true, false])]
+fn serialize(bencher: Bencher, replay: bool) {
+    let trainer = trained();
+    bencher.bench_local(|| {
+        serde_json::to_vec(&trainer.checkpoint(replay))
+            .unwrap()
+            .len()
+    });
+}
+
+#[divan::bench(args = [true, false])]
+fn serialize_and_commit(bencher: Bencher, replay: bool) {
+    let trainer = trained();
+    let dir = std::env::temp_dir().join(format!("clausal-bench-{}", std::process::id()));
+    let store = clausal::store::Store::open(&dir).unwrap();
+    store.agent_created("bench", None, None, trainer.config(), 0.0);
+    bencher.bench_local(|| {
+        let data = std::sync::Arc::new(serde_json::to_vec(&trainer.checkpoint(replay)).unwrap());
+        store.checkpoint("bench", trainer.episodes(), trainer.steps(), None, data);
+        store.flush();
+    });
+    store.close();
+    let _ = std::fs::remove_dir_all(dir);
+}
