@@ -2,7 +2,6 @@
 //! trainer (with and without its replay memory of 20 000 transitions) and committing it to SQLite.
 
 use clausal::hub::Recorder;
-use clausal::rl::config::ApproximatorConfig;
 use clausal::rl::{Trainer, presets};
 use divan::Bencher;
 
@@ -12,7 +11,7 @@ fn main() {
 
 fn trained() -> Trainer {
     let mut config = presets::get("cartpole-tm").unwrap().config;
-    if let ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator {
+    if let Some(tm) = config.approximator.tm_params_mut() {
         tm.clauses = 2000;
     }
     let mut trainer = Trainer::new(config).unwrap();

@@ -162,6 +162,16 @@ impl ApproximatorConfig {
         }
     }
 
+    /// The Tsetlin-machine hyperparameters, mutable, when this is a Tsetlin machine.
+    pub fn tm_params_mut(&mut self) -> Option<&mut TmParams> {
+        match self {
+            ApproximatorConfig::Rtm { tm, .. }
+            | ApproximatorConfig::IwRtm { tm, .. }
+            | ApproximatorConfig::MultiOutput { tm, .. } => Some(tm),
+            ApproximatorConfig::Mlp { .. } => None,
+        }
+    }
+
     /// The Tsetlin-machine parts, when this is a Tsetlin machine.
     pub fn tm_parts(&self) -> Option<(&EncoderConfig, &TmParams, Option<[f64; 2]>)> {
         match self {

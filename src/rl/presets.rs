@@ -109,7 +109,8 @@ fn cartpole_dqn() -> AgentConfig {
             train_every: 256,
             batch_size: 64,
             updates_per_train: 128,
-            target_sync_every: 128,
+            n_step: 3,
+            target_sync_every: 256,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
@@ -144,20 +145,22 @@ fn mountaincar_dqn() -> AgentConfig {
     }
 }
 
+/// Tuned by a random search over 65 configurations and confirmed on six seeds (see the README's
+/// learning results): a shared multi-output bank, 32 thermometer bits per feature, 5-step returns.
 fn cartpole_tm() -> AgentConfig {
     AgentConfig {
         env: "CartPole-v1".into(),
         seed: 1,
         gamma: 0.99,
-        approximator: ApproximatorConfig::IwRtm {
+        approximator: ApproximatorConfig::MultiOutput {
             encoder: EncoderConfig::Thermometer {
-                bins: 16,
+                bins: 32,
                 ranges: RangeSpec::Default,
             },
             tm: TmParams {
                 clauses: 1000,
-                threshold: 2000,
-                s: 3.0,
+                threshold: 5000,
+                s: 2.0,
                 ..TmParams::default()
             },
             q_range: None,
@@ -165,7 +168,7 @@ fn cartpole_tm() -> AgentConfig {
         replay: ReplayConfig::Uniform { capacity: 50_000 },
         exploration: Schedule::Linear {
             start: 1.0,
-            end: 0.02,
+            end: 0.05,
             duration: 10_000,
             per: Per::Step,
         },
@@ -175,7 +178,7 @@ fn cartpole_tm() -> AgentConfig {
             batch_size: 16,
             updates_per_train: 1,
             target_sync_every: 250,
-            n_step: 1,
+            n_step: 5,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
@@ -245,7 +248,7 @@ pub fn all() -> Vec<Preset> {
     }
     presets.push(Preset {
         name: "cartpole-dqn".into(),
-        description: "MLP DQN baseline on CartPole-v1 (rl-zoo-like: 64x64 ReLU, Adam 2.3e-3, Huber, target network)".into(),
+        description: "MLP DQN baseline on CartPole-v1 (rl-zoo-like: 64x64 ReLU, Adam 2.3e-3, Huber, target network, 3-step returns)".into(),
         config: cartpole_dqn(),
     });
     presets.push(Preset {
@@ -255,7 +258,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "cartpole-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for CartPole-v1: IW-RTM per action, thermometer bits, target copy".into(),
+        description: "Clausal's Tsetlin-machine agent for CartPole-v1: one multi-output bank of 1000 clauses, 32 thermometer bits per feature, 5-step returns, target copy".into(),
         config: cartpole_tm(),
     });
     presets.push(Preset {

@@ -115,14 +115,19 @@ fn encoders_reject_nan_and_wrong_lengths() {
     assert!(Encoder::build(&bad, env::spec("CartPole-v1").unwrap(), &[]).is_err());
 }
 
+/// A small per-action IW-RTM agent with 1-step returns, written out so that tuning the presets does not
+/// change what these tests exercise.
 fn small_config() -> AgentConfig {
-    let mut config = presets::get("cartpole-tm").unwrap().config;
-    if let clausal::rl::config::ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator {
-        tm.clauses = 50;
-        tm.threshold = 100;
-    }
-    config.training.learning_starts = 100;
-    config
+    serde_json::from_value(json!({
+        "env": "CartPole-v1",
+        "approximator": {
+            "kind": "iw_rtm",
+            "encoder": {"kind": "thermometer", "bins": 8},
+            "tm": {"clauses": 50, "T": 100}
+        },
+        "training": {"learning_starts": 100, "n_step": 1, "target_sync_every": 250}
+    }))
+    .unwrap()
 }
 
 #[test]
