@@ -1,0 +1,51 @@
+// REST client for the Clausal API: adds the saved bearer token and turns error bodies into Errors
+// that carry the server's code and message.
+
+const TOKEN_KEY = "clausal.token";
+
+export function token() {
+  return localStorage.getItem(TOKEN_KEY) || "";
+}
+
+export function setToken(value) {
+  if (value) localStorage.setItem(TOKEN_KEY, value);
+  else localStorage.removeItem(TOKEN_KEY);
+}
+
+/** An API error: HTTP status, machine-readable code, message. */
+export class ApiError extends Error {
+  constructor(status, code, message) {
+    super(message);
+    this.status = status;
+    this.code = code;
+  }
+}
+
+/** Calls the API and returns the parsed JSON body (null for 204). */
+export async function call(method, path, body) {
+  const headers = {};
+  if (token()) headers.Authorization = `Bearer ${token()}`;
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  const response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  if (response.status === 204) return null;
+  const text = await response.text();
+  const data = text ? JSON.parse(text) : null;
+  if (!response.ok) {
+    const error = data && data.error ? data.error : { code: "http_" + response.status, message: text };
+    throw new ApiError(response.status, error.code, error.message);
+  }
+  return data;
+}
+
+/** Every item of a paginated list. */
+export async function all(path) {
+  const items = [];
+  let cursor = null;
+  do {
+    const sep = path.includes("?") ? "&" : "?";
+    const page = await call("GET", `${path}${sep}limit=1000${cursor ? `&cursor=${cursor}` : ""}`);
+    items.push(...page.items);
+    cursor = page.next_cursor;
+  } while (cursor);
+  return items;
+}

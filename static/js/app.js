@@ -1,0 +1,415 @@
+// The Clausal dashboard: an agents table with lifecycle buttons and a create form, an agent page with
+// live learning curves, clauses, feature importance and a rollout replay, and a compare page.
+// History comes from the REST API first; live events then arrive over one WebSocket.
+
+import { all, call, setToken, token } from "./api.js";
+import { compareChart, lineChart, ReturnChart } from "./charts.js";
+import { drawFrame } from "./replay.js";
+import { connect, onConnection, onEvent, reconnect } from "./stream.js";
+
+const view = document.getElementById("view");
+const state = { agents: new Map(), presets: [], envs: new Map(), cleanup: [] };
+
+// ---------- helpers ----------
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") node.className = v;
+    else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
+    else if (v === true) node.setAttribute(k, "");
+    else if (v !== false && v != null) node.setAttribute(k, v);
+  }
+  for (const c of children.flat()) node.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  return node;
+}
+
+function toast(message) {
+  const t = document.getElementById("toast");
+  t.textContent = message;
+  t.hidden = false;
+  clearTimeout(toast.timer);
+  toast.timer = setTimeout(() => (t.hidden = true), 6000);
+}
+
+async function attempt(work) {
+  try {
+    return await work();
+  } catch (e) {
+    toast(e.message || String(e));
+    return undefined;
+  }
+}
+
+const fmt = (x, digits = 1) => (x == null || Number.isNaN(x) ? "–" : Number(x).toFixed(digits));
+const label = (a) => a.name || a.id;
+
+/** Which lifecycle buttons a status allows. */
+function allowed(status) {
+  return {
+    train: ["created", "finished", "stopped"].includes(status),
+    pause: ["training", "queued"].includes(status),
+    resume: status === "paused",
+    stop: ["queued", "training", "paused"].includes(status),
+  };
+}
+
+function lifecycleButtons(agent, episodesInput) {
+  const can = allowed(agent.status);
+  const act = (verb, body) => () =>
+    attempt(async () => {
+      const updated = await call("POST", `/v1/agents/${agent.id}/${verb}`, body);
+      mergeAgent(updated);
+    });
+  return el(
+    "div",
+    { class: "actions" },
+    el("button", { class: "primary", disabled: !can.train, onclick: () => act("train", { episodes: Number(episodesInput.value) || 300, eval_every: 50, eval_episodes: 10 })() }, "Train"),
+    el("button", { disabled: !can.pause, onclick: act("pause") }, "Pause"),
+    el("button", { disabled: !can.resume, onclick: act("resume") }, "Resume"),
+    el("button", { disabled: !can.stop, onclick: act("stop") }, "Stop"),
+    el("button", {
+      onclick: () =>
+        attempt(async () => {
+          if (!confirm(`Delete agent ${label(agent)}?`)) return;
+          await call("DELETE", `/v1/agents/${agent.id}`);
+          state.agents.delete(agent.id);
+          route();
+        }),
+    }, "Delete"),
+  );
+}
+
+function mergeAgent(agent) {
+  const old = state.agents.get(agent.id) || {};
+  state.agents.set(agent.id, { ...old, ...agent });
+  scheduleRender();
+}
+
+let renderPending = false;
+let renderCurrent = () => {};
+function scheduleRender() {
+  if (renderPending) return;
+  renderPending = true;
+  requestAnimationFrame(() => {
+    renderPending = false;
+    renderCurrent();
+  });
+}
+
+// ---------- agents view ----------
+
+function agentsView() {
+  const tbody = el("tbody");
+  const table = el("div", { class: "table-scroll" }, el("table", {},
+    el("thead", {}, el("tr", {}, ["Agent", "Environment", "Approximator", "Status", "Episodes", "Last evaluation", "Steps/s", "Train episodes", ""].map((h) => el("th", { scope: "col" }, h)))),
+    tbody));
+  const render = () => {
+    tbody.replaceChildren();
+    for (const a of state.agents.values()) {
+      const episodes = el("input", { type: "number", min: "1", value: "300", "aria-label": `episodes to train ${label(a)}`, style: "width:6rem" });
+      const ev = a.progress && a.progress.last_evaluation;
+      tbody.append(el("tr", { "data-agent": a.id },
+        el("td", {}, el("a", { href: `#/agent/${a.id}` }, label(a))),
+        el("td", {}, a.env),
+        el("td", {}, a.approximator),
+        el("td", {}, el("span", { class: `status ${a.status}` }, a.status)),
+        el("td", { "data-field": "episodes" }, a.progress ? a.progress.episodes : 0),
+        el("td", {}, ev ? `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)} (${Math.round(ev.win_rate * 100)}% wins)` : "–"),
+        el("td", {}, a.progress ? fmt(a.progress.steps_per_s, 0) : "–"),
+        el("td", {}, episodes),
+        el("td", {}, lifecycleButtons(a, episodes))));
+    }
+    if (!state.agents.size) tbody.append(el("tr", {}, el("td", { colspan: "9", class: "muted" }, "No agents yet: create one below.")));
+  };
+  renderCurrent = render;
+  render();
+
+  const preset = el("select", { id: "preset" }, state.presets.map((p) => el("option", { value: p.name }, p.name)));
+  const name = el("input", { id: "agent-name", maxlength: "64", placeholder: "optional" });
+  const config = el("textarea", { id: "agent-config", spellcheck: "false", "aria-describedby": "config-help config-error" }, "{}");
+  const error = el("p", { id: "config-error", class: "field-error", role: "alert" });
+  const description = el("p", { class: "muted" });
+  const describe = () => {
+    const p = state.presets.find((x) => x.name === preset.value);
+    description.textContent = p ? p.description : "";
+  };
+  preset.addEventListener("change", describe);
+  describe();
+  const form = el("form", {
+    id: "create-form",
+    onsubmit: (e) => {
+      e.preventDefault();
+      error.textContent = "";
+      let patch;
+      try {
+        patch = JSON.parse(config.value || "{}");
+      } catch (err) {
+        error.textContent = `config is not valid JSON: ${err.message}`;
+        config.focus();
+        return;
+      }
+      const body = { preset: preset.value, config: patch };
+      if (name.value) body.name = name.value;
+      call("POST", "/v1/agents", body)
+        .then((agent) => {
+          mergeAgent(agent);
+          name.value = "";
+        })
+        .catch((err) => {
+          error.textContent = err.message;
+          config.focus();
+        });
+    },
+  },
+    el("label", { for: "preset" }, "Preset"), preset, description,
+    el("label", { for: "agent-name" }, "Name"), name,
+    el("label", { for: "agent-config" }, "Config (merged into the preset, JSON merge patch)"),
+    el("p", { id: "config-help", class: "muted" }, 'e.g. {"seed": 2, "approximator": {"tm": {"clauses": 500}}}'),
+    config, error,
+    el("div", { class: "actions" },
+      el("button", { type: "button", onclick: () => { const p = state.presets.find((x) => x.name === preset.value); config.value = JSON.stringify(p ? p.config : {}, null, 2); } }, "Show full preset config"),
+      el("button", { type: "submit", class: "primary", id: "create" }, "Create agent")));
+
+  view.replaceChildren(
+    el("h1", {}, "Agents"),
+    el("section", { class: "panel" }, table),
+    el("section", { class: "panel" }, el("h2", {}, "Create an agent"), form));
+}
+
+// ---------- agent view ----------
+
+async function agentView(id) {
+  const agent = await call("GET", `/v1/agents/${id}`);
+  mergeAgent(agent);
+  const spec = state.envs.get(agent.env);
+  const [episodes, evaluations] = await Promise.all([all(`/v1/agents/${id}/episodes`), all(`/v1/agents/${id}/evaluations`)]);
+
+  const title = el("h1", {}, `${label(agent)} `, el("span", { class: "muted" }, `${agent.env} · ${agent.approximator}`));
+  const statusBadge = el("span", { class: "status" });
+  const buttonsSlot = el("div");
+  const episodesInput = el("input", { type: "number", min: "1", value: "300", "aria-label": "episodes to train", style: "width:6rem" });
+  const statEls = {};
+  const stats = el("div", { class: "stats" }, ["episodes", "steps", "steps/s", "epsilon", "last evaluation"].map((k) => {
+    statEls[k] = el("strong", {}, "–");
+    return el("div", {}, el("span", {}, k), statEls[k]);
+  }));
+
+  const chartBox = el("div", { class: "chart", id: "returns-chart" });
+  const smoothing = el("input", { id: "smoothing", type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9" });
+  const smoothingValue = el("output", { for: "smoothing" }, "0.90");
+  const epsBox = el("div", { class: "chart" });
+  const rateBox = el("div", { class: "chart" });
+
+  const clausesBox = el("div", { id: "clauses" }, el("p", { class: "muted" }, "Clauses appear once the agent has learnt some."));
+  const heatBox = el("div", { id: "importance", class: "heat" });
+  const clausesPanel = el("section", { class: "panel", id: "clause-panel" }, el("h2", {}, "Top clauses per action"), clausesBox, el("h2", {}, "Literal importance"), heatBox);
+
+  const canvas = el("canvas", { class: "replay", id: "replay-canvas", "aria-label": "rollout replay" });
+  const frameInfo = el("div", { id: "frame-info", "aria-live": "polite" });
+  const frameSlider = el("input", { type: "range", min: "0", max: "0", value: "0", "aria-label": "frame", id: "frame" });
+  const seedInput = el("input", { type: "number", min: "0", value: "7", "aria-label": "rollout seed", style: "width:6rem" });
+  let rollout = null;
+  let timer = null;
+  const showFrame = (i) => {
+    if (!rollout) return;
+    const f = rollout.frames[i];
+    frameSlider.value = String(i);
+    drawFrame(canvas, rollout.env, f.state);
+    frameInfo.replaceChildren(
+      el("p", {}, `t = ${f.t}: action ${f.action_name}, Q = [${f.q_values.map((q) => fmt(q, 2)).join(", ")}]`),
+      f.fired.length ? el("ul", { class: "rules" }, f.fired.map((c) => el("li", {}, `${c.rule} `, el("span", { class: "weight" }, `(w ${c.weight}, ${fmt(100 * c.share, 0)}%)`)))) : el("p", { class: "muted" }, "no clause fired for the chosen action"));
+  };
+  const play = () => {
+    clearInterval(timer);
+    timer = setInterval(() => {
+      const next = Number(frameSlider.value) + 1;
+      if (!rollout || next >= rollout.frames.length) return clearInterval(timer);
+      showFrame(next);
+    }, 40);
+  };
+  state.cleanup.push(() => clearInterval(timer));
+  frameSlider.addEventListener("input", () => showFrame(Number(frameSlider.value)));
+  const replayPanel = el("section", { class: "panel", id: "replay-panel" }, el("h2", {}, "Greedy rollout replay"),
+    el("div", { class: "controls" },
+      el("label", {}, "seed ", seedInput),
+      el("button", { id: "load-rollout", class: "primary", onclick: () => attempt(async () => {
+        rollout = await call("GET", `/v1/agents/${id}/rollout?seed=${Number(seedInput.value) || 0}`);
+        frameSlider.max = String(rollout.frames.length - 1);
+        canvas.dataset.frames = String(rollout.frames.length);
+        showFrame(0);
+        play();
+      }) }, "Replay greedy episode"),
+      el("button", { onclick: play }, "Play"),
+      el("button", { onclick: () => clearInterval(timer) }, "Pause"),
+      frameSlider),
+    canvas, frameInfo);
+
+  view.replaceChildren(
+    title,
+    el("section", { class: "panel" }, el("div", { class: "controls" }, statusBadge, el("label", {}, "episodes ", episodesInput), buttonsSlot), stats),
+    el("section", { class: "panel" }, el("h2", {}, "Return per episode"),
+      el("div", { class: "controls" }, el("label", { for: "smoothing" }, "smoothing"), smoothing, smoothingValue), chartBox),
+    el("div", { class: "grid two" },
+      el("section", { class: "panel" }, el("h2", {}, "Exploration ε"), epsBox),
+      el("section", { class: "panel" }, el("h2", {}, "Steps per second"), rateBox)),
+    el("div", { class: "grid two" }, clausesPanel, replayPanel));
+
+  const chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null);
+  const epsChart = lineChart(epsBox, "ε", "#9a6700");
+  const rateChart = lineChart(rateBox, "steps/s", "#1a7f37");
+  const rates = [];
+  const redrawSeries = () => {
+    chart.update(episodes, evaluations);
+    epsChart.setData([episodes.map((e) => e.episode), episodes.map((e) => e.epsilon)]);
+    rateChart.setData([rates.map((r) => r[0]), rates.map((r) => r[1])]);
+  };
+  for (let i = 1; i < episodes.length; i++) {
+    const dt = episodes[i].wall_s - episodes[i - 1].wall_s;
+    if (dt > 0) rates.push([episodes[i].episode, (episodes[i].total_steps - episodes[i - 1].total_steps) / dt]);
+  }
+  smoothing.addEventListener("input", () => {
+    chart.smoothing = Number(smoothing.value);
+    smoothingValue.textContent = Number(smoothing.value).toFixed(2);
+    redrawSeries();
+  });
+
+  const renderClauses = (report) => {
+    if (!report || !report.actions) return;
+    clausesBox.replaceChildren(...report.actions.map((a) => el("div", { class: "action-clauses" },
+      el("h3", {}, `${a.action_name} `, el("span", { class: "muted" }, `(${a.total_clauses} active clauses)`)),
+      a.clauses.length ? el("ol", { class: "rules" }, a.clauses.map((c) => el("li", {}, `${c.rule} `, el("span", { class: "weight" }, `w ${c.weight} · fired ${c.fired ?? "–"}`)))) : el("p", { class: "muted" }, "none yet"))));
+    const max = Math.max(1e-9, ...report.literal_importance.flatMap((f) => f.bits.map((b) => b.positive + b.negative)));
+    heatBox.replaceChildren(...report.literal_importance.map((f) => el("div", { class: "heat-row" },
+      el("span", {}, `${f.feature} (${fmt(f.importance, 0)})`),
+      el("div", { class: "heat-cells" }, f.bits.map((b) => el("span", { title: `${b.meaning}: ${fmt(b.positive, 0)} / ¬ ${fmt(b.negative, 0)}`, style: `opacity:${(0.08 + 0.92 * (b.positive + b.negative) / max).toFixed(3)}` }))))));
+  };
+  const loadClauses = () => call("GET", `/v1/agents/${id}/clauses?limit=8`).then(renderClauses).catch((e) => {
+    if (e.code === "not_interpretable") clausesBox.replaceChildren(el("p", { class: "muted" }, "An MLP has no clauses to show."));
+  });
+  loadClauses();
+
+  const render = () => {
+    const a = state.agents.get(id);
+    if (!a) return;
+    statusBadge.className = `status ${a.status}`;
+    statusBadge.textContent = a.status;
+    buttonsSlot.replaceChildren(lifecycleButtons(a, episodesInput));
+    const last = episodes[episodes.length - 1];
+    statEls.episodes.textContent = a.progress.episodes;
+    statEls.steps.textContent = a.progress.steps;
+    statEls["steps/s"].textContent = fmt(a.progress.steps_per_s, 0);
+    statEls.epsilon.textContent = last ? fmt(last.epsilon, 3) : "–";
+    const ev = evaluations[evaluations.length - 1];
+    statEls["last evaluation"].textContent = ev ? `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)}` : "–";
+    redrawSeries();
+  };
+  renderCurrent = render;
+  render();
+
+  state.cleanup.push(onEvent((event) => {
+    if (event.agent !== id) return;
+    if (event.type === "episode") {
+      const prev = episodes[episodes.length - 1];
+      episodes.push(event);
+      if (prev && event.wall_s > prev.wall_s) rates.push([event.episode, (event.total_steps - prev.total_steps) / (event.wall_s - prev.wall_s)]);
+      const a = state.agents.get(id);
+      if (a) a.progress = { ...a.progress, episodes: event.episode, steps: event.total_steps };
+      scheduleRender();
+    } else if (event.type === "evaluation") {
+      evaluations.push(event);
+      scheduleRender();
+    } else if (event.type === "clauses") {
+      renderClauses(event);
+    }
+  }));
+}
+
+// ---------- compare view ----------
+
+function compareView() {
+  const chartBox = el("div", { class: "chart", id: "compare-chart" });
+  const weight = el("input", { type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9", id: "compare-smoothing" });
+  const boxes = [...state.agents.values()].map((a) => el("label", {}, el("input", { type: "checkbox", value: a.id, checked: true }), `${label(a)} (${a.approximator})`));
+  const draw = () => attempt(async () => {
+    const chosen = boxes.map((b) => b.querySelector("input")).filter((i) => i.checked).map((i) => state.agents.get(i.value));
+    const runs = await Promise.all(chosen.map(async (a) => ({ label: `${label(a)} · ${a.approximator}`, episodes: await all(`/v1/agents/${a.id}/episodes`) })));
+    compareChart(chartBox, runs, Number(weight.value));
+  });
+  boxes.forEach((b) => b.addEventListener("change", draw));
+  weight.addEventListener("change", draw);
+  view.replaceChildren(el("h1", {}, "Compare agents"),
+    el("section", { class: "panel" },
+      el("div", { class: "compare-list" }, boxes.length ? boxes : el("p", { class: "muted" }, "No agents yet.")),
+      el("div", { class: "controls" }, el("label", { for: "compare-smoothing" }, "smoothing"), weight),
+      chartBox));
+  renderCurrent = () => {};
+  draw();
+}
+
+// ---------- routing and start-up ----------
+
+async function route() {
+  state.cleanup.forEach((f) => f());
+  state.cleanup = [];
+  const [, page, id] = location.hash.split("/");
+  document.querySelectorAll("[data-nav]").forEach((a) => a.toggleAttribute("aria-current", a.dataset.nav === (page || "agents")));
+  document.querySelectorAll("[data-nav][aria-current]").forEach((a) => a.setAttribute("aria-current", "page"));
+  await attempt(async () => {
+    if (page === "agent" && id) await agentView(id);
+    else if (page === "compare") compareView();
+    else agentsView();
+  });
+  view.focus();
+}
+
+async function load() {
+  await attempt(async () => {
+    const [agents, presets, envs] = await Promise.all([all("/v1/agents"), all("/v1/presets"), all("/v1/environments")]);
+    state.agents = new Map(agents.map((a) => [a.id, a]));
+    state.presets = presets;
+    state.envs = new Map(envs.map((e) => [e.name, e]));
+  });
+}
+
+onEvent((event) => {
+  if (event.type === "status") {
+    const a = state.agents.get(event.agent);
+    if (a) {
+      a.status = event.status;
+      a.reason = event.reason;
+      a.progress = { ...a.progress, episodes: event.episodes, steps: event.steps };
+      scheduleRender();
+    } else {
+      call("GET", `/v1/agents/${event.agent}`).then(mergeAgent).catch(() => {});
+    }
+  } else if (event.type === "evaluation") {
+    const a = state.agents.get(event.agent);
+    if (a) {
+      a.progress = { ...a.progress, last_evaluation: event };
+      scheduleRender();
+    }
+  } else if (event.type === "lagged") {
+    load().then(scheduleRender);
+  }
+});
+
+onConnection((live) => {
+  const c = document.getElementById("connection");
+  c.textContent = live ? "live" : "reconnecting…";
+  c.classList.toggle("live", live);
+});
+
+document.getElementById("token").value = token();
+document.getElementById("token-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  setToken(document.getElementById("token").value.trim());
+  reconnect();
+  await load();
+  route();
+});
+
+window.addEventListener("hashchange", route);
+await load();
+connect();
+route();

@@ -1,0 +1,65 @@
+// Draws one frame of a greedy rollout on a canvas: the cart and its pole, or the car on the hill with
+// the flag. Physical constants follow the environments (CartPole track ±2.4 m, half-pole 0.5 m;
+// MountainCar hill y = sin(3x)·0.45 + 0.55 over x ∈ [−1.2, 0.6], flag at 0.5).
+
+export function drawFrame(canvas, env, state) {
+  const ratio = window.devicePixelRatio || 1;
+  const width = canvas.clientWidth || 640;
+  const height = width / 2;
+  canvas.width = width * ratio;
+  canvas.height = height * ratio;
+  const g = canvas.getContext("2d");
+  g.setTransform(ratio, 0, 0, ratio, 0, 0);
+  g.clearRect(0, 0, width, height);
+  if (env.startsWith("CartPole")) drawCartPole(g, width, height, state);
+  else drawMountainCar(g, width, height, state);
+}
+
+function drawCartPole(g, width, height, [x, , theta]) {
+  const scale = width / 4.8;
+  const ground = height * 0.75;
+  g.strokeStyle = "#5d6875";
+  g.beginPath();
+  g.moveTo(0, ground);
+  g.lineTo(width, ground);
+  g.stroke();
+  const cx = width / 2 + x * scale;
+  const cartW = 0.5 * scale;
+  const cartH = 0.3 * scale;
+  g.fillStyle = "#1d232b";
+  g.fillRect(cx - cartW / 2, ground - cartH, cartW, cartH);
+  const poleLength = 2 * 0.5 * scale;
+  g.strokeStyle = "#c0362c";
+  g.lineWidth = Math.max(4, scale * 0.1);
+  g.beginPath();
+  g.moveTo(cx, ground - cartH);
+  g.lineTo(cx + Math.sin(theta) * poleLength, ground - cartH - Math.cos(theta) * poleLength);
+  g.stroke();
+  g.lineWidth = 1;
+}
+
+function drawMountainCar(g, width, height, [position]) {
+  const toX = (p) => ((p + 1.2) / 1.8) * width;
+  const toY = (p) => height - (Math.sin(3 * p) * 0.45 + 0.55) * height * 0.8 - height * 0.08;
+  g.strokeStyle = "#5d6875";
+  g.beginPath();
+  for (let i = 0; i <= 100; i++) {
+    const p = -1.2 + (1.8 * i) / 100;
+    if (i === 0) g.moveTo(toX(p), toY(p));
+    else g.lineTo(toX(p), toY(p));
+  }
+  g.stroke();
+  const fx = toX(0.5);
+  const fy = toY(0.5);
+  g.strokeStyle = "#1d232b";
+  g.beginPath();
+  g.moveTo(fx, fy);
+  g.lineTo(fx, fy - 30);
+  g.stroke();
+  g.fillStyle = "#9a6700";
+  g.fillRect(fx, fy - 30, 18, 10);
+  g.fillStyle = "#2463eb";
+  g.beginPath();
+  g.arc(toX(position), toY(position) - 8, 8, 0, 2 * Math.PI);
+  g.fill();
+}

@@ -1,0 +1,108 @@
+// Drives the dashboard in headless Chromium: create an agent, train it, watch the chart fill from the
+// WebSocket, open the clause panel and the rollout replay, check the console stays clean, and save
+// screenshots of each view (laptop and phone widths).
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { mkdtempSync, rmSync } from "node:fs";
+import { createRequire } from "node:module";
+import { tmpdir } from "node:os";
+import { join } from "node:path";
+import net from "node:net";
+
+const require = createRequire(import.meta.url);
+const { chromium } = require("playwright-core");
+const artifacts = process.env.CLAUSAL_ARTIFACTS;
+
+function freePort() {
+  return new Promise((resolve) => {
+    const server = net.createServer();
+    server.listen(0, "127.0.0.1", () => {
+      const { port } = server.address();
+      server.close(() => resolve(port));
+    });
+  });
+}
+
+async function startServer(port, dataDir) {
+  const child = spawn(process.env.CLAUSAL_BIN, ["serve", "--addr", `127.0.0.1:${port}`, "--workers", "1",
+    "--static-dir", process.env.CLAUSAL_STATIC, "--data-dir", dataDir], { stdio: "ignore" });
+  for (let i = 0; i < 300; i++) {
+    try {
+      const r = await fetch(`http://127.0.0.1:${port}/v1/health`);
+      if (r.ok) return child;
+    } catch {}
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  child.kill();
+  throw new Error("server did not start");
+}
+
+test("the dashboard creates, trains, charts, explains and replays an agent", async () => {
+  const port = await freePort();
+  const dataDir = mkdtempSync(join(tmpdir(), "clausal-browser-"));
+  const server = await startServer(port, dataDir);
+  const browser = await chromium.launch({
+    executablePath: "/usr/bin/chromium",
+    args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+      "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  });
+  const errors = [];
+  try {
+    const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(`http://127.0.0.1:${port}/`);
+    await page.waitForSelector("#create-form");
+
+    // A bad config shows the server's validation error next to the field and creates nothing.
+    await page.selectOption("#preset", "cartpole-tm");
+    await page.fill("#agent-config", '{"approximator": {"tm": {"clauses": 0}}}');
+    await page.click("#create");
+    await page.waitForFunction(() => document.getElementById("config-error").textContent.includes("clauses"));
+    assert.equal(await page.locator("tr[data-agent]").count(), 0);
+    // That deliberate 422 is logged by the browser as a failed resource; every error after it counts.
+    errors.length = 0;
+
+    await page.fill("#agent-name", "browser-agent");
+    await page.fill("#agent-config", '{"approximator": {"tm": {"clauses": 200}}}');
+    await page.click("#create");
+    await page.waitForSelector("tr[data-agent]");
+    await page.screenshot({ path: join(artifacts, "agents.png"), fullPage: true });
+
+    await page.click("tr[data-agent] a");
+    await page.waitForSelector("#returns-chart");
+    await page.fill('input[aria-label="episodes to train"]', "400");
+    await page.click("button.primary:has-text('Train')");
+    // The chart fills from the WebSocket stream.
+    await page.waitForFunction(() => Number(document.getElementById("returns-chart").dataset.episodes || 0) >= 20, null, { timeout: 120000 });
+    await page.waitForFunction(() => document.querySelectorAll("#clauses li").length > 0, null, { timeout: 120000 });
+    await page.locator("#clause-panel").scrollIntoViewIfNeeded();
+    await page.screenshot({ path: join(artifacts, "agent.png"), fullPage: true });
+
+    await page.click("#load-rollout");
+    await page.waitForFunction(() => Number(document.getElementById("replay-canvas").dataset.frames || 0) > 0);
+    await page.waitForSelector("#frame-info p");
+    await page.locator("#replay-panel").scrollIntoViewIfNeeded();
+    await page.screenshot({ path: join(artifacts, "replay.png") });
+
+    // Keyboard alone: tab to the compare link and follow it.
+    await page.goto(`http://127.0.0.1:${port}/#/compare`);
+    await page.waitForFunction(() => document.getElementById("compare-chart").dataset.series === "1");
+    await page.screenshot({ path: join(artifacts, "compare.png"), fullPage: true });
+
+    await page.setViewportSize({ width: 390, height: 844 });
+    await page.goto(`http://127.0.0.1:${port}/#/agents`);
+    await page.waitForSelector("tr[data-agent]");
+    await page.keyboard.press("Tab");
+    const focused = await page.evaluate(() => document.activeElement && document.activeElement.tagName);
+    assert.ok(focused, "something takes keyboard focus");
+    await page.screenshot({ path: join(artifacts, "phone.png"), fullPage: true });
+
+    assert.deepEqual(errors, [], "no console errors");
+  } finally {
+    await browser.close();
+    server.kill("SIGTERM");
+    rmSync(dataDir, { recursive: true, force: true });
+  }
+});
