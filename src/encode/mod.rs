@@ -162,6 +162,10 @@ pub struct BitMeaning {
     pub when_set: String,
     /// What the bit being 0 means, e.g. `pole_angle < 0.031`.
     pub when_clear: String,
+    /// For thermometer bits: the bit is 1 exactly when the feature is ≥ this threshold, so rules can
+    /// merge several such bits of one feature into an interval.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at_least: Option<f64>,
 }
 
 /// How one feature turns into bits.
@@ -256,7 +260,7 @@ fn bin_edges(lo: f64, hi: f64, bins: usize, i: usize) -> (f64, f64) {
 }
 
 /// A threshold printed with 3 significant digits (enough to read, short enough for a rule).
-fn fmt(x: f64) -> String {
+pub fn fmt(x: f64) -> String {
     if x == 0.0 {
         return "0".to_string();
     }
@@ -340,13 +344,20 @@ impl Encoder {
             .iter()
             .enumerate()
             .flat_map(|(f, rule)| {
-                rule.meanings(&names[f])
-                    .into_iter()
-                    .map(move |(when_set, when_clear)| BitMeaning {
+                let thresholds: Vec<Option<f64>> = match rule {
+                    FeatureRule::Thermometer { thresholds, .. } => {
+                        thresholds.iter().map(|&t| Some(t)).collect()
+                    }
+                    other => vec![None; other.n_bits()],
+                };
+                rule.meanings(&names[f]).into_iter().zip(thresholds).map(
+                    move |((when_set, when_clear), at_least)| BitMeaning {
                         feature: f,
                         when_set,
                         when_clear,
-                    })
+                        at_least,
+                    },
+                )
             })
             .collect();
         Ok(Self {

@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 use super::approximator::{Approximator, greedy};
-use crate::encode::{EncodeError, Encoder};
+use crate::encode::{EncodeError, Encoder, fmt};
 use crate::env::EnvSpec;
 use crate::tm::{ClauseBank, LiteralRef, Literals};
 
@@ -71,11 +71,49 @@ pub fn literal_text(encoder: &Encoder, literal: LiteralRef) -> String {
     }
 }
 
-/// A rule's text from its literals.
+/// A rule's text from its literals. Thermometer literals of one feature merge into the tightest
+/// interval they imply (`x ≥ 0.1 AND x ≥ 0.3 AND x < 0.8` reads `0.3 ≤ x < 0.8`); a clause whose bounds
+/// contradict each other can never fire and says so.
 pub fn rule_text(encoder: &Encoder, literals: &[LiteralRef]) -> String {
-    literals
-        .iter()
-        .map(|&l| literal_text(encoder, l))
+    let meanings = encoder.meanings();
+    let mut bounds: Vec<(usize, f64, f64)> = Vec::new();
+    let mut parts: Vec<(usize, String)> = Vec::new();
+    for &l in literals {
+        let meaning = &meanings[l.feature];
+        match meaning.at_least {
+            Some(t) => {
+                let entry = match bounds.iter_mut().find(|b| b.0 == meaning.feature) {
+                    Some(entry) => entry,
+                    None => {
+                        bounds.push((meaning.feature, f64::NEG_INFINITY, f64::INFINITY));
+                        bounds.last_mut().expect("just pushed")
+                    }
+                };
+                if l.negated {
+                    entry.2 = entry.2.min(t);
+                } else {
+                    entry.1 = entry.1.max(t);
+                }
+            }
+            None => parts.push((meaning.feature, literal_text(encoder, l))),
+        }
+    }
+    for (feature, lo, hi) in bounds {
+        let name = &encoder.feature_names()[feature];
+        let text = match (lo.is_finite(), hi.is_finite()) {
+            (true, true) if lo >= hi => {
+                format!("{name} ≥ {} AND {name} < {} (never true)", fmt(lo), fmt(hi))
+            }
+            (true, true) => format!("{} ≤ {name} < {}", fmt(lo), fmt(hi)),
+            (true, false) => format!("{name} ≥ {}", fmt(lo)),
+            _ => format!("{name} < {}", fmt(hi)),
+        };
+        parts.push((feature, text));
+    }
+    parts.sort_by_key(|(feature, _)| *feature);
+    parts
+        .into_iter()
+        .map(|(_, t)| t)
         .collect::<Vec<_>>()
         .join(" AND ")
 }

@@ -380,3 +380,36 @@ fn corrupt_checkpoints_are_errors() {
         assert!(result.is_err(), "{pointer} should be rejected");
     }
 }
+
+#[test]
+fn rules_merge_thermometer_bits_into_intervals() {
+    use clausal::rl::interpret::rule_text;
+    use clausal::tm::LiteralRef;
+    let e = encoder(
+        json!({"kind": "thermometer", "bins": 3, "ranges": {"explicit": [[-1.0, 1.0], [-1.0, 1.0], [-0.2, 0.2], [-1.0, 1.0]]}}),
+        "CartPole-v1",
+    );
+    let lit = |feature, negated| LiteralRef { feature, negated };
+    // Bits 0..3 are cart_position ≥ -0.5, ≥ 0, ≥ 0.5; bits 6..9 pole_angle ≥ -0.1, ≥ 0, ≥ 0.1.
+    assert_eq!(
+        rule_text(&e, &[lit(0, false), lit(1, false), lit(2, true)]),
+        "0 ≤ cart_position < 0.5"
+    );
+    assert_eq!(
+        rule_text(&e, &[lit(7, true), lit(0, false)]),
+        "cart_position ≥ -0.5 AND pole_angle < 0"
+    );
+    assert_eq!(
+        rule_text(&e, &[lit(8, true), lit(6, true)]),
+        "pole_angle < -0.1"
+    );
+    assert!(rule_text(&e, &[lit(2, false), lit(0, true)]).ends_with("(never true)"));
+    let onehot = encoder(
+        json!({"kind": "onehot", "bins": 2, "ranges": {"explicit": [[0.0, 1.0], [0.0, 1.0]]}}),
+        "MountainCar-v0",
+    );
+    assert_eq!(
+        rule_text(&onehot, &[lit(0, false), lit(3, true)]),
+        "position in [0, 0.5) AND NOT velocity in [0.5, 1]"
+    );
+}
