@@ -58,8 +58,10 @@ function lifecycleButtons(agent, episodesInput) {
   const can = allowed(agent.status);
   const act = (verb, body) => () =>
     attempt(async () => {
-      const updated = await call("POST", `/v1/agents/${agent.id}/${verb}`, body);
-      mergeAgent(updated);
+      await call("POST", `/v1/agents/${agent.id}/${verb}`, body);
+      // The POST's answer can be older than status events that raced ahead of it on the stream, so
+      // read the agent afresh; later events apply on top.
+      mergeAgent(await call("GET", `/v1/agents/${agent.id}`));
     });
   return el(
     "div",
@@ -258,16 +260,18 @@ async function agentView(id) {
   const chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null);
   const epsChart = lineChart(epsBox, "ε", "#9a6700");
   const rateChart = lineChart(rateBox, "steps/s", "#1a7f37");
-  const rates = [];
+  // Steps per second over a window of episodes (single short episodes are too noisy to time).
+  const RATE_WINDOW = 20;
+  const rateAt = (i) => {
+    const j = Math.max(0, i - RATE_WINDOW);
+    const dt = episodes[i].wall_s - episodes[j].wall_s;
+    return i > j && dt > 0 && episodes[i].wall_s >= episodes[j].wall_s ? (episodes[i].total_steps - episodes[j].total_steps) / dt : null;
+  };
   const redrawSeries = () => {
     chart.update(episodes, evaluations);
     epsChart.setData([episodes.map((e) => e.episode), episodes.map((e) => e.epsilon)]);
-    rateChart.setData([rates.map((r) => r[0]), rates.map((r) => r[1])]);
+    rateChart.setData([episodes.map((e) => e.episode), episodes.map((_, i) => rateAt(i))]);
   };
-  for (let i = 1; i < episodes.length; i++) {
-    const dt = episodes[i].wall_s - episodes[i - 1].wall_s;
-    if (dt > 0) rates.push([episodes[i].episode, (episodes[i].total_steps - episodes[i - 1].total_steps) / dt]);
-  }
   smoothing.addEventListener("input", () => {
     chart.smoothing = Number(smoothing.value);
     smoothingValue.textContent = Number(smoothing.value).toFixed(2);
@@ -298,7 +302,8 @@ async function agentView(id) {
     const last = episodes[episodes.length - 1];
     statEls.episodes.textContent = a.progress.episodes;
     statEls.steps.textContent = a.progress.steps;
-    statEls["steps/s"].textContent = fmt(a.progress.steps_per_s, 0);
+    const rate = episodes.length ? rateAt(episodes.length - 1) : null;
+    statEls["steps/s"].textContent = fmt(rate ?? a.progress.steps_per_s, 0);
     statEls.epsilon.textContent = last ? fmt(last.epsilon, 3) : "–";
     const ev = evaluations[evaluations.length - 1];
     statEls["last evaluation"].textContent = ev ? `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)}` : "–";
@@ -310,9 +315,7 @@ async function agentView(id) {
   state.cleanup.push(onEvent((event) => {
     if (event.agent !== id) return;
     if (event.type === "episode") {
-      const prev = episodes[episodes.length - 1];
       episodes.push(event);
-      if (prev && event.wall_s > prev.wall_s) rates.push([event.episode, (event.total_steps - prev.total_steps) / (event.wall_s - prev.wall_s)]);
       const a = state.agents.get(id);
       if (a) a.progress = { ...a.progress, episodes: event.episode, steps: event.total_steps };
       scheduleRender();

@@ -79,6 +79,8 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.waitForFunction(() => document.querySelectorAll("#clauses li").length > 0, null, { timeout: 120000 });
     await page.locator("#clause-panel").scrollIntoViewIfNeeded();
     await page.screenshot({ path: join(artifacts, "agent.png"), fullPage: true });
+    await page.evaluate(() => window.scrollTo(0, 0));
+    await page.screenshot({ path: join(artifacts, "agent-top.png"), clip: { x: 0, y: 0, width: 1280, height: 720 } });
 
     await page.click("#load-rollout");
     await page.waitForFunction(() => Number(document.getElementById("replay-canvas").dataset.frames || 0) > 0);
