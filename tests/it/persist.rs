@@ -197,54 +197,20 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
         .send()
         .await
         .unwrap();
-    loop {
-        let a: Value = http
-            .get(format!("{base}/v1/agents/{id}"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
-        if a["progress"]["episodes"].as_u64().unwrap() >= 40 {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    wait_for_count(&http, &base, &id, 40).await;
     child.kill().unwrap(); // SIGKILL: no shutdown, no final checkpoint
     child.wait().unwrap();
 
     let (mut child, base) = start_server(&dir.0, &flags).await;
-    let a: Value = http
-        .get(format!("{base}/v1/agents/{id}"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let a = get_json(&http, format!("{base}/v1/agents/{id}")).await;
     assert_eq!(a["status"], "paused");
     let at = a["progress"]["episodes"].as_u64().unwrap();
     assert!(
         at >= 5,
         "a periodic checkpoint was taken before the kill (at {at})"
     );
-    let page: Value = http
-        .get(format!("{base}/v1/agents/{id}/episodes?limit=1000"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let numbers: Vec<u64> = page["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["episode"].as_u64().unwrap())
-        .collect();
     assert_eq!(
-        numbers,
+        episode_numbers(&http, &base, &id).await,
         (1..=at).collect::<Vec<_>>(),
         "history is exactly the checkpoint's, no gap, no duplicate"
     );
@@ -254,38 +220,12 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
         .await
         .unwrap();
     assert_eq!(r.status().as_u16(), 202);
-    loop {
-        let a: Value = http
-            .get(format!("{base}/v1/agents/{id}"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
-        if a["progress"]["episodes"].as_u64().unwrap() >= at + 10 {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
+    wait_for_count(&http, &base, &id, at + 10).await;
     http.post(format!("{base}/v1/agents/{id}/stop"))
         .send()
         .await
         .unwrap();
-    let page: Value = http
-        .get(format!("{base}/v1/agents/{id}/episodes?limit=1000"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let numbers: Vec<u64> = page["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["episode"].as_u64().unwrap())
-        .collect();
+    let numbers = episode_numbers(&http, &base, &id).await;
     assert!(numbers.len() as u64 >= at + 10);
     assert_eq!(
         numbers,
@@ -295,6 +235,33 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
     // SIGTERM: a graceful shutdown exits 0.
     send_sigterm(&child);
     assert!(child.wait().unwrap().success());
+}
+
+/// `GET url` as JSON.
+async fn get_json(http: &reqwest::Client, url: String) -> Value {
+    http.get(url).send().await.unwrap().json().await.unwrap()
+}
+
+/// The episode numbers an agent's history holds, in order.
+async fn episode_numbers(http: &reqwest::Client, base: &str, id: &str) -> Vec<u64> {
+    let page = get_json(http, format!("{base}/v1/agents/{id}/episodes?limit=1000")).await;
+    page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["episode"].as_u64().unwrap())
+        .collect()
+}
+
+/// Polls until the agent has at least `n` episodes.
+async fn wait_for_count(http: &reqwest::Client, base: &str, id: &str, n: u64) {
+    loop {
+        let a = get_json(http, format!("{base}/v1/agents/{id}")).await;
+        if a["progress"]["episodes"].as_u64().unwrap() >= n {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
 }
 
 /// Sends SIGTERM to a child process.
