@@ -229,11 +229,16 @@ impl Approximator {
     }
 
     /// Trains on a batch; `td` receives each sample's TD error (target − Q before the update).
-    pub fn train(&mut self, batch: &[TrainSample<'_>], scratch: &mut Literals, td: &mut Vec<f64>) {
+    pub fn train<'a>(
+        &mut self,
+        batch: impl ExactSizeIterator<Item = TrainSample<'a>>,
+        scratch: &mut Literals,
+        td: &mut Vec<f64>,
+    ) {
         td.clear();
         match self {
             Approximator::PerAction { encoder, machines } => {
-                for &(obs, action, target, weight) in batch {
+                for (obs, action, target, weight) in batch {
                     encoder
                         .encode(obs, scratch)
                         .expect("replayed observations are valid");
@@ -243,7 +248,7 @@ impl Approximator {
                 }
             }
             Approximator::Shared { encoder, machine } => {
-                for &(obs, action, target, weight) in batch {
+                for (obs, action, target, weight) in batch {
                     encoder
                         .encode(obs, scratch)
                         .expect("replayed observations are valid");

@@ -143,14 +143,18 @@ impl Mlp {
 
     /// One Adam step on a batch of (observation, action, target, importance weight); returns each
     /// sample's TD error (target − Q before the step) in `td`.
-    pub fn train(&mut self, batch: &[(&[f32], usize, f64, f64)], td: &mut Vec<f64>) {
+    pub fn train<'a>(
+        &mut self,
+        batch: impl ExactSizeIterator<Item = (&'a [f32], usize, f64, f64)>,
+        td: &mut Vec<f64>,
+    ) {
         td.clear();
         let mut grads: Vec<f32> = vec![0.0; self.adam.m.len()];
         let mut acts = Vec::new();
         let mut delta: Vec<f32> = Vec::new();
         let mut next_delta: Vec<f32> = Vec::new();
         let n = batch.len().max(1) as f32;
-        for &(obs, action, target, weight) in batch {
+        for (obs, action, target, weight) in batch {
             self.forward_keep(obs, &mut acts);
             let q = acts.last().expect("output layer")[action];
             let error = q - target as f32;
@@ -239,7 +243,7 @@ mod tests {
                 .iter()
                 .map(|x| (&x[..], 1, f64::from(2.0 * x[0]), 1.0))
                 .collect();
-            net.train(&batch, &mut td);
+            net.train(batch.iter().copied(), &mut td);
         }
         let mut q = [0.0; 2];
         net.q_values(&[0.5], &mut q);

@@ -14,7 +14,7 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::approximator::{Approximator, TrainSample, greedy, warmup_observations};
+use super::approximator::{Approximator, greedy, warmup_observations};
 use super::config::{AgentConfig, ConfigError};
 use super::replay::{NStep, Replay, Sampled};
 use crate::encode::EncoderConfig;
@@ -177,6 +177,8 @@ pub struct Trainer {
     started: Instant,
     scratch: Literals,
     q: Vec<f64>,
+    /// Online Q-values of a bootstrap state (double Q).
+    q_online: Vec<f64>,
     sampled: Vec<Sampled>,
     targets: Vec<f64>,
     td: Vec<f64>,
@@ -213,6 +215,7 @@ impl Trainer {
             started: Instant::now(),
             scratch: online.scratch(),
             q: vec![0.0; spec.n_actions()],
+            q_online: vec![0.0; spec.n_actions()],
             sampled: Vec::new(),
             targets: Vec::new(),
             td: Vec::new(),
@@ -307,6 +310,7 @@ impl Trainer {
             started: Instant::now(),
             scratch: checkpoint.online.scratch(),
             q: vec![0.0; spec.n_actions()],
+            q_online: vec![0.0; spec.n_actions()],
             sampled: Vec::new(),
             targets: Vec::new(),
             td: Vec::new(),
@@ -440,63 +444,62 @@ impl Trainer {
     }
 
     fn train_batch(&mut self) {
-        let training = &self.config.training;
-        self.replay.sample(
-            &mut self.rng,
-            training.batch_size,
-            self.steps,
-            &mut self.sampled,
-        );
-        if self.sampled.is_empty() {
+        let Self {
+            config,
+            online,
+            target,
+            replay,
+            rng,
+            steps,
+            scratch,
+            q: q_next,
+            q_online,
+            sampled,
+            targets,
+            td,
+            ..
+        } = self;
+        let training = &config.training;
+        replay.sample(rng, training.batch_size, *steps, sampled);
+        if sampled.is_empty() {
             return;
         }
-        let bootstrap = self.target.as_ref().unwrap_or(&self.online);
-        self.targets.clear();
-        let mut q_next = vec![0.0; self.spec.n_actions()];
-        for s in &self.sampled {
-            let discount = self.replay.discount(s.index);
-            let mut y = self.replay.ret(s.index);
+        let bootstrap = target.as_ref().unwrap_or(online);
+        targets.clear();
+        for s in sampled.iter() {
+            let discount = replay.discount(s.index);
+            let mut y = replay.ret(s.index);
             if discount > 0.0 {
-                let next = self.replay.next_obs(s.index);
+                let next = replay.next_obs(s.index);
                 bootstrap
-                    .q_values_with(next, &mut self.scratch, &mut q_next)
+                    .q_values_with(next, scratch, q_next)
                     .expect("replayed observations are valid");
                 let value = if training.double_q {
-                    let mut q_online = vec![0.0; q_next.len()];
-                    self.online
-                        .q_values_with(next, &mut self.scratch, &mut q_online)
+                    online
+                        .q_values_with(next, scratch, q_online)
                         .expect("replayed observations are valid");
-                    q_next[greedy(&q_online)]
+                    q_next[greedy(q_online)]
                 } else {
                     q_next.iter().copied().fold(f64::NEG_INFINITY, f64::max)
                 };
                 y += discount * value;
             }
             if training.q_learning_rate < 1.0 {
-                self.online
-                    .q_values_with(self.replay.obs(s.index), &mut self.scratch, &mut q_next)
+                online
+                    .q_values_with(replay.obs(s.index), scratch, q_next)
                     .expect("replayed observations are valid");
-                let q = q_next[self.replay.action(s.index)];
+                let q = q_next[replay.action(s.index)];
                 y = q + training.q_learning_rate * (y - q);
             }
-            self.targets.push(y);
+            targets.push(y);
         }
-        let batch: Vec<TrainSample<'_>> = self
-            .sampled
+        let batch = sampled
             .iter()
-            .zip(&self.targets)
-            .map(|(s, &y)| {
-                (
-                    self.replay.obs(s.index),
-                    self.replay.action(s.index),
-                    y,
-                    s.weight,
-                )
-            })
-            .collect();
-        self.online.train(&batch, &mut self.scratch, &mut self.td);
-        for (s, &td) in self.sampled.iter().zip(&self.td) {
-            self.replay.update_priority(s.index, td);
+            .zip(targets.iter())
+            .map(|(s, &y)| (replay.obs(s.index), replay.action(s.index), y, s.weight));
+        online.train(batch, scratch, td);
+        for (s, &error) in sampled.iter().zip(td.iter()) {
+            replay.update_priority(s.index, error);
         }
         self.updates += 1;
         let sync = self.config.training.target_sync_every;
