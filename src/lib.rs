@@ -3,15 +3,17 @@
 //!
 //! # Layout
 //!
-//! Each layer only uses the ones below it; nothing here knows about async, HTTP or storage.
+//! Each layer only uses the ones below it; nothing below `hub` knows about async, HTTP or storage.
 //!
+//! * [`api`]: the axum HTTP API and WebSocket streams over the hub (thin: parse, call, render).
+//! * [`store`]: SQLite persistence of agents, history and checkpoints, fed through the hub's
+//!   [`hub::Recorder`].
+//! * [`hub`]: the agent registry: lifecycle, worker threads, event bus, policy snapshots.
+//! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer,
+//!   readable explanations.
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding.
-//! * [`api`]: the axum HTTP API and WebSocket streams over the hub.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
-//! * [`hub`]: the agent registry: lifecycle, worker threads, event bus, policy snapshots.
-//! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer.
-//! * [`store`]: SQLite persistence of agents, history and checkpoints.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
 //!   regression machines, explanations.
 
