@@ -249,37 +249,17 @@ pub(super) async fn train(
     ))
 }
 
-async fn control(
-    state: &AppState,
-    id: &str,
-    command: impl FnOnce(&crate::hub::Hub, &str) -> Result<(), crate::hub::HubError>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    command(&state.hub, id)?;
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(view(&*state.hub.get(id)?, false)),
-    ))
-}
-
-pub(super) async fn pause(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    control(&state, &id, crate::hub::Hub::pause).await
-}
-
-pub(super) async fn resume(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    control(&state, &id, crate::hub::Hub::resume).await
-}
-
-pub(super) async fn stop(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    control(&state, &id, crate::hub::Hub::stop).await
+/// A `POST` route that sends one lifecycle command (pause, resume, stop) and answers 202 with the agent.
+pub(super) fn control(
+    command: fn(&crate::hub::Hub, &str) -> Result<(), crate::hub::HubError>,
+) -> axum::routing::MethodRouter<AppState> {
+    axum::routing::post(
+        move |State(state): State<AppState>, Path(id): Path<String>| async move {
+            command(&state.hub, &id)?;
+            let agent = state.hub.get(&id)?;
+            Ok::<_, ApiError>((StatusCode::ACCEPTED, Json(view(&agent, false))))
+        },
+    )
 }
 
 pub(super) async fn episodes(
