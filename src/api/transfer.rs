@@ -113,10 +113,7 @@ pub(super) async fn export(
                 source_id: &agent.id,
                 name: agent.name.as_deref(),
                 preset: agent.preset.as_deref(),
-                exported_at: std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map(|d| d.as_secs_f64())
-                    .unwrap_or(0.0),
+                exported_at: crate::hub::unix_time(),
                 checkpoint: &raw,
                 history: HistoryOut {
                     episodes: &episodes,

@@ -9,6 +9,14 @@ use serde::{Deserialize, Serialize};
 use crate::env::EnvSpec;
 use crate::rl::{AgentConfig, Approximator, EpisodeReport, EvaluationReport, Trainer};
 
+/// Seconds since the Unix epoch, for timestamps in records and files.
+pub fn unix_time() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
 /// Where an agent is in its lifecycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -217,26 +225,6 @@ pub struct Agent {
 }
 
 impl Agent {
-    /// A new agent around a freshly built trainer.
-    pub fn new(id: String, name: Option<String>, preset: Option<String>, trainer: Trainer) -> Self {
-        let created_at = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs_f64())
-            .unwrap_or(0.0);
-        Self::restored(
-            id,
-            name,
-            preset,
-            created_at,
-            trainer,
-            Status::Created,
-            None,
-            None,
-            Vec::new(),
-            Vec::new(),
-        )
-    }
-
     /// An agent with a known past: its trainer, status, pending training request and history.
     #[allow(clippy::too_many_arguments)]
     pub fn restored(

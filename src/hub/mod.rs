@@ -18,7 +18,7 @@ use std::thread::JoinHandle;
 
 use rand::{Rng, SeedableRng};
 
-pub use agent::{Agent, Command, Snapshot, Status, TrainRequest};
+pub use agent::{Agent, Command, Snapshot, Status, TrainRequest, unix_time};
 pub use events::{BusEvent, EventBus};
 pub use recorder::Recorder;
 
@@ -196,10 +196,7 @@ impl Hub {
         } else {
             Status::Finished
         };
-        let created_at = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs_f64())
-            .unwrap_or(0.0);
+        let created_at = agent::unix_time();
         let agent = Arc::new(Agent::restored(
             id,
             name,

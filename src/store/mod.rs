@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use crate::hub::{Recorder, Status, TrainRequest};
+use crate::hub::{Recorder, Status, TrainRequest, unix_time as now};
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 
 /// The schema, one migration per entry, applied in order and tracked with `PRAGMA user_version`.
@@ -120,13 +120,6 @@ pub struct Store {
     path: PathBuf,
     sender: Mutex<Option<Sender<Write>>>,
     writer: Mutex<Option<JoinHandle<()>>>,
-}
-
-fn now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
 }
 
 fn open_connection(path: &Path) -> Result<Connection, StoreError> {
