@@ -19,6 +19,20 @@ async fn connect(app: &TestApp, path: &str) -> Ws {
         .0
 }
 
+/// A WebSocket client whose TCP receive buffer is 4 KiB, so that a client that stops reading fills
+/// its buffers quickly.
+async fn connect_small_buffer(app: &TestApp, path: &str) -> Ws {
+    let addr: std::net::SocketAddr = app.base.trim_start_matches("http://").parse().unwrap();
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let stream = socket.connect(addr).await.unwrap();
+    let url = format!("{}{path}", app.ws_base);
+    tokio_tungstenite::client_async(url, tokio_tungstenite::MaybeTlsStream::Plain(stream))
+        .await
+        .expect("websocket connects")
+        .0
+}
+
 /// Reads JSON events until `done` says so (bounded by a generous timeout, not a sleep).
 async fn read_until(ws: &mut Ws, mut done: impl FnMut(&Value) -> bool) -> Vec<Value> {
     let mut seen = Vec::new();
@@ -271,8 +285,9 @@ async fn a_subscriber_that_falls_behind_is_told_how_much_it_missed_and_continues
         clausal::api::ApiOptions::default(),
     )
     .await;
-    // Random actions and no learning: tens of thousands of short episodes, far more event bytes than
-    // the socket buffers hold while this client does not read.
+    // Random actions and no learning: tens of thousands of short episodes (about 12 MB of events),
+    // far more than this client's deliberately small socket buffers hold while it does not read. It
+    // reads only after training has finished, so falling behind does not depend on machine speed.
     let id = app
         .create(json!({
             "preset": "cartpole-tm",
@@ -285,7 +300,7 @@ async fn a_subscriber_that_falls_behind_is_told_how_much_it_missed_and_continues
             }
         }))
         .await;
-    let mut ws = connect(&app, "/v1/stream").await;
+    let mut ws = connect_small_buffer(&app, "/v1/stream").await;
     let (status, _) = app
         .post(
             &format!("/v1/agents/{id}/train"),
@@ -293,6 +308,13 @@ async fn a_subscriber_that_falls_behind_is_told_how_much_it_missed_and_continues
         )
         .await;
     assert_eq!(status, 202);
+    // Bounded polling of the hub: the status is not an event this (deliberately idle) client sees.
+    for _ in 0..6000 {
+        if app.hub.get(&id).unwrap().state().status == clausal::hub::Status::Finished {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
     let events = read_until(&mut ws, |e| is_status(e, "finished")).await;
     let lagged: Vec<&Value> = events.iter().filter(|e| e["type"] == "lagged").collect();
     assert!(!lagged.is_empty(), "the slow subscriber was told it lagged");

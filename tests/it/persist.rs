@@ -253,15 +253,16 @@ async fn episode_numbers(http: &reqwest::Client, base: &str, id: &str) -> Vec<u6
         .collect()
 }
 
-/// Polls until the agent has at least `n` episodes.
+/// Polls (bounded) until the agent has at least `n` episodes.
 async fn wait_for_count(http: &reqwest::Client, base: &str, id: &str, n: u64) {
-    loop {
+    for _ in 0..12000 {
         let a = get_json(http, format!("{base}/v1/agents/{id}")).await;
         if a["progress"]["episodes"].as_u64().unwrap() >= n {
             return;
         }
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
+    panic!("agent {id} never reached {n} episodes");
 }
 
 /// Sends SIGTERM to a child process.
