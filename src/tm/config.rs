@@ -174,7 +174,8 @@ impl TmConfig {
     pub fn output(&self, votes: i64) -> f64 {
         let t = i64::from(self.threshold);
         let v = votes.clamp(0, t) as f64;
-        self.y_min + v * (self.y_max - self.y_min) / t as f64
+        // Clamped again because v·(y_max − y_min)/T can round past y_max when v = T.
+        (self.y_min + v * (self.y_max - self.y_min) / t as f64).clamp(self.y_min, self.y_max)
     }
 
     /// Probability that one clause gets feedback for an error of `error` votes, scaled by `importance`.

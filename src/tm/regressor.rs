@@ -265,6 +265,19 @@ mod tests {
     }
 
     #[test]
+    fn output_never_rounds_past_the_range() {
+        // Found by the property test: 15 · 60.81242741249167 / 15 rounds above 60.81242741249167.
+        let config = TmConfig {
+            threshold: 15,
+            y_min: 0.0,
+            y_max: 60.81242741249167,
+            ..TmConfig::default()
+        };
+        assert_eq!(config.output(15), 60.81242741249167);
+        assert_eq!(config.output(-3), 0.0);
+    }
+
+    #[test]
     fn invalid_configurations_are_typed_errors() {
         let bad = [
             TmConfig {
