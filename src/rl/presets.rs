@@ -185,33 +185,45 @@ fn cartpole_tm() -> AgentConfig {
     }
 }
 
+/// Found by a random search over 50 configurations and refined one change at a time (see the README's
+/// learning results): a discount of 0.995 with Q in [−300, 0], linear feedback, 20-step returns and
+/// little exploration.
 fn mountaincar_tm() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
+        seed: 1,
+        gamma: 0.995,
         approximator: ApproximatorConfig::IwRtm {
             encoder: EncoderConfig::Thermometer {
                 bins: 24,
                 ranges: RangeSpec::Default,
             },
             tm: TmParams {
-                clauses: 1000,
-                threshold: 2000,
+                clauses: 2000,
+                threshold: 10_000,
                 s: 3.0,
+                feedback: crate::tm::FeedbackRule::Linear,
                 ..TmParams::default()
             },
-            q_range: None,
+            q_range: Some([-300.0, 0.0]),
         },
+        replay: ReplayConfig::Uniform { capacity: 50_000 },
         exploration: Schedule::Linear {
-            start: 1.0,
-            end: 0.05,
-            duration: 30_000,
+            start: 0.1,
+            end: 0.0,
+            duration: 50_000,
             per: Per::Step,
         },
         training: TrainingConfig {
-            n_step: 8,
-            ..cartpole_tm().training
+            learning_starts: 1000,
+            train_every: 1,
+            batch_size: 16,
+            updates_per_train: 1,
+            n_step: 20,
+            target_sync_every: 1000,
+            ..TrainingConfig::default()
         },
-        ..cartpole_tm()
+        eval_seed: 1_000_000,
     }
 }
 
@@ -263,7 +275,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "mountaincar-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: IW-RTM per action, thermometer bits, 8-step returns".into(),
+        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0]".into(),
         config: mountaincar_tm(),
     });
     presets
