@@ -218,6 +218,7 @@ paths:
                 episodes: {type: integer, minimum: 1, maximum: 1000}
                 seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
       responses:
+        "408": {$ref: "#/components/responses/Timeout"}
         "200":
           description: The evaluation, with every episode's return.
           content:
@@ -423,6 +424,9 @@ components:
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Unavailable:
       description: Too many CPU-heavy requests at once, or shutting down.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+    Timeout:
+      description: The request took longer than the server's request timeout.
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     NotWebSocket:
       description: The request is not a WebSocket handshake.

@@ -23,7 +23,6 @@ use axum::routing::{MethodRouter, get, post};
 use tokio::net::TcpListener;
 use tokio::sync::Semaphore;
 use tokio_util::sync::CancellationToken;
-use tower_http::timeout::TimeoutLayer;
 
 use crate::hub::Hub;
 pub use errors::ApiError;
@@ -162,11 +161,32 @@ pub fn router(state: AppState) -> Router {
             metrics::count,
         ))
         .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
-        .layer(TimeoutLayer::with_status_code(
-            axum::http::StatusCode::REQUEST_TIMEOUT,
-            state.options.request_timeout,
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            deadline,
         ))
         .with_state(state)
+}
+
+/// Answers 408 in the API's error shape when a request takes longer than the configured timeout.
+async fn deadline(
+    axum::extract::State(state): axum::extract::State<AppState>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    match tokio::time::timeout(state.options.request_timeout, next.run(request)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::new(
+            axum::http::StatusCode::REQUEST_TIMEOUT,
+            "timeout",
+            format!(
+                "the request took longer than {:?}",
+                state.options.request_timeout
+            ),
+        )
+        .into_response(),
+    }
 }
 
 /// Serves `state`'s API on `listener` until `shutdown` is cancelled, then stops accepting, closes

@@ -3,7 +3,8 @@
 //!
 //! Writes arrive through the hub's [`Recorder`] interface and are queued to one writer thread, which
 //! commits them in batches (one transaction per batch), so trainers and request handlers never wait
-//! for the disk. Checkpoints are rows replaced inside a transaction, so a crash leaves either the old
+//! for the disk. (Not through the event bus: the bus lets a lagging subscriber skip events, and the
+//! store must see every episode.) Checkpoints are rows replaced inside a transaction, so a crash leaves either the old
 //! checkpoint or the new one, never half of one.
 
 use std::path::{Path, PathBuf};

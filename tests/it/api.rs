@@ -394,3 +394,34 @@ async fn clausal_health_reports_a_running_server_and_a_missing_one() {
     let down = crate::support::clausal(&["health", "--addr", &format!("127.0.0.1:{port}")], None);
     assert!(!down.status.success());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_over_the_time_limit_gets_408_in_the_error_shape() {
+    let app = spawn_app_with(
+        clausal::hub::HubOptions::default(),
+        clausal::api::ApiOptions {
+            request_timeout: Duration::from_millis(1),
+            ..Default::default()
+        },
+    )
+    .await;
+    let id = tokio::task::spawn_blocking({
+        let hub = app.hub.clone();
+        move || {
+            let config = clausal::rl::presets::get("cartpole-tm").unwrap().config;
+            hub.create(None, None, config).unwrap().id.clone()
+        }
+    })
+    .await
+    .unwrap();
+    // A thousand greedy episodes take far longer than a millisecond.
+    let (status, body) = app
+        .post(
+            &format!("/v1/agents/{id}/evaluate"),
+            json!({"episodes": 1000}),
+        )
+        .await;
+    assert_eq!(status, 408, "{body}");
+    assert_eq!(body["error"]["code"], "timeout");
+    app.stop().await;
+}
