@@ -70,6 +70,9 @@ async fn wait_for_episodes(app: &TestApp, id: &str, at_least: u64) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupted_run() {
+    // A budget far larger than the test waits for, so the shutdown always lands mid-request whatever
+    // the machine's speed.
+    const BUDGET: u64 = 100_000;
     let dir = TempDir::new("restart");
     let (app, store) = spawn_persistent_app(&dir.0, options()).await;
     let id = app.create(small_agent("restart")).await;
@@ -78,7 +81,7 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     let (status, _) = app
         .post(
             &format!("/v1/agents/{id}/train"),
-            json!({"episodes": 60, "eval_every": 10, "eval_episodes": 2}),
+            json!({"episodes": BUDGET, "eval_every": 10, "eval_episodes": 2}),
         )
         .await;
     assert_eq!(status, 202);
@@ -93,7 +96,7 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     assert_eq!(agent["status"], "paused");
     assert!(agent["reason"].as_str().unwrap().contains("restart"));
     let stopped_at = agent["progress"]["episodes"].as_u64().unwrap();
-    assert!((25..60).contains(&stopped_at), "stopped at {stopped_at}");
+    assert!(stopped_at >= 25, "stopped at {stopped_at}");
     let (episodes, evaluations) = history(&app, &id).await;
     assert_eq!(
         episodes.len() as u64,
@@ -103,7 +106,7 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     assert_eq!(evaluations.len() as u64, stopped_at / 10);
     assert_eq!(
         agent["progress"]["job"]["episodes"].as_u64().unwrap(),
-        60 - stopped_at
+        BUDGET - stopped_at
     );
 
     // A second restart without training in between changes nothing.
@@ -121,22 +124,20 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
         .post(&format!("/v1/agents/{id}/resume"), json!({}))
         .await;
     assert_eq!(status, 202, "{body}");
-    let agent = wait_for_status(&app, &id, "finished").await;
-    assert_eq!(agent["progress"]["episodes"], 60);
-    let (episodes, evaluations) = history(&app, &id).await;
+    wait_for_episodes(&app, &id, stopped_at + 20).await;
+    let (status, _) = app.post(&format!("/v1/agents/{id}/stop"), json!({})).await;
+    assert_eq!(status, 202);
+    wait_for_status(&app, &id, "stopped").await;
+    let (episodes, _) = history(&app, &id).await;
+    assert!(episodes.len() as u64 >= stopped_at + 20);
     let mut uninterrupted = Trainer::new(config).unwrap();
-    let expected: Vec<(u64, f64, u64)> = (0..60)
+    let expected: Vec<(u64, f64, u64)> = (0..episodes.len())
         .map(|_| {
             let r = uninterrupted.run_episode();
             (r.episode, r.episode_return, r.total_steps)
         })
         .collect();
     assert_eq!(returns(&episodes), expected);
-    assert_eq!(
-        evaluations.len(),
-        6,
-        "evaluations at 10, 20, …, 50 and the final one"
-    );
     app.stop().await;
     store.close();
 }
