@@ -373,10 +373,15 @@ pub(super) async fn act(
         decide(&snapshot.approximator, spec, &obs, false).map(|d| (d, snapshot.episodes))
     }
     .map_err(|e| ApiError::invalid(e.to_string()))?;
-    let mut value = serde_json::to_value(&decision.0).expect("decisions serialize");
+    Ok(from_snapshot(&decision.0, &id, decision.1))
+}
+
+/// A result computed on a policy snapshot, tagged with the agent and the snapshot's episode.
+fn from_snapshot(result: &impl Serialize, id: &str, episode: u64) -> Json<Value> {
+    let mut value = serde_json::to_value(result).expect("results serialize");
     value["agent"] = json!(id);
-    value["snapshot_episode"] = json!(decision.1);
-    Ok(Json(value))
+    value["snapshot_episode"] = json!(episode);
+    Json(value)
 }
 
 /// Query of `GET …/clauses`.
@@ -445,10 +450,7 @@ pub(super) async fn clauses(
         })
         .await?
         .ok_or_else(|| not_interpretable(&agent))?;
-    let mut value = serde_json::to_value(&report.0).expect("reports serialize");
-    value["agent"] = json!(id);
-    value["snapshot_episode"] = json!(report.1);
-    Ok(Json(value))
+    Ok(from_snapshot(&report.0, &id, report.1))
 }
 
 /// Query of `GET …/rollout`.
