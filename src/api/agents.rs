@@ -262,14 +262,24 @@ pub(super) fn control(
     )
 }
 
+/// One page of an agent's history, `select` picking the list.
+fn history_page<T: Serialize>(
+    state: &AppState,
+    id: &str,
+    params: &PageParams,
+    select: impl Fn(&crate::hub::agent::History) -> &[T],
+) -> Result<Json<Value>, ApiError> {
+    let agent = state.hub.get(id)?;
+    let history = agent.history.lock().expect("history lock");
+    page(select(&history), params)
+}
+
 pub(super) async fn episodes(
     State(state): State<AppState>,
     Path(id): Path<String>,
     ApiQuery(params): ApiQuery<PageParams>,
 ) -> Result<Json<Value>, ApiError> {
-    let agent = state.hub.get(&id)?;
-    let history = agent.history.lock().expect("history lock");
-    page(&history.episodes, &params)
+    history_page(&state, &id, &params, |h| &h.episodes)
 }
 
 pub(super) async fn evaluations(
@@ -277,9 +287,7 @@ pub(super) async fn evaluations(
     Path(id): Path<String>,
     ApiQuery(params): ApiQuery<PageParams>,
 ) -> Result<Json<Value>, ApiError> {
-    let agent = state.hub.get(&id)?;
-    let history = agent.history.lock().expect("history lock");
-    page(&history.evaluations, &params)
+    history_page(&state, &id, &params, |h| &h.evaluations)
 }
 
 /// Body of `POST …/evaluate`.

@@ -146,6 +146,8 @@ impl Hub {
         preset: Option<String>,
         config: AgentConfig,
     ) -> Result<Arc<Agent>, HubError> {
+        // Refuse early, before the (possibly large) machines are built; `host` checks again under
+        // the lock.
         if self.inner.shutdown.load(Ordering::Acquire) {
             return Err(HubError::ShuttingDown);
         }
@@ -165,9 +167,6 @@ impl Hub {
         episodes: Vec<crate::rl::EpisodeReport>,
         evaluations: Vec<crate::rl::EvaluationReport>,
     ) -> Result<Arc<Agent>, HubError> {
-        if self.inner.shutdown.load(Ordering::Acquire) {
-            return Err(HubError::ShuttingDown);
-        }
         self.host(name, preset, trainer, episodes, evaluations)
     }
 
@@ -180,6 +179,9 @@ impl Hub {
         episodes: Vec<crate::rl::EpisodeReport>,
         evaluations: Vec<crate::rl::EvaluationReport>,
     ) -> Result<Arc<Agent>, HubError> {
+        if self.inner.shutdown.load(Ordering::Acquire) {
+            return Err(HubError::ShuttingDown);
+        }
         let mut agents = self.inner.agents.write().expect("agents lock");
         if agents.len() >= self.inner.options.max_agents {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));

@@ -201,8 +201,7 @@ impl Trainer {
         let mut env = env::make(spec.name).expect("a known environment");
         env.reset(Some(config.seed));
         let dim = spec.obs_dim();
-        Ok(Self {
-            replay: Replay::new(config.replay.clone(), dim),
+        let fresh = Checkpoint {
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
             rng: TmRng::seed_from_u64(config.seed ^ 0x0c1a_05a1),
             episodes: 0,
@@ -211,20 +210,14 @@ impl Trainer {
             episode_return: 0.0,
             episode_steps: 0,
             obs: env.observation().to_vec(),
-            next_obs: vec![0.0; dim],
-            started: Instant::now(),
-            scratch: online.scratch(),
-            q: vec![0.0; spec.n_actions()],
-            q_online: vec![0.0; spec.n_actions()],
-            sampled: Vec::new(),
-            targets: Vec::new(),
-            td: Vec::new(),
-            env,
+            env: env.snapshot(),
+            replay: None,
             online,
             target,
-            spec,
             config,
-        })
+        };
+        let replay = Replay::new(fresh.config.replay.clone(), dim);
+        Ok(Self::assemble(spec, fresh, replay, env))
     }
 
     /// A checkpoint of the whole trainer, with or without the replay memory.
@@ -248,8 +241,8 @@ impl Trainer {
 
     /// A trainer that continues from a checkpoint, after checking that every part fits the
     /// configuration (a corrupt checkpoint is an error, never a panic later).
-    pub fn from_checkpoint(checkpoint: Checkpoint) -> Result<Self, ConfigError> {
-        let config = checkpoint.config;
+    pub fn from_checkpoint(mut checkpoint: Checkpoint) -> Result<Self, ConfigError> {
+        let config = &checkpoint.config;
         config.validate()?;
         let spec = config.spec()?;
         let corrupt = |message: String| ConfigError {
@@ -279,7 +272,7 @@ impl Trainer {
             }
         }
         let dim = spec.obs_dim();
-        let replay = match checkpoint.replay {
+        let replay = match checkpoint.replay.take() {
             Some(replay) => {
                 replay.check_integrity(dim).map_err(corrupt)?;
                 replay
@@ -296,30 +289,41 @@ impl Trainer {
         let mut env = env::make(spec.name).expect("a known environment");
         env.restore(&checkpoint.env)
             .map_err(|e| corrupt(e.to_string()))?;
-        Ok(Self {
+        Ok(Self::assemble(spec, checkpoint, replay, env))
+    }
+
+    /// A trainer from a checked state (its replay memory given apart, its environment restored).
+    fn assemble(
+        spec: &'static EnvSpec,
+        state: Checkpoint,
+        replay: Replay,
+        env: Box<dyn Environment>,
+    ) -> Self {
+        let dim = spec.obs_dim();
+        Self {
             replay,
-            nstep: checkpoint.nstep,
-            rng: checkpoint.rng,
-            episodes: checkpoint.episodes,
-            steps: checkpoint.steps,
-            updates: checkpoint.updates,
-            episode_return: checkpoint.episode_return,
-            episode_steps: checkpoint.episode_steps,
-            obs: checkpoint.obs,
+            nstep: state.nstep,
+            rng: state.rng,
+            episodes: state.episodes,
+            steps: state.steps,
+            updates: state.updates,
+            episode_return: state.episode_return,
+            episode_steps: state.episode_steps,
+            obs: state.obs,
             next_obs: vec![0.0; dim],
             started: Instant::now(),
-            scratch: checkpoint.online.scratch(),
+            scratch: state.online.scratch(),
             q: vec![0.0; spec.n_actions()],
             q_online: vec![0.0; spec.n_actions()],
             sampled: Vec::new(),
             targets: Vec::new(),
             td: Vec::new(),
             env,
-            online: checkpoint.online,
-            target: checkpoint.target,
+            online: state.online,
+            target: state.target,
             spec,
-            config,
-        })
+            config: state.config,
+        }
     }
 
     /// The configuration.

@@ -74,11 +74,15 @@ pub async fn spawn_app_with(
     hub_options: clausal::hub::HubOptions,
     api_options: clausal::api::ApiOptions,
 ) -> TestApp {
+    serve_hub(clausal::hub::Hub::new(hub_options), api_options).await
+}
+
+/// Serves `hub` on 127.0.0.1:0.
+async fn serve_hub(hub: clausal::hub::Hub, api_options: clausal::api::ApiOptions) -> TestApp {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("local addr");
-    let hub = clausal::hub::Hub::new(hub_options);
     let shutdown = tokio_util::sync::CancellationToken::new();
     let state = clausal::api::AppState::new(hub.clone(), api_options, shutdown.clone());
     let server = tokio::spawn(clausal::api::serve(listener, state));
@@ -105,38 +109,34 @@ pub async fn spawn_app() -> TestApp {
 }
 
 impl TestApp {
-    /// `GET path`, returning status and JSON body (Null when empty).
+    /// Sends `method path` (with a JSON body when given); returns status and JSON body (Null when
+    /// empty).
+    async fn request(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        body: Option<serde_json::Value>,
+    ) -> (u16, serde_json::Value) {
+        let mut request = self.http.request(method, format!("{}{path}", self.base));
+        if let Some(body) = body {
+            request = request.json(&body);
+        }
+        Self::parse(request.send().await.expect("request")).await
+    }
+
+    /// `GET path`.
     pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
-        let response = self
-            .http
-            .get(format!("{}{path}", self.base))
-            .send()
-            .await
-            .expect("request");
-        Self::parse(response).await
+        self.request(reqwest::Method::GET, path, None).await
     }
 
     /// `POST path` with a JSON body.
     pub async fn post(&self, path: &str, body: serde_json::Value) -> (u16, serde_json::Value) {
-        let response = self
-            .http
-            .post(format!("{}{path}", self.base))
-            .json(&body)
-            .send()
-            .await
-            .expect("request");
-        Self::parse(response).await
+        self.request(reqwest::Method::POST, path, Some(body)).await
     }
 
     /// `DELETE path`.
     pub async fn delete(&self, path: &str) -> (u16, serde_json::Value) {
-        let response = self
-            .http
-            .delete(format!("{}{path}", self.base))
-            .send()
-            .await
-            .expect("request");
-        Self::parse(response).await
+        self.request(reqwest::Method::DELETE, path, None).await
     }
 
     async fn parse(response: reqwest::Response) -> (u16, serde_json::Value) {
@@ -205,29 +205,11 @@ pub async fn spawn_persistent_app(
     hub_options: clausal::hub::HubOptions,
 ) -> (TestApp, std::sync::Arc<clausal::store::Store>) {
     let store = std::sync::Arc::new(clausal::store::Store::open(data_dir).expect("store opens"));
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-        .await
-        .expect("bind");
-    let addr = listener.local_addr().expect("local addr");
     let recorder: std::sync::Arc<dyn clausal::hub::Recorder> = store.clone();
     let hub = clausal::hub::Hub::with_recorder(hub_options, Some(recorder));
     for agent in store.load().expect("store loads") {
         hub.restore(agent).expect("agent restores");
     }
-    let shutdown = tokio_util::sync::CancellationToken::new();
-    let state = clausal::api::AppState::new(
-        hub.clone(),
-        clausal::api::ApiOptions::default(),
-        shutdown.clone(),
-    );
-    let server = tokio::spawn(clausal::api::serve(listener, state));
-    let app = TestApp {
-        base: format!("http://{addr}"),
-        ws_base: format!("ws://{addr}"),
-        hub,
-        shutdown,
-        server,
-        http: reqwest::Client::new(),
-    };
+    let app = serve_hub(hub, clausal::api::ApiOptions::default()).await;
     (app, store)
 }
