@@ -5,10 +5,12 @@
 //!
 //! Each layer only uses the ones below it; nothing below `hub` knows about async, HTTP or storage.
 //!
+//! * [`server`]: the server wired together (store, hub, API): `serve(listener, config, shutdown)`.
 //! * [`api`]: the axum HTTP API and WebSocket streams over the hub (thin: parse, call, render).
-//! * [`store`]: SQLite persistence of agents, history and checkpoints, fed through the hub's
-//!   [`hub::Recorder`].
-//! * [`hub`]: the agent registry: lifecycle, worker threads, event bus, policy snapshots.
+//! * [`store`]: SQLite persistence of agents, history and checkpoints, implementing the hub's
+//!   [`hub::Repository`] port.
+//! * [`hub`]: the agent registry: lifecycle, the one worker loop, event bus, policy snapshots, the
+//!   export format, and the repository port persistence plugs into.
 //! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer,
 //!   readable explanations.
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
@@ -22,5 +24,8 @@ pub mod encode;
 pub mod env;
 pub mod hub;
 pub mod rl;
+pub mod server;
 pub mod store;
 pub mod tm;
+
+pub use server::{ServerConfig, serve};

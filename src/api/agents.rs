@@ -1,8 +1,6 @@
 //! REST handlers: environments, presets, agents and their lifecycle, history, evaluation, acting with
 //! explanations, clause summaries and rollouts.
 
-use std::sync::Arc;
-
 use axum::Json;
 use axum::extract::{FromRequestParts, Path, Query, State};
 use axum::http::StatusCode;
@@ -14,10 +12,12 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::errors::{ApiError, ApiJson};
 use crate::env::{self, EnvSpec};
-use crate::hub::{Agent, TrainRequest};
+use crate::hub::{Agent, AgentName, TrainRequest};
+use crate::rl::AgentConfig;
 use crate::rl::interpret::{ClauseOrder, clause_report, decide};
+use crate::rl::presets::{self as preset_list, ResolveError};
+use crate::rl::rollout::greedy_rollout;
 use crate::rl::trainer::evaluate as run_evaluation;
-use crate::rl::{AgentConfig, presets as preset_list};
 
 /// Query parameters whose rejections use the API's error shape.
 pub struct ApiQuery<T>(pub T);
@@ -104,55 +104,19 @@ pub(super) async fn presets(
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct CreateAgent {
-    name: Option<String>,
+    name: Option<AgentName>,
     preset: Option<String>,
     config: Option<Value>,
 }
 
-/// RFC 7386 JSON merge patch: objects merge key by key, `null` removes, anything else replaces.
-fn merge_patch(target: &mut Value, patch: &Value) {
-    match (target, patch) {
-        (Value::Object(t), Value::Object(p)) => {
-            for (k, v) in p {
-                if v.is_null() {
-                    t.remove(k);
-                } else {
-                    merge_patch(t.entry(k.clone()).or_insert(Value::Null), v);
-                }
-            }
-        }
-        (t, p) => *t = p.clone(),
+impl From<ResolveError> for ApiError {
+    fn from(e: ResolveError) -> Self {
+        let code = match e {
+            ResolveError::UnknownPreset(_) => "unknown_preset",
+            _ => "invalid_config",
+        };
+        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, code, e.to_string())
     }
-}
-
-/// Turns a creation request into a configuration.
-fn resolve_config(body: &CreateAgent) -> Result<AgentConfig, ApiError> {
-    let invalid = |m: String| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_config", m);
-    let value = match (&body.preset, &body.config) {
-        (None, None) => return Err(invalid("give a preset, a config, or both".into())),
-        (Some(name), patch) => {
-            let preset = preset_list::get(name).ok_or_else(|| {
-                ApiError::new(
-                    StatusCode::UNPROCESSABLE_ENTITY,
-                    "unknown_preset",
-                    format!("unknown preset {name:?}; GET /v1/presets lists them"),
-                )
-            })?;
-            let mut value = serde_json::to_value(preset.config).expect("presets serialize");
-            if let Some(patch) = patch {
-                if !patch.is_object() {
-                    return Err(invalid("config must be a JSON object".into()));
-                }
-                merge_patch(&mut value, patch);
-            }
-            value
-        }
-        (None, Some(config)) => config.clone(),
-    };
-    let config: AgentConfig =
-        serde_json::from_value(value).map_err(|e| invalid(format!("config: {e}")))?;
-    config.validate().map_err(|e| invalid(e.to_string()))?;
-    Ok(config)
 }
 
 #[derive(Serialize)]
@@ -173,22 +137,22 @@ pub(super) struct AgentView {
 fn view(agent: &Agent, with_config: bool) -> AgentView {
     let state = agent.state();
     AgentView {
-        id: agent.id.clone(),
-        name: agent.name.clone(),
-        preset: agent.preset.clone(),
-        env: agent.config.env.clone(),
-        approximator: agent.config.approximator.kind(),
+        id: agent.id().to_string(),
+        name: agent.name().map(String::from),
+        preset: agent.preset().map(String::from),
+        env: agent.config().env.clone(),
+        approximator: agent.config().approximator.kind(),
         status: state.status,
         reason: state.reason.clone(),
-        created_at: agent.created_at,
+        created_at: agent.created_at(),
         progress: json!({
             "episodes": state.episodes,
             "steps": state.steps,
             "steps_per_s": state.steps_per_s,
             "last_evaluation": state.last_evaluation,
-            "job": state.job,
+            "job": state.remaining_job(),
         }),
-        config: with_config.then(|| agent.config.clone()),
+        config: with_config.then(|| agent.config().clone().into_inner()),
     }
 }
 
@@ -201,12 +165,7 @@ pub(super) async fn create(
     State(state): State<AppState>,
     ApiJson(body): ApiJson<CreateAgent>,
 ) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    if let Some(name) = &body.name
-        && (name.is_empty() || name.chars().count() > 64)
-    {
-        return Err(ApiError::invalid("name must be 1 to 64 characters"));
-    }
-    let config = resolve_config(&body)?;
+    let config = preset_list::resolve(body.preset.as_deref(), body.config.as_ref())?;
     let hub = state.hub.clone();
     let agent = state
         .blocking(move || hub.create(body.name, body.preset, config))
@@ -270,8 +229,7 @@ fn history_page<T: Serialize>(
     select: impl Fn(&crate::hub::agent::History) -> &[T],
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(id)?;
-    let history = agent.history.lock().expect("history lock");
-    page(select(&history), params)
+    agent.read_history(|history| page(select(history), params))
 }
 
 pub(super) async fn episodes(
@@ -311,8 +269,8 @@ pub(super) async fn evaluate(
     }
     let agent = state.hub.get(&id)?;
     let snapshot = agent.snapshot();
-    let seed = body.seed.unwrap_or(agent.config.eval_seed);
-    let spec = agent.spec;
+    let seed = body.seed.unwrap_or(agent.config().eval_seed);
+    let spec = agent.spec();
     let result = state
         .blocking(move || {
             let evaluation = run_evaluation(&snapshot.approximator, spec, body.episodes, seed);
@@ -368,9 +326,9 @@ pub(super) async fn act(
     ApiJson(body): ApiJson<ActRequest>,
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
-    let obs = observation(agent.spec, &body.observation)?;
+    let spec = agent.spec();
+    let obs = observation(spec, &body.observation)?;
     let snapshot = agent.snapshot();
-    let spec = agent.spec;
     let decision = if body.explain {
         state
             .blocking(move || {
@@ -407,8 +365,8 @@ fn not_interpretable(agent: &Agent) -> ApiError {
         "not_interpretable",
         format!(
             "agent {} uses an {} approximator, which has no clauses",
-            agent.id,
-            agent.config.approximator.kind()
+            agent.id(),
+            agent.config().approximator.kind()
         ),
     )
 }
@@ -419,7 +377,7 @@ pub(super) async fn clauses(
     ApiQuery(query): ApiQuery<ClauseQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
-    let spec = agent.spec;
+    let spec = agent.spec();
     let action = match &query.action {
         None => None,
         Some(a) => Some(
@@ -475,62 +433,14 @@ pub(super) async fn rollout(
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
     let snapshot = agent.snapshot();
-    let spec = agent.spec;
-    let seed = query.seed.unwrap_or(agent.config.eval_seed);
-    let frames = state
-        .blocking(move || rollout_frames(&snapshot, spec, seed))
+    let spec = agent.spec();
+    let seed = query.seed.unwrap_or(agent.config().eval_seed);
+    let rollout = state
+        .blocking(move || greedy_rollout(&snapshot.approximator, spec, seed, &|| false))
         .await?;
     Ok(Json(
-        json!({"agent": id, "env": spec.name, "seed": seed, "frames": frames.0, "return": frames.1}),
+        json!({"agent": id, "env": spec.name, "seed": seed, "frames": rollout.frames, "return": rollout.total}),
     ))
-}
-
-/// One greedy episode: per frame the state, observation, Q-values, action and (for Tsetlin machines)
-/// the top clauses that fired for the chosen action.
-fn rollout_frames(
-    snapshot: &Arc<crate::hub::Snapshot>,
-    spec: &'static EnvSpec,
-    seed: u64,
-) -> (Vec<Value>, f64) {
-    let mut environment = env::make(spec.name).expect("a known environment");
-    environment.reset(Some(seed));
-    let mut frames = Vec::new();
-    let mut total = 0.0;
-    loop {
-        let obs = environment.observation().to_vec();
-        let decision =
-            decide(&snapshot.approximator, spec, &obs, true).expect("valid observations");
-        let fired: Vec<Value> = decision
-            .explanation
-            .as_ref()
-            .map(|e| {
-                e[decision.action]
-                    .fired
-                    .iter()
-                    .take(5)
-                    .map(|f| json!({"clause": f.rule.clause, "rule": f.rule.rule, "weight": f.rule.weight, "share": f.share}))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let state_now = environment.state().to_vec();
-        let outcome = environment.step(decision.action).expect("a valid action");
-        total += outcome.reward;
-        frames.push(json!({
-            "t": frames.len(),
-            "state": state_now,
-            "observation": obs,
-            "q_values": decision.q_values,
-            "action": decision.action,
-            "action_name": decision.action_name,
-            "fired": fired,
-            "reward": outcome.reward,
-            "terminated": outcome.terminated,
-            "truncated": outcome.truncated,
-        }));
-        if outcome.done() {
-            return (frames, total);
-        }
-    }
 }
 
 pub(super) async fn unknown_route() -> ApiError {

@@ -65,15 +65,14 @@ impl From<HubError> for ApiError {
         let message = e.to_string();
         match e {
             HubError::NotFound(_) => Self::not_found(message),
-            HubError::Conflict(_) => Self::new(StatusCode::CONFLICT, "invalid_state", message),
+            HubError::Refused { .. } => Self::new(StatusCode::CONFLICT, "invalid_state", message),
             HubError::InvalidConfig(_) => {
                 Self::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_config", message)
             }
-            HubError::InvalidRequest(_) => Self::invalid(message),
             HubError::TooManyAgents(_) => {
                 Self::new(StatusCode::TOO_MANY_REQUESTS, "too_many_agents", message)
             }
-            HubError::ShuttingDown => Self::unavailable(message),
+            HubError::ShuttingDown | HubError::NoWorker(_) => Self::unavailable(message),
         }
     }
 }

@@ -66,7 +66,8 @@ pub async fn render(State(state): State<AppState>) -> impl IntoResponse {
             let _ = writeln!(
                 out,
                 "clausal_trainer_steps_per_second{{agent=\"{}\"}} {}",
-                agent.id, s.steps_per_s
+                agent.id(),
+                s.steps_per_s
             );
         }
     }

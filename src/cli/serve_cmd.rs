@@ -2,14 +2,12 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Duration;
 
 use clap::Args;
-use clausal::api::{self, ApiOptions, AppState};
-use clausal::hub::{Hub, HubOptions};
-use clausal::store::Store;
-use tokio_util::sync::CancellationToken;
+use clausal::ServerConfig;
+use clausal::api::ApiOptions;
+use clausal::hub::HubOptions;
 
 use super::CliError;
 
@@ -73,7 +71,7 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
 }
 
 async fn serve(args: ServeArgs) -> Result<(), CliError> {
-    let mut hub_options = HubOptions {
+    let mut hub = HubOptions {
         max_agents: args.max_agents,
         ..HubOptions::default()
     };
@@ -81,81 +79,40 @@ async fn serve(args: ServeArgs) -> Result<(), CliError> {
         if workers == 0 {
             return Err("--workers must be at least 1".into());
         }
-        hub_options.workers = workers;
+        hub.workers = workers;
     }
-    hub_options.checkpoint_every = args.checkpoint_every.max(1);
-    hub_options.checkpoint_replay = !args.no_checkpoint_replay;
+    hub.checkpoint_every = args.checkpoint_every.max(1);
+    hub.checkpoint_replay = !args.no_checkpoint_replay;
     if !(args.checkpoint_interval_s.is_finite() && args.checkpoint_interval_s >= 0.0) {
         return Err("--checkpoint-interval-s must be a non-negative number".into());
     }
-    hub_options.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
-    let store = Arc::new(Store::open(&args.data_dir)?);
-    tracing::info!(database = %store.path().display(), "store opened");
-    let hub = Hub::with_recorder(
-        hub_options,
-        Some(store.clone() as Arc<dyn clausal::hub::Recorder>),
-    );
-    let stored = tokio::task::spawn_blocking({
-        let store = store.clone();
-        move || store.load()
-    })
-    .await??;
-    let mut interrupted = Vec::new();
-    for agent in stored {
-        let id = agent.id.clone();
-        let hub = hub.clone();
-        match tokio::task::spawn_blocking(move || hub.restore(agent)).await? {
-            Ok(agent) => {
-                if agent.state().status == clausal::hub::Status::Paused
-                    && agent.state().job.is_some()
-                {
-                    interrupted.push(agent.id.clone());
-                }
-            }
-            Err(e) => {
-                tracing::error!(agent = %id, error = %e, "could not restore an agent; its data is left untouched")
-            }
-        }
-    }
-    tracing::info!(
-        agents = hub.len(),
-        interrupted = interrupted.len(),
-        "agents restored"
-    );
-    if args.resume {
-        for id in &interrupted {
-            if let Err(e) = hub.resume(id) {
-                tracing::error!(agent = %id, error = %e, "could not resume");
-            }
-        }
-    }
-    let shutdown = CancellationToken::new();
-    let options = ApiOptions {
+    hub.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
+    let api = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
         max_body_bytes: args.max_body_bytes,
         request_timeout: Duration::from_secs(args.request_timeout_s.max(1)),
         static_dir: args.static_dir,
         ..ApiOptions::default()
     };
+    let config = ServerConfig {
+        hub,
+        api,
+        data_dir: Some(args.data_dir.clone()),
+        resume: args.resume,
+    };
     let listener = tokio::net::TcpListener::bind(args.addr)
         .await
         .map_err(|e| format!("cannot listen on {}: {e}", args.addr))?;
-    tracing::info!(addr = %listener.local_addr()?, "clausal listening; dashboard at http://{}/", listener.local_addr()?);
-    let state = AppState::new(hub.clone(), options, shutdown.clone());
-    tokio::spawn(wait_for_signal(shutdown.clone()));
-    api::serve(listener, state).await?;
-    tracing::info!("stopping trainers at their next step boundary");
-    tokio::task::spawn_blocking(move || {
-        hub.shutdown();
-        store.close();
-    })
-    .await?;
+    tracing::info!(database = %args.data_dir.join("clausal.db").display(), "opening the store");
+    let addr = listener.local_addr()?;
+    tracing::info!(%addr, "clausal listening; dashboard at http://{addr}/");
+    clausal::serve(listener, config, wait_for_signal()).await?;
     tracing::info!("shut down cleanly");
     Ok(())
 }
 
-/// Cancels `shutdown` on SIGINT or SIGTERM.
-async fn wait_for_signal(shutdown: CancellationToken) {
+/// Completes on SIGINT or SIGTERM.
+async fn wait_for_signal() {
     let ctrl_c = tokio::signal::ctrl_c();
     #[cfg(unix)]
     {
@@ -168,6 +125,5 @@ async fn wait_for_signal(shutdown: CancellationToken) {
     }
     #[cfg(not(unix))]
     let _ = ctrl_c.await;
-    tracing::info!("shutdown requested");
-    shutdown.cancel();
+    tracing::info!("shutdown requested; stopping trainers at their next step boundary");
 }

@@ -1,17 +1,22 @@
 //! `clausal train`: a headless training run from a preset or a JSON configuration, with a progress
-//! line on a terminal or JSON lines for scripts. A greedy evaluation always runs at the end.
+//! line on a terminal or JSON lines for scripts. It runs on the same hub and worker loop as the
+//! server (one worker, no HTTP), so `--data-dir` records exactly what a server would. A greedy
+//! evaluation always runs at the end.
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::time::Instant;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use clap::{ArgGroup, Args};
 use clausal::env;
-use clausal::hub::{Recorder, Status};
-use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, Trainer, presets};
+use clausal::hub::repository::RepositoryError;
+use clausal::hub::{
+    AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
+    Status, TrainRequest,
+};
+use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, ValidConfig, presets};
 use clausal::store::Store;
-use clausal::tm::random::TmRng;
-use rand::{Rng, SeedableRng};
 use serde_json::json;
 
 use super::CliError;
@@ -63,8 +68,8 @@ pub struct TrainArgs {
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
-fn load_config(args: &TrainArgs) -> Result<AgentConfig, CliError> {
-    let mut config = if let Some(name) = &args.preset {
+fn load_config(args: &TrainArgs) -> Result<ValidConfig, CliError> {
+    let mut config: AgentConfig = if let Some(name) = &args.preset {
         presets::get(name)
             .ok_or_else(|| format!("unknown preset {name:?}; see clausal train --list-presets"))?
             .config
@@ -90,8 +95,7 @@ fn load_config(args: &TrainArgs) -> Result<AgentConfig, CliError> {
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
-    config.validate()?;
-    Ok(config)
+    Ok(ValidConfig::parse(config)?)
 }
 
 /// Prints a progress line on a terminal.
@@ -120,6 +124,112 @@ impl Progress {
     }
 }
 
+/// What the run prints as it goes: JSON lines, or a progress line on a terminal.
+enum Output {
+    Json,
+    Progress(Mutex<Progress>),
+    Quiet,
+}
+
+/// The run's recorder: prints every episode and evaluation, and passes everything on to the store
+/// when the run is recorded.
+struct Printer {
+    output: Output,
+    store: Option<Arc<Store>>,
+}
+
+impl Printer {
+    fn line(kind: &str, report: &impl serde::Serialize) {
+        let mut line = serde_json::to_value(report).expect("reports serialize");
+        line["type"] = json!(kind);
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "{line}");
+    }
+
+    fn store(&self) -> &dyn Repository {
+        match &self.store {
+            Some(store) => store.as_ref(),
+            None => &NullRecorder,
+        }
+    }
+}
+
+impl Recorder for Printer {
+    fn agent_created(
+        &self,
+        id: &str,
+        name: Option<&str>,
+        preset: Option<&str>,
+        config: &AgentConfig,
+        created_at: f64,
+    ) {
+        self.store()
+            .agent_created(id, name, preset, config, created_at);
+    }
+
+    fn status(
+        &self,
+        id: &str,
+        status: Status,
+        reason: Option<&str>,
+        job: Option<&Job>,
+        episodes: u64,
+        steps: u64,
+    ) {
+        self.store()
+            .status(id, status, reason, job, episodes, steps);
+    }
+
+    fn episode(&self, id: &str, report: &EpisodeReport) {
+        match &self.output {
+            Output::Json => Self::line("episode", report),
+            Output::Progress(progress) => progress.lock().expect("progress lock").update(report),
+            Output::Quiet => {}
+        }
+        self.store().episode(id, report);
+    }
+
+    fn evaluation(&self, id: &str, report: &EvaluationReport) {
+        if let Output::Json = self.output {
+            Self::line("evaluation", report);
+        }
+        self.store().evaluation(id, report);
+    }
+
+    fn checkpoint(
+        &self,
+        id: &str,
+        episodes: u64,
+        steps: u64,
+        job: Option<&Job>,
+        data: Arc<Vec<u8>>,
+    ) {
+        self.store().checkpoint(id, episodes, steps, job, data);
+    }
+
+    fn truncate(&self, id: &str, episodes: u64) {
+        self.store().truncate(id, episodes);
+    }
+
+    fn deleted(&self, id: &str) {
+        self.store().deleted(id);
+    }
+
+    fn flush(&self) {
+        self.store().flush();
+    }
+}
+
+impl Repository for Printer {
+    fn load(&self) -> Result<Vec<AgentRecord>, RepositoryError> {
+        self.store().load()
+    }
+
+    fn ids(&self) -> Result<Vec<String>, RepositoryError> {
+        self.store().ids()
+    }
+}
+
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     if args.list_presets {
         for p in presets::all() {
@@ -129,154 +239,93 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     }
     let config = load_config(&args)?;
     if args.print_config {
-        println!("{}", serde_json::to_string_pretty(&config)?);
+        println!("{}", serde_json::to_string_pretty(&*config)?);
         return Ok(());
     }
-    if args.eval_episodes == 0 || args.eval_episodes > 10_000 {
-        return Err("--eval-episodes must be in 1..=10000".into());
+    if args.eval_episodes == 0 || args.eval_episodes > 1000 {
+        return Err("--eval-episodes must be in 1..=1000".into());
     }
-    let mut trainer = Trainer::new(config)?;
-    let record = match &args.data_dir {
-        Some(dir) => Some(Recording::start(dir, &args, &trainer)?),
-        None => None,
-    };
-    let (max_episodes, max_steps) = match (args.episodes, args.steps) {
-        (None, None) => (Some(300), None),
-        budget => budget,
-    };
+    let budget = Budget::parse(
+        args.episodes.or(args.steps.is_none().then_some(300)),
+        args.steps,
+    )?;
+    let request = TrainRequest::new(budget, args.eval_every, args.eval_episodes)?;
+    let name = args.name.clone().map(AgentName::parse).transpose()?;
     let terminal = !args.json && std::io::stderr().is_terminal();
-    let mut progress = Progress {
-        last: Instant::now(),
-        recent: Default::default(),
+    let output = if args.json {
+        Output::Json
+    } else if terminal {
+        Output::Progress(Mutex::new(Progress {
+            last: Instant::now(),
+            recent: Default::default(),
+        }))
+    } else {
+        Output::Quiet
     };
+    let store = args
+        .data_dir
+        .as_deref()
+        .map(Store::open)
+        .transpose()?
+        .map(Arc::new);
+    let recorded = store.is_some();
+    let printer = Arc::new(Printer {
+        output,
+        store: store.clone(),
+    });
+    let options = HubOptions {
+        workers: 1,
+        max_agents: 1,
+        ..HubOptions::default()
+    };
+    let hub = Hub::attach(options, printer).map_err(|e| e as CliError)?;
     let started = Instant::now();
-    let mut stdout = std::io::stdout().lock();
-    let emit_evaluation =
-        |report: &EvaluationReport, out: &mut dyn Write| -> Result<(), CliError> {
-            if args.json {
-                let mut line = serde_json::to_value(report)?;
-                line["type"] = json!("evaluation");
-                writeln!(out, "{line}")?;
-            }
-            if let Some(r) = &record {
-                r.store.evaluation(&r.id, report);
-            }
-            Ok(())
-        };
-    let mut wins = 0u64;
-    let mut last_eval = None;
-    loop {
-        let done_episodes = max_episodes.is_some_and(|n| trainer.episodes() >= n);
-        let done_steps = max_steps.is_some_and(|n| trainer.steps() >= n);
-        if done_episodes || done_steps {
-            break;
-        }
-        let report = trainer.run_episode();
-        wins += u64::from(report.win);
-        if let Some(r) = &record {
-            r.store.episode(&r.id, &report);
-        }
-        if args.json {
-            let mut line = serde_json::to_value(&report)?;
-            line["type"] = json!("episode");
-            writeln!(stdout, "{line}")?;
-        } else if terminal {
-            progress.update(&report);
-        }
-        if args.eval_every > 0 && report.episode % args.eval_every == 0 {
-            let evaluation = trainer.evaluate(args.eval_episodes);
-            emit_evaluation(&evaluation, &mut stdout)?;
-            last_eval = Some(evaluation);
-        }
-    }
-    let final_eval = match last_eval {
-        Some(e) if e.after_episode == trainer.episodes() => e,
-        _ => {
-            let e = trainer.evaluate(args.eval_episodes);
-            emit_evaluation(&e, &mut stdout)?;
-            e
+    let agent = hub.create(name, args.preset.clone(), config)?;
+    hub.train(agent.id(), request)?;
+    let state = loop {
+        let state = agent.wait_until(Duration::from_secs(3600), |s| !s.status.has_worker());
+        if !state.status.has_worker() {
+            break state;
         }
     };
-    if let Some(r) = &record {
-        r.finish(&trainer);
+    hub.shutdown();
+    if let Some(store) = &store {
+        store.close();
     }
+    if state.status != Status::Finished {
+        return Err(format!(
+            "training ended {}: {}",
+            state.status.name(),
+            state.reason.unwrap_or_default()
+        )
+        .into());
+    }
+    let (episodes, wins) = agent.read_history(|h| {
+        (
+            h.episodes.len() as u64,
+            h.episodes.iter().filter(|e| e.win).count() as u64,
+        )
+    });
     let summary = json!({
         "type": "summary",
-        "env": trainer.config().env,
-        "approximator": trainer.config().approximator.kind(),
-        "seed": trainer.config().seed,
-        "episodes": trainer.episodes(),
-        "total_steps": trainer.steps(),
-        "training_win_rate": wins as f64 / trainer.episodes().max(1) as f64,
+        "env": agent.config().env,
+        "approximator": agent.config().approximator.kind(),
+        "seed": agent.config().seed,
+        "episodes": state.episodes,
+        "total_steps": state.steps,
+        "training_win_rate": wins as f64 / episodes.max(1) as f64,
         "wall_s": started.elapsed().as_secs_f64(),
-        "final_evaluation": final_eval,
-        "agent": record.as_ref().map(|r| r.id.clone()),
+        "final_evaluation": state.last_evaluation,
+        "agent": recorded.then(|| agent.id().to_string()),
     });
     if terminal {
         eprintln!();
     }
+    let mut stdout = std::io::stdout().lock();
     if args.json {
         writeln!(stdout, "{summary}")?;
     } else {
         writeln!(stdout, "{}", serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(())
-}
-
-/// A headless run recorded in a data directory as an agent.
-struct Recording {
-    store: Store,
-    id: String,
-}
-
-impl Recording {
-    fn start(dir: &std::path::Path, args: &TrainArgs, trainer: &Trainer) -> Result<Self, CliError> {
-        let store = Store::open(dir)?;
-        let taken: Vec<String> = store.load()?.into_iter().map(|a| a.id).collect();
-        let seed = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        let mut rng = TmRng::seed_from_u64(seed);
-        let id = loop {
-            let id = format!("{:08x}", rng.random::<u32>());
-            if !taken.contains(&id) {
-                break id;
-            }
-        };
-        let created_at = seed as f64 / 1e9;
-        store.agent_created(
-            &id,
-            args.name.as_deref(),
-            args.preset.as_deref(),
-            trainer.config(),
-            created_at,
-        );
-        store.status(
-            &id,
-            Status::Training,
-            Some("headless clausal train"),
-            None,
-            0,
-            0,
-        );
-        Ok(Self { store, id })
-    }
-
-    fn finish(&self, trainer: &Trainer) {
-        let data = std::sync::Arc::new(
-            serde_json::to_vec(&trainer.checkpoint(true)).expect("checkpoints serialize"),
-        );
-        self.store
-            .checkpoint(&self.id, trainer.episodes(), trainer.steps(), None, data);
-        self.store.status(
-            &self.id,
-            Status::Finished,
-            None,
-            None,
-            trainer.episodes(),
-            trainer.steps(),
-        );
-        self.store.close();
-    }
 }

@@ -1,13 +1,16 @@
-//! One hosted agent: its configuration, lifecycle status, control channel to its worker, the latest
-//! policy snapshot, and its training history.
+//! One hosted agent: its identity and configuration, its lifecycle state, the control word its worker
+//! reads, the latest policy snapshot, its parked trainer and its history. Every lock is private; the
+//! methods say what they do.
 
 use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::{Arc, Condvar, Mutex, RwLock};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, RwLock};
 
 use serde::{Deserialize, Serialize};
 
+use super::job::{Job, TrainRequest};
+use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use crate::env::EnvSpec;
-use crate::rl::{AgentConfig, Approximator, EpisodeReport, EvaluationReport, Trainer};
+use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
 
 /// Seconds since the Unix epoch, for timestamps in records and files.
 pub fn unix_time() -> f64 {
@@ -17,124 +20,43 @@ pub fn unix_time() -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Where an agent is in its lifecycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// Built, never trained.
-    Created,
-    /// Waiting for a training slot.
-    Queued,
-    /// A worker is stepping it.
-    Training,
-    /// Training is suspended at a step boundary.
-    Paused,
-    /// The last training request ran to its budget.
-    Finished,
-    /// The user stopped it.
-    Stopped,
-    /// Training failed; see the reason.
-    Failed,
-}
+/// Observations a snapshot keeps for clause firing counts.
+const RECENT_OBSERVATIONS: usize = 256;
 
-impl Status {
-    /// The status as it is written in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Status::Created => "created",
-            Status::Queued => "queued",
-            Status::Training => "training",
-            Status::Paused => "paused",
-            Status::Finished => "finished",
-            Status::Stopped => "stopped",
-            Status::Failed => "failed",
+/// An agent's human name: 1 to 64 characters.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct AgentName(String);
+
+impl AgentName {
+    /// Longest name, in characters.
+    pub const MAX_CHARS: usize = 64;
+
+    /// A name, if it has 1 to 64 characters.
+    pub fn parse(name: String) -> Result<Self, String> {
+        if name.is_empty() || name.chars().count() > Self::MAX_CHARS {
+            return Err(format!("name must be 1 to {} characters", Self::MAX_CHARS));
         }
+        Ok(Self(name))
     }
 
-    /// Every status, for metrics.
-    pub const ALL: [Status; 7] = [
-        Status::Created,
-        Status::Queued,
-        Status::Training,
-        Status::Paused,
-        Status::Finished,
-        Status::Stopped,
-        Status::Failed,
-    ];
-}
-
-/// A training request: the budget and the evaluation cadence.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrainRequest {
-    /// Train this many more episodes.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub episodes: Option<u64>,
-    /// Or this many more environment steps (finishing the episode under way).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub steps: Option<u64>,
-    /// Greedy evaluation every this many episodes (0: only at the end).
-    #[serde(default)]
-    pub eval_every: u64,
-    /// Episodes per evaluation.
-    #[serde(default = "default_eval_episodes")]
-    pub eval_episodes: u32,
-}
-
-fn default_eval_episodes() -> u32 {
-    20
-}
-
-/// What the worker is told to do at the next step boundary.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum Command {
-    /// Keep stepping.
-    Run = 0,
-    /// Suspend until resumed or stopped.
-    Pause = 1,
-    /// End the training request.
-    Stop = 2,
-}
-
-/// The control channel from request handlers to an agent's worker: a cheap atomic for the worker to
-/// poll every step, and a condition variable to sleep on while paused.
-#[derive(Debug, Default)]
-pub struct Control {
-    command: AtomicU8,
-    lock: Mutex<()>,
-    changed: Condvar,
-}
-
-impl Control {
-    /// The current command.
-    pub fn get(&self) -> Command {
-        match self.command.load(Ordering::Acquire) {
-            1 => Command::Pause,
-            2 => Command::Stop,
-            _ => Command::Run,
-        }
+    /// The name.
+    pub fn as_str(&self) -> &str {
+        &self.0
     }
+}
 
-    /// Sets the command and wakes a paused worker.
-    pub fn set(&self, command: Command) {
-        let _guard = self.lock.lock().expect("control lock");
-        self.command.store(command as u8, Ordering::Release);
-        self.changed.notify_all();
+impl TryFrom<String> for AgentName {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        Self::parse(name)
     }
+}
 
-    /// Blocks while the command is `Pause` and `interrupted()` is false, returning the command that
-    /// ended the wait.
-    pub fn wait_while_paused(&self, interrupted: impl Fn() -> bool) -> Command {
-        let mut guard = self.lock.lock().expect("control lock");
-        while self.get() == Command::Pause && !interrupted() {
-            guard = self
-                .changed
-                .wait_timeout(guard, std::time::Duration::from_millis(200))
-                .expect("control lock")
-                .0;
-        }
-        self.get()
+impl From<AgentName> for String {
+    fn from(name: AgentName) -> Self {
+        name.0
     }
 }
 
@@ -147,29 +69,28 @@ pub struct Snapshot {
     pub episodes: u64,
     /// Environment steps completed then.
     pub steps: u64,
-    /// Recent observations, for clause firing counts.
+    /// The most recent observations, for clause firing counts.
     pub recent: Vec<Vec<f32>>,
 }
 
 impl Snapshot {
     /// A snapshot of a trainer's current state.
     pub fn of(trainer: &Trainer) -> Self {
-        let replay = trainer.replay();
-        let n = replay.len();
-        let recent = (n.saturating_sub(256)..n)
-            .map(|i| replay.obs(i).to_vec())
-            .collect();
         Self {
             approximator: trainer.online().clone(),
             episodes: trainer.episodes(),
             steps: trainer.steps(),
-            recent,
+            recent: trainer
+                .replay()
+                .recent_obs(RECENT_OBSERVATIONS)
+                .map(<[f32]>::to_vec)
+                .collect(),
         }
     }
 }
 
 /// Counters and status, changed by the worker and by control requests.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct AgentState {
     /// Lifecycle status.
     pub status: Status,
@@ -183,8 +104,16 @@ pub struct AgentState {
     pub steps_per_s: f64,
     /// The latest greedy evaluation.
     pub last_evaluation: Option<EvaluationReport>,
-    /// The training request in progress.
-    pub job: Option<TrainRequest>,
+    /// The training job under way (queued, training or paused).
+    pub job: Option<Job>,
+}
+
+impl AgentState {
+    /// What remains of the job under way, as a client would ask for it.
+    pub fn remaining_job(&self) -> Option<TrainRequest> {
+        self.job
+            .and_then(|j| j.remaining(self.episodes, self.steps))
+    }
 }
 
 /// Every episode and evaluation so far, in order.
@@ -196,58 +125,66 @@ pub struct History {
     pub evaluations: Vec<EvaluationReport>,
 }
 
+/// The latest serialized checkpoint, for export.
+#[derive(Debug, Clone)]
+pub struct SavedCheckpoint {
+    /// Training episodes completed at the checkpoint.
+    pub episodes: u64,
+    /// The serialized trainer (JSON).
+    pub data: Arc<Vec<u8>>,
+}
+
+/// Everything an agent starts with: new, imported or restored.
+pub(super) struct AgentParts {
+    pub id: String,
+    pub name: Option<AgentName>,
+    pub preset: Option<String>,
+    pub created_at: f64,
+    pub trainer: Trainer,
+    pub status: Status,
+    pub reason: Option<String>,
+    pub job: Option<Job>,
+    pub history: History,
+}
+
 /// A hosted agent.
 pub struct Agent {
-    /// Short id.
-    pub id: String,
-    /// Optional human name.
-    pub name: Option<String>,
-    /// The preset it was made from, if any.
-    pub preset: Option<String>,
-    /// Its configuration.
-    pub config: AgentConfig,
-    /// Its environment.
-    pub spec: &'static EnvSpec,
-    /// Creation time, seconds since the Unix epoch.
-    pub created_at: f64,
-    /// Status and counters.
-    pub state: Mutex<AgentState>,
-    /// Commands to the worker.
-    pub control: Control,
-    /// The latest policy.
-    pub snapshot: RwLock<Arc<Snapshot>>,
-    /// The trainer, when no worker holds it.
-    pub trainer: Mutex<Option<Trainer>>,
-    /// Episodes and evaluations.
-    pub history: Mutex<History>,
-    /// The latest serialized checkpoint (for export).
-    pub last_checkpoint: Mutex<Option<Arc<Vec<u8>>>>,
+    id: String,
+    name: Option<AgentName>,
+    preset: Option<String>,
+    config: ValidConfig,
+    created_at: f64,
+    state: Mutex<AgentState>,
+    /// Notified on every status change, for [`Agent::wait_until`].
+    changed: Condvar,
+    /// The [`Command`] the worker reads at every step boundary.
+    control: AtomicU8,
+    snapshot: RwLock<Arc<Snapshot>>,
+    /// The trainer while no worker holds it.
+    trainer: Mutex<Option<Trainer>>,
+    history: Mutex<History>,
+    last_checkpoint: Mutex<Option<SavedCheckpoint>>,
 }
 
 impl Agent {
-    /// An agent with a known past: its trainer, status, pending training request and history.
-    #[allow(clippy::too_many_arguments)]
-    pub fn restored(
-        id: String,
-        name: Option<String>,
-        preset: Option<String>,
-        created_at: f64,
-        trainer: Trainer,
-        status: Status,
-        reason: Option<String>,
-        job: Option<TrainRequest>,
-        episodes: Vec<EpisodeReport>,
-        evaluations: Vec<EvaluationReport>,
-    ) -> Self {
-        let config = trainer.config().clone();
-        let spec = trainer.spec();
-        let snapshot = Arc::new(Snapshot::of(&trainer));
+    /// An agent from its parts, its trainer parked.
+    pub(super) fn from_parts(parts: AgentParts) -> Self {
+        let AgentParts {
+            id,
+            name,
+            preset,
+            created_at,
+            trainer,
+            status,
+            reason,
+            job,
+            history,
+        } = parts;
         Self {
             id,
             name,
             preset,
-            config,
-            spec,
+            config: trainer.config().clone(),
             created_at,
             state: Mutex::new(AgentState {
                 status,
@@ -255,23 +192,153 @@ impl Agent {
                 episodes: trainer.episodes(),
                 steps: trainer.steps(),
                 steps_per_s: 0.0,
-                last_evaluation: evaluations.last().cloned(),
+                last_evaluation: history.evaluations.last().cloned(),
                 job,
             }),
-            control: Control::default(),
-            snapshot: RwLock::new(snapshot),
+            changed: Condvar::new(),
+            control: AtomicU8::new(Command::Run as u8),
+            snapshot: RwLock::new(Arc::new(Snapshot::of(&trainer))),
             trainer: Mutex::new(Some(trainer)),
-            history: Mutex::new(History {
-                episodes,
-                evaluations,
-            }),
+            history: Mutex::new(history),
             last_checkpoint: Mutex::new(None),
         }
     }
 
+    /// Short id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// Optional human name.
+    pub fn name(&self) -> Option<&str> {
+        self.name.as_ref().map(AgentName::as_str)
+    }
+
+    /// The preset it was made from, if any.
+    pub fn preset(&self) -> Option<&str> {
+        self.preset.as_deref()
+    }
+
+    /// Its configuration.
+    pub fn config(&self) -> &ValidConfig {
+        &self.config
+    }
+
+    /// Its environment.
+    pub fn spec(&self) -> &'static EnvSpec {
+        self.config.spec()
+    }
+
+    /// Creation time, seconds since the Unix epoch.
+    pub fn created_at(&self) -> f64 {
+        self.created_at
+    }
+
     /// The current status and counters.
     pub fn state(&self) -> AgentState {
-        self.state.lock().expect("agent state lock").clone()
+        self.lock_state().clone()
+    }
+
+    fn lock_state(&self) -> MutexGuard<'_, AgentState> {
+        self.state.lock().expect("agent state lock")
+    }
+
+    /// Applies a lifecycle trigger under the state lock: sets the new status (and `reason`), or
+    /// queues the agent with `job`, or tells the worker. Returns the effect and the state after it.
+    pub(super) fn apply(
+        &self,
+        trigger: Trigger,
+        reason: Option<String>,
+        job: Option<Job>,
+    ) -> Result<(Effect, AgentState), Refusal> {
+        let mut state = self.lock_state();
+        // A worker that parks while a stop is pending ends the job instead.
+        let trigger = if trigger == Trigger::Parked && self.command() == Command::Stop {
+            Trigger::Halted
+        } else {
+            trigger
+        };
+        let effect = transition(state.status, trigger)?;
+        match effect {
+            Effect::Become(status) => {
+                state.status = status;
+                state.reason = reason;
+                if !status.has_job() {
+                    state.job = None;
+                }
+            }
+            Effect::StartWorker => {
+                state.status = Status::Queued;
+                state.reason = None;
+                if job.is_some() {
+                    state.job = job;
+                }
+                self.signal(Command::Run);
+            }
+            Effect::Signal(command) => self.signal(command),
+        }
+        let after = state.clone();
+        drop(state);
+        self.changed.notify_all();
+        Ok((effect, after))
+    }
+
+    /// The command the worker should follow at its next step boundary.
+    pub(super) fn command(&self) -> Command {
+        match self.control.load(Ordering::Acquire) {
+            1 => Command::Pause,
+            2 => Command::Stop,
+            _ => Command::Run,
+        }
+    }
+
+    /// Tells the worker `command`.
+    pub(super) fn signal(&self, command: Command) {
+        self.control.store(command as u8, Ordering::Release);
+    }
+
+    /// Blocks until `done(state)` holds or `timeout` passes; returns the state then.
+    pub fn wait_until(
+        &self,
+        timeout: std::time::Duration,
+        done: impl Fn(&AgentState) -> bool,
+    ) -> AgentState {
+        let guard = self.lock_state();
+        let (guard, _) = self
+            .changed
+            .wait_timeout_while(guard, timeout, |s| !done(s))
+            .expect("agent state lock");
+        guard.clone()
+    }
+
+    /// Records a finished episode in the counters and history.
+    pub(super) fn record_episode(&self, report: &EpisodeReport, steps_per_s: f64) {
+        {
+            let mut state = self.lock_state();
+            state.episodes = report.episode;
+            state.steps = report.total_steps;
+            state.steps_per_s = steps_per_s;
+        }
+        self.history
+            .lock()
+            .expect("history lock")
+            .episodes
+            .push(report.clone());
+    }
+
+    /// Records an evaluation as the latest and in the history.
+    pub(super) fn record_evaluation(&self, report: &EvaluationReport) {
+        self.lock_state().last_evaluation = Some(report.clone());
+        self.history
+            .lock()
+            .expect("history lock")
+            .evaluations
+            .push(report.clone());
+    }
+
+    /// Calls `read` with the history (held locked: keep it short).
+    pub fn read_history<R>(&self, read: impl FnOnce(&History) -> R) -> R {
+        read(&self.history.lock().expect("history lock"))
     }
 
     /// The latest published policy.
@@ -280,7 +347,44 @@ impl Agent {
     }
 
     /// Publishes a new policy.
-    pub fn publish_snapshot(&self, snapshot: Snapshot) {
+    pub(super) fn publish_snapshot(&self, snapshot: Snapshot) {
         *self.snapshot.write().expect("snapshot lock") = Arc::new(snapshot);
+    }
+
+    /// Takes the parked trainer (a worker starting).
+    pub(super) fn take_trainer(&self) -> Option<Trainer> {
+        self.trainer.lock().expect("trainer lock").take()
+    }
+
+    /// Parks the trainer (a worker ending).
+    pub(super) fn park_trainer(&self, trainer: Trainer) {
+        *self.trainer.lock().expect("trainer lock") = Some(trainer);
+    }
+
+    /// Calls `read` with the parked trainer, if no worker holds it.
+    pub(super) fn with_parked_trainer<R>(&self, read: impl FnOnce(&Trainer) -> R) -> Option<R> {
+        self.trainer
+            .lock()
+            .expect("trainer lock")
+            .as_ref()
+            .map(read)
+    }
+
+    /// Whether the trainer is parked (no worker holds it).
+    pub fn has_parked_trainer(&self) -> bool {
+        self.trainer.lock().expect("trainer lock").is_some()
+    }
+
+    /// Keeps `checkpoint` as the one export serves.
+    pub(super) fn keep_checkpoint(&self, checkpoint: SavedCheckpoint) {
+        *self.last_checkpoint.lock().expect("checkpoint lock") = Some(checkpoint);
+    }
+
+    /// The latest serialized checkpoint, if one was taken.
+    pub fn last_checkpoint(&self) -> Option<SavedCheckpoint> {
+        self.last_checkpoint
+            .lock()
+            .expect("checkpoint lock")
+            .clone()
     }
 }

@@ -1,51 +1,89 @@
 //! The agent hub: the registry of hosted agents, their lifecycle and worker threads, the event bus and
-//! policy snapshots. It knows nothing of HTTP; the API layer calls its methods and renders the results.
+//! policy snapshots. It knows nothing of HTTP or SQLite: the API layer calls its methods and renders
+//! the results, and persistence plugs in through the [`Repository`] port it owns.
 //!
-//! Lifecycle: `created → queued → training ⇄ paused → finished | stopped | failed`. A training request
-//! spawns a worker thread that waits for one of `workers` slots (`queued`), then steps the agent's
-//! trainer. Commands (pause, resume, stop) take effect at the next step boundary. Serving (`act`,
-//! `explain`, `clauses`, `rollout`, `evaluate`) reads the latest snapshot and never waits for training.
+//! Lifecycle (see [`lifecycle`]): `created → queued → training → finished | stopped | failed`, with
+//! `paused` parked mid-job. A training request starts a worker thread that waits for one of `workers`
+//! slots (`queued`), then steps the agent's trainer. Commands take effect at the next step boundary.
+//! Serving (`act`, `explain`, `clauses`, `rollout`, `evaluate`) reads the latest snapshot and never
+//! waits for training.
 
 pub mod agent;
 pub mod events;
-mod recorder;
+pub mod job;
+pub mod lifecycle;
+pub mod repository;
 mod slots;
+pub mod transfer;
 mod worker;
 
+use std::collections::HashSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, RwLock};
 use std::thread::JoinHandle;
 
 use rand::{Rng, SeedableRng};
 
-pub use agent::{Agent, Command, Snapshot, Status, TrainRequest, unix_time};
+pub use agent::{Agent, AgentName, AgentState, Snapshot, unix_time};
 pub use events::{BusEvent, EventBus};
-pub use recorder::Recorder;
+pub use job::{Budget, Job, TrainRequest};
+pub use lifecycle::{Refusal, Status, Trigger};
+pub use repository::{AgentRecord, CheckpointRecord, NullRecorder, Recorder, Repository};
 
-use crate::rl::{AgentConfig, ConfigError, Trainer};
+use crate::rl::{CheckpointError, ConfigError, Trainer, ValidConfig};
 use crate::tm::random::TmRng;
+use agent::{AgentParts, History};
+use lifecycle::Effect;
 
 /// Why a hub operation was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum HubError {
     /// No agent has this id.
     #[error("no agent with id {0:?}")]
     NotFound(String),
     /// The agent's status does not allow the operation.
-    #[error("{0}")]
-    Conflict(String),
+    #[error("agent {id}: {refusal}")]
+    Refused {
+        /// The agent.
+        id: String,
+        /// What its status does not allow.
+        refusal: Refusal,
+    },
     /// The configuration is invalid.
     #[error("invalid configuration: {0}")]
     InvalidConfig(#[from] ConfigError),
-    /// A request value is invalid.
-    #[error("{0}")]
-    InvalidRequest(String),
     /// The hub holds as many agents as it may.
     #[error("the server already hosts {0} agents, its limit")]
     TooManyAgents(usize),
     /// The hub is shutting down.
     #[error("the server is shutting down")]
     ShuttingDown,
+    /// No worker thread could be started.
+    #[error("cannot start a worker: {0}")]
+    NoWorker(std::io::Error),
+}
+
+/// Why a stored agent could not be hosted again.
+#[derive(Debug, thiserror::Error)]
+pub enum RestoreError {
+    /// Its configuration is no longer valid.
+    #[error("configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// Its checkpoint is not a checkpoint.
+    #[error("checkpoint does not parse: {0}")]
+    CheckpointFormat(#[from] serde_json::Error),
+    /// Its checkpoint cannot be resumed.
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] CheckpointError),
+}
+
+/// A stored agent that could not be hosted again; its data is left untouched.
+#[derive(Debug)]
+pub struct RestoreFailure {
+    /// The agent.
+    pub id: String,
+    /// Why.
+    pub error: RestoreError,
 }
 
 /// Hub limits and sizes.
@@ -87,8 +125,20 @@ pub(crate) struct HubInner {
     shutdown: AtomicBool,
     workers: Mutex<Vec<JoinHandle<()>>>,
     ids: Mutex<TmRng>,
+    /// Ids the repository already holds for agents this hub does not host.
+    reserved_ids: Mutex<HashSet<String>>,
     env_steps: AtomicU64,
-    recorder: Option<Arc<dyn Recorder>>,
+    recorder: Arc<dyn Repository>,
+}
+
+impl HubInner {
+    fn shutting_down(&self) -> bool {
+        self.shutdown.load(Ordering::Acquire)
+    }
+
+    fn count_steps(&self, steps: u64) {
+        self.env_steps.fetch_add(steps, Ordering::Relaxed);
+    }
 }
 
 /// The agent registry.
@@ -100,11 +150,47 @@ pub struct Hub {
 impl Hub {
     /// An empty hub that keeps nothing on disk.
     pub fn new(options: HubOptions) -> Self {
-        Self::with_recorder(options, None)
+        Self::attached(options, Arc::new(NullRecorder), HashSet::new())
     }
 
-    /// An empty hub that reports every change to `recorder` (the store).
-    pub fn with_recorder(options: HubOptions, recorder: Option<Arc<dyn Recorder>>) -> Self {
+    /// A hub over `repository` with every agent it holds hosted again; agents that cannot be
+    /// restored are listed (their data is left untouched) and the rest are hosted.
+    pub fn open(
+        options: HubOptions,
+        repository: Arc<dyn Repository>,
+    ) -> Result<(Self, Vec<RestoreFailure>), repository::RepositoryError> {
+        let records = repository.load()?;
+        let hub = Self::attached(options, repository, HashSet::new());
+        let mut failures = Vec::new();
+        for record in records {
+            let id = record.id.clone();
+            if let Err(error) = hub.restore(record) {
+                hub.inner
+                    .reserved_ids
+                    .lock()
+                    .expect("ids lock")
+                    .insert(id.clone());
+                failures.push(RestoreFailure { id, error });
+            }
+        }
+        Ok((hub, failures))
+    }
+
+    /// A hub that records into `repository` without hosting what it already holds (a headless run
+    /// recorded beside a server's agents): new ids avoid the stored ones.
+    pub fn attach(
+        options: HubOptions,
+        repository: Arc<dyn Repository>,
+    ) -> Result<Self, repository::RepositoryError> {
+        let taken = repository.ids()?.into_iter().collect();
+        Ok(Self::attached(options, repository, taken))
+    }
+
+    fn attached(
+        options: HubOptions,
+        recorder: Arc<dyn Repository>,
+        reserved_ids: HashSet<String>,
+    ) -> Self {
         let seed = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
@@ -118,6 +204,7 @@ impl Hub {
                 shutdown: AtomicBool::new(false),
                 workers: Mutex::new(Vec::new()),
                 ids: Mutex::new(TmRng::seed_from_u64(seed)),
+                reserved_ids: Mutex::new(reserved_ids),
                 env_steps: AtomicU64::new(0),
                 recorder,
             }),
@@ -142,105 +229,111 @@ impl Hub {
     /// Creates an agent. CPU work (building machines, fitting encoders): call it off the async runtime.
     pub fn create(
         &self,
-        name: Option<String>,
+        name: Option<AgentName>,
         preset: Option<String>,
-        config: AgentConfig,
+        config: ValidConfig,
     ) -> Result<Arc<Agent>, HubError> {
         // Refuse early, before the (possibly large) machines are built; `host` checks again under
         // the lock.
-        if self.inner.shutdown.load(Ordering::Acquire) {
+        self.check_room()?;
+        let trainer = Trainer::build(config)?;
+        self.host(name, preset, trainer, History::default())
+    }
+
+    /// Hosts an imported agent under a new id: its trainer (from the imported checkpoint) and history.
+    pub fn import(&self, imported: transfer::Imported) -> Result<Arc<Agent>, HubError> {
+        self.check_room()?;
+        let transfer::Imported {
+            name,
+            preset,
+            trainer,
+            history,
+        } = imported;
+        self.host(name, preset, trainer, history)
+    }
+
+    fn check_room(&self) -> Result<(), HubError> {
+        if self.inner.shutting_down() {
             return Err(HubError::ShuttingDown);
         }
         if self.len() >= self.inner.options.max_agents {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));
         }
-        let trainer = Trainer::new(config)?;
-        self.host(name, preset, trainer, Vec::new(), Vec::new())
-    }
-
-    /// Hosts an imported agent under a new id: its trainer (from the imported checkpoint) and history.
-    pub fn import(
-        &self,
-        name: Option<String>,
-        preset: Option<String>,
-        trainer: Trainer,
-        episodes: Vec<crate::rl::EpisodeReport>,
-        evaluations: Vec<crate::rl::EvaluationReport>,
-    ) -> Result<Arc<Agent>, HubError> {
-        self.host(name, preset, trainer, episodes, evaluations)
+        Ok(())
     }
 
     /// Registers a new agent under a fresh id, records it, checkpoints it.
     fn host(
         &self,
-        name: Option<String>,
+        name: Option<AgentName>,
         preset: Option<String>,
         trainer: Trainer,
-        episodes: Vec<crate::rl::EpisodeReport>,
-        evaluations: Vec<crate::rl::EvaluationReport>,
+        history: History,
     ) -> Result<Arc<Agent>, HubError> {
-        if self.inner.shutdown.load(Ordering::Acquire) {
+        if self.inner.shutting_down() {
             return Err(HubError::ShuttingDown);
         }
         let mut agents = self.inner.agents.write().expect("agents lock");
         if agents.len() >= self.inner.options.max_agents {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));
         }
-        let id = loop {
-            let n: u32 = self.inner.ids.lock().expect("ids lock").random();
-            let id = format!("{n:08x}");
-            if !agents.iter().any(|a| a.id == id) {
-                break id;
-            }
-        };
+        let id = self.fresh_id(&agents);
         let status = if trainer.episodes() == 0 {
             Status::Created
         } else {
             Status::Finished
         };
-        let created_at = agent::unix_time();
-        let agent = Arc::new(Agent::restored(
+        let agent = Arc::new(Agent::from_parts(AgentParts {
             id,
             name,
             preset,
-            created_at,
+            created_at: unix_time(),
             trainer,
             status,
-            None,
-            None,
-            episodes,
-            evaluations,
-        ));
+            reason: None,
+            job: None,
+            history,
+        }));
         agents.push(agent.clone());
         drop(agents);
-        if let Some(recorder) = &self.inner.recorder {
-            recorder.agent_created(
-                &agent.id,
-                agent.name.as_deref(),
-                agent.preset.as_deref(),
-                &agent.config,
-                agent.created_at,
-            );
-            let history = agent.history.lock().expect("history lock");
-            history
-                .episodes
+        let recorder = &self.inner.recorder;
+        recorder.agent_created(
+            agent.id(),
+            agent.name(),
+            agent.preset(),
+            agent.config(),
+            agent.created_at(),
+        );
+        agent.read_history(|h| {
+            h.episodes
                 .iter()
-                .for_each(|e| recorder.episode(&agent.id, e));
-            history
-                .evaluations
+                .for_each(|e| recorder.episode(agent.id(), e));
+            h.evaluations
                 .iter()
-                .for_each(|e| recorder.evaluation(&agent.id, e));
-        }
-        worker::save_checkpoint_of_parked(&self.inner, &agent, None);
-        worker::set_status(&self.inner, &agent, status, None);
+                .for_each(|e| recorder.evaluation(agent.id(), e));
+        });
+        agent.with_parked_trainer(|t| worker::save_checkpoint(&self.inner, &agent, t, None));
+        worker::announce(&self.inner, &agent, &agent.state());
         Ok(agent)
     }
 
-    /// Hosts an agent read back from the store. Its trainer continues from the stored checkpoint;
-    /// history past the checkpoint is dropped (a resumed run produces it again). An agent that was
-    /// queued, training or paused comes back `paused`, with the rest of its training request.
-    pub fn restore(&self, stored: crate::store::StoredAgent) -> Result<Arc<Agent>, String> {
-        let crate::store::StoredAgent {
+    /// A random 8-hex-digit id no hosted or stored agent has.
+    fn fresh_id(&self, agents: &[Arc<Agent>]) -> String {
+        let reserved = self.inner.reserved_ids.lock().expect("ids lock");
+        loop {
+            let n: u32 = self.inner.ids.lock().expect("ids lock").random();
+            let id = format!("{n:08x}");
+            if !agents.iter().any(|a| a.id() == id) && !reserved.contains(&id) {
+                return id;
+            }
+        }
+    }
+
+    /// Hosts an agent read back from the repository. Its trainer continues from the stored
+    /// checkpoint; history past the checkpoint is dropped (a resumed run produces it again). An agent
+    /// that was queued, training or paused comes back `paused`, with the rest of its job.
+    fn restore(&self, record: AgentRecord) -> Result<Arc<Agent>, RestoreError> {
+        let AgentRecord {
             id,
             name,
             preset,
@@ -251,66 +344,56 @@ impl Hub {
             checkpoint,
             mut episodes,
             mut evaluations,
-        } = stored;
+        } = record;
         let (trainer, job) = match checkpoint {
-            Some((_, _, job, data)) => {
-                let checkpoint = serde_json::from_slice(&data)
-                    .map_err(|e| format!("agent {id}: checkpoint: {e}"))?;
-                (
-                    Trainer::from_checkpoint(checkpoint).map_err(|e| format!("agent {id}: {e}"))?,
-                    job,
-                )
+            Some(checkpoint) => {
+                let state = serde_json::from_slice(&checkpoint.data)?;
+                (Trainer::from_checkpoint(state)?, checkpoint.job)
             }
-            None => (
-                Trainer::new(config).map_err(|e| format!("agent {id}: {e}"))?,
-                None,
-            ),
+            None => (Trainer::build(ValidConfig::parse(config)?)?, None),
         };
         let at = trainer.episodes();
         episodes.retain(|e| e.episode <= at);
         evaluations.retain(|e| e.after_episode <= at);
-        if let Some(recorder) = &self.inner.recorder {
-            recorder.truncate(&id, at);
-        }
-        let (status, reason, job) = match status {
-            Status::Queued | Status::Training | Status::Paused => match job {
-                Some(job) => (
-                    Status::Paused,
-                    Some("interrupted by a restart; resume to continue".to_string()),
-                    Some(job),
-                ),
-                None => (Status::Finished, None, None),
-            },
-            other => (other, reason, None),
+        self.inner.recorder.truncate(&id, at);
+        let (status, reason, job) = match (status.has_job(), job) {
+            (true, Some(job)) => (
+                Status::Paused,
+                Some("interrupted by a restart; resume to continue".to_string()),
+                Some(job),
+            ),
+            (true, None) => (Status::Finished, None, None),
+            (false, _) => (status, reason, None),
         };
-        let agent = Arc::new(Agent::restored(
+        let agent = Arc::new(Agent::from_parts(AgentParts {
             id,
-            name,
+            // A stored name that is no longer valid is dropped rather than losing the agent.
+            name: name.and_then(|n| AgentName::parse(n).ok()),
             preset,
             created_at,
             trainer,
             status,
             reason,
             job,
-            episodes,
-            evaluations,
-        ));
+            history: History {
+                episodes,
+                evaluations,
+            },
+        }));
         self.inner
             .agents
             .write()
             .expect("agents lock")
             .push(agent.clone());
         let state = agent.state();
-        if let Some(recorder) = &self.inner.recorder {
-            recorder.status(
-                &agent.id,
-                state.status,
-                state.reason.as_deref(),
-                state.job.as_ref(),
-                state.episodes,
-                state.steps,
-            );
-        }
+        self.inner.recorder.status(
+            agent.id(),
+            state.status,
+            state.reason.as_deref(),
+            state.job.as_ref(),
+            state.episodes,
+            state.steps,
+        );
         Ok(agent)
     }
 
@@ -336,7 +419,7 @@ impl Hub {
             .read()
             .expect("agents lock")
             .iter()
-            .find(|a| a.id == id)
+            .find(|a| a.id() == id)
             .cloned()
             .ok_or_else(|| HubError::NotFound(id.to_string()))
     }
@@ -344,162 +427,107 @@ impl Hub {
     /// Removes an agent, stopping its training first.
     pub fn delete(&self, id: &str) -> Result<(), HubError> {
         let agent = self.get(id)?;
-        agent.control.set(Command::Stop);
+        agent.signal(lifecycle::Command::Stop);
         self.inner.slots.wake();
         self.inner
             .agents
             .write()
             .expect("agents lock")
-            .retain(|a| a.id != id);
-        if let Some(recorder) = &self.inner.recorder {
-            recorder.deleted(id);
-        }
+            .retain(|a| a.id() != id);
+        self.inner.recorder.deleted(id);
         Ok(())
     }
 
     /// Starts a training request: the agent becomes `queued`, then `training` when a slot frees.
-    pub fn train(&self, id: &str, job: TrainRequest) -> Result<(), HubError> {
-        match (job.episodes, job.steps) {
-            (Some(0), _) | (_, Some(0)) => {
-                return Err(HubError::InvalidRequest(
-                    "episodes and steps must be at least 1".into(),
-                ));
-            }
-            (None, None) => {
-                return Err(HubError::InvalidRequest("give episodes or steps".into()));
-            }
-            (Some(_), Some(_)) => {
-                return Err(HubError::InvalidRequest(
-                    "give episodes or steps, not both".into(),
-                ));
-            }
-            (Some(n), None) | (None, Some(n)) if n > 100_000_000 => {
-                return Err(HubError::InvalidRequest(
-                    "at most 100000000 episodes or steps".into(),
-                ));
-            }
-            _ => {}
-        }
-        if !(1..=1000).contains(&job.eval_episodes) {
-            return Err(HubError::InvalidRequest(
-                "eval_episodes must be in 1..=1000".into(),
-            ));
-        }
-        if self.inner.shutdown.load(Ordering::Acquire) {
-            return Err(HubError::ShuttingDown);
-        }
+    pub fn train(&self, id: &str, request: TrainRequest) -> Result<(), HubError> {
         let agent = self.get(id)?;
-        {
-            let mut state = agent.state.lock().expect("agent state lock");
-            if !matches!(
-                state.status,
-                Status::Created | Status::Finished | Status::Stopped
-            ) {
-                return Err(HubError::Conflict(format!(
-                    "agent {id} is {}; training can start from created, finished or stopped",
-                    state.status.name()
-                )));
-            }
-            state.status = Status::Queued;
-            state.job = Some(job.clone());
-        }
-        self.start_worker(agent, job)
+        let state = agent.state();
+        let job = Job::start(request, state.episodes, state.steps);
+        self.command(&agent, Trigger::Train, Some(job))
     }
 
-    /// Queues `agent` (whose trainer no worker holds) and starts its worker thread.
-    fn start_worker(&self, agent: Arc<Agent>, job: TrainRequest) -> Result<(), HubError> {
-        agent.control.set(Command::Run);
-        worker::set_status(&self.inner, &agent, Status::Queued, None);
-        let inner = self.inner.clone();
-        let handle = std::thread::Builder::new()
-            .name(format!("train-{}", agent.id))
-            .spawn(move || worker::run(inner, agent, job))
-            .map_err(|e| HubError::Conflict(format!("cannot start a worker: {e}")))?;
-        let mut workers = self.inner.workers.lock().expect("workers lock");
-        workers.retain(|h| !h.is_finished());
-        workers.push(handle);
-        Ok(())
-    }
-
-    /// Pauses a training agent at its next step boundary.
+    /// Pauses a queued or training agent at its next step boundary.
     pub fn pause(&self, id: &str) -> Result<(), HubError> {
-        self.command(
-            id,
-            Command::Pause,
-            &[Status::Training, Status::Queued],
-            "pause",
-        )
+        self.command(&self.get(id)?, Trigger::Pause, None)
     }
 
-    /// Resumes a paused agent: its worker continues, or, for an agent restored paused after a restart,
-    /// a new worker takes up the rest of its training request.
+    /// Resumes a paused agent: a new worker takes up the rest of its job.
     pub fn resume(&self, id: &str) -> Result<(), HubError> {
-        let agent = self.get(id)?;
-        let parked_job = {
-            let mut state = agent.state.lock().expect("agent state lock");
-            let parked = state.status == Status::Paused
-                && agent.trainer.lock().expect("trainer lock").is_some();
-            match (parked, state.job.clone()) {
-                (true, Some(job)) => {
-                    state.status = Status::Queued;
-                    Some(job)
-                }
-                _ => None,
-            }
-        };
-        match parked_job {
-            Some(job) => self.start_worker(agent, job),
-            None => self.command(id, Command::Run, &[Status::Paused], "resume"),
-        }
+        self.command(&self.get(id)?, Trigger::Resume, None)
     }
 
-    /// Stops a queued, training or paused agent.
+    /// Stops a queued or training agent (at its next step boundary) or a paused one (at once).
     pub fn stop(&self, id: &str) -> Result<(), HubError> {
-        self.command(
-            id,
-            Command::Stop,
-            &[Status::Queued, Status::Training, Status::Paused],
-            "stop",
-        )?;
-        self.inner.slots.wake();
-        Ok(())
+        self.command(&self.get(id)?, Trigger::Stop, None)
     }
 
+    /// Applies a user's lifecycle command and carries out its effect.
     fn command(
         &self,
-        id: &str,
-        command: Command,
-        allowed: &[Status],
-        verb: &str,
+        agent: &Arc<Agent>,
+        trigger: Trigger,
+        job: Option<Job>,
     ) -> Result<(), HubError> {
-        let agent = self.get(id)?;
-        let state = agent.state.lock().expect("agent state lock");
-        if !allowed.contains(&state.status) {
-            return Err(HubError::Conflict(format!(
-                "cannot {verb} agent {id}: it is {}",
-                state.status.name()
-            )));
+        if self.inner.shutting_down() && matches!(trigger, Trigger::Train | Trigger::Resume) {
+            return Err(HubError::ShuttingDown);
         }
-        drop(state);
-        agent.control.set(command);
+        let (effect, state) =
+            agent
+                .apply(trigger, None, job)
+                .map_err(|refusal| HubError::Refused {
+                    id: agent.id().to_string(),
+                    refusal,
+                })?;
+        match effect {
+            Effect::Become(_) => worker::announce(&self.inner, agent, &state),
+            Effect::StartWorker => {
+                worker::announce(&self.inner, agent, &state);
+                self.start_worker(agent.clone())?;
+            }
+            Effect::Signal(_) => self.inner.slots.wake(),
+        }
         Ok(())
     }
 
-    /// Asks every worker to stop at its next step boundary, marks their agents paused, and waits for
-    /// the threads to finish.
+    /// Starts the worker thread of a queued agent.
+    fn start_worker(&self, agent: Arc<Agent>) -> Result<(), HubError> {
+        let inner = self.inner.clone();
+        let spawned = std::thread::Builder::new()
+            .name(format!("train-{}", agent.id()))
+            .spawn({
+                let agent = agent.clone();
+                move || worker::run(inner, agent)
+            });
+        match spawned {
+            Ok(handle) => {
+                let mut workers = self.inner.workers.lock().expect("workers lock");
+                workers.retain(|h| !h.is_finished());
+                workers.push(handle);
+                Ok(())
+            }
+            Err(e) => {
+                if let Ok((_, state)) = agent.apply(
+                    Trigger::Crashed,
+                    Some(format!("cannot start a worker: {e}")),
+                    None,
+                ) {
+                    worker::announce(&self.inner, &agent, &state);
+                }
+                Err(HubError::NoWorker(e))
+            }
+        }
+    }
+
+    /// Asks every worker to stop at its next step boundary (their agents are parked `paused` with
+    /// the rest of their jobs), waits for the threads, and flushes the repository.
     pub fn shutdown(&self) {
         self.inner.shutdown.store(true, Ordering::Release);
         self.inner.slots.wake();
-        for agent in self.list() {
-            agent.control.set(agent.control.get());
-        }
         let handles: Vec<JoinHandle<()>> =
             std::mem::take(&mut *self.inner.workers.lock().expect("workers lock"));
         for handle in handles {
             let _ = handle.join();
         }
-        if let Some(recorder) = &self.inner.recorder {
-            recorder.flush();
-        }
+        self.inner.recorder.flush();
     }
 }

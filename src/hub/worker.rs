@@ -1,17 +1,19 @@
-//! The worker thread of one training request: wait for a slot, step the trainer until the budget is
-//! spent or a command ends it, and publish episodes, evaluations, clause summaries, snapshots and
-//! status changes. Commands take effect at the next step boundary.
+//! The worker loop, the one place agents are trained, for `clausal serve` and `clausal train` alike:
+//! wait for a slot, take the parked trainer, step it until the job's budget is spent or a command ends
+//! it, publish and record episodes, evaluations, clause summaries, snapshots and checkpoints, then park
+//! the trainer again and report how the job ended. Commands take effect at the next step boundary.
 
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use serde::Serialize;
 
 use super::HubInner;
-use super::agent::{Agent, Command, Snapshot, Status, TrainRequest};
-use crate::rl::Trainer;
-use crate::rl::interpret::{ClauseOrder, clause_report};
+use super::agent::{Agent, AgentState, SavedCheckpoint, Snapshot};
+use super::job::Job;
+use super::lifecycle::{Command, Trigger};
+use crate::rl::interpret::{ClauseOrder, ClauseReport, clause_report};
+use crate::rl::{EvaluationReport, Trainer};
 
 /// Shortest time between two policy snapshots while training (one is always published at the end).
 const SNAPSHOT_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
@@ -24,154 +26,116 @@ const CLAUSES_IN_EVENT: usize = 5;
 
 #[derive(Serialize)]
 struct StatusEvent<'a> {
-    status: Status,
+    status: super::Status,
     reason: Option<&'a str>,
     episodes: u64,
     steps: u64,
 }
 
-/// Sets an agent's status (and reason) and announces it.
-pub(super) fn set_status(hub: &HubInner, agent: &Agent, status: Status, reason: Option<String>) {
-    let (episodes, steps, job) = {
-        let mut state = agent.state.lock().expect("agent state lock");
-        state.status = status;
-        state.reason = reason.clone();
-        if !matches!(status, Status::Queued | Status::Training | Status::Paused) {
-            state.job = None;
-        }
-        (state.episodes, state.steps, state.job.clone())
-    };
-    if let Some(recorder) = &hub.recorder {
-        recorder.status(
-            &agent.id,
-            status,
-            reason.as_deref(),
-            job.as_ref(),
-            episodes,
-            steps,
-        );
-    }
+/// Records and announces an agent's state after a status change.
+pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
+    hub.recorder.status(
+        agent.id(),
+        state.status,
+        state.reason.as_deref(),
+        state.job.as_ref(),
+        state.episodes,
+        state.steps,
+    );
     hub.bus.publish(
-        &agent.id,
+        agent.id(),
         "status",
         &StatusEvent {
-            status,
-            reason: reason.as_deref(),
-            episodes,
-            steps,
+            status: state.status,
+            reason: state.reason.as_deref(),
+            episodes: state.episodes,
+            steps: state.steps,
         },
     );
 }
 
-/// Serializes the trainer, keeps it as the agent's latest checkpoint, and hands it to the store.
-fn save_checkpoint(
-    hub: &HubInner,
-    agent: &Agent,
-    trainer: &Trainer,
-    job_remaining: Option<&TrainRequest>,
-) {
+/// A worker's report: applies the trigger and announces the new state.
+fn report(hub: &HubInner, agent: &Agent, trigger: Trigger, reason: Option<String>) {
+    match agent.apply(trigger, reason, None) {
+        Ok((_, state)) => announce(hub, agent, &state),
+        Err(refusal) => tracing::error!(agent = agent.id(), %refusal, "worker report refused"),
+    }
+}
+
+/// Serializes the trainer, keeps it as the agent's latest checkpoint, and hands it to the recorder
+/// with the job it continues (`None` when the job is over).
+pub(super) fn save_checkpoint(hub: &HubInner, agent: &Agent, trainer: &Trainer, job: Option<&Job>) {
     let checkpoint = trainer.checkpoint(hub.options.checkpoint_replay);
     let data = Arc::new(serde_json::to_vec(&checkpoint).expect("checkpoints serialize"));
-    *agent.last_checkpoint.lock().expect("checkpoint lock") = Some(data.clone());
-    if let Some(recorder) = &hub.recorder {
-        recorder.checkpoint(
-            &agent.id,
-            trainer.episodes(),
-            trainer.steps(),
-            job_remaining,
-            data,
-        );
-    }
+    agent.keep_checkpoint(SavedCheckpoint {
+        episodes: trainer.episodes(),
+        data: data.clone(),
+    });
+    hub.recorder
+        .checkpoint(agent.id(), trainer.episodes(), trainer.steps(), job, data);
 }
 
-/// Checkpoints an agent whose trainer no worker holds (a new or restored agent).
-pub(super) fn save_checkpoint_of_parked(
-    hub: &HubInner,
-    agent: &Agent,
-    job_remaining: Option<&TrainRequest>,
-) {
-    if let Some(trainer) = agent.trainer.lock().expect("trainer lock").as_ref() {
-        save_checkpoint(hub, agent, trainer, job_remaining);
-    }
-}
-
-/// What is left of `job` after the trainer moved on from `start_episodes`/`start_steps`; `None` when
-/// the budget is spent.
-fn remaining(
-    job: &TrainRequest,
-    trainer: &Trainer,
-    start_episodes: u64,
-    start_steps: u64,
-) -> Option<TrainRequest> {
-    let left = |budget: Option<u64>, done: u64| budget.map(|b| b.saturating_sub(done));
-    let episodes = left(job.episodes, trainer.episodes() - start_episodes);
-    let steps = left(job.steps, trainer.steps() - start_steps);
-    if episodes == Some(0) || steps == Some(0) {
-        return None;
-    }
-    Some(TrainRequest {
-        episodes,
-        steps,
-        ..job.clone()
-    })
-}
-
-/// How a training request ended.
+/// How a job's stepping ended.
 enum Ending {
     Finished,
     Stopped,
+    Paused,
     Interrupted,
 }
 
-/// Runs one training request to its end on the calling thread.
-pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>, job: TrainRequest) {
-    let cancelled = || agent.control.get() == Command::Stop || hub.shutdown.load(Ordering::Acquire);
-    let Some(_permit) = hub.slots.acquire(cancelled) else {
-        let interrupted = hub.shutdown.load(Ordering::Acquire);
-        set_status(
+/// Runs the job of a queued agent on the calling thread.
+pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
+    let Some(job) = agent.state().job else {
+        report(&hub, &agent, Trigger::Crashed, Some("no job".into()));
+        return;
+    };
+    let Some(_permit) = hub
+        .slots
+        .acquire(|| agent.command() != Command::Run || hub.shutting_down())
+    else {
+        let (trigger, reason) = if hub.shutting_down() {
+            (
+                Trigger::Interrupted,
+                Some("server shut down while queued".to_string()),
+            )
+        } else if agent.command() == Command::Stop {
+            (Trigger::Halted, None)
+        } else {
+            (Trigger::Parked, None)
+        };
+        report(&hub, &agent, trigger, reason);
+        return;
+    };
+    let Some(mut trainer) = agent.take_trainer() else {
+        report(
             &hub,
             &agent,
-            if interrupted {
-                Status::Paused
-            } else {
-                Status::Stopped
-            },
-            interrupted.then(|| "server shut down while queued".to_string()),
+            Trigger::Crashed,
+            Some("trainer missing".into()),
         );
         return;
     };
-    let Some(mut trainer) = agent.trainer.lock().expect("trainer lock").take() else {
-        set_status(&hub, &agent, Status::Failed, Some("trainer missing".into()));
-        return;
-    };
-    set_status(&hub, &agent, Status::Training, None);
+    report(&hub, &agent, Trigger::SlotAcquired, None);
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let start = (trainer.episodes(), trainer.steps());
         let ending = train(&hub, &agent, &mut trainer, &job);
-        let left = match ending {
-            Ending::Interrupted => remaining(&job, &trainer, start.0, start.1),
-            _ => None,
-        };
-        (ending, trainer, left)
+        (ending, trainer)
     }));
     match outcome {
-        Ok((ending, trainer, left)) => {
-            if let Ending::Interrupted = ending {
-                agent.state.lock().expect("agent state lock").job = left.clone();
-            }
-            save_checkpoint(&hub, &agent, &trainer, left.as_ref());
+        Ok((ending, trainer)) => {
+            let continues = matches!(ending, Ending::Paused | Ending::Interrupted);
+            save_checkpoint(&hub, &agent, &trainer, continues.then_some(&job));
             agent.publish_snapshot(Snapshot::of(&trainer));
-            *agent.trainer.lock().expect("trainer lock") = Some(trainer);
-            match ending {
-                Ending::Finished => set_status(&hub, &agent, Status::Finished, None),
-                Ending::Stopped => set_status(&hub, &agent, Status::Stopped, None),
-                Ending::Interrupted => set_status(
-                    &hub,
-                    &agent,
-                    Status::Paused,
-                    Some("server shut down during training".into()),
+            agent.park_trainer(trainer);
+            let (trigger, reason) = match ending {
+                Ending::Finished => (Trigger::BudgetSpent, None),
+                Ending::Stopped => (Trigger::Halted, None),
+                Ending::Paused => (Trigger::Parked, None),
+                Ending::Interrupted => (
+                    Trigger::Interrupted,
+                    Some("server shut down during training".to_string()),
                 ),
-            }
+            };
+            report(&hub, &agent, trigger, reason);
         }
         Err(panic) => {
             let message = panic
@@ -179,78 +143,46 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>, job: TrainRequest) {
                 .cloned()
                 .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
                 .unwrap_or_else(|| "unknown panic".into());
-            set_status(
+            report(
                 &hub,
                 &agent,
-                Status::Failed,
+                Trigger::Crashed,
                 Some(format!("training panicked: {message}")),
             );
         }
     }
 }
 
-fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainRequest) -> Ending {
-    let start_episodes = trainer.episodes();
+/// Steps `trainer` until the job's budget is spent or a command or the shutdown ends it.
+fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &Job) -> Ending {
     let start_steps = trainer.steps();
     let started = Instant::now();
     let mut last_snapshot = Instant::now();
     let mut last_clauses: Option<Instant> = None;
     let mut last_checkpoint = Instant::now();
-    let budget_spent = |t: &Trainer| {
-        job.episodes
-            .is_some_and(|n| t.episodes() - start_episodes >= n)
-            || job.steps.is_some_and(|n| t.steps() - start_steps >= n)
-    };
     loop {
-        if hub.shutdown.load(Ordering::Acquire) {
+        if hub.shutting_down() {
             return Ending::Interrupted;
         }
-        match agent.control.get() {
+        match agent.command() {
             Command::Stop => return Ending::Stopped,
-            Command::Pause => {
-                let left = remaining(job, trainer, start_episodes, start_steps);
-                save_checkpoint(hub, agent, trainer, left.as_ref());
-                set_status(hub, agent, Status::Paused, None);
-                let after = agent
-                    .control
-                    .wait_while_paused(|| hub.shutdown.load(Ordering::Acquire));
-                if hub.shutdown.load(Ordering::Acquire) {
-                    return Ending::Interrupted;
-                }
-                if after == Command::Stop {
-                    return Ending::Stopped;
-                }
-                set_status(hub, agent, Status::Training, None);
-            }
+            Command::Pause => return Ending::Paused,
             Command::Run => {}
         }
-        if budget_spent(trainer) {
-            let evaluation = trainer.evaluate(job.eval_episodes);
-            record_evaluation(hub, agent, evaluation);
+        if job.spent(trainer.episodes(), trainer.steps()) {
+            let evaluation = trainer.evaluate(job.request.eval_episodes);
+            record_evaluation(hub, agent, &evaluation);
             return Ending::Finished;
         }
         let Some(report) = trainer.step() else {
             continue;
         };
-        hub.env_steps
-            .fetch_add(u64::from(report.steps), Ordering::Relaxed);
-        {
-            let mut state = agent.state.lock().expect("agent state lock");
-            state.episodes = report.episode;
-            state.steps = report.total_steps;
-            state.steps_per_s = (report.total_steps - start_steps) as f64
-                / started.elapsed().as_secs_f64().max(1e-9);
-        }
-        hub.bus.publish(&agent.id, "episode", &report);
-        if let Some(recorder) = &hub.recorder {
-            recorder.episode(&agent.id, &report);
-        }
-        agent
-            .history
-            .lock()
-            .expect("history lock")
-            .episodes
-            .push(report.clone());
+        hub.count_steps(u64::from(report.steps));
+        let rate =
+            (report.total_steps - start_steps) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+        agent.record_episode(&report, rate);
+        hub.bus.publish(agent.id(), "episode", &report);
+        hub.recorder.episode(agent.id(), &report);
         // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD.
         if last_snapshot.elapsed() >= SNAPSHOT_PERIOD {
             agent.publish_snapshot(Snapshot::of(trainer));
@@ -259,64 +191,54 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &TrainReques
         let clauses_due = last_clauses.is_none_or(|t: Instant| t.elapsed() >= CLAUSES_PERIOD);
         if report.episode.is_multiple_of(CLAUSES_EVERY) && clauses_due {
             last_clauses = Some(Instant::now());
-            let snapshot = agent.snapshot();
-            if let Some(clauses) = clause_report(
-                &snapshot.approximator,
-                agent.spec,
-                None,
-                CLAUSES_IN_EVENT,
-                ClauseOrder::Weight,
-                &snapshot.recent,
-            ) {
-                #[derive(Serialize)]
-                struct ClausesEvent<'a> {
-                    episode: u64,
-                    #[serde(flatten)]
-                    report: &'a crate::rl::interpret::ClauseReport,
-                }
-                hub.bus.publish(
-                    &agent.id,
-                    "clauses",
-                    &ClausesEvent {
-                        episode: report.episode,
-                        report: &clauses,
-                    },
-                );
-            }
+            publish_clauses(hub, agent, report.episode);
+        }
+        if job.evaluation_due(report.episode) && !job.spent(trainer.episodes(), trainer.steps()) {
+            let evaluation = trainer.evaluate(job.request.eval_episodes);
+            record_evaluation(hub, agent, &evaluation);
         }
         let periodic = report
             .episode
             .is_multiple_of(hub.options.checkpoint_every.max(1))
             && last_checkpoint.elapsed() >= hub.options.checkpoint_interval;
-        if job.eval_every > 0
-            && (report.episode - start_episodes).is_multiple_of(job.eval_every)
-            && !budget_spent(trainer)
-        {
-            let evaluation = trainer.evaluate(job.eval_episodes);
-            record_evaluation(hub, agent, evaluation);
-        }
         if periodic {
-            let left = remaining(job, trainer, start_episodes, start_steps);
-            save_checkpoint(hub, agent, trainer, left.as_ref());
+            save_checkpoint(hub, agent, trainer, Some(job));
             last_checkpoint = Instant::now();
         }
     }
 }
 
-fn record_evaluation(hub: &HubInner, agent: &Agent, evaluation: crate::rl::EvaluationReport) {
-    hub.bus.publish(&agent.id, "evaluation", &evaluation);
-    if let Some(recorder) = &hub.recorder {
-        recorder.evaluation(&agent.id, &evaluation);
+/// Publishes the top clauses of the agent's latest snapshot.
+fn publish_clauses(hub: &HubInner, agent: &Agent, episode: u64) {
+    let snapshot = agent.snapshot();
+    let Some(clauses) = clause_report(
+        &snapshot.approximator,
+        agent.spec(),
+        None,
+        CLAUSES_IN_EVENT,
+        ClauseOrder::Weight,
+        &snapshot.recent,
+    ) else {
+        return;
+    };
+    #[derive(Serialize)]
+    struct ClausesEvent<'a> {
+        episode: u64,
+        #[serde(flatten)]
+        report: &'a ClauseReport,
     }
-    agent
-        .state
-        .lock()
-        .expect("agent state lock")
-        .last_evaluation = Some(evaluation.clone());
-    agent
-        .history
-        .lock()
-        .expect("history lock")
-        .evaluations
-        .push(evaluation);
+    hub.bus.publish(
+        agent.id(),
+        "clauses",
+        &ClausesEvent {
+            episode,
+            report: &clauses,
+        },
+    );
+}
+
+fn record_evaluation(hub: &HubInner, agent: &Agent, evaluation: &EvaluationReport) {
+    hub.bus.publish(agent.id(), "evaluation", evaluation);
+    hub.recorder.evaluation(agent.id(), evaluation);
+    agent.record_evaluation(evaluation);
 }

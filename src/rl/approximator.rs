@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::config::{AgentConfig, ApproximatorConfig, ConfigError, TmParams};
+use super::config::{ApproximatorConfig, ConfigError, TmParams, ValidConfig};
 use super::mlp::Mlp;
 use crate::encode::{EncodeError, Encoder, default_ranges};
 use crate::env::{EnvSpec, Environment};
@@ -36,14 +36,41 @@ pub enum Approximator {
     Mlp(Box<Mlp>),
 }
 
+/// Why a deserialized approximator does not fit its environment or itself.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrityError {
+    /// It has a different number of actions than the environment.
+    #[error("approximator has {got} actions, {env} has {expected}")]
+    Actions {
+        /// The environment.
+        env: &'static str,
+        /// Actions the environment has.
+        expected: usize,
+        /// Actions the approximator has.
+        got: usize,
+    },
+    /// A machine is inconsistent.
+    #[error("machine: {0}")]
+    Machine(#[from] crate::tm::TmError),
+    /// The encoder is inconsistent.
+    #[error("encoder: {0}")]
+    Encoder(#[from] EncodeError),
+    /// The encoder and a machine disagree on the number of input bits.
+    #[error("encoder and machine disagree on the number of bits")]
+    Bits,
+    /// The MLP is inconsistent.
+    #[error("network: {0}")]
+    Network(&'static str),
+}
+
 /// One training sample: observation, action, target value and importance weight.
 pub type TrainSample<'a> = (&'a [f32], usize, f64, f64);
 
 impl Approximator {
     /// Builds the approximator an agent configuration describes. `warmup` is a rollout's observations,
     /// used by encoders that fit thresholds.
-    pub fn build(config: &AgentConfig, warmup: &[Vec<f32>]) -> Result<Self, ConfigError> {
-        let spec = config.spec()?;
+    pub fn build(config: &ValidConfig, warmup: &[Vec<f32>]) -> Result<Self, ConfigError> {
+        let spec = config.spec();
         let n_actions = spec.n_actions();
         let err = |field: &str, e: &dyn std::fmt::Display| ConfigError {
             field: field.to_string(),
@@ -72,7 +99,7 @@ impl Approximator {
         let (encoder_config, tm, _) = config.approximator.tm_parts().expect("a Tsetlin machine");
         let encoder = Encoder::build(encoder_config, spec, warmup)
             .map_err(|e| err("approximator.encoder", &e))?;
-        let q_range = config.q_range()?;
+        let q_range = config.q_range();
         let bits = encoder.n_bits();
         let tm_err = |e: crate::tm::TmError| err("approximator.tm", &e);
         Ok(match &config.approximator {
@@ -102,32 +129,33 @@ impl Approximator {
     }
 
     /// Checks that a deserialized approximator fits an environment and is internally consistent.
-    pub fn check_integrity(&self, spec: &EnvSpec) -> Result<(), String> {
+    pub fn check_integrity(&self, spec: &EnvSpec) -> Result<(), IntegrityError> {
         if self.n_actions() != spec.n_actions() {
-            return Err(format!(
-                "approximator has {} actions, {} has {}",
-                self.n_actions(),
-                spec.name,
-                spec.n_actions()
-            ));
+            return Err(IntegrityError::Actions {
+                env: spec.name,
+                expected: spec.n_actions(),
+                got: self.n_actions(),
+            });
         }
-        let fits = |encoder: &Encoder, n_features: usize| -> Result<(), String> {
-            encoder.check_integrity(spec).map_err(|e| e.to_string())?;
+        let fits = |encoder: &Encoder, n_features: usize| -> Result<(), IntegrityError> {
+            encoder.check_integrity(spec)?;
             if encoder.n_bits() != n_features {
-                return Err("encoder and machine disagree on the number of bits".into());
+                return Err(IntegrityError::Bits);
             }
             Ok(())
         };
         match self {
             Approximator::PerAction { encoder, machines } => machines.iter().try_for_each(|m| {
-                m.check_integrity().map_err(|e| e.to_string())?;
+                m.check_integrity()?;
                 fits(encoder, m.bank().n_features())
             }),
             Approximator::Shared { encoder, machine } => {
-                machine.check_integrity().map_err(|e| e.to_string())?;
+                machine.check_integrity()?;
                 fits(encoder, machine.bank().n_features())
             }
-            Approximator::Mlp(net) => net.check_integrity(spec.obs_dim(), spec.n_actions()),
+            Approximator::Mlp(net) => net
+                .check_integrity(spec.obs_dim(), spec.n_actions())
+                .map_err(IntegrityError::Network),
         }
     }
 

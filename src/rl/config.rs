@@ -1,6 +1,10 @@
 //! An agent's full configuration: environment, approximator, encoder, replay, exploration, targets and
 //! cadence. This is the JSON the REST API and `clausal train --config` take; every field has a default
 //! except the environment and approximator, and [`AgentConfig::validate`] explains what is wrong.
+//!
+//! [`ValidConfig`] is a configuration that passed validation, parsed once at the edge: the trainer,
+//! the hub and checkpoints hold only that type, so nothing validates twice and nothing runs on a
+//! configuration that was never checked.
 
 use serde::{Deserialize, Serialize};
 
@@ -406,6 +410,73 @@ impl AgentConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// A configuration that passed [`AgentConfig::validate`], with its environment and Q range resolved.
+/// Deserializing one validates it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "AgentConfig", into = "AgentConfig")]
+pub struct ValidConfig {
+    config: AgentConfig,
+    spec: &'static EnvSpec,
+    q_range: [f64; 2],
+}
+
+impl PartialEq for ValidConfig {
+    fn eq(&self, other: &Self) -> bool {
+        self.config == other.config
+    }
+}
+
+impl ValidConfig {
+    /// Validates `config`, naming the first field that is wrong.
+    pub fn parse(config: AgentConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let spec = config.spec()?;
+        let q_range = config.q_range()?;
+        Ok(Self {
+            config,
+            spec,
+            q_range,
+        })
+    }
+
+    /// The environment's description.
+    pub fn spec(&self) -> &'static EnvSpec {
+        self.spec
+    }
+
+    /// The Q range an RTM maps its votes onto (the explicit one, else eq. 4.1).
+    pub fn q_range(&self) -> [f64; 2] {
+        self.q_range
+    }
+
+    /// The configuration itself.
+    pub fn into_inner(self) -> AgentConfig {
+        self.config
+    }
+}
+
+impl std::ops::Deref for ValidConfig {
+    type Target = AgentConfig;
+
+    fn deref(&self) -> &AgentConfig {
+        &self.config
+    }
+}
+
+impl TryFrom<AgentConfig> for ValidConfig {
+    type Error = ConfigError;
+
+    fn try_from(config: AgentConfig) -> Result<Self, ConfigError> {
+        Self::parse(config)
+    }
+}
+
+impl From<ValidConfig> for AgentConfig {
+    fn from(valid: ValidConfig) -> Self {
+        valid.config
     }
 }
 

@@ -86,7 +86,7 @@ impl Mlp {
 
     /// Checks that a deserialized network is consistent: `inputs` in, `outputs` out, every layer and
     /// optimizer array sized to match.
-    pub fn check_integrity(&self, inputs: usize, outputs: usize) -> Result<(), String> {
+    pub fn check_integrity(&self, inputs: usize, outputs: usize) -> Result<(), &'static str> {
         let mut width = inputs;
         let mut params = 0;
         for layer in &self.layers {
@@ -94,16 +94,16 @@ impl Mlp {
                 || layer.weights.len() != layer.inputs * layer.outputs
                 || layer.biases.len() != layer.outputs
             {
-                return Err("network layers do not fit together".into());
+                return Err("layers do not fit together");
             }
             width = layer.outputs;
             params += layer.weights.len() + layer.biases.len();
         }
         if width != outputs || self.layers.is_empty() || self.input_scale.len() != inputs {
-            return Err("network has the wrong number of inputs or outputs".into());
+            return Err("wrong number of inputs or outputs");
         }
         if self.adam.m.len() != params || self.adam.v.len() != params {
-            return Err("optimizer state does not match the network".into());
+            return Err("optimizer state does not match the network");
         }
         Ok(())
     }

@@ -7,7 +7,8 @@
 //! * [`approximator`]: per-action RTMs, the shared multi-output machine, the MLP.
 //! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
-//! * [`trainer`]: the training loop and greedy evaluation.
+//! * [`trainer`]: the training loop, checkpoints and greedy evaluation.
+//! * [`rollout`]: one greedy episode frame by frame, for replay.
 
 pub mod approximator;
 pub mod config;
@@ -15,9 +16,10 @@ pub mod interpret;
 pub mod mlp;
 pub mod presets;
 pub mod replay;
+pub mod rollout;
 pub mod schedule;
 pub mod trainer;
 
 pub use approximator::Approximator;
-pub use config::{AgentConfig, ConfigError};
-pub use trainer::{EpisodeReport, EvaluationReport, Trainer};
+pub use config::{AgentConfig, ConfigError, ValidConfig};
+pub use trainer::{Checkpoint, CheckpointError, EpisodeReport, EvaluationReport, Trainer};

@@ -9,7 +9,11 @@
 //! * `*-dqn`: an rl-zoo-like MLP DQN.
 //! * `*-tm`: Clausal's best Tsetlin-machine agent for the environment.
 
-use super::config::{AgentConfig, ApproximatorConfig, TmParams, TrainingConfig};
+use serde_json::Value;
+
+use super::config::{
+    AgentConfig, ApproximatorConfig, ConfigError, TmParams, TrainingConfig, ValidConfig,
+};
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
 use crate::encode::{EncoderConfig, RangeSpec};
@@ -284,6 +288,65 @@ pub fn all() -> Vec<Preset> {
 /// Looks a preset up by name.
 pub fn get(name: &str) -> Option<Preset> {
     all().into_iter().find(|p| p.name == name)
+}
+
+/// Why a preset and a configuration patch do not make a valid configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ResolveError {
+    /// No preset has this name.
+    #[error("unknown preset {0:?}; GET /v1/presets lists them")]
+    UnknownPreset(String),
+    /// Neither a preset nor a configuration was given.
+    #[error("give a preset, a config, or both")]
+    Nothing,
+    /// The patch given with a preset is not a JSON object.
+    #[error("config must be a JSON object")]
+    NotAnObject,
+    /// The merged document is not an agent configuration.
+    #[error("config: {0}")]
+    Shape(String),
+    /// The configuration has an invalid value.
+    #[error("{0}")]
+    Invalid(#[from] ConfigError),
+}
+
+/// RFC 7386 JSON merge patch: objects merge key by key, `null` removes, anything else replaces.
+pub fn merge_patch(target: &mut Value, patch: &Value) {
+    match (target, patch) {
+        (Value::Object(t), Value::Object(p)) => {
+            for (k, v) in p {
+                if v.is_null() {
+                    t.remove(k);
+                } else {
+                    merge_patch(t.entry(k.clone()).or_insert(Value::Null), v);
+                }
+            }
+        }
+        (t, p) => *t = p.clone(),
+    }
+}
+
+/// The configuration a creation request describes: a preset with an optional merge patch over it, or a
+/// whole configuration; validated.
+pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConfig, ResolveError> {
+    let value = match (preset, config) {
+        (None, None) => return Err(ResolveError::Nothing),
+        (Some(name), patch) => {
+            let preset = get(name).ok_or_else(|| ResolveError::UnknownPreset(name.to_string()))?;
+            let mut value = serde_json::to_value(preset.config).expect("presets serialize");
+            if let Some(patch) = patch {
+                if !patch.is_object() {
+                    return Err(ResolveError::NotAnObject);
+                }
+                merge_patch(&mut value, patch);
+            }
+            value
+        }
+        (None, Some(config)) => config.clone(),
+    };
+    let config: AgentConfig =
+        serde_json::from_value(value).map_err(|e| ResolveError::Shape(e.to_string()))?;
+    Ok(ValidConfig::parse(config)?)
 }
 
 #[cfg(test)]

@@ -16,6 +16,20 @@ use serde::{Deserialize, Serialize};
 
 use crate::tm::random::TmRng;
 
+/// Why a deserialized replay memory or n-step buffer does not fit its configuration.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReplayError {
+    /// The stored replay configuration is invalid.
+    #[error("replay configuration: {0}")]
+    Config(String),
+    /// The memory's arrays do not match its capacity or observation size.
+    #[error("replay memory arrays do not match its capacity")]
+    Arrays,
+    /// The n-step buffer does not match n or the observation size.
+    #[error("n-step buffer does not match the configuration")]
+    NStep,
+}
+
 /// Replay configuration as it appears in an agent's JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -207,8 +221,8 @@ impl Replay {
     }
 
     /// Checks that a deserialized memory is consistent for observations of `dim` values.
-    pub fn check_integrity(&self, dim: usize) -> Result<(), String> {
-        self.config.validate()?;
+    pub fn check_integrity(&self, dim: usize) -> Result<(), ReplayError> {
+        self.config.validate().map_err(ReplayError::Config)?;
         let capacity = self.config.capacity();
         let sized = self.dim == dim
             && self.len <= capacity
@@ -228,7 +242,7 @@ impl Replay {
         if sized && tree_ok {
             Ok(())
         } else {
-            Err("replay memory arrays do not match its capacity".into())
+            Err(ReplayError::Arrays)
         }
     }
 
@@ -256,6 +270,16 @@ impl Replay {
         }
         self.next = (i + 1) % self.config.capacity();
         self.len = (self.len + 1).min(self.config.capacity());
+    }
+
+    /// The observations of the last `n` transitions pushed (fewer while the memory holds fewer), oldest
+    /// first, whether or not the ring has wrapped.
+    pub fn recent_obs(&self, n: usize) -> impl Iterator<Item = &[f32]> {
+        let capacity = self.config.capacity();
+        let count = n.min(self.len);
+        (1..=count)
+            .rev()
+            .map(move |k| self.obs((self.next + capacity - k) % capacity))
     }
 
     /// Observation of slot `i`.
@@ -377,7 +401,7 @@ impl NStep {
     }
 
     /// Checks that a deserialized accumulator is consistent for observations of `dim` values.
-    pub fn check_integrity(&self, n: usize, dim: usize) -> Result<(), String> {
+    pub fn check_integrity(&self, n: usize, dim: usize) -> Result<(), ReplayError> {
         let ok = self.n == n
             && self.dim == dim
             && self.obs.len() == n * dim
@@ -386,11 +410,7 @@ impl NStep {
             && self.head < n
             && self.len < n.max(1) + 1
             && self.len <= n;
-        if ok {
-            Ok(())
-        } else {
-            Err("n-step buffer does not match the configuration".into())
-        }
+        if ok { Ok(()) } else { Err(ReplayError::NStep) }
     }
 
     /// Adds a step and emits every transition it completes, each bootstrapping from `next_obs`.
@@ -440,6 +460,23 @@ impl NStep {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn recent_observations_are_the_last_pushed_even_after_the_ring_wraps() {
+        let mut replay = Replay::new(ReplayConfig::Uniform { capacity: 5 }, 1);
+        for i in 0..3 {
+            replay.push(&[i as f32], 0, 0.0, &[0.0], 1.0);
+        }
+        let recent: Vec<f32> = replay.recent_obs(10).map(|o| o[0]).collect();
+        assert_eq!(recent, [0.0, 1.0, 2.0]);
+        for i in 3..12 {
+            replay.push(&[i as f32], 0, 0.0, &[0.0], 1.0);
+        }
+        let recent: Vec<f32> = replay.recent_obs(3).map(|o| o[0]).collect();
+        assert_eq!(recent, [9.0, 10.0, 11.0]);
+        let all: Vec<f32> = replay.recent_obs(100).map(|o| o[0]).collect();
+        assert_eq!(all, [7.0, 8.0, 9.0, 10.0, 11.0]);
+    }
     use rand::SeedableRng;
 
     #[test]

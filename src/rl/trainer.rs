@@ -14,9 +14,9 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::approximator::{Approximator, greedy, warmup_observations};
-use super::config::{AgentConfig, ConfigError};
-use super::replay::{NStep, Replay, Sampled};
+use super::approximator::{Approximator, IntegrityError, greedy, warmup_observations};
+use super::config::{AgentConfig, ConfigError, ValidConfig};
+use super::replay::{NStep, Replay, ReplayError, Sampled};
 use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSnapshot, EnvSpec, Environment};
 use crate::tm::Literals;
@@ -125,12 +125,41 @@ pub fn evaluate(
     evaluation
 }
 
+/// Why a checkpoint cannot be resumed: a part that does not fit its configuration or itself.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckpointError {
+    /// The approximator being trained is inconsistent.
+    #[error("online approximator: {0}")]
+    Online(IntegrityError),
+    /// The target copy is inconsistent.
+    #[error("target approximator: {0}")]
+    Target(IntegrityError),
+    /// The approximator is of another kind than the configuration names.
+    #[error("the approximator is not of the configured kind")]
+    Kind,
+    /// The machines were built with other hyperparameters than the configuration's.
+    #[error("the machines do not have the configured hyperparameters")]
+    Hyperparameters,
+    /// A target copy is present without a configured target, or missing with one.
+    #[error("target approximator does not match the configuration")]
+    TargetPresence,
+    /// The replay memory or n-step buffer is inconsistent.
+    #[error("{0}")]
+    Replay(#[from] ReplayError),
+    /// The current observation does not fit the environment.
+    #[error("observation does not fit the environment")]
+    Observation,
+    /// The environment state cannot be restored.
+    #[error("environment: {0}")]
+    Environment(#[from] crate::env::EnvError),
+}
+
 /// Everything a trainer needs to continue exactly where it was: approximators, replay (optional),
 /// random streams, counters, the episode under way and the environment's state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoint {
-    /// The agent's configuration.
-    pub config: AgentConfig,
+    /// The agent's configuration (validated when a checkpoint is read).
+    pub config: ValidConfig,
     /// The approximator being trained.
     pub online: Approximator,
     /// The target copy, when the configuration uses one.
@@ -159,7 +188,7 @@ pub struct Checkpoint {
 
 /// An agent in training: environment, approximators, replay and counters.
 pub struct Trainer {
-    config: AgentConfig,
+    config: ValidConfig,
     spec: &'static EnvSpec,
     env: Box<dyn Environment>,
     online: Approximator,
@@ -185,10 +214,14 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A trainer for a validated configuration, with the first episode reset.
+    /// A trainer for a configuration (validated here), with the first episode reset.
     pub fn new(config: AgentConfig) -> Result<Self, ConfigError> {
-        config.validate()?;
-        let spec = config.spec()?;
+        Self::build(ValidConfig::parse(config)?)
+    }
+
+    /// A trainer for a validated configuration, with the first episode reset.
+    pub fn build(config: ValidConfig) -> Result<Self, ConfigError> {
+        let spec = config.spec();
         let warmup = match config.approximator.tm_parts() {
             Some((EncoderConfig::QuantileThermometer { warmup_steps, .. }, _, _)) => {
                 let mut env = env::make(spec.name).expect("a known environment");
@@ -241,54 +274,44 @@ impl Trainer {
 
     /// A trainer that continues from a checkpoint, after checking that every part fits the
     /// configuration (a corrupt checkpoint is an error, never a panic later).
-    pub fn from_checkpoint(mut checkpoint: Checkpoint) -> Result<Self, ConfigError> {
+    pub fn from_checkpoint(mut checkpoint: Checkpoint) -> Result<Self, CheckpointError> {
         let config = &checkpoint.config;
-        config.validate()?;
-        let spec = config.spec()?;
-        let corrupt = |message: String| ConfigError {
-            field: "checkpoint".into(),
-            message,
-        };
-        checkpoint.online.check_integrity(spec).map_err(corrupt)?;
+        let spec = config.spec();
+        checkpoint
+            .online
+            .check_integrity(spec)
+            .map_err(CheckpointError::Online)?;
         if checkpoint.online.kind() != config.approximator.kind() {
-            return Err(corrupt(
-                "the approximator is not of the configured kind".into(),
-            ));
+            return Err(CheckpointError::Kind);
         }
         if let Some((_, params, _)) = config.approximator.tm_parts()
             && !checkpoint.online.machines_match(params)
         {
-            return Err(corrupt(
-                "the machines do not have the configured hyperparameters".into(),
-            ));
+            return Err(CheckpointError::Hyperparameters);
         }
         match (&checkpoint.target, config.training.target_sync_every > 0) {
-            (Some(target), true) => target.check_integrity(spec).map_err(corrupt)?,
+            (Some(target), true) => target
+                .check_integrity(spec)
+                .map_err(CheckpointError::Target)?,
             (None, false) => {}
-            _ => {
-                return Err(corrupt(
-                    "target approximator does not match the configuration".into(),
-                ));
-            }
+            _ => return Err(CheckpointError::TargetPresence),
         }
         let dim = spec.obs_dim();
         let replay = match checkpoint.replay.take() {
             Some(replay) => {
-                replay.check_integrity(dim).map_err(corrupt)?;
+                replay.check_integrity(dim)?;
                 replay
             }
             None => Replay::new(config.replay.clone(), dim),
         };
         checkpoint
             .nstep
-            .check_integrity(config.training.n_step, dim)
-            .map_err(corrupt)?;
+            .check_integrity(config.training.n_step, dim)?;
         if checkpoint.obs.len() != dim || checkpoint.obs.iter().any(|x| !x.is_finite()) {
-            return Err(corrupt("observation does not fit the environment".into()));
+            return Err(CheckpointError::Observation);
         }
         let mut env = env::make(spec.name).expect("a known environment");
-        env.restore(&checkpoint.env)
-            .map_err(|e| corrupt(e.to_string()))?;
+        env.restore(&checkpoint.env)?;
         Ok(Self::assemble(spec, checkpoint, replay, env))
     }
 
@@ -327,7 +350,7 @@ impl Trainer {
     }
 
     /// The configuration.
-    pub fn config(&self) -> &AgentConfig {
+    pub fn config(&self) -> &ValidConfig {
         &self.config
     }
 

@@ -1,7 +1,7 @@
 //! SQLite persistence: agents, episodes, evaluations and checkpoints in one WAL-mode database in the
 //! data directory, with schema migrations under `migrations/`.
 //!
-//! Writes arrive through the hub's [`Recorder`] interface and are queued to one writer thread, which
+//! The store implements the hub's [`Repository`] port. Writes arrive through its [`Recorder`] half and are queued to one writer thread, which
 //! commits them in batches (one transaction per batch), so trainers and request handlers never wait
 //! for the disk. (Not through the event bus: the bus lets a lagging subscriber skip events, and the
 //! store must see every episode.) Checkpoints are rows replaced inside a transaction, so a crash leaves either the old
@@ -15,7 +15,11 @@ use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use crate::hub::{Recorder, Status, TrainRequest, unix_time as now};
+use crate::hub::repository::RepositoryError;
+use crate::hub::{
+    AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest,
+    unix_time as now,
+};
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 
 /// The schema, one migration per entry, applied in order and tracked with `PRAGMA user_version`.
@@ -45,31 +49,6 @@ pub enum StoreError {
         /// The parse error.
         message: String,
     },
-}
-
-/// An agent as stored: everything needed to host it again.
-#[derive(Debug)]
-pub struct StoredAgent {
-    /// Its id.
-    pub id: String,
-    /// Optional name.
-    pub name: Option<String>,
-    /// Preset it was made from.
-    pub preset: Option<String>,
-    /// Configuration.
-    pub config: AgentConfig,
-    /// Last recorded status.
-    pub status: Status,
-    /// Reason for that status.
-    pub reason: Option<String>,
-    /// Creation time.
-    pub created_at: f64,
-    /// Latest checkpoint: (episodes, steps, remaining job, checkpoint JSON).
-    pub checkpoint: Option<(u64, u64, Option<TrainRequest>, Vec<u8>)>,
-    /// Episodes, in order.
-    pub episodes: Vec<EpisodeReport>,
-    /// Evaluations, in order.
-    pub evaluations: Vec<EvaluationReport>,
 }
 
 /// One queued write.
@@ -103,7 +82,7 @@ enum Write {
         id: String,
         episodes: u64,
         steps: u64,
-        job_remaining: Option<String>,
+        job: Option<String>,
         data: std::sync::Arc<Vec<u8>>,
     },
     Truncate {
@@ -190,7 +169,7 @@ impl Store {
     }
 
     /// Reads every stored agent with its history and checkpoint, in creation order.
-    pub fn load(&self) -> Result<Vec<StoredAgent>, StoreError> {
+    pub fn load_agents(&self) -> Result<Vec<AgentRecord>, StoreError> {
         self.flush();
         let conn = open_connection(&self.path)?;
         let mut agents = Vec::new();
@@ -234,12 +213,17 @@ impl Store {
                 )
                 .optional()?;
             let checkpoint = match checkpoint {
-                Some((e, s, job, data)) => {
+                Some((episodes, steps, job, data)) => {
                     let job = job
-                        .map(|j| serde_json::from_str(&j))
+                        .map(|j| parse_job(&j, episodes, steps))
                         .transpose()
                         .map_err(|err| corrupt("job", &err))?;
-                    Some((e, s, job, data))
+                    Some(CheckpointRecord {
+                        episodes,
+                        steps,
+                        job,
+                        data,
+                    })
                 }
                 None => None,
             };
@@ -256,7 +240,7 @@ impl Store {
                 evaluations
                     .push(serde_json::from_str(&report?).map_err(|e| corrupt("evaluation", &e))?);
             }
-            agents.push(StoredAgent {
+            agents.push(AgentRecord {
                 id,
                 name,
                 preset,
@@ -272,6 +256,17 @@ impl Store {
         Ok(agents)
     }
 
+    /// The ids of every stored agent.
+    pub fn agent_ids(&self) -> Result<Vec<String>, StoreError> {
+        self.flush();
+        let conn = open_connection(&self.path)?;
+        let mut stmt = conn.prepare("SELECT id FROM agents ORDER BY seq")?;
+        let ids = stmt
+            .query_map([], |r| r.get::<_, String>(0))?
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(ids)
+    }
+
     /// Commits everything queued so far, then stops the writer thread.
     pub fn close(&self) {
         self.flush();
@@ -285,6 +280,26 @@ impl Store {
 impl Drop for Store {
     fn drop(&mut self) {
         self.close();
+    }
+}
+
+/// A stored job: a [`Job`], or (databases written before jobs kept their start) the remaining
+/// request, which starts at the checkpoint's counters.
+fn parse_job(text: &str, episodes: u64, steps: u64) -> Result<Job, serde_json::Error> {
+    serde_json::from_str::<Job>(text).or_else(|e| {
+        serde_json::from_str::<TrainRequest>(text)
+            .map(|request| Job::start(request, episodes, steps))
+            .map_err(|_| e)
+    })
+}
+
+impl Repository for Store {
+    fn load(&self) -> Result<Vec<AgentRecord>, RepositoryError> {
+        Ok(self.load_agents()?)
+    }
+
+    fn ids(&self) -> Result<Vec<String>, RepositoryError> {
+        Ok(self.agent_ids()?)
     }
 }
 
@@ -311,7 +326,7 @@ impl Recorder for Store {
         id: &str,
         status: Status,
         reason: Option<&str>,
-        job: Option<&TrainRequest>,
+        job: Option<&Job>,
         episodes: u64,
         steps: u64,
     ) {
@@ -346,14 +361,14 @@ impl Recorder for Store {
         id: &str,
         episodes: u64,
         steps: u64,
-        job_remaining: Option<&TrainRequest>,
+        job: Option<&Job>,
         data: std::sync::Arc<Vec<u8>>,
     ) {
         self.send(Write::Checkpoint {
             id: id.to_string(),
             episodes,
             steps,
-            job_remaining: job_remaining.map(|j| serde_json::to_string(j).expect("jobs serialize")),
+            job: job.map(|j| serde_json::to_string(j).expect("jobs serialize")),
             data,
         });
     }
@@ -465,13 +480,13 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
                 id,
                 episodes,
                 steps,
-                job_remaining,
+                job,
                 data,
             } => {
                 tx.execute(
                     "INSERT OR REPLACE INTO checkpoints (agent_id, episodes, steps, job_remaining, created_at, data)
                      SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, *episodes as i64, *steps as i64, job_remaining, now(), data.as_slice()],
+                    params![id, *episodes as i64, *steps as i64, job, now(), data.as_slice()],
                 )?;
             }
             Write::Truncate { id, episodes } => {

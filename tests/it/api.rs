@@ -366,7 +366,7 @@ async fn graceful_shutdown_closes_streams_and_parks_trainers_at_a_step_boundary(
     assert_eq!(state.status, clausal::hub::Status::Paused);
     assert!(state.reason.unwrap().contains("shut down"));
     assert!(
-        agent.trainer.lock().unwrap().is_some(),
+        agent.has_parked_trainer(),
         "the trainer is parked, not lost"
     );
 }
@@ -409,7 +409,8 @@ async fn a_request_over_the_time_limit_gets_408_in_the_error_shape() {
         let hub = app.hub.clone();
         move || {
             let config = clausal::rl::presets::get("cartpole-tm").unwrap().config;
-            hub.create(None, None, config).unwrap().id.clone()
+            let config = clausal::rl::ValidConfig::parse(config).unwrap();
+            hub.create(None, None, config).unwrap().id().to_string()
         }
     })
     .await

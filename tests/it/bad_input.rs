@@ -102,7 +102,7 @@ async fn snapshot(app: &TestApp) -> Vec<(String, String, u64)> {
         .iter()
         .map(|a| {
             let s = a.state();
-            (a.id.clone(), s.status.name().to_string(), s.episodes)
+            (a.id().to_string(), s.status.name().to_string(), s.episodes)
         })
         .collect()
 }

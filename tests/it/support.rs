@@ -63,7 +63,7 @@ pub struct TestApp {
     pub hub: clausal::hub::Hub,
     /// Cancelling it shuts the server down.
     pub shutdown: tokio_util::sync::CancellationToken,
-    /// The server task; finishes after shutdown.
+    /// The server task; finishes after shutdown (trainers parked, store closed).
     pub server: tokio::task::JoinHandle<std::io::Result<()>>,
     /// An HTTP client.
     pub http: reqwest::Client,
@@ -74,26 +74,44 @@ pub async fn spawn_app_with(
     hub_options: clausal::hub::HubOptions,
     api_options: clausal::api::ApiOptions,
 ) -> TestApp {
-    serve_hub(clausal::hub::Hub::new(hub_options), api_options).await
+    let config = clausal::ServerConfig {
+        hub: hub_options,
+        api: api_options,
+        ..Default::default()
+    };
+    spawn_server(config).await.0
 }
 
-/// Serves `hub` on 127.0.0.1:0.
-async fn serve_hub(hub: clausal::hub::Hub, api_options: clausal::api::ApiOptions) -> TestApp {
+/// Opens a server through the one startup path `clausal serve` uses and serves it on 127.0.0.1:0.
+async fn spawn_server(
+    config: clausal::ServerConfig,
+) -> (TestApp, Option<std::sync::Arc<clausal::store::Store>>) {
+    let (server, failures) =
+        tokio::task::spawn_blocking(move || clausal::server::Server::open(config))
+            .await
+            .expect("server opens")
+            .expect("server opens");
+    assert!(
+        failures.is_empty(),
+        "every stored agent restores: {failures:?}"
+    );
+    let hub = server.hub().clone();
+    let store = server.store().cloned();
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("local addr");
     let shutdown = tokio_util::sync::CancellationToken::new();
-    let state = clausal::api::AppState::new(hub.clone(), api_options, shutdown.clone());
-    let server = tokio::spawn(clausal::api::serve(listener, state));
-    TestApp {
+    let server = tokio::spawn(server.run(listener, shutdown.clone().cancelled_owned()));
+    let app = TestApp {
         base: format!("http://{addr}"),
         ws_base: format!("ws://{addr}"),
         hub,
         shutdown,
         server,
         http: reqwest::Client::new(),
-    }
+    };
+    (app, store)
 }
 
 /// Starts a server with default options (2 workers).
@@ -161,10 +179,6 @@ impl TestApp {
     pub async fn stop(self) {
         self.shutdown.cancel();
         self.server.await.expect("server task").expect("server ran");
-        let hub = self.hub.clone();
-        tokio::task::spawn_blocking(move || hub.shutdown())
-            .await
-            .expect("hub shutdown");
     }
 }
 
@@ -204,12 +218,11 @@ pub async fn spawn_persistent_app(
     data_dir: &std::path::Path,
     hub_options: clausal::hub::HubOptions,
 ) -> (TestApp, std::sync::Arc<clausal::store::Store>) {
-    let store = std::sync::Arc::new(clausal::store::Store::open(data_dir).expect("store opens"));
-    let recorder: std::sync::Arc<dyn clausal::hub::Recorder> = store.clone();
-    let hub = clausal::hub::Hub::with_recorder(hub_options, Some(recorder));
-    for agent in store.load().expect("store loads") {
-        hub.restore(agent).expect("agent restores");
-    }
-    let app = serve_hub(hub, clausal::api::ApiOptions::default()).await;
-    (app, store)
+    let config = clausal::ServerConfig {
+        hub: hub_options,
+        data_dir: Some(data_dir.to_path_buf()),
+        ..Default::default()
+    };
+    let (app, store) = spawn_server(config).await;
+    (app, store.expect("a server with a data dir has a store"))
 }

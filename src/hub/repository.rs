@@ -1,0 +1,124 @@
+//! The hub's port to persistence: what it tells the store ([`Recorder`]) and what it reads back at start
+//! ([`Repository`]), with the records it loads. The store implements these; the hub never names it.
+//! [`NullRecorder`] is the repository of a hub that keeps nothing.
+
+use std::sync::Arc;
+
+use super::job::Job;
+use super::lifecycle::Status;
+use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
+
+/// Why a repository could not be read.
+pub type RepositoryError = Box<dyn std::error::Error + Send + Sync>;
+
+/// An agent's latest checkpoint as stored.
+#[derive(Debug, Clone)]
+pub struct CheckpointRecord {
+    /// Training episodes completed at the checkpoint.
+    pub episodes: u64,
+    /// Environment steps completed at the checkpoint.
+    pub steps: u64,
+    /// The job under way then, if any.
+    pub job: Option<Job>,
+    /// The serialized trainer.
+    pub data: Vec<u8>,
+}
+
+/// An agent as stored: everything needed to host it again.
+#[derive(Debug, Clone)]
+pub struct AgentRecord {
+    /// Its id.
+    pub id: String,
+    /// Optional name.
+    pub name: Option<String>,
+    /// Preset it was made from.
+    pub preset: Option<String>,
+    /// Configuration.
+    pub config: AgentConfig,
+    /// Last recorded status.
+    pub status: Status,
+    /// Reason for that status.
+    pub reason: Option<String>,
+    /// Creation time, seconds since the Unix epoch.
+    pub created_at: f64,
+    /// Latest checkpoint.
+    pub checkpoint: Option<CheckpointRecord>,
+    /// Episodes, in order.
+    pub episodes: Vec<EpisodeReport>,
+    /// Evaluations, in order.
+    pub evaluations: Vec<EvaluationReport>,
+}
+
+/// A sink for everything that must survive a restart. Every method queues work and returns at once.
+pub trait Recorder: Send + Sync {
+    /// A new agent.
+    fn agent_created(
+        &self,
+        id: &str,
+        name: Option<&str>,
+        preset: Option<&str>,
+        config: &AgentConfig,
+        created_at: f64,
+    );
+    /// A status change with the agent's counters and its job.
+    fn status(
+        &self,
+        id: &str,
+        status: Status,
+        reason: Option<&str>,
+        job: Option<&Job>,
+        episodes: u64,
+        steps: u64,
+    );
+    /// A finished training episode.
+    fn episode(&self, id: &str, report: &EpisodeReport);
+    /// A greedy evaluation.
+    fn evaluation(&self, id: &str, report: &EvaluationReport);
+    /// A checkpoint (serialized trainer) and the job under way then.
+    fn checkpoint(
+        &self,
+        id: &str,
+        episodes: u64,
+        steps: u64,
+        job: Option<&Job>,
+        data: Arc<Vec<u8>>,
+    );
+    /// Drops history after `episodes` (the agent continues from a checkpoint taken there).
+    fn truncate(&self, id: &str, episodes: u64);
+    /// The agent was deleted.
+    fn deleted(&self, id: &str);
+    /// Waits until everything recorded so far is durable.
+    fn flush(&self);
+}
+
+/// A recorder that can also give back what it recorded.
+pub trait Repository: Recorder {
+    /// Every stored agent with its history and checkpoint, in creation order.
+    fn load(&self) -> Result<Vec<AgentRecord>, RepositoryError>;
+    /// The ids of every stored agent (cheap: no history, no checkpoints).
+    fn ids(&self) -> Result<Vec<String>, RepositoryError>;
+}
+
+/// The repository of a hub that keeps nothing: every write is dropped, nothing is loaded.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NullRecorder;
+
+impl Recorder for NullRecorder {
+    fn agent_created(&self, _: &str, _: Option<&str>, _: Option<&str>, _: &AgentConfig, _: f64) {}
+    fn status(&self, _: &str, _: Status, _: Option<&str>, _: Option<&Job>, _: u64, _: u64) {}
+    fn episode(&self, _: &str, _: &EpisodeReport) {}
+    fn evaluation(&self, _: &str, _: &EvaluationReport) {}
+    fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
+    fn truncate(&self, _: &str, _: u64) {}
+    fn deleted(&self, _: &str) {}
+    fn flush(&self) {}
+}
+
+impl Repository for NullRecorder {
+    fn load(&self) -> Result<Vec<AgentRecord>, RepositoryError> {
+        Ok(Vec::new())
+    }
+    fn ids(&self) -> Result<Vec<String>, RepositoryError> {
+        Ok(Vec::new())
+    }
+}
