@@ -36,6 +36,51 @@ pub struct ClauseBank {
 /// Clauses per evaluation block.
 pub const LANES: usize = 8;
 
+/// A clause-evaluation kernel: one block loop, compiled for an instruction set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// Plain Rust, for any CPU.
+    Portable,
+    /// Compiled with AVX2 (x86-64).
+    Avx2,
+    /// Compiled with AVX-512F (x86-64).
+    Avx512,
+}
+
+impl Kernel {
+    /// Whether this CPU can run the kernel.
+    pub fn is_supported(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The kernels this CPU can run.
+    pub fn supported() -> Vec<Kernel> {
+        [Kernel::Portable, Kernel::Avx2, Kernel::Avx512]
+            .into_iter()
+            .filter(|k| k.is_supported())
+            .collect()
+    }
+
+    /// The fastest kernel this CPU can run.
+    pub fn best() -> Kernel {
+        if Kernel::Avx512.is_supported() {
+            Kernel::Avx512
+        } else if Kernel::Avx2.is_supported() {
+            Kernel::Avx2
+        } else {
+            Kernel::Portable
+        }
+    }
+}
+
 /// Number of evaluation blocks for `n_clauses` clauses.
 pub fn blocks_for(n_clauses: usize) -> usize {
     n_clauses.div_ceil(LANES)
@@ -151,8 +196,8 @@ impl ClauseBank {
     /// Evaluates every clause on one input and calls `visit(block, masks)` for every block of
     /// [`LANES`] clauses in order: `masks[i]` is `u64::MAX` when clause `LANES·block + i` fires and 0
     /// otherwise (always 0 past the last clause). `learning` makes empty clauses fire. The kernel is
-    /// compiled for AVX-512 and AVX2 as well and picked at run time, so a block is one or two vector
-    /// operations per literal word.
+    /// compiled for AVX-512 and AVX2 as well and the best one the CPU has is picked at run time, so a
+    /// block is one or two vector operations per literal word.
     #[inline]
     pub fn for_each_block(
         &self,
@@ -160,13 +205,26 @@ impl ClauseBank {
         learning: bool,
         visit: impl FnMut(usize, &[u64; LANES]),
     ) {
+        self.for_each_block_with(Kernel::best(), literals, learning, visit)
+    }
+
+    /// [`Self::for_each_block`] on a chosen kernel (the portable one when the CPU lacks it); every
+    /// kernel gives the same masks, which a test checks.
+    #[inline]
+    pub fn for_each_block_with(
+        &self,
+        kernel: Kernel,
+        literals: &[u64],
+        learning: bool,
+        visit: impl FnMut(usize, &[u64; LANES]),
+    ) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        if kernel == Kernel::Avx512 && Kernel::Avx512.is_supported() {
             // SAFETY: the CPU supports AVX-512F, checked just above.
             return unsafe { self.blocks_avx512(literals, learning, visit) };
         }
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if kernel == Kernel::Avx2 && Kernel::Avx2.is_supported() {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { self.blocks_avx2(literals, learning, visit) };
         }
@@ -344,6 +402,7 @@ impl ClauseBank {
     /// Subtracts one from the states of clause `j`'s automata selected by `mask` in word `k` (saturating).
     #[inline]
     pub fn decrement(&mut self, j: usize, k: usize, mask: u64) {
+        let mask = mask & valid_mask(self.n_features, k);
         if mask == 0 {
             return;
         }
@@ -456,6 +515,63 @@ mod tests {
         bank.increment(0, 1, u64::MAX);
         assert_eq!(bank.included_count(0), 16);
         assert_eq!(bank.state(0, 100), 3);
+    }
+
+    #[test]
+    fn decrement_leaves_padding_automata_alone() {
+        let mut bank = ClauseBank::new(1, 40, 3);
+        bank.decrement(0, 1, u64::MAX);
+        assert_eq!(bank.state(0, 79), 2, "a real literal moves");
+        assert_eq!(bank.state(0, 100), 3, "a padding literal does not");
+    }
+
+    #[test]
+    fn every_supported_kernel_gives_the_portable_masks() {
+        use crate::tm::random::TmRng;
+        use rand::{Rng, SeedableRng};
+        let kernels = Kernel::supported();
+        assert!(kernels.contains(&Kernel::Portable) && kernels.contains(&Kernel::best()));
+        let mut rng = TmRng::seed_from_u64(11);
+        for (n_clauses, n_features) in [(1, 1), (7, 3), (8, 32), (61, 40), (130, 100), (33, 300)] {
+            let mut bank = ClauseBank::new(n_clauses, n_features, 4);
+            for j in 0..n_clauses {
+                for l in 0..2 * n_features {
+                    // Sparse includes, so that clauses fire on some inputs.
+                    let state = if rng.random::<f64>() < 0.03 { 12 } else { 3 };
+                    bank.set_state(j, l, state);
+                }
+            }
+            for _ in 0..20 {
+                let bits: Vec<bool> = (0..n_features).map(|_| rng.random()).collect();
+                let input = crate::tm::Literals::from_bits(&bits);
+                for learning in [false, true] {
+                    let masks_of = |kernel| {
+                        let mut all = Vec::new();
+                        bank.for_each_block_with(kernel, input.words(), learning, |b, m| {
+                            all.push((b, *m))
+                        });
+                        all
+                    };
+                    let portable = masks_of(Kernel::Portable);
+                    assert_eq!(portable.len(), blocks_for(n_clauses));
+                    for (b, m) in &portable {
+                        for (i, &mask) in m.iter().enumerate() {
+                            let j = LANES * b + i;
+                            let expected = j < n_clauses
+                                && if learning {
+                                    bank.fires_learning(j, input.words())
+                                } else {
+                                    bank.fires_predicting(j, input.words())
+                                };
+                            assert_eq!(mask == u64::MAX, expected, "clause {j}");
+                        }
+                    }
+                    for &kernel in &kernels {
+                        assert_eq!(masks_of(kernel), portable, "{kernel:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

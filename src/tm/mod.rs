@@ -19,7 +19,7 @@ pub mod packed;
 pub mod random;
 mod regressor;
 
-pub use bank::ClauseBank;
+pub use bank::{ClauseBank, Kernel};
 pub use config::{FeedbackRule, MAX_CLAUSES, TmConfig, TmError};
 pub use explain::{Explanation, FiredClause, LiteralRef};
 pub use literals::Literals;

@@ -3,6 +3,7 @@
 mod api;
 mod bad_input;
 mod env;
+mod lifecycle;
 mod openapi;
 mod persist;
 mod rl;
