@@ -356,8 +356,14 @@ impl Agent {
         self.trainer.lock().expect("trainer lock").take()
     }
 
-    /// Parks the trainer (a worker ending).
+    /// Parks the trainer (a worker ending), with the counters brought up to it (an episode may be
+    /// under way).
     pub(super) fn park_trainer(&self, trainer: Trainer) {
+        {
+            let mut state = self.lock_state();
+            state.episodes = trainer.episodes();
+            state.steps = trainer.steps();
+        }
         *self.trainer.lock().expect("trainer lock") = Some(trainer);
     }
 
