@@ -532,7 +532,7 @@ components:
         approximator: {type: string, enum: [rtm, iw_rtm, multi_output, mlp]}
         status: {$ref: "#/components/schemas/Status"}
         reason: {type: [string, "null"]}
-        created_at: {type: number, description: Seconds since the Unix epoch.}
+        created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
         progress:
           type: object
           required: [episodes, steps, steps_per_s, last_evaluation, job]
@@ -565,7 +565,8 @@ components:
         total_steps: {type: integer}
         epsilon: {type: number}
         win: {type: boolean}
-        wall_s: {type: number}
+        wall_s: {type: number, description: Seconds since the trainer was created (a duration).}
+        time: {type: string, format: date-time, description: "When the episode ended, RFC 3339 in UTC (absent in records from before timestamps were kept)."}
     Evaluation:
       type: object
       required: [after_episode, total_steps, mean_return, std_return, win_rate, episodes]
@@ -576,6 +577,7 @@ components:
         std_return: {type: number}
         win_rate: {type: number, minimum: 0, maximum: 1}
         episodes: {type: integer}
+        time: {type: string, format: date-time, description: "When the evaluation finished, RFC 3339 in UTC (absent in records from before timestamps were kept)."}
     Literal:
       type: object
       required: [feature, negated]
@@ -695,7 +697,7 @@ components:
         source_id: {type: string}
         name: {type: [string, "null"]}
         preset: {type: [string, "null"]}
-        exported_at: {type: number}
+        exported_at: {type: string, format: date-time, description: RFC 3339 in UTC.}
         checkpoint:
           type: object
           description: The whole trainer (configuration, approximators, replay, random streams, counters, environment).

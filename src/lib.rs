@@ -16,6 +16,7 @@
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
+//! * [`timestamp`]: RFC 3339 points in time, as every API and stream field writes them.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
 //!   regression machines, explanations.
 
@@ -26,6 +27,7 @@ pub mod hub;
 pub mod rl;
 pub mod server;
 pub mod store;
+pub mod timestamp;
 pub mod tm;
 
 pub use server::{ServerConfig, serve};

@@ -128,7 +128,7 @@ pub(super) struct AgentView {
     approximator: &'static str,
     status: crate::hub::Status,
     reason: Option<String>,
-    created_at: f64,
+    created_at: crate::timestamp::Timestamp,
     progress: Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     config: Option<AgentConfig>,

@@ -7,6 +7,7 @@
 
 mod agents;
 mod auth;
+pub mod dashboard;
 pub mod errors;
 mod metrics;
 mod stream;
@@ -40,8 +41,9 @@ pub struct ApiOptions {
     pub max_ws_message_bytes: usize,
     /// CPU-heavy requests (evaluate, rollout, explain, create) running at once.
     pub blocking_slots: usize,
-    /// Where the dashboard's files are.
-    pub static_dir: PathBuf,
+    /// A folder to serve the dashboard from, read live (development); `None` serves the files
+    /// embedded in the binary.
+    pub static_dir: Option<PathBuf>,
 }
 
 impl Default for ApiOptions {
@@ -52,7 +54,7 @@ impl Default for ApiOptions {
             request_timeout: Duration::from_secs(60),
             max_ws_message_bytes: 64 << 10,
             blocking_slots: 8,
-            static_dir: PathBuf::from("static"),
+            static_dir: None,
         }
     }
 }
@@ -148,24 +150,27 @@ pub fn router(state: AppState) -> Router {
     for (path, route) in routes() {
         api = api.route(path, route);
     }
-    let dashboard = tower_http::services::ServeDir::new(&state.options.static_dir);
-    api.route("/v1/{*rest}", axum::routing::any(agents::unknown_route))
-        .method_not_allowed_fallback(agents::method_not_allowed)
-        .fallback_service(dashboard)
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            auth::require_token,
-        ))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            metrics::count,
-        ))
-        .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            deadline,
-        ))
-        .with_state(state)
+    let api = api
+        .route("/v1/{*rest}", axum::routing::any(agents::unknown_route))
+        .method_not_allowed_fallback(agents::method_not_allowed);
+    let api = match &state.options.static_dir {
+        Some(dir) => api.fallback_service(tower_http::services::ServeDir::new(dir)),
+        None => api.fallback(dashboard::embedded),
+    };
+    api.layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        auth::require_token,
+    ))
+    .layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        metrics::count,
+    ))
+    .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
+    .layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        deadline,
+    ))
+    .with_state(state)
 }
 
 /// Answers 408 in the API's error shape when a request takes longer than the configured timeout.

@@ -34,9 +34,10 @@ pub struct ServeArgs {
     /// Longest a request may take, in seconds.
     #[arg(long, default_value_t = 60)]
     request_timeout_s: u64,
-    /// Folder with the dashboard's files.
-    #[arg(long, default_value = "static")]
-    static_dir: PathBuf,
+    /// Serve the dashboard from this folder, read live (for working on it); by default the files
+    /// embedded in the binary are served.
+    #[arg(long)]
+    static_dir: Option<PathBuf>,
     /// Where the SQLite database (agents, history, checkpoints) lives.
     #[arg(long, default_value = "data")]
     data_dir: PathBuf,

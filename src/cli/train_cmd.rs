@@ -161,7 +161,7 @@ impl Recorder for Printer {
         name: Option<&str>,
         preset: Option<&str>,
         config: &AgentConfig,
-        created_at: f64,
+        created_at: clausal::timestamp::Timestamp,
     ) {
         self.store()
             .agent_created(id, name, preset, config, created_at);

@@ -11,14 +11,7 @@ use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use crate::env::EnvSpec;
 use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
-
-/// Seconds since the Unix epoch, for timestamps in records and files.
-pub fn unix_time() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
-}
+use crate::timestamp::Timestamp;
 
 /// Observations a snapshot keeps for clause firing counts.
 const RECENT_OBSERVATIONS: usize = 256;
@@ -139,7 +132,7 @@ pub(super) struct AgentParts {
     pub id: String,
     pub name: Option<AgentName>,
     pub preset: Option<String>,
-    pub created_at: f64,
+    pub created_at: Timestamp,
     pub trainer: Trainer,
     pub status: Status,
     pub reason: Option<String>,
@@ -153,7 +146,7 @@ pub struct Agent {
     name: Option<AgentName>,
     preset: Option<String>,
     config: ValidConfig,
-    created_at: f64,
+    created_at: Timestamp,
     state: Mutex<AgentState>,
     /// Notified on every status change, for [`Agent::wait_until`].
     changed: Condvar,
@@ -229,8 +222,8 @@ impl Agent {
         self.config.spec()
     }
 
-    /// Creation time, seconds since the Unix epoch.
-    pub fn created_at(&self) -> f64 {
+    /// When the agent was created.
+    pub fn created_at(&self) -> Timestamp {
         self.created_at
     }
 

@@ -24,7 +24,7 @@ use std::thread::JoinHandle;
 
 use rand::{Rng, SeedableRng};
 
-pub use agent::{Agent, AgentName, AgentState, Snapshot, unix_time};
+pub use agent::{Agent, AgentName, AgentState, Snapshot};
 pub use events::{BusEvent, EventBus};
 pub use job::{Budget, Job, TrainRequest};
 pub use lifecycle::{Refusal, Status, Trigger};
@@ -287,7 +287,7 @@ impl Hub {
             id,
             name,
             preset,
-            created_at: unix_time(),
+            created_at: crate::timestamp::Timestamp::now(),
             trainer,
             status,
             reason: None,

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use super::job::Job;
 use super::lifecycle::Status;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
+use crate::timestamp::Timestamp;
 
 /// Why a repository could not be read.
 pub type RepositoryError = Box<dyn std::error::Error + Send + Sync>;
@@ -39,8 +40,8 @@ pub struct AgentRecord {
     pub status: Status,
     /// Reason for that status.
     pub reason: Option<String>,
-    /// Creation time, seconds since the Unix epoch.
-    pub created_at: f64,
+    /// When the agent was created.
+    pub created_at: Timestamp,
     /// Latest checkpoint.
     pub checkpoint: Option<CheckpointRecord>,
     /// Episodes, in order.
@@ -58,7 +59,7 @@ pub trait Recorder: Send + Sync {
         name: Option<&str>,
         preset: Option<&str>,
         config: &AgentConfig,
-        created_at: f64,
+        created_at: Timestamp,
     );
     /// A status change with the agent's counters and its job.
     fn status(
@@ -104,7 +105,15 @@ pub trait Repository: Recorder {
 pub struct NullRecorder;
 
 impl Recorder for NullRecorder {
-    fn agent_created(&self, _: &str, _: Option<&str>, _: Option<&str>, _: &AgentConfig, _: f64) {}
+    fn agent_created(
+        &self,
+        _: &str,
+        _: Option<&str>,
+        _: Option<&str>,
+        _: &AgentConfig,
+        _: Timestamp,
+    ) {
+    }
     fn status(&self, _: &str, _: Status, _: Option<&str>, _: Option<&Job>, _: u64, _: u64) {}
     fn episode(&self, _: &str, _: &EpisodeReport) {}
     fn evaluation(&self, _: &str, _: &EvaluationReport) {}

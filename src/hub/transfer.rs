@@ -6,9 +6,10 @@
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
-use super::agent::{Agent, AgentName, History, unix_time};
+use super::agent::{Agent, AgentName, History};
 use crate::rl::trainer::Checkpoint;
 use crate::rl::{CheckpointError, EpisodeReport, EvaluationReport, Trainer};
+use crate::timestamp::Timestamp;
 
 /// What identifies an export file.
 pub const FORMAT: &str = "clausal-agent";
@@ -22,7 +23,7 @@ struct ExportOut<'a> {
     source_id: &'a str,
     name: Option<&'a str>,
     preset: Option<&'a str>,
-    exported_at: f64,
+    exported_at: Timestamp,
     checkpoint: &'a RawValue,
     history: HistoryOut<'a>,
 }
@@ -51,7 +52,7 @@ struct ExportIn {
     name: Option<String>,
     preset: Option<String>,
     #[serde(rename = "exported_at")]
-    _exported_at: f64,
+    _exported_at: Timestamp,
     checkpoint: Checkpoint,
     history: HistoryIn,
 }
@@ -129,7 +130,7 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
             source_id: agent.id(),
             name: agent.name(),
             preset: agent.preset(),
-            exported_at: unix_time(),
+            exported_at: Timestamp::now(),
             checkpoint: raw,
             history: HistoryOut {
                 episodes: &episodes,

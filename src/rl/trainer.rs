@@ -19,6 +19,7 @@ use super::config::{AgentConfig, ConfigError, ValidConfig};
 use super::replay::{NStep, Replay, ReplayError, Sampled};
 use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSnapshot, EnvSpec, Environment};
+use crate::timestamp::Timestamp;
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
 
@@ -40,6 +41,9 @@ pub struct EpisodeReport {
     pub win: bool,
     /// Seconds since the trainer was created.
     pub wall_s: f64,
+    /// When the episode ended (absent in records from before timestamps were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<Timestamp>,
 }
 
 /// Greedy evaluation results.
@@ -57,6 +61,9 @@ pub struct EvaluationReport {
     pub win_rate: f64,
     /// Episodes run.
     pub episodes: u32,
+    /// When the evaluation finished (absent in records from before timestamps were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<Timestamp>,
 }
 
 /// The outcome of greedy episodes, before it is tied to a point in training.
@@ -86,6 +93,7 @@ impl Evaluation {
             std_return: var.sqrt(),
             win_rate: f64::from(self.wins) / n,
             episodes: self.returns.len() as u32,
+            time: Some(Timestamp::now()),
         }
     }
 }
@@ -444,6 +452,7 @@ impl Trainer {
             epsilon,
             win: self.spec.win.is_win(outcome.terminated, outcome.truncated),
             wall_s: self.started.elapsed().as_secs_f64(),
+            time: Some(Timestamp::now()),
         };
         if self.config.training.per_episode && warm {
             self.train_round();

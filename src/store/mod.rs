@@ -16,11 +16,9 @@ use std::time::{Duration, Instant};
 use rusqlite::{Connection, OptionalExtension, params};
 
 use crate::hub::repository::RepositoryError;
-use crate::hub::{
-    AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest,
-    unix_time as now,
-};
+use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
+use crate::timestamp::Timestamp;
 
 /// The schema, one migration per entry, applied in order and tracked with `PRAGMA user_version`.
 const MIGRATIONS: &[&str] = &[include_str!("migrations/001_init.sql")];
@@ -247,7 +245,7 @@ impl Store {
                 config,
                 status,
                 reason,
-                created_at,
+                created_at: Timestamp::from_unix_seconds(created_at),
                 checkpoint,
                 episodes,
                 evaluations,
@@ -310,14 +308,14 @@ impl Recorder for Store {
         name: Option<&str>,
         preset: Option<&str>,
         config: &AgentConfig,
-        created_at: f64,
+        created_at: Timestamp,
     ) {
         self.send(Write::Agent {
             id: id.to_string(),
             name: name.map(String::from),
             preset: preset.map(String::from),
             config: serde_json::to_string(config).expect("configs serialize"),
-            created_at,
+            created_at: created_at.unix_seconds(),
         });
     }
 
@@ -450,7 +448,7 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
                 tx.execute(
                     "UPDATE agents SET status = ?2, reason = ?3, job = ?4, episodes = ?5, steps = ?6, updated_at = ?7
                      WHERE id = ?1",
-                    params![id, status.name(), reason, job, *episodes as i64, *steps as i64, now()],
+                    params![id, status.name(), reason, job, *episodes as i64, *steps as i64, Timestamp::now().unix_seconds()],
                 )?;
             }
             Write::Episode {
@@ -486,7 +484,7 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
                 tx.execute(
                     "INSERT OR REPLACE INTO checkpoints (agent_id, episodes, steps, job_remaining, created_at, data)
                      SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, *episodes as i64, *steps as i64, job, now(), data.as_slice()],
+                    params![id, *episodes as i64, *steps as i64, job, Timestamp::now().unix_seconds(), data.as_slice()],
                 )?;
             }
             Write::Truncate { id, episodes } => {

@@ -3,7 +3,7 @@
 // History comes from the REST API first; live events then arrive over one WebSocket.
 
 import { all, call, setToken, token } from "./api.js";
-import { compareChart, lineChart, ReturnChart } from "./charts.js";
+import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
 import { connect, onConnection, onEvent, reconnect } from "./stream.js";
 
@@ -201,7 +201,14 @@ async function agentView(id) {
   const smoothing = el("input", { id: "smoothing", type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9" });
   const smoothingValue = el("output", { for: "smoothing" }, "0.90");
   const epsBox = el("div", { class: "chart" });
-  const rateBox = el("div", { class: "chart" });
+  const rateBox = el("div", { class: "chart", id: "rate-chart" });
+  const learningStarts = agent.config && agent.config.training ? agent.config.training.learning_starts ?? 0 : 0;
+  const rateNote = el("p", { class: "muted" }, `Over ${RATE_WINDOW_S} s of wall time; the warm-up before learning starts (${learningStarts} steps of random actions, nothing trained) is left out.`);
+  let mode = localStorage.getItem("clausal.xaxis") || "steps";
+  const axisSelect = xAxisSelect("x-axis", mode, (m) => {
+    mode = m;
+    rebuildCharts();
+  });
 
   const clausesBox = el("div", { id: "clauses" }, el("p", { class: "muted" }, "Clauses appear once the agent has learnt some."));
   const heatBox = el("div", { id: "importance", class: "heat" });
@@ -251,26 +258,30 @@ async function agentView(id) {
     title,
     el("section", { class: "panel" }, el("div", { class: "controls" }, statusBadge, el("label", {}, "episodes ", episodesInput), buttonsSlot), stats),
     el("section", { class: "panel" }, el("h2", {}, "Return per episode"),
-      el("div", { class: "controls" }, el("label", { for: "smoothing" }, "smoothing"), smoothing, smoothingValue), chartBox),
+      el("div", { class: "controls" }, el("label", { for: "smoothing" }, "smoothing"), smoothing, smoothingValue, axisSelect), chartBox),
     el("div", { class: "grid two" },
       el("section", { class: "panel" }, el("h2", {}, "Exploration ε"), epsBox),
-      el("section", { class: "panel" }, el("h2", {}, "Steps per second"), rateBox)),
+      el("section", { class: "panel" }, el("h2", {}, "Training speed (steps/s)"), rateBox, rateNote)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel));
 
-  const chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null);
-  const epsChart = lineChart(epsBox, "ε", "#9a6700");
-  const rateChart = lineChart(rateBox, "steps/s", "#1a7f37");
-  // Steps per second over a window of episodes (single short episodes are too noisy to time).
-  const RATE_WINDOW = 20;
-  const rateAt = (i) => {
-    const j = Math.max(0, i - RATE_WINDOW);
-    const dt = episodes[i].wall_s - episodes[j].wall_s;
-    return i > j && dt > 0 && episodes[i].wall_s >= episodes[j].wall_s ? (episodes[i].total_steps - episodes[j].total_steps) / dt : null;
+  let chart, epsChart, rateChart;
+  let rates = [];
+  const rebuildCharts = () => {
+    if (chart) [chart, epsChart, rateChart].forEach((c) => c.destroy());
+    chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null, mode);
+    chart.smoothing = Number(smoothing.value);
+    epsChart = lineChart(epsBox, "ε", "#9a6700", xLabel(mode));
+    rateChart = lineChart(rateBox, "steps/s", "#1a7f37", xLabel(mode));
+    redrawSeries();
   };
   const redrawSeries = () => {
+    if (!chart) return;
     chart.update(episodes, evaluations);
-    epsChart.setData([episodes.map((e) => e.episode), episodes.map((e) => e.epsilon)]);
-    rateChart.setData([episodes.map((e) => e.episode), episodes.map((_, i) => rateAt(i))]);
+    const x = episodes.map((e) => xOf(e, mode));
+    epsChart.setData([x, episodes.map((e) => e.epsilon)]);
+    rates = trainingRates(episodes, learningStarts);
+    rateChart.setData([x, rates]);
+    rateBox.dataset.points = String(rates.filter((r) => r !== null).length);
   };
   smoothing.addEventListener("input", () => {
     chart.smoothing = Number(smoothing.value);
@@ -302,7 +313,7 @@ async function agentView(id) {
     const last = episodes[episodes.length - 1];
     statEls.episodes.textContent = a.progress.episodes;
     statEls.steps.textContent = a.progress.steps;
-    const rate = episodes.length ? rateAt(episodes.length - 1) : null;
+    const rate = rates.length ? rates[rates.length - 1] : null;
     statEls["steps/s"].textContent = fmt(rate ?? a.progress.steps_per_s, 0);
     statEls.epsilon.textContent = last ? fmt(last.epsilon, 3) : "–";
     const ev = evaluations[evaluations.length - 1];
@@ -310,6 +321,7 @@ async function agentView(id) {
     redrawSeries();
   };
   renderCurrent = render;
+  rebuildCharts();
   render();
 
   state.cleanup.push(onEvent((event) => {
@@ -330,21 +342,37 @@ async function agentView(id) {
 
 // ---------- compare view ----------
 
+/** A steps/episodes choice for the x-axis of return curves; the choice is remembered. */
+function xAxisSelect(id, mode, onChange) {
+  const select = el("select", { id }, el("option", { value: "steps" }, "environment steps"), el("option", { value: "episodes" }, "episodes"));
+  select.value = mode;
+  select.addEventListener("change", () => {
+    localStorage.setItem("clausal.xaxis", select.value);
+    onChange(select.value);
+  });
+  return el("label", {}, "x-axis ", select);
+}
+
 function compareView() {
   const chartBox = el("div", { class: "chart", id: "compare-chart" });
   const weight = el("input", { type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9", id: "compare-smoothing" });
+  let mode = localStorage.getItem("clausal.xaxis") || "steps";
+  const axisSelect = xAxisSelect("compare-x-axis", mode, (m) => {
+    mode = m;
+    draw();
+  });
   const boxes = [...state.agents.values()].map((a) => el("label", {}, el("input", { type: "checkbox", value: a.id, checked: true }), `${label(a)} (${a.approximator})`));
   const draw = () => attempt(async () => {
     const chosen = boxes.map((b) => b.querySelector("input")).filter((i) => i.checked).map((i) => state.agents.get(i.value));
     const runs = await Promise.all(chosen.map(async (a) => ({ label: `${label(a)} · ${a.approximator}`, episodes: await all(`/v1/agents/${a.id}/episodes`) })));
-    compareChart(chartBox, runs, Number(weight.value));
+    compareChart(chartBox, runs, Number(weight.value), mode);
   });
   boxes.forEach((b) => b.addEventListener("change", draw));
   weight.addEventListener("change", draw);
   view.replaceChildren(el("h1", {}, "Compare agents"),
     el("section", { class: "panel" },
       el("div", { class: "compare-list" }, boxes.length ? boxes : el("p", { class: "muted" }, "No agents yet.")),
-      el("div", { class: "controls" }, el("label", { for: "compare-smoothing" }, "smoothing"), weight),
+      el("div", { class: "controls" }, el("label", { for: "compare-smoothing" }, "smoothing"), weight, axisSelect),
       chartBox));
   renderCurrent = () => {};
   draw();

@@ -26,17 +26,28 @@ function size(element) {
   return { width: Math.max(280, element.clientWidth - 8), height: 260 };
 }
 
+/** The x value of an episode: environment steps (the RL convention) or the episode number. */
+export function xOf(episode, mode) {
+  return mode === "episodes" ? episode.episode : episode.total_steps;
+}
+
+/** The x-axis label of a mode. */
+export function xLabel(mode) {
+  return mode === "episodes" ? "episode" : "environment steps";
+}
+
 /** A returns chart for one agent; call update() with its episodes and evaluations. */
 export class ReturnChart {
-  constructor(element, solved) {
+  constructor(element, solved, mode) {
     this.element = element;
     this.solved = solved;
     this.smoothing = 0.9;
+    this.mode = mode;
     this.plot = new uPlot(
       {
         ...size(element),
         scales: { x: { time: false } },
-        axes: [{ label: "episode" }, { label: "return" }],
+        axes: [{ label: xLabel(mode) }, { label: "return" }],
         series: [
           {},
           { label: "return", stroke: "#9db4f0", width: 1 },
@@ -52,19 +63,24 @@ export class ReturnChart {
   }
 
   update(episodes, evaluations) {
-    const x = episodes.map((e) => e.episode);
+    const x = episodes.map((e) => xOf(e, this.mode));
     const raw = episodes.map((e) => e.return);
     const evalAt = new Map(evaluations.map((e) => [e.after_episode, e.mean_return]));
-    const evals = x.map((ep) => (evalAt.has(ep) ? evalAt.get(ep) : null));
+    const evals = episodes.map((e) => (evalAt.has(e.episode) ? evalAt.get(e.episode) : null));
     this.plot.setData([x, raw, ema(raw, this.smoothing), evals, x.map(() => this.solved)]);
     this.element.dataset.episodes = String(x.length);
+    this.element.dataset.mode = this.mode;
+  }
+
+  destroy() {
+    this.plot.destroy();
   }
 }
 
-/** A small line chart of one series per episode (epsilon, steps/s). */
-export function lineChart(element, label, stroke) {
+/** A small line chart of one series (epsilon, steps/s) against `xLabelText`. */
+export function lineChart(element, label, stroke, xLabelText) {
   const plot = new uPlot(
-    { ...size(element), height: 140, scales: { x: { time: false } }, axes: [{}, { label }], series: [{}, { label, stroke, width: 1.5 }] },
+    { ...size(element), height: 140, scales: { x: { time: false } }, axes: [{ label: xLabelText }, { label, size: 70 }], series: [{}, { label, stroke, width: 1.5, spanGaps: false }] },
     [[], []],
     element,
   );
@@ -72,23 +88,52 @@ export function lineChart(element, label, stroke) {
   return plot;
 }
 
-/** Smoothed return curves of several agents. */
-export function compareChart(element, runs, weight) {
+/** Wall-clock seconds over which training speed is averaged. */
+export const RATE_WINDOW_S = 5;
+
+/**
+ * Training speed per episode: environment steps per second over the last RATE_WINDOW_S seconds of
+ * wall time (null until a second has passed). Warm-up episodes (begun before `learningStarts`, which
+ * run at millions of steps per second because nothing trains) are left out, and a window never spans a
+ * restart (where the trainer's clock starts again).
+ */
+export function trainingRates(episodes, learningStarts) {
+  const rates = [];
+  let start = 0; // first episode of the current stretch: past warm-up, on one trainer clock
+  let j = 0;
+  for (let i = 0; i < episodes.length; i++) {
+    const e = episodes[i];
+    if (e.total_steps - e.steps < learningStarts) {
+      start = i + 1;
+      rates.push(null);
+      continue;
+    }
+    if (i > start && e.wall_s < episodes[i - 1].wall_s) start = i;
+    j = Math.max(j, start);
+    while (j < i && e.wall_s - episodes[j].wall_s > RATE_WINDOW_S) j++;
+    const dt = e.wall_s - episodes[j].wall_s;
+    rates.push(j < i && dt >= 1 ? (e.total_steps - episodes[j].total_steps) / dt : null);
+  }
+  return rates;
+}
+
+/** Smoothed return curves of several agents against steps (default) or episodes. */
+export function compareChart(element, runs, weight, mode) {
   element.replaceChildren();
-  const longest = runs.reduce((n, r) => Math.max(n, r.episodes.length), 0);
-  const x = Array.from({ length: longest }, (_, i) => i + 1);
-  const data = [x, ...runs.map((r) => x.map((_, i) => (i < r.episodes.length ? ema(r.episodes.map((e) => e.return), weight)[i] : null)))];
+  const tables = runs.map((r) => [r.episodes.map((e) => xOf(e, mode)), ema(r.episodes.map((e) => e.return), weight)]);
+  const data = tables.length ? uPlot.join(tables) : [[]];
   const plot = new uPlot(
     {
       ...size(element),
       height: 360,
       scales: { x: { time: false } },
-      axes: [{ label: "episode" }, { label: "smoothed return" }],
-      series: [{}, ...runs.map((r, i) => ({ label: r.label, stroke: color(i), width: 2 }))],
+      axes: [{ label: xLabel(mode) }, { label: "smoothed return" }],
+      series: [{}, ...runs.map((r, i) => ({ label: r.label, stroke: color(i), width: 2, spanGaps: true }))],
     },
     data,
     element,
   );
   element.dataset.series = String(runs.length);
+  element.dataset.mode = mode;
   return plot;
 }

@@ -25,8 +25,9 @@ function freePort() {
 }
 
 async function startServer(port, dataDir) {
+  // No --static-dir: the dashboard under test is the one embedded in the binary.
   const child = spawn(process.env.CLAUSAL_BIN, ["serve", "--addr", `127.0.0.1:${port}`, "--workers", "1",
-    "--static-dir", process.env.CLAUSAL_STATIC, "--data-dir", dataDir], { stdio: "ignore" });
+    "--data-dir", dataDir], { stdio: "ignore" });
   for (let i = 0; i < 300; i++) {
     try {
       const r = await fetch(`http://127.0.0.1:${port}/v1/health`);
@@ -77,6 +78,14 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     // The chart fills from the WebSocket stream.
     await page.waitForFunction(() => Number(document.getElementById("returns-chart").dataset.episodes || 0) >= 20, null, { timeout: 120000 });
     await page.waitForFunction(() => document.querySelectorAll("#clauses li").length > 0, null, { timeout: 120000 });
+    // The training-speed chart plots the learning rate once a few seconds of learning have passed.
+    await page.waitForFunction(() => Number(document.getElementById("rate-chart").dataset.points || 0) >= 3, null, { timeout: 120000 });
+    // Steps on the x-axis by default; episodes on request.
+    assert.equal(await page.locator("#returns-chart").getAttribute("data-mode"), "steps");
+    await page.selectOption("#x-axis", "episodes");
+    await page.waitForFunction(() => document.getElementById("returns-chart").dataset.mode === "episodes");
+    await page.selectOption("#x-axis", "steps");
+    await page.waitForFunction(() => document.getElementById("returns-chart").dataset.mode === "steps");
     await page.locator("#clause-panel").scrollIntoViewIfNeeded();
     await page.screenshot({ path: join(artifacts, "agent.png"), fullPage: true });
     await page.evaluate(() => window.scrollTo(0, 0));
@@ -91,6 +100,7 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     // Keyboard alone: tab to the compare link and follow it.
     await page.goto(`http://127.0.0.1:${port}/#/compare`);
     await page.waitForFunction(() => document.getElementById("compare-chart").dataset.series === "1");
+    assert.equal(await page.locator("#compare-chart").getAttribute("data-mode"), "steps");
     await page.screenshot({ path: join(artifacts, "compare.png"), fullPage: true });
 
     await page.setViewportSize({ width: 390, height: 844 });

@@ -14,5 +14,5 @@ if [ ! -d "$node_dir/node_modules/playwright-core" ]; then
 fi
 cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
 mkdir -p "$repo/artifacts"
-NODE_PATH="$node_dir/node_modules" CLAUSAL_BIN="$repo/target/release/clausal" CLAUSAL_STATIC="$repo/static" \
+NODE_PATH="$node_dir/node_modules" CLAUSAL_BIN="$repo/target/release/clausal" \
   CLAUSAL_ARTIFACTS="$repo/artifacts" node --test "$repo/tests/browser/dashboard.test.mjs"

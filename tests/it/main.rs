@@ -2,6 +2,7 @@
 
 mod api;
 mod bad_input;
+mod dashboard;
 mod env;
 mod lifecycle;
 mod openapi;
