@@ -41,7 +41,13 @@ fn serialize_and_commit(bencher: Bencher, replay: bool) {
     let trainer = trained();
     let dir = std::env::temp_dir().join(format!("clausal-bench-{}", std::process::id()));
     let store = clausal::store::Store::open(&dir).unwrap();
-    store.agent_created("bench", None, None, trainer.config(), 0.0);
+    store.agent_created(
+        "bench",
+        None,
+        None,
+        trainer.config(),
+        clausal::timestamp::Timestamp::now(),
+    );
     bencher.bench_local(|| {
         let data = std::sync::Arc::new(serde_json::to_vec(&trainer.checkpoint(replay)).unwrap());
         store.checkpoint("bench", trainer.episodes(), trainer.steps(), None, data);
