@@ -45,6 +45,7 @@ fn serialize_and_commit(bencher: Bencher, replay: bool) {
         "bench",
         None,
         None,
+        None,
         trainer.config(),
         clausal::timestamp::Timestamp::now(),
     );

@@ -41,9 +41,21 @@ pub(super) struct PageParams {
     cursor: Option<String>,
 }
 
+/// Query of `GET /v1/agents`: a page, optionally only one sweep's trial agents.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct AgentListQuery {
+    limit: Option<usize>,
+    cursor: Option<String>,
+    sweep: Option<String>,
+}
+
 /// One page of `items`: `{"items": […], "next_cursor": "…" | null}`. The cursor is the offset of the
 /// next item.
-fn page<T: Serialize>(items: &[T], params: &PageParams) -> Result<Json<Value>, ApiError> {
+pub(super) fn page<T: Serialize>(
+    items: &[T],
+    params: &PageParams,
+) -> Result<Json<Value>, ApiError> {
     let limit = params.limit.unwrap_or(100);
     if !(1..=1000).contains(&limit) {
         return Err(ApiError::invalid(format!(
@@ -129,6 +141,7 @@ pub(super) struct AgentView {
     status: crate::hub::Status,
     reason: Option<String>,
     created_at: crate::timestamp::Timestamp,
+    sweep: Option<crate::hub::sweep::SweepTag>,
     progress: Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     config: Option<AgentConfig>,
@@ -145,6 +158,7 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
         status: state.status,
         reason: state.reason.clone(),
         created_at: agent.created_at(),
+        sweep: agent.sweep().cloned(),
         progress: json!({
             "episodes": state.episodes,
             "steps": state.steps,
@@ -175,9 +189,24 @@ pub(super) async fn create(
 
 pub(super) async fn list(
     State(state): State<AppState>,
-    ApiQuery(params): ApiQuery<PageParams>,
+    ApiQuery(query): ApiQuery<AgentListQuery>,
 ) -> Result<Json<Value>, ApiError> {
-    let views: Vec<AgentView> = state.hub.list().iter().map(|a| view(a, false)).collect();
+    let views: Vec<AgentView> = state
+        .hub
+        .list()
+        .iter()
+        .filter(|a| {
+            query
+                .sweep
+                .as_ref()
+                .is_none_or(|s| a.sweep().is_some_and(|t| t.sweep == *s))
+        })
+        .map(|a| view(a, false))
+        .collect();
+    let params = PageParams {
+        limit: query.limit,
+        cursor: query.cursor,
+    };
     page(&views, &params)
 }
 

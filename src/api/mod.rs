@@ -11,6 +11,7 @@ pub mod dashboard;
 pub mod errors;
 mod metrics;
 mod stream;
+mod sweeps;
 mod transfer;
 
 use std::net::SocketAddr;
@@ -139,6 +140,9 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
             "/v1/agents/import",
             post(transfer::import).layer(DefaultBodyLimit::max(IMPORT_BODY_LIMIT)),
         ),
+        ("/v1/sweeps", post(sweeps::create).get(sweeps::list)),
+        ("/v1/sweeps/{id}", get(sweeps::get).delete(sweeps::delete)),
+        ("/v1/sweeps/{id}/cancel", post(sweeps::cancel)),
         ("/v1/stream", get(stream::all_stream)),
         ("/metrics", get(metrics::render)),
     ]

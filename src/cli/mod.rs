@@ -3,7 +3,9 @@
 mod bench_cmd;
 mod env_cmd;
 mod health_cmd;
+mod http;
 mod serve_cmd;
+mod sweep_cmd;
 mod train_cmd;
 mod watch_cmd;
 
@@ -30,6 +32,9 @@ enum Command {
     Bench(bench_cmd::BenchCommand),
     /// Train an agent headless from a preset or a JSON configuration.
     Train(train_cmd::TrainArgs),
+    /// Run a sweep (settings × seeds) here, or plan, run and collect it on an array scheduler.
+    #[command(subcommand)]
+    Sweep(sweep_cmd::SweepCommand),
     /// Run the HTTP server (REST API, WebSocket streams, dashboard).
     Serve(serve_cmd::ServeArgs),
     /// Print the OpenAPI contract.
@@ -46,6 +51,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Env(cmd) => env_cmd::run(cmd),
         Command::Bench(cmd) => bench_cmd::run(cmd),
         Command::Train(args) => train_cmd::run(args),
+        Command::Sweep(cmd) => sweep_cmd::run(cmd),
         Command::Serve(args) => serve_cmd::run(args),
         Command::Watch(args) => watch_cmd::run(args),
         Command::Health(args) => health_cmd::run(args),

@@ -6,17 +6,19 @@
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use clap::{ArgGroup, Args};
 use clausal::env;
 use clausal::hub::repository::RepositoryError;
+use clausal::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
     Status, TrainRequest,
 };
 use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, ValidConfig, presets};
 use clausal::store::Store;
+use clausal::timestamp::Timestamp;
 use serde_json::json;
 
 use super::CliError;
@@ -160,11 +162,12 @@ impl Recorder for Printer {
         id: &str,
         name: Option<&str>,
         preset: Option<&str>,
+        sweep: Option<&SweepTag>,
         config: &AgentConfig,
-        created_at: clausal::timestamp::Timestamp,
+        created_at: Timestamp,
     ) {
         self.store()
-            .agent_created(id, name, preset, config, created_at);
+            .agent_created(id, name, preset, sweep, config, created_at);
     }
 
     fn status(
@@ -215,6 +218,22 @@ impl Recorder for Printer {
         self.store().deleted(id);
     }
 
+    fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp) {
+        self.store().sweep_created(id, spec, created_at);
+    }
+
+    fn sweep_trial(&self, id: &str, index: usize, state: &TrialState) {
+        self.store().sweep_trial(id, index, state);
+    }
+
+    fn sweep_status(&self, id: &str, status: SweepStatus) {
+        self.store().sweep_status(id, status);
+    }
+
+    fn sweep_deleted(&self, id: &str) {
+        self.store().sweep_deleted(id);
+    }
+
     fn flush(&self) {
         self.store().flush();
     }
@@ -227,6 +246,10 @@ impl Repository for Printer {
 
     fn ids(&self) -> Result<Vec<String>, RepositoryError> {
         self.store().ids()
+    }
+
+    fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError> {
+        self.store().load_sweeps()
     }
 }
 
@@ -282,12 +305,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let agent = hub.create(name, args.preset.clone(), config)?;
     hub.train(agent.id(), request)?;
-    let state = loop {
-        let state = agent.wait_until(Duration::from_secs(3600), |s| !s.status.has_worker());
-        if !state.status.has_worker() {
-            break state;
-        }
-    };
+    let state = agent.wait_for_job_end();
     hub.shutdown();
     if let Some(store) = &store {
         store.close();

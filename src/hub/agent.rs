@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
+use super::sweep::SweepTag;
 use crate::env::EnvSpec;
 use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
 use crate::timestamp::Timestamp;
@@ -99,6 +100,8 @@ pub struct AgentState {
     pub last_evaluation: Option<EvaluationReport>,
     /// The training job under way (queued, training or paused).
     pub job: Option<Job>,
+    /// Seconds spent training in the current or last job (pauses not counted).
+    pub train_s: f64,
 }
 
 impl AgentState {
@@ -132,6 +135,7 @@ pub(super) struct AgentParts {
     pub id: String,
     pub name: Option<AgentName>,
     pub preset: Option<String>,
+    pub sweep: Option<SweepTag>,
     pub created_at: Timestamp,
     pub trainer: Trainer,
     pub status: Status,
@@ -145,6 +149,7 @@ pub struct Agent {
     id: String,
     name: Option<AgentName>,
     preset: Option<String>,
+    sweep: Option<SweepTag>,
     config: ValidConfig,
     created_at: Timestamp,
     state: Mutex<AgentState>,
@@ -166,6 +171,7 @@ impl Agent {
             id,
             name,
             preset,
+            sweep,
             created_at,
             trainer,
             status,
@@ -177,6 +183,7 @@ impl Agent {
             id,
             name,
             preset,
+            sweep,
             config: trainer.config().clone(),
             created_at,
             state: Mutex::new(AgentState {
@@ -187,6 +194,7 @@ impl Agent {
                 steps_per_s: 0.0,
                 last_evaluation: history.evaluations.last().cloned(),
                 job,
+                train_s: 0.0,
             }),
             changed: Condvar::new(),
             control: AtomicU8::new(Command::Run as u8),
@@ -210,6 +218,11 @@ impl Agent {
     /// The preset it was made from, if any.
     pub fn preset(&self) -> Option<&str> {
         self.preset.as_deref()
+    }
+
+    /// The sweep trial it runs, if any.
+    pub fn sweep(&self) -> Option<&SweepTag> {
+        self.sweep.as_ref()
     }
 
     /// Its configuration.
@@ -265,6 +278,7 @@ impl Agent {
                 state.reason = None;
                 if job.is_some() {
                     state.job = job;
+                    state.train_s = 0.0;
                 }
                 self.signal(Command::Run);
             }
@@ -304,13 +318,26 @@ impl Agent {
         guard.clone()
     }
 
-    /// Records a finished episode in the counters and history.
-    pub(super) fn record_episode(&self, report: &EpisodeReport, steps_per_s: f64) {
+    /// Blocks until the job under way (if any) has ended: no worker holds the agent any more.
+    pub fn wait_for_job_end(&self) -> AgentState {
+        loop {
+            let state = self.wait_until(std::time::Duration::from_secs(3600), |s| {
+                !s.status.has_worker()
+            });
+            if !state.status.has_worker() {
+                return state;
+            }
+        }
+    }
+
+    /// Records a finished episode in the counters and history; `train_s` is the job's training time.
+    pub(super) fn record_episode(&self, report: &EpisodeReport, steps_per_s: f64, train_s: f64) {
         {
             let mut state = self.lock_state();
             state.episodes = report.episode;
             state.steps = report.total_steps;
             state.steps_per_s = steps_per_s;
+            state.train_s = train_s;
         }
         self.history
             .lock()
@@ -350,12 +377,13 @@ impl Agent {
     }
 
     /// Parks the trainer (a worker ending), with the counters brought up to it (an episode may be
-    /// under way).
-    pub(super) fn park_trainer(&self, trainer: Trainer) {
+    /// under way) and the job's training time.
+    pub(super) fn park_trainer(&self, trainer: Trainer, train_s: f64) {
         {
             let mut state = self.lock_state();
             state.episodes = trainer.episodes();
             state.steps = trainer.steps();
+            state.train_s = train_s;
         }
         *self.trainer.lock().expect("trainer lock") = Some(trainer);
     }

@@ -39,11 +39,23 @@ impl EventBus {
     /// Publishes `payload` (a struct serializing to a JSON object) as event `kind` about `agent`,
     /// adding the `type` and `agent` fields.
     pub fn publish(&self, agent: &str, kind: &'static str, payload: &impl Serialize) {
+        self.send(Some(agent), kind, payload);
+    }
+
+    /// Publishes an event about no agent (a sweep's progress): only `/v1/stream` carries it.
+    pub fn publish_detached(&self, kind: &'static str, payload: &impl Serialize) {
+        self.send(None, kind, payload);
+    }
+
+    fn send(&self, agent: Option<&str>, kind: &'static str, payload: &impl Serialize) {
         let mut value = serde_json::to_value(payload).unwrap_or_else(|_| serde_json::json!({}));
         if let Some(object) = value.as_object_mut() {
             object.insert("type".into(), kind.into());
-            object.insert("agent".into(), agent.into());
+            if let Some(agent) = agent {
+                object.insert("agent".into(), agent.into());
+            }
         }
+        let agent = agent.unwrap_or_default();
         // No subscribers is fine: the event is simply not delivered.
         let _ = self.sender.send(BusEvent {
             agent: agent.to_string(),

@@ -14,12 +14,13 @@ pub mod job;
 pub mod lifecycle;
 pub mod repository;
 mod slots;
+pub mod sweep;
 pub mod transfer;
 mod worker;
 
 use std::collections::HashSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, RwLock};
+use std::sync::{Arc, Condvar, Mutex, RwLock};
 use std::thread::JoinHandle;
 
 use rand::{Rng, SeedableRng};
@@ -75,6 +76,9 @@ pub enum RestoreError {
     /// Its checkpoint cannot be resumed.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] CheckpointError),
+    /// A stored sweep's spec no longer expands.
+    #[error("sweep: {0}")]
+    Sweep(sweep::SpecError),
 }
 
 /// A stored agent that could not be hosted again; its data is left untouched.
@@ -129,11 +133,36 @@ pub(crate) struct HubInner {
     reserved_ids: Mutex<HashSet<String>>,
     env_steps: AtomicU64,
     recorder: Arc<dyn Repository>,
+    sweeps: RwLock<Vec<Arc<sweep::Sweep>>>,
+    /// Counts status changes; sweep schedulers wait on it.
+    changes: Mutex<u64>,
+    changed: Condvar,
 }
 
 impl HubInner {
     fn shutting_down(&self) -> bool {
         self.shutdown.load(Ordering::Acquire)
+    }
+
+    /// The count of status changes so far.
+    fn changes(&self) -> u64 {
+        *self.changes.lock().expect("changes lock")
+    }
+
+    /// Counts a status change and wakes whoever waits for one.
+    fn notify_changes(&self) {
+        *self.changes.lock().expect("changes lock") += 1;
+        self.changed.notify_all();
+    }
+
+    /// Waits until the count of changes passes `seen` (or `timeout`); returns the count.
+    fn wait_for_changes(&self, seen: u64, timeout: std::time::Duration) -> u64 {
+        let guard = self.changes.lock().expect("changes lock");
+        let (guard, _) = self
+            .changed
+            .wait_timeout_while(guard, timeout, |n| *n == seen && !self.shutting_down())
+            .expect("changes lock");
+        *guard
     }
 
     fn count_steps(&self, steps: u64) {
@@ -160,6 +189,7 @@ impl Hub {
         repository: Arc<dyn Repository>,
     ) -> Result<(Self, Vec<RestoreFailure>), repository::RepositoryError> {
         let records = repository.load()?;
+        let sweeps = repository.load_sweeps()?;
         let hub = Self::attached(options, repository, HashSet::new());
         let mut failures = Vec::new();
         for record in records {
@@ -171,6 +201,15 @@ impl Hub {
                     .expect("ids lock")
                     .insert(id.clone());
                 failures.push(RestoreFailure { id, error });
+            }
+        }
+        for record in sweeps {
+            let id = record.id.clone();
+            if let Err(e) = hub.restore_sweep(record) {
+                failures.push(RestoreFailure {
+                    id,
+                    error: RestoreError::Sweep(e),
+                });
             }
         }
         Ok((hub, failures))
@@ -207,6 +246,9 @@ impl Hub {
                 reserved_ids: Mutex::new(reserved_ids),
                 env_steps: AtomicU64::new(0),
                 recorder,
+                sweeps: RwLock::new(Vec::new()),
+                changes: Mutex::new(0),
+                changed: Condvar::new(),
             }),
         }
     }
@@ -233,11 +275,22 @@ impl Hub {
         preset: Option<String>,
         config: ValidConfig,
     ) -> Result<Arc<Agent>, HubError> {
+        self.create_tagged(name, preset, None, config)
+    }
+
+    /// Creates an agent that runs a sweep's trial (`sweep`) or none.
+    fn create_tagged(
+        &self,
+        name: Option<AgentName>,
+        preset: Option<String>,
+        sweep: Option<sweep::SweepTag>,
+        config: ValidConfig,
+    ) -> Result<Arc<Agent>, HubError> {
         // Refuse early, before the (possibly large) machines are built; `host` checks again under
         // the lock.
         self.check_room()?;
         let trainer = Trainer::build(config)?;
-        self.host(name, preset, trainer, History::default())
+        self.host(name, preset, sweep, trainer, History::default())
     }
 
     /// Hosts an imported agent under a new id: its trainer (from the imported checkpoint) and history.
@@ -249,7 +302,7 @@ impl Hub {
             trainer,
             history,
         } = imported;
-        self.host(name, preset, trainer, history)
+        self.host(name, preset, None, trainer, history)
     }
 
     fn check_room(&self) -> Result<(), HubError> {
@@ -267,6 +320,7 @@ impl Hub {
         &self,
         name: Option<AgentName>,
         preset: Option<String>,
+        sweep: Option<sweep::SweepTag>,
         trainer: Trainer,
         history: History,
     ) -> Result<Arc<Agent>, HubError> {
@@ -287,6 +341,7 @@ impl Hub {
             id,
             name,
             preset,
+            sweep,
             created_at: crate::timestamp::Timestamp::now(),
             trainer,
             status,
@@ -301,6 +356,7 @@ impl Hub {
             agent.id(),
             agent.name(),
             agent.preset(),
+            agent.sweep(),
             agent.config(),
             agent.created_at(),
         );
@@ -337,6 +393,7 @@ impl Hub {
             id,
             name,
             preset,
+            sweep,
             config,
             status,
             reason,
@@ -370,6 +427,7 @@ impl Hub {
             // A stored name that is no longer valid is dropped rather than losing the agent.
             name: name.and_then(|n| AgentName::parse(n).ok()),
             preset,
+            sweep,
             created_at,
             trainer,
             status,
@@ -435,6 +493,7 @@ impl Hub {
             .expect("agents lock")
             .retain(|a| a.id() != id);
         self.inner.recorder.deleted(id);
+        self.inner.notify_changes();
         Ok(())
     }
 
@@ -523,6 +582,7 @@ impl Hub {
     pub fn shutdown(&self) {
         self.inner.shutdown.store(true, Ordering::Release);
         self.inner.slots.wake();
+        self.inner.notify_changes();
         let handles: Vec<JoinHandle<()>> =
             std::mem::take(&mut *self.inner.workers.lock().expect("workers lock"));
         for handle in handles {

@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use super::job::Job;
 use super::lifecycle::Status;
+use super::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
 
@@ -34,6 +35,8 @@ pub struct AgentRecord {
     pub name: Option<String>,
     /// Preset it was made from.
     pub preset: Option<String>,
+    /// The sweep trial it runs, if any.
+    pub sweep: Option<SweepTag>,
     /// Configuration.
     pub config: AgentConfig,
     /// Last recorded status.
@@ -58,6 +61,7 @@ pub trait Recorder: Send + Sync {
         id: &str,
         name: Option<&str>,
         preset: Option<&str>,
+        sweep: Option<&SweepTag>,
         config: &AgentConfig,
         created_at: Timestamp,
     );
@@ -88,6 +92,14 @@ pub trait Recorder: Send + Sync {
     fn truncate(&self, id: &str, episodes: u64);
     /// The agent was deleted.
     fn deleted(&self, id: &str);
+    /// A new sweep.
+    fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp);
+    /// A sweep trial's new state.
+    fn sweep_trial(&self, id: &str, index: usize, state: &TrialState);
+    /// A sweep ended.
+    fn sweep_status(&self, id: &str, status: SweepStatus);
+    /// A sweep was deleted.
+    fn sweep_deleted(&self, id: &str);
     /// Waits until everything recorded so far is durable.
     fn flush(&self);
 }
@@ -98,6 +110,8 @@ pub trait Repository: Recorder {
     fn load(&self) -> Result<Vec<AgentRecord>, RepositoryError>;
     /// The ids of every stored agent (cheap: no history, no checkpoints).
     fn ids(&self) -> Result<Vec<String>, RepositoryError>;
+    /// Every stored sweep with its trials' states, in creation order.
+    fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError>;
 }
 
 /// The repository of a hub that keeps nothing: every write is dropped, nothing is loaded.
@@ -110,6 +124,7 @@ impl Recorder for NullRecorder {
         _: &str,
         _: Option<&str>,
         _: Option<&str>,
+        _: Option<&SweepTag>,
         _: &AgentConfig,
         _: Timestamp,
     ) {
@@ -120,6 +135,10 @@ impl Recorder for NullRecorder {
     fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
     fn truncate(&self, _: &str, _: u64) {}
     fn deleted(&self, _: &str) {}
+    fn sweep_created(&self, _: &str, _: &SweepSpec, _: Timestamp) {}
+    fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
+    fn sweep_status(&self, _: &str, _: SweepStatus) {}
+    fn sweep_deleted(&self, _: &str) {}
     fn flush(&self) {}
 }
 
@@ -128,6 +147,9 @@ impl Repository for NullRecorder {
         Ok(Vec::new())
     }
     fn ids(&self) -> Result<Vec<String>, RepositoryError> {
+        Ok(Vec::new())
+    }
+    fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError> {
         Ok(Vec::new())
     }
 }

@@ -34,6 +34,7 @@ struct StatusEvent<'a> {
 
 /// Records and announces an agent's state after a status change.
 pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
+    hub.notify_changes();
     hub.recorder.status(
         agent.id(),
         state.status,
@@ -116,8 +117,12 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
         return;
     };
     report(&hub, &agent, Trigger::SlotAcquired, None);
+    let clock = TrainingClock {
+        before: agent.state().train_s,
+        started: Instant::now(),
+    };
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let ending = train(&hub, &agent, &mut trainer, &job);
+        let ending = train(&hub, &agent, &mut trainer, &job, &clock);
         (ending, trainer)
     }));
     match outcome {
@@ -125,7 +130,7 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
             let continues = matches!(ending, Ending::Paused | Ending::Interrupted);
             save_checkpoint(&hub, &agent, &trainer, continues.then_some(&job));
             agent.publish_snapshot(Snapshot::of(&trainer));
-            agent.park_trainer(trainer);
+            agent.park_trainer(trainer, clock.seconds());
             let (trigger, reason) = match ending {
                 Ending::Finished => (Trigger::BudgetSpent, None),
                 Ending::Stopped => (Trigger::Halted, None),
@@ -153,10 +158,28 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
     }
 }
 
+/// Seconds a job has trained: before this worker, plus since it started.
+struct TrainingClock {
+    before: f64,
+    started: Instant,
+}
+
+impl TrainingClock {
+    fn seconds(&self) -> f64 {
+        self.before + self.started.elapsed().as_secs_f64()
+    }
+}
+
 /// Steps `trainer` until the job's budget is spent or a command or the shutdown ends it.
-fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &Job) -> Ending {
+fn train(
+    hub: &HubInner,
+    agent: &Agent,
+    trainer: &mut Trainer,
+    job: &Job,
+    clock: &TrainingClock,
+) -> Ending {
     let start_steps = trainer.steps();
-    let started = Instant::now();
+    let started = clock.started;
     let mut last_snapshot = Instant::now();
     let mut last_clauses: Option<Instant> = None;
     let mut last_checkpoint = Instant::now();
@@ -180,7 +203,7 @@ fn train(hub: &HubInner, agent: &Agent, trainer: &mut Trainer, job: &Job) -> End
         hub.count_steps(u64::from(report.steps));
         let rate =
             (report.total_steps - start_steps) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-        agent.record_episode(&report, rate);
+        agent.record_episode(&report, rate, clock.seconds());
         hub.bus.publish(agent.id(), "episode", &report);
         hub.recorder.episode(agent.id(), &report);
         // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD.

@@ -16,12 +16,16 @@ use std::time::{Duration, Instant};
 use rusqlite::{Connection, OptionalExtension, params};
 
 use crate::hub::repository::RepositoryError;
+use crate::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
 
 /// The schema, one migration per entry, applied in order and tracked with `PRAGMA user_version`.
-const MIGRATIONS: &[&str] = &[include_str!("migrations/001_init.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("migrations/001_init.sql"),
+    include_str!("migrations/002_sweeps.sql"),
+];
 
 /// Why the store could not do something.
 #[derive(Debug, thiserror::Error)]
@@ -55,8 +59,26 @@ enum Write {
         id: String,
         name: Option<String>,
         preset: Option<String>,
+        sweep: Option<String>,
         config: String,
         created_at: f64,
+    },
+    SweepCreated {
+        id: String,
+        spec: String,
+        created_at: f64,
+    },
+    SweepTrial {
+        id: String,
+        trial: usize,
+        state: String,
+    },
+    SweepStatus {
+        id: String,
+        status: &'static str,
+    },
+    SweepDeleted {
+        id: String,
     },
     Status {
         id: String,
@@ -172,7 +194,7 @@ impl Store {
         let conn = open_connection(&self.path)?;
         let mut agents = Vec::new();
         let mut stmt = conn.prepare(
-            "SELECT id, name, preset, config, status, reason, created_at FROM agents ORDER BY seq",
+            "SELECT id, name, preset, config, status, reason, created_at, sweep FROM agents ORDER BY seq",
         )?;
         let rows = stmt.query_map([], |r| {
             Ok((
@@ -183,10 +205,11 @@ impl Store {
                 r.get::<_, String>(4)?,
                 r.get::<_, Option<String>>(5)?,
                 r.get::<_, f64>(6)?,
+                r.get::<_, Option<String>>(7)?,
             ))
         })?;
         for row in rows {
-            let (id, name, preset, config, status, reason, created_at) = row?;
+            let (id, name, preset, config, status, reason, created_at, sweep) = row?;
             let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
                 what,
                 agent: id.clone(),
@@ -196,6 +219,10 @@ impl Store {
                 serde_json::from_str(&config).map_err(|e| corrupt("config", &e))?;
             let status: Status = serde_json::from_value(serde_json::Value::String(status))
                 .map_err(|e| corrupt("status", &e))?;
+            let sweep: Option<SweepTag> = sweep
+                .map(|s| serde_json::from_str(&s))
+                .transpose()
+                .map_err(|e| corrupt("sweep", &e))?;
             let checkpoint = conn
                 .query_row(
                     "SELECT episodes, steps, job_remaining, data FROM checkpoints WHERE agent_id = ?1",
@@ -242,6 +269,7 @@ impl Store {
                 id,
                 name,
                 preset,
+                sweep,
                 config,
                 status,
                 reason,
@@ -252,6 +280,54 @@ impl Store {
             });
         }
         Ok(agents)
+    }
+
+    /// Reads every stored sweep with its trials' states, in creation order.
+    pub fn load_sweep_records(&self) -> Result<Vec<SweepRecord>, StoreError> {
+        self.flush();
+        let conn = open_connection(&self.path)?;
+        let mut stmt =
+            conn.prepare("SELECT id, spec, status, created_at FROM sweeps ORDER BY seq")?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok((
+                    r.get::<_, String>(0)?,
+                    r.get::<_, String>(1)?,
+                    r.get::<_, String>(2)?,
+                    r.get::<_, f64>(3)?,
+                ))
+            })?
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut sweeps = Vec::new();
+        for (id, spec, status, created_at) in rows {
+            let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
+                what,
+                agent: id.clone(),
+                message: e.to_string(),
+            };
+            let spec: SweepSpec =
+                serde_json::from_str(&spec).map_err(|e| corrupt("sweep spec", &e))?;
+            let status: SweepStatus = serde_json::from_value(serde_json::Value::String(status))
+                .map_err(|e| corrupt("sweep status", &e))?;
+            let mut q = conn.prepare(
+                "SELECT trial, state FROM sweep_trials WHERE sweep_id = ?1 ORDER BY trial",
+            )?;
+            let mut trials = Vec::new();
+            for row in q.query_map([&id], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)))? {
+                let (trial, state) = row?;
+                let state: TrialState =
+                    serde_json::from_str(&state).map_err(|e| corrupt("sweep trial", &e))?;
+                trials.push((trial as usize, state));
+            }
+            sweeps.push(SweepRecord {
+                id,
+                spec,
+                status,
+                created_at: Timestamp::from_unix_seconds(created_at),
+                trials,
+            });
+        }
+        Ok(sweeps)
     }
 
     /// The ids of every stored agent.
@@ -299,6 +375,10 @@ impl Repository for Store {
     fn ids(&self) -> Result<Vec<String>, RepositoryError> {
         Ok(self.agent_ids()?)
     }
+
+    fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError> {
+        Ok(self.load_sweep_records()?)
+    }
 }
 
 impl Recorder for Store {
@@ -307,6 +387,7 @@ impl Recorder for Store {
         id: &str,
         name: Option<&str>,
         preset: Option<&str>,
+        sweep: Option<&SweepTag>,
         config: &AgentConfig,
         created_at: Timestamp,
     ) {
@@ -314,6 +395,7 @@ impl Recorder for Store {
             id: id.to_string(),
             name: name.map(String::from),
             preset: preset.map(String::from),
+            sweep: sweep.map(|t| serde_json::to_string(t).expect("tags serialize")),
             config: serde_json::to_string(config).expect("configs serialize"),
             created_at: created_at.unix_seconds(),
         });
@@ -382,6 +464,38 @@ impl Recorder for Store {
         self.send(Write::Delete { id: id.to_string() });
     }
 
+    fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp) {
+        self.send(Write::SweepCreated {
+            id: id.to_string(),
+            spec: serde_json::to_string(spec).expect("specs serialize"),
+            created_at: created_at.unix_seconds(),
+        });
+    }
+
+    fn sweep_trial(&self, id: &str, index: usize, state: &TrialState) {
+        self.send(Write::SweepTrial {
+            id: id.to_string(),
+            trial: index,
+            state: serde_json::to_string(state).expect("trial states serialize"),
+        });
+    }
+
+    fn sweep_status(&self, id: &str, status: SweepStatus) {
+        let status = match status {
+            SweepStatus::Running => "running",
+            SweepStatus::Finished => "finished",
+            SweepStatus::Cancelled => "cancelled",
+        };
+        self.send(Write::SweepStatus {
+            id: id.to_string(),
+            status,
+        });
+    }
+
+    fn sweep_deleted(&self, id: &str) {
+        self.send(Write::SweepDeleted { id: id.to_string() });
+    }
+
     fn flush(&self) {
         let (done, wait) = mpsc::channel();
         self.send(Write::Flush(done));
@@ -428,14 +542,42 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
                 id,
                 name,
                 preset,
+                sweep,
                 config,
                 created_at,
             } => {
                 tx.execute(
-                    "INSERT OR REPLACE INTO agents (id, seq, name, preset, config, status, created_at, updated_at)
-                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM agents), ?2, ?3, ?4, 'created', ?5, ?5)",
-                    params![id, name, preset, config, created_at],
+                    "INSERT OR REPLACE INTO agents (id, seq, name, preset, config, status, created_at, updated_at, sweep)
+                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM agents), ?2, ?3, ?4, 'created', ?5, ?5, ?6)",
+                    params![id, name, preset, config, created_at, sweep],
                 )?;
+            }
+            Write::SweepCreated {
+                id,
+                spec,
+                created_at,
+            } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO sweeps (id, seq, spec, status, created_at, updated_at)
+                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM sweeps), ?2, 'running', ?3, ?3)",
+                    params![id, spec, created_at],
+                )?;
+            }
+            Write::SweepTrial { id, trial, state } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO sweep_trials (sweep_id, trial, state) SELECT ?1, ?2, ?3
+                     WHERE EXISTS (SELECT 1 FROM sweeps WHERE id = ?1)",
+                    params![id, *trial as i64, state],
+                )?;
+            }
+            Write::SweepStatus { id, status } => {
+                tx.execute(
+                    "UPDATE sweeps SET status = ?2, updated_at = ?3 WHERE id = ?1",
+                    params![id, status, Timestamp::now().unix_seconds()],
+                )?;
+            }
+            Write::SweepDeleted { id } => {
+                tx.execute("DELETE FROM sweeps WHERE id = ?1", [id])?;
             }
             Write::Status {
                 id,

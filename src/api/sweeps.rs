@@ -1,0 +1,131 @@
+//! Sweep routes: start a sweep (202 with its trials), list sweeps, one sweep with its progress and
+//! results table, cancel, delete. The spec, the scheduling and the table maths live in the hub.
+
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::AppState;
+use super::agents::{ApiQuery, PageParams, page};
+use super::errors::{ApiError, ApiJson};
+use crate::hub::sweep::{Progress, Sweep, SweepError, SweepSpec, SweepStatus};
+
+impl From<SweepError> for ApiError {
+    fn from(e: SweepError) -> Self {
+        let message = e.to_string();
+        match e {
+            SweepError::Spec(_) => {
+                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_sweep", message)
+            }
+            SweepError::NotFound(_) => ApiError::not_found(message),
+            SweepError::NotRunning(_) => {
+                ApiError::new(StatusCode::CONFLICT, "invalid_state", message)
+            }
+            SweepError::Hub(e) => e.into(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct SweepSummary<'a> {
+    id: &'a str,
+    name: &'a str,
+    status: SweepStatus,
+    created_at: crate::timestamp::Timestamp,
+    progress: Progress,
+    best: Option<usize>,
+}
+
+fn summary(sweep: &Sweep) -> SweepSummary<'_> {
+    SweepSummary {
+        id: sweep.id(),
+        name: &sweep.spec().name,
+        status: sweep.status(),
+        created_at: sweep.created_at(),
+        progress: sweep.progress(),
+        best: sweep.table().best,
+    }
+}
+
+/// A sweep with its spec, trials (curves only when asked for) and results table.
+fn detail(sweep: &Sweep, curves: bool) -> Value {
+    let expansion = sweep.expansion();
+    let trials: Vec<Value> = sweep
+        .trials()
+        .into_iter()
+        .enumerate()
+        .map(|(i, state)| {
+            let trial = &expansion.trials[i];
+            let mut value = json!({"index": i, "setting": trial.setting, "seed": trial.seed});
+            let state = serde_json::to_value(state).expect("trial states serialize");
+            if let Value::Object(fields) = state {
+                for (k, v) in fields {
+                    value[k] = v;
+                }
+            }
+            if !curves && let Some(result) = value.get_mut("result") {
+                result.as_object_mut().map(|r| r.remove("curve"));
+            }
+            value
+        })
+        .collect();
+    let mut value = serde_json::to_value(summary(sweep)).expect("summaries serialize");
+    value["spec"] = serde_json::to_value(sweep.spec()).expect("specs serialize");
+    value["settings"] = json!(expansion.settings);
+    value["table"] = serde_json::to_value(sweep.table()).expect("tables serialize");
+    value["trials"] = json!(trials);
+    value
+}
+
+pub(super) async fn create(
+    State(state): State<AppState>,
+    ApiJson(spec): ApiJson<SweepSpec>,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let hub = state.hub.clone();
+    let sweep = state.blocking(move || hub.start_sweep(spec)).await??;
+    Ok((StatusCode::ACCEPTED, Json(detail(&sweep, false))))
+}
+
+pub(super) async fn list(
+    State(state): State<AppState>,
+    ApiQuery(params): ApiQuery<PageParams>,
+) -> Result<Json<Value>, ApiError> {
+    let sweeps = state.hub.sweeps();
+    let summaries: Vec<SweepSummary> = sweeps.iter().map(|s| summary(s)).collect();
+    page(&summaries, &params)
+}
+
+/// Query of `GET /v1/sweeps/{id}`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct DetailQuery {
+    #[serde(default)]
+    curves: bool,
+}
+
+pub(super) async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<DetailQuery>,
+) -> Result<Json<Value>, ApiError> {
+    let sweep = state.hub.sweep(&id)?;
+    Ok(Json(detail(&sweep, query.curves)))
+}
+
+pub(super) async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let sweep = state.hub.cancel_sweep(&id)?;
+    Ok((StatusCode::ACCEPTED, Json(detail(&sweep, false))))
+}
+
+pub(super) async fn delete(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    state.hub.delete_sweep(&id)?;
+    Ok(StatusCode::NO_CONTENT)
+}
