@@ -82,7 +82,13 @@ paths:
     get:
       operationId: listAgents
       summary: Every agent, in creation order.
-      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      parameters:
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/cursor"}
+        - name: sweep
+          in: query
+          description: Only the trial agents of this sweep.
+          schema: {type: string}
       responses:
         "200":
           description: A page of agents (without their configurations).
@@ -359,6 +365,89 @@ paths:
         "422": {$ref: "#/components/responses/Invalid"}
         "429": {$ref: "#/components/responses/OverCapacity"}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/sweeps:
+    post:
+      operationId: createSweep
+      summary: Start a sweep (settings × seeds); every trial runs as an agent tagged with the sweep.
+      description: |
+        A setting is one explicit setting × one grid point × one random sample (each part optional); a
+        trial is a setting × a seed. Paths such as `approximator.tm.clauses` address the agent
+        configuration (the base preset merged with the base config). Every value is applied and
+        validated before anything runs; an error's message starts with the spec path that is wrong.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/SweepSpec"}
+      responses:
+        "202":
+          description: The sweep with every trial (pending); its scheduler runs them on the worker slots.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    get:
+      operationId: listSweeps
+      summary: Every sweep, in creation order, with its progress.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "200":
+          description: A page of sweeps.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [items, next_cursor]
+                properties:
+                  items: {type: array, items: {$ref: "#/components/schemas/SweepSummary"}}
+                  next_cursor: {type: [string, "null"]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/sweeps/{id}:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: getSweep
+      summary: One sweep with its spec, settings, trials and results table.
+      parameters:
+        - name: curves
+          in: query
+          description: Include each finished trial's learning curve (at most 200 points).
+          schema: {type: boolean, default: false}
+      responses:
+        "200":
+          description: The sweep.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+    delete:
+      operationId: deleteSweep
+      summary: Cancel (if running) and remove a sweep with its trial agents.
+      responses:
+        "204": {description: Deleted.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/sweeps/{id}/cancel:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: cancelSweep
+      summary: Cancel a running sweep; running trials stop and the rest never start (then status cancelled).
+      responses:
+        "202":
+          description: The sweep; it becomes cancelled once its scheduler has stopped the trials.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Sweep"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
   /v1/stream:
     get:
       operationId: stream
@@ -533,6 +622,11 @@ components:
         status: {$ref: "#/components/schemas/Status"}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
+        sweep:
+          description: The sweep trial this agent runs, if any.
+          oneOf:
+            - {type: object, required: [sweep, trial], properties: {sweep: {type: string}, trial: {type: integer}}}
+            - {type: "null"}
         progress:
           type: object
           required: [episodes, steps, steps_per_s, last_evaluation, job]
@@ -712,6 +806,125 @@ components:
           properties:
             episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
             evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+    SweepSpec:
+      type: object
+      additionalProperties: false
+      required: [name, base, seeds, budget]
+      properties:
+        name: {type: string, minLength: 1, maxLength: 128}
+        base:
+          type: object
+          additionalProperties: false
+          description: A preset, a merge patch over it (config), or a whole config.
+          properties:
+            preset: {type: string}
+            config: {type: object}
+        settings:
+          type: array
+          description: Explicit settings, each a map from path to value; crossed with the grid and the random samples.
+          items: {type: object, minProperties: 1}
+        grid:
+          type: object
+          description: Path → values; every combination is a grid point.
+          additionalProperties: {type: array, minItems: 1}
+        random:
+          type: object
+          additionalProperties: false
+          required: [samples, params]
+          properties:
+            samples: {type: integer, minimum: 1}
+            seed: {type: integer, minimum: 0, default: 0}
+            params:
+              type: object
+              description: "Path → one of {uniform: [lo, hi]}, {log_uniform: [lo, hi]}, {int_uniform: [lo, hi]}, {choice: [values]}."
+              additionalProperties: {type: object}
+        seeds: {type: array, minItems: 1, maxItems: 1000, uniqueItems: true, items: {type: integer, minimum: 0}}
+        budget:
+          type: object
+          additionalProperties: false
+          description: Exactly one of steps or episodes, each trial.
+          properties:
+            steps: {type: integer, minimum: 1, maximum: 100000000}
+            episodes: {type: integer, minimum: 1, maximum: 100000000}
+        eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 100}
+        eval_every: {type: integer, minimum: 0, default: 0}
+        keep_agents: {type: boolean, default: false, description: "Keep each finished trial's agent (it counts toward --max-agents); otherwise a finished trial becomes a result and its agent is removed."}
+    SweepProgress:
+      type: object
+      required: [total, done, running, pending, failed]
+      properties:
+        total: {type: integer}
+        done: {type: integer}
+        running: {type: integer}
+        pending: {type: integer}
+        failed: {type: integer}
+    SweepSummary:
+      type: object
+      required: [id, name, status, created_at, progress, best]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        status: {type: string, enum: [running, finished, cancelled]}
+        created_at: {type: string, format: date-time}
+        progress: {$ref: "#/components/schemas/SweepProgress"}
+        best: {type: [integer, "null"], description: The best setting so far.}
+    TrialResult:
+      type: object
+      required: [index, setting, seed, outcome, episodes, steps, wall_s]
+      properties:
+        index: {type: integer}
+        setting: {type: integer}
+        seed: {type: integer}
+        outcome: {type: string, enum: [finished, failed]}
+        reason: {type: string}
+        evaluation: {$ref: "#/components/schemas/Evaluation"}
+        episodes: {type: integer}
+        steps: {type: integer}
+        wall_s: {type: number}
+        curve: {type: array, items: {type: array, items: {type: number}}, description: "(environment steps, mean return) pairs, only with ?curves=true."}
+    Sweep:
+      allOf:
+        - {$ref: "#/components/schemas/SweepSummary"}
+        - type: object
+          required: [spec, settings, table, trials]
+          properties:
+            spec: {$ref: "#/components/schemas/SweepSpec"}
+            settings: {type: array, items: {type: object}}
+            table:
+              type: object
+              required: [metric, rows, best]
+              properties:
+                metric: {type: string, const: mean_return}
+                best: {type: [integer, "null"]}
+                rows:
+                  type: array
+                  description: One row per setting, best first (by the mean over seeds of the final evaluation's mean return).
+                  items:
+                    type: object
+                    required: [setting, values, seeds_done, seeds_total, mean_return, std_return, win_rate, steps, wall_s, returns]
+                    properties:
+                      setting: {type: integer}
+                      values: {type: object}
+                      seeds_done: {type: integer}
+                      seeds_total: {type: integer}
+                      mean_return: {type: [number, "null"]}
+                      std_return: {type: [number, "null"], description: Sample standard deviation over seeds.}
+                      win_rate: {type: [number, "null"]}
+                      steps: {type: [number, "null"]}
+                      wall_s: {type: [number, "null"]}
+                      returns: {type: array, items: {type: array, items: {type: number}}, description: "(seed, final mean return) pairs."}
+            trials:
+              type: array
+              items:
+                type: object
+                required: [index, setting, seed, state]
+                properties:
+                  index: {type: integer}
+                  setting: {type: integer}
+                  seed: {type: integer}
+                  state: {type: string, enum: [pending, running, done, cancelled]}
+                  agent: {type: string, description: The trial's agent while it runs.}
+                  result: {$ref: "#/components/schemas/TrialResult"}
     Event:
       description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`.
       oneOf:
@@ -739,6 +952,32 @@ components:
             episode: {type: integer}
             actions: {type: array}
             literal_importance: {type: array}
+        - type: object
+          required: [type, sweep, total, done, running, pending, failed, trial, best]
+          description: A sweep's trial ended (only on /v1/stream).
+          properties:
+            type: {const: sweep_progress}
+            sweep: {type: string}
+            total: {type: integer}
+            done: {type: integer}
+            running: {type: integer}
+            pending: {type: integer}
+            failed: {type: integer}
+            trial: {$ref: "#/components/schemas/TrialResult"}
+            best: {type: [integer, "null"]}
+        - type: object
+          required: [type, sweep, status, total, done, running, pending, failed, best]
+          description: A sweep ended (only on /v1/stream).
+          properties:
+            type: {const: sweep_finished}
+            sweep: {type: string}
+            status: {type: string, enum: [finished, cancelled]}
+            total: {type: integer}
+            done: {type: integer}
+            running: {type: integer}
+            pending: {type: integer}
+            failed: {type: integer}
+            best: {type: [integer, "null"]}
         - type: object
           required: [type, skipped]
           description: This subscriber fell behind and missed `skipped` events; the stream continues.

@@ -9,4 +9,5 @@ mod openapi;
 mod persist;
 mod rl;
 mod support;
+mod sweeps;
 mod tm;

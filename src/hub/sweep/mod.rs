@@ -85,6 +85,8 @@ pub struct Progress {
 
 struct SweepState {
     status: SweepStatus,
+    /// A cancel was asked for; the scheduler stops the trials and then sets `Cancelled`.
+    cancelling: bool,
     trials: Vec<TrialState>,
 }
 
@@ -250,6 +252,7 @@ impl Hub {
             created_at: Timestamp::now(),
             state: Mutex::new(SweepState {
                 status: SweepStatus::Running,
+                cancelling: false,
                 trials,
             }),
             changed: Condvar::new(),
@@ -300,6 +303,7 @@ impl Hub {
             created_at: record.created_at,
             state: Mutex::new(SweepState {
                 status: record.status,
+                cancelling: false,
                 trials,
             }),
             changed: Condvar::new(),
@@ -325,7 +329,8 @@ impl Hub {
             .ok_or_else(|| SweepError::NotFound(id.to_string()))
     }
 
-    /// Cancels a running sweep: running trials are stopped, pending ones never start.
+    /// Cancels a running sweep: its scheduler stops the running trials, marks the unfinished ones
+    /// cancelled and then the sweep `cancelled`.
     pub fn cancel_sweep(&self, id: &str) -> Result<Arc<Sweep>, SweepError> {
         let sweep = self.sweep(id)?;
         {
@@ -333,7 +338,7 @@ impl Hub {
             if state.status != SweepStatus::Running {
                 return Err(SweepError::NotRunning(id.to_string()));
             }
-            state.status = SweepStatus::Cancelled;
+            state.cancelling = true;
         }
         sweep.changed.notify_all();
         self.inner.notify_changes();
@@ -367,7 +372,7 @@ impl Hub {
                 return;
             }
             self.harvest(sweep);
-            if sweep.status() == SweepStatus::Cancelled {
+            if sweep.lock().cancelling {
                 self.stop_trials(sweep);
                 self.finish_sweep(sweep, SweepStatus::Cancelled);
                 return;
@@ -469,6 +474,8 @@ impl Hub {
             });
         match started {
             Ok(agent) => self.set_trial(sweep, index, TrialState::Running { agent }),
+            // The trial starts again after the restart.
+            Err(HubError::ShuttingDown) => {}
             Err(HubError::TooManyAgents(_)) => {
                 // Wait for room: a trial or another agent must end first.
                 let seen = self.inner.changes();
