@@ -881,6 +881,7 @@ components:
         episodes: {type: integer}
         steps: {type: integer}
         wall_s: {type: number}
+        training_win_rate: {type: number, description: Share of ε-greedy training episodes won (the thesis's measure).}
         curve: {type: array, items: {type: array, items: {type: number}}, description: "(environment steps, mean return) pairs, only with ?curves=true."}
     Sweep:
       allOf:
@@ -901,7 +902,7 @@ components:
                   description: One row per setting, best first (by the mean over seeds of the final evaluation's mean return).
                   items:
                     type: object
-                    required: [setting, values, seeds_done, seeds_total, mean_return, std_return, win_rate, steps, wall_s, returns]
+                    required: [setting, values, seeds_done, seeds_total, mean_return, std_return, win_rate, training_win_rate, steps, wall_s, returns]
                     properties:
                       setting: {type: integer}
                       values: {type: object}
@@ -910,6 +911,7 @@ components:
                       mean_return: {type: [number, "null"]}
                       std_return: {type: [number, "null"], description: Sample standard deviation over seeds.}
                       win_rate: {type: [number, "null"]}
+                      training_win_rate: {type: [number, "null"]}
                       steps: {type: [number, "null"]}
                       wall_s: {type: [number, "null"]}
                       returns: {type: array, items: {type: array, items: {type: number}}, description: "(seed, final mean return) pairs."}

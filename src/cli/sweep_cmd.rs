@@ -191,6 +191,7 @@ fn print_table(out: &mut impl Write, table: &Table) -> Result<(), CliError> {
             mean_return,
             std_return,
             win_rate,
+            training_win_rate,
             steps,
             wall_s,
             ..
@@ -200,11 +201,12 @@ fn print_table(out: &mut impl Write, table: &Table) -> Result<(), CliError> {
         };
         writeln!(
             out,
-            "{:>4}  {setting:>7}  {seeds_done:>2}/{seeds_total:<2}  {:>9} ± {:<7}  {:>8}  {:>8}  {:>6}  {}",
+            "{:>4}  {setting:>7}  {seeds_done:>2}/{seeds_total:<2}  {:>9} ± {:<7}  {:>8}  {:>9}  {:>8}  {:>6}  {}",
             rank + 1,
             number(mean_return, 1),
             number(std_return, 1),
             number(win_rate, 2),
+            number(training_win_rate, 2),
             number(steps, 0),
             number(wall_s, 1),
             serde_json::to_string(values).expect("values serialize"),
@@ -260,6 +262,7 @@ fn sbatch_script(dir: &Path, plan: &Plan, binary: &Path) -> String {
          #SBATCH --array=0-{last}\n\
          #SBATCH --ntasks=1\n\
          #SBATCH --cpus-per-task=1\n\
+         #SBATCH --requeue\n\
          #SBATCH --output={dir}/logs/%A_%a.out\n\
          set -euo pipefail\n\
          CLAUSAL=\"${{CLAUSAL:-{binary}}}\"\n\

@@ -15,7 +15,7 @@ port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0))
 base="http://127.0.0.1:$port"
 log="$(mktemp)"
 data="$(mktemp -d)"
-"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --static-dir "$repo/static" --data-dir "$data" >"$log" 2>&1 &
+"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$data" >"$log" 2>&1 &
 server=$!
 trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$log" "$data"' EXIT
 # Wait for the listener (bounded), then give the run agents to find: one Tsetlin machine, one MLP.

@@ -59,18 +59,31 @@ async fn bad_specs_are_422_with_the_path_and_start_nothing() {
         spec
     };
     let cases = [
-        (with(json!({"grid": {"approximator.tm.nope": [1]}})), "grid.approximator.tm.nope"),
-        (with(json!({"grid": {"approximator.tm.clauses": ["x"]}})), "grid.approximator.tm.clauses"),
-        (with(json!({"grid": {"approximator.tm.s": []}})), "grid.approximator.tm.s"),
+        (
+            with(json!({"grid": {"approximator.tm.nope": [1]}})),
+            "grid.approximator.tm.nope",
+        ),
+        (
+            with(json!({"grid": {"approximator.tm.clauses": ["x"]}})),
+            "grid.approximator.tm.clauses",
+        ),
+        (
+            with(json!({"grid": {"approximator.tm.s": []}})),
+            "grid.approximator.tm.s",
+        ),
         (with(json!({"budget": {"steps": 0}})), "budget"),
         (with(json!({"seeds": []})), "seeds"),
         (with(json!({"eval_episodes": 5000})), "eval_episodes"),
         (
-            with(json!({"grid": {"approximator.tm.s": (0..101).map(|i| 1.0 + f64::from(i)).collect::<Vec<_>>(), "approximator.tm.T": (1..=101).collect::<Vec<_>>()}})),
+            with(
+                json!({"grid": {"approximator.tm.s": (0..101).map(|i| 1.0 + f64::from(i)).collect::<Vec<_>>(), "approximator.tm.T": (1..=101).collect::<Vec<_>>()}}),
+            ),
             "seeds",
         ),
         (
-            with(json!({"random": {"samples": 2, "params": {"approximator.tm.s": {"log_uniform": [-1.0, 3.0]}}}})),
+            with(
+                json!({"random": {"samples": 2, "params": {"approximator.tm.s": {"log_uniform": [-1.0, 3.0]}}}}),
+            ),
             "random.params.approximator.tm.s",
         ),
     ];
@@ -110,7 +123,9 @@ async fn a_sweep_runs_tagged_trials_streams_progress_and_ends_with_a_table() {
             .expect("an event in time")
             .unwrap()
             .unwrap();
-        let Message::Text(text) = message else { continue };
+        let Message::Text(text) = message else {
+            continue;
+        };
         let event: Value = serde_json::from_str(&text).unwrap();
         match event["type"].as_str() {
             Some("sweep_progress") if event["sweep"] == id.as_str() => progress += 1,
@@ -130,22 +145,37 @@ async fn a_sweep_runs_tagged_trials_streams_progress_and_ends_with_a_table() {
     assert_eq!(sweep["table"]["best"], rows[0]["setting"]);
     // Each row's mean is the mean of its seeds' final evaluations.
     for row in rows {
-        let returns: Vec<f64> = row["returns"].as_array().unwrap().iter().map(|r| r[1].as_f64().unwrap()).collect();
+        let returns: Vec<f64> = row["returns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r[1].as_f64().unwrap())
+            .collect();
         let mean = returns.iter().sum::<f64>() / 2.0;
         assert!((row["mean_return"].as_f64().unwrap() - mean).abs() < 1e-9);
     }
     let (_, agents) = app.get(&format!("/v1/agents?sweep={id}")).await;
     let agents = agents["items"].as_array().unwrap();
     assert_eq!(agents.len(), 4, "kept trial agents are listed by sweep");
-    assert!(agents.iter().all(|a| a["status"] == "finished" && a["sweep"]["sweep"] == id.as_str()));
+    assert!(
+        agents
+            .iter()
+            .all(|a| a["status"] == "finished" && a["sweep"]["sweep"] == id.as_str())
+    );
     let (_, none) = app.get("/v1/agents?sweep=nope").await;
     assert_eq!(none["items"], json!([]));
-    let (status, _) = app.post(&format!("/v1/sweeps/{id}/cancel"), json!({})).await;
+    let (status, _) = app
+        .post(&format!("/v1/sweeps/{id}/cancel"), json!({}))
+        .await;
     assert_eq!(status, 409, "a finished sweep cannot be cancelled");
     let (status, _) = app.delete(&format!("/v1/sweeps/{id}")).await;
     assert_eq!(status, 204);
     assert_eq!(app.get(&format!("/v1/sweeps/{id}")).await.0, 404);
-    assert_eq!(app.get("/v1/agents").await.1["items"], json!([]), "its agents went with it");
+    assert_eq!(
+        app.get("/v1/agents").await.1["items"],
+        json!([]),
+        "its agents went with it"
+    );
     app.stop().await;
 }
 
@@ -153,7 +183,10 @@ async fn a_sweep_runs_tagged_trials_streams_progress_and_ends_with_a_table() {
 async fn cancel_stops_running_trials_and_leaves_the_rest_unstarted() {
     let app = spawn_app_with(options(1), clausal::api::ApiOptions::default()).await;
     let (status, sweep) = app
-        .post("/v1/sweeps", small_spec("cancel", 100_000_000, json!([1, 2, 3])))
+        .post(
+            "/v1/sweeps",
+            small_spec("cancel", 100_000_000, json!([1, 2, 3])),
+        )
         .await;
     assert_eq!(status, 202, "{sweep}");
     let id = sweep["id"].as_str().unwrap().to_string();
@@ -163,7 +196,11 @@ async fn cancel_stops_running_trials_and_leaves_the_rest_unstarted() {
     let sweep_id = id.clone();
     tokio::task::spawn_blocking(move || {
         for _ in 0..600 {
-            if hub.list().iter().any(|a| a.sweep().is_some_and(|t| t.sweep == sweep_id)) {
+            if hub
+                .list()
+                .iter()
+                .any(|a| a.sweep().is_some_and(|t| t.sweep == sweep_id))
+            {
                 return;
             }
             handle.wait_past(usize::MAX - 1, Duration::from_millis(100));
@@ -172,18 +209,24 @@ async fn cancel_stops_running_trials_and_leaves_the_rest_unstarted() {
     })
     .await
     .unwrap();
-    let (status, body) = app.post(&format!("/v1/sweeps/{id}/cancel"), json!({})).await;
+    let (status, body) = app
+        .post(&format!("/v1/sweeps/{id}/cancel"), json!({}))
+        .await;
     assert_eq!(status, 202, "{body}");
     let sweep = wait_for_end(&app, &id).await;
     assert_eq!(sweep["status"], "cancelled");
-    let states: Vec<&str> = sweep["trials"].as_array().unwrap().iter().map(|t| t["state"].as_str().unwrap()).collect();
+    let states: Vec<&str> = sweep["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["state"].as_str().unwrap())
+        .collect();
     assert!(states.iter().all(|s| *s == "cancelled"), "{states:?}");
     let hub = app.hub.clone();
-    let no_trials_left = tokio::task::spawn_blocking(move || {
-        hub.list().iter().all(|a| a.sweep().is_none())
-    })
-    .await
-    .unwrap();
+    let no_trials_left =
+        tokio::task::spawn_blocking(move || hub.list().iter().all(|a| a.sweep().is_none()))
+            .await
+            .unwrap();
     assert!(no_trials_left, "cancelled trials' agents are removed");
     app.stop().await;
 }
@@ -198,9 +241,10 @@ async fn a_sweep_interrupted_by_a_restart_resumes_and_matches_an_uninterrupted_r
     let id = sweep["id"].as_str().unwrap().to_string();
     // Restart once the first of four trials has a result: the rest are running or pending then.
     let handle = app.hub.sweep(&id).unwrap();
-    let done = tokio::task::spawn_blocking(move || handle.wait_past(0, Duration::from_secs(300)).done)
-        .await
-        .unwrap();
+    let done =
+        tokio::task::spawn_blocking(move || handle.wait_past(0, Duration::from_secs(300)).done)
+            .await
+            .unwrap();
     assert!((1..4).contains(&done), "{done} trials done at the restart");
     app.stop().await;
     store.close();
@@ -244,7 +288,13 @@ async fn a_sweep_interrupted_by_a_restart_resumes_and_matches_an_uninterrupted_r
     };
     let expected: Vec<(u64, f64, u64)> = reference
         .iter()
-        .map(|r| (r.index as u64, r.evaluation.as_ref().unwrap().mean_return, r.steps))
+        .map(|r| {
+            (
+                r.index as u64,
+                r.evaluation.as_ref().unwrap().mean_return,
+                r.steps,
+            )
+        })
         .collect();
     assert_eq!(finals(&resumed["trials"]), expected);
     app.stop().await;

@@ -552,6 +552,9 @@ pub fn result_of(agent: &Agent, trial: &Trial) -> Option<TrialResult> {
         episodes: state.episodes,
         steps: state.steps,
         wall_s: state.train_s,
+        training_win_rate: agent.read_history(|h| {
+            h.episodes.iter().filter(|e| e.win).count() as f64 / h.episodes.len().max(1) as f64
+        }),
         curve: agent.read_history(|h| table::curve(&h.episodes)),
     })
 }

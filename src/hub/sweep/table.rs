@@ -43,6 +43,9 @@ pub struct TrialResult {
     pub steps: u64,
     /// Seconds spent training.
     pub wall_s: f64,
+    /// Share of (ε-greedy) training episodes won: the thesis's measure.
+    #[serde(default)]
+    pub training_win_rate: f64,
     /// The training curve: (environment steps, return), at most [`CURVE_POINTS`] points.
     #[serde(default)]
     pub curve: Vec<(u64, f64)>,
@@ -61,6 +64,7 @@ impl TrialResult {
             episodes: 0,
             steps: 0,
             wall_s: 0.0,
+            training_win_rate: 0.0,
             curve: Vec::new(),
         }
     }
@@ -96,6 +100,8 @@ pub struct Row {
     pub std_return: Option<f64>,
     /// Mean final win rate.
     pub win_rate: Option<f64>,
+    /// Mean share of training episodes won.
+    pub training_win_rate: Option<f64>,
     /// Mean environment steps trained.
     pub steps: Option<f64>,
     /// Mean seconds spent training.
@@ -156,6 +162,7 @@ pub fn table(settings: &[Values], seeds_total: usize, results: &[TrialResult]) -
                     done.iter()
                         .map(|r| r.evaluation.as_ref().expect("filtered").win_rate),
                 ),
+                training_win_rate: mean(done.iter().map(|r| r.training_win_rate)),
                 steps: mean(done.iter().map(|r| r.steps as f64)),
                 wall_s: mean(done.iter().map(|r| r.wall_s)),
                 returns,
@@ -202,6 +209,7 @@ mod tests {
             episodes: 10,
             steps: 1000 + index as u64,
             wall_s: 2.0,
+            training_win_rate: 0.5,
             curve: Vec::new(),
         }
     }
