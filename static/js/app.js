@@ -3,46 +3,14 @@
 // History comes from the REST API first; live events then arrive over one WebSocket.
 
 import { all, call, setToken, token } from "./api.js";
+import { attempt, el, fmt, label } from "./dom.js";
+import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
 import { connect, onConnection, onEvent, reconnect } from "./stream.js";
 
 const view = document.getElementById("view");
 const state = { agents: new Map(), presets: [], envs: new Map(), cleanup: [] };
-
-// ---------- helpers ----------
-
-function el(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === "class") node.className = v;
-    else if (k.startsWith("on")) node.addEventListener(k.slice(2), v);
-    else if (v === true) node.setAttribute(k, "");
-    else if (v !== false && v != null) node.setAttribute(k, v);
-  }
-  for (const c of children.flat()) node.append(c instanceof Node ? c : document.createTextNode(String(c)));
-  return node;
-}
-
-function toast(message) {
-  const t = document.getElementById("toast");
-  t.textContent = message;
-  t.hidden = false;
-  clearTimeout(toast.timer);
-  toast.timer = setTimeout(() => (t.hidden = true), 6000);
-}
-
-async function attempt(work) {
-  try {
-    return await work();
-  } catch (e) {
-    toast(e.message || String(e));
-    return undefined;
-  }
-}
-
-const fmt = (x, digits = 1) => (x == null || Number.isNaN(x) ? "–" : Number(x).toFixed(digits));
-const label = (a) => a.name || a.id;
 
 /** Which lifecycle buttons a status allows. */
 function allowed(status) {
@@ -384,11 +352,16 @@ async function route() {
   state.cleanup.forEach((f) => f());
   state.cleanup = [];
   const [, page, id] = location.hash.split("/");
-  document.querySelectorAll("[data-nav]").forEach((a) => a.toggleAttribute("aria-current", a.dataset.nav === (page || "agents")));
+  document.querySelectorAll("[data-nav]").forEach((a) => a.toggleAttribute("aria-current", a.dataset.nav === ({ sweep: "sweeps", agent: "agents" }[page] || page || "agents")));
   document.querySelectorAll("[data-nav][aria-current]").forEach((a) => a.setAttribute("aria-current", "page"));
   await attempt(async () => {
     if (page === "agent" && id) await agentView(id);
     else if (page === "compare") compareView();
+    else if (page === "sweeps" || page === "sweep") {
+      renderCurrent = () => {};
+      if (id) await sweepView(view, id, state.cleanup);
+      else await sweepsView(view, state.cleanup);
+    }
     else agentsView();
   });
   view.focus();

@@ -103,6 +103,26 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     assert.equal(await page.locator("#compare-chart").getAttribute("data-mode"), "steps");
     await page.screenshot({ path: join(artifacts, "compare.png"), fullPage: true });
 
+    // A sweep started from the form runs to its end; the table and the best setting's curves show.
+    await page.goto(`http://127.0.0.1:${port}/#/sweeps`);
+    await page.waitForSelector("#sweep-form");
+    await page.fill("#sweep-spec", JSON.stringify({
+      name: "browser-sweep",
+      base: { preset: "cartpole-tm", config: { approximator: { tm: { clauses: 40, T: 80 } }, training: { learning_starts: 100 } } },
+      grid: { "approximator.tm.s": [2.0, 4.0] },
+      seeds: [1, 2],
+      budget: { steps: 3000 },
+      eval_episodes: 5,
+    }));
+    await page.click("#start-sweep");
+    await page.waitForSelector("#sweep-table");
+    await page.waitForFunction(() => document.querySelector(".status")?.textContent === "finished", null, { timeout: 120000 });
+    await page.waitForFunction(() => document.querySelectorAll("#sweep-table tbody tr").length === 2);
+    await page.waitForFunction(() => document.getElementById("sweep-chart").dataset.series === "2");
+    await page.click("#sweep-table tbody tr:nth-child(2)");
+    await page.waitForFunction(() => document.querySelector("#sweep-table tr.chosen") !== null);
+    await page.screenshot({ path: join(artifacts, "sweep.png"), fullPage: true });
+
     await page.setViewportSize({ width: 390, height: 844 });
     await page.goto(`http://127.0.0.1:${port}/#/agents`);
     await page.waitForSelector("tr[data-agent]");
