@@ -120,6 +120,22 @@ done
 "$clausal" sweep collect "$work/plan" --json >"$work/collected-again.json"
 "$clausal" sweep run "$work/spec.json" --workers "$cpus" --json | tail -1 >"$work/local.json"
 
+# Import the finished trials into a running server as finished agents.
+port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+"$clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$work/server-data" >"$work/log/serve.log" 2>&1 &
+pids+=("$!")
+for _ in $(seq 200); do "$clausal" health --addr "127.0.0.1:$port" >/dev/null 2>&1 && break; sleep 0.05; done
+"$clausal" sweep collect "$work/plan" --json --server "http://127.0.0.1:$port" >"$work/imported.json"
+python3 - "$port" "$work/imported.json" <<'PY'
+import json, sys, urllib.request
+port, imported = sys.argv[1], json.load(open(sys.argv[2]))
+agents = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/v1/agents"))["items"]
+assert len(imported["imported"]) == 6, imported["imported"]
+assert sorted(a["id"] for a in agents) == sorted(imported["imported"]), agents
+assert all(a["status"] == "finished" for a in agents), agents
+print("slurm: 6 finished trials imported into a server")
+PY
+
 python3 - "$work" <<'PY'
 import json, sys
 work = sys.argv[1]
