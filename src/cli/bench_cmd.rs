@@ -1,4 +1,4 @@
-//! `clausal bench rtm`: trains a Regression Tsetlin Machine on a CSV regression task (the format of
+//! `clausal bench rtm` (and `learning`, in its own module): `rtm` trains a Regression Tsetlin Machine on a CSV regression task (the format of
 //! `../shared/bench/rtm_task/`) and prints one JSON line per epoch with the fields of the peer script,
 //! so Clausal's figures can be set beside pyTsetlinMachine's and TMU's from the same run.
 
@@ -17,6 +17,8 @@ use super::CliError;
 pub enum BenchCommand {
     /// Fit and evaluate an RTM on CSV files with a `y` column and bit columns named `x…`.
     Rtm(RtmArgs),
+    /// Train a preset on many seeds and evaluate the policies the agents serve on unseen seeds.
+    Learning(super::learning_cmd::LearningArgs),
 }
 
 #[derive(Debug, Args)]
@@ -95,6 +97,7 @@ fn read_csv(path: &Path) -> Result<Dataset, CliError> {
 pub fn run(cmd: BenchCommand) -> Result<(), CliError> {
     match cmd {
         BenchCommand::Rtm(args) => rtm(args),
+        BenchCommand::Learning(args) => super::learning_cmd::run(args),
     }
 }
 

@@ -4,6 +4,7 @@ mod bench_cmd;
 mod env_cmd;
 mod health_cmd;
 mod http;
+mod learning_cmd;
 mod serve_cmd;
 mod sweep_cmd;
 mod train_cmd;

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::config::{ApproximatorConfig, ConfigError, TmParams, ValidConfig};
+use super::config::{ApproximatorConfig, ConfigError, InputScaling, TmParams, ValidConfig};
 use super::mlp::Mlp;
 use crate::encode::{EncodeError, Encoder, default_ranges};
 use crate::env::{EnvSpec, Environment};
@@ -80,12 +80,16 @@ impl Approximator {
             hidden,
             learning_rate,
             max_grad_norm,
+            input_scaling,
         } = &config.approximator
         {
-            let scale = default_ranges(spec)
-                .iter()
-                .map(|[_, hi]| hi.abs() as f32)
-                .collect();
+            let scale = match input_scaling {
+                InputScaling::None => vec![1.0; spec.obs_dim()],
+                InputScaling::Ranges => default_ranges(spec)
+                    .iter()
+                    .map(|[_, hi]| hi.abs() as f32)
+                    .collect(),
+            };
             return Ok(Approximator::Mlp(Box::new(Mlp::new(
                 spec.obs_dim(),
                 hidden,
@@ -245,6 +249,28 @@ impl Approximator {
                 }
                 net.q_values(obs, out)
             }
+        }
+        Ok(())
+    }
+
+    /// Q-values of every action for many observations: `out` gets `n_actions()` values per
+    /// observation, in order (one GEMM per layer for the MLP).
+    pub fn q_values_batch<'a>(
+        &self,
+        observations: impl ExactSizeIterator<Item = &'a [f32]>,
+        scratch: &mut Literals,
+        out: &mut Vec<f64>,
+    ) -> Result<(), EncodeError> {
+        if let Approximator::Mlp(net) = self {
+            net.q_values_batch(observations, out);
+            return Ok(());
+        }
+        let n = self.n_actions();
+        out.clear();
+        for obs in observations {
+            let start = out.len();
+            out.resize(start + n, 0.0);
+            self.q_values_with(obs, scratch, &mut out[start..])?;
         }
         Ok(())
     }

@@ -142,7 +142,22 @@ pub enum ApproximatorConfig {
         /// Gradient-norm clip.
         #[serde(default = "default_grad_norm")]
         max_grad_norm: f64,
+        /// How observations are scaled before the first layer.
+        #[serde(default)]
+        input_scaling: InputScaling,
     },
+}
+
+/// How an MLP scales observations before its first layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputScaling {
+    /// Raw observations, as Stable-Baselines3's DQN sees them (the rl-zoo settings use no
+    /// normalisation).
+    #[default]
+    None,
+    /// Each feature divided by the largest magnitude of its default encoder range.
+    Ranges,
 }
 
 fn default_hidden() -> Vec<usize> {
@@ -216,12 +231,25 @@ pub struct TrainingConfig {
     /// n of n-step returns.
     pub n_step: usize,
     /// Copy the online approximator to the target one every this many batches (0: no target copy,
-    /// bootstrap from the online approximator).
+    /// bootstrap from the online approximator, unless `target_sync_steps` is set).
     pub target_sync_every: u64,
+    /// Or copy it every this many environment steps, as Stable-Baselines3's `target_update_interval`
+    /// does (checked after every step); at most one of the two is non-zero.
+    pub target_sync_steps: u64,
+    /// Act uniformly at random until `learning_starts` steps, as Stable-Baselines3 does, instead of
+    /// following the ε schedule from the first step.
+    pub random_until_learning_starts: bool,
     /// Double Q-learning: the online approximator picks the bootstrap action, the target values it.
     pub double_q: bool,
     /// α of eq. 3.4: the target is Q + α·(y − Q); 1 regresses straight onto y.
     pub q_learning_rate: f64,
+}
+
+impl TrainingConfig {
+    /// Whether targets come from a periodically synced target copy.
+    pub fn has_target(&self) -> bool {
+        self.target_sync_every > 0 || self.target_sync_steps > 0
+    }
 }
 
 impl Default for TrainingConfig {
@@ -234,6 +262,8 @@ impl Default for TrainingConfig {
             per_episode: false,
             n_step: 1,
             target_sync_every: 500,
+            target_sync_steps: 0,
+            random_until_learning_starts: false,
             double_q: false,
             q_learning_rate: 1.0,
         }
@@ -348,10 +378,16 @@ impl AgentConfig {
                 format!("must be in (0, 1], got {}", t.q_learning_rate),
             ));
         }
-        if t.double_q && t.target_sync_every == 0 {
+        if t.target_sync_every > 0 && t.target_sync_steps > 0 {
+            return Err(error(
+                "training.target_sync_steps",
+                "give target_sync_every (batches) or target_sync_steps (environment steps), not both",
+            ));
+        }
+        if t.double_q && !t.has_target() {
             return Err(error(
                 "training.double_q",
-                "needs a target approximator (target_sync_every > 0)",
+                "needs a target approximator (target_sync_every or target_sync_steps > 0)",
             ));
         }
         match &self.approximator {
@@ -359,6 +395,7 @@ impl AgentConfig {
                 hidden,
                 learning_rate,
                 max_grad_norm,
+                ..
             } => {
                 if hidden.is_empty()
                     || hidden.len() > 8

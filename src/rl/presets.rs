@@ -12,7 +12,8 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, TmParams, TrainingConfig, ValidConfig,
+    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, TmParams, TrainingConfig,
+    ValidConfig,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
@@ -91,15 +92,20 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
     }
 }
 
+/// Stable-Baselines3's DQN with the rl-baselines3-zoo settings for CartPole-v1 (`hyperparams/dqn.yml`):
+/// 256×256 ReLU, Adam 2.3e-3, batch 64, buffer 100 000, learning starts at 1000 with random actions
+/// before, γ 0.99, 128 gradient steps every 256 environment steps, the target copied every 10
+/// environment steps (so once per round), ε from 1 to 0.04 over the first 16 % of 50 000 steps.
 fn cartpole_dqn() -> AgentConfig {
     AgentConfig {
         env: "CartPole-v1".into(),
         seed: 1,
         gamma: 0.99,
         approximator: ApproximatorConfig::Mlp {
-            hidden: vec![64, 64],
+            hidden: vec![256, 256],
             learning_rate: 2.3e-3,
             max_grad_norm: 10.0,
+            input_scaling: InputScaling::None,
         },
         replay: ReplayConfig::Uniform { capacity: 100_000 },
         exploration: Schedule::Linear {
@@ -113,22 +119,28 @@ fn cartpole_dqn() -> AgentConfig {
             train_every: 256,
             batch_size: 64,
             updates_per_train: 128,
-            n_step: 3,
-            target_sync_every: 256,
+            n_step: 1,
+            target_sync_every: 0,
+            target_sync_steps: 10,
+            random_until_learning_starts: true,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
     }
 }
 
+/// The rl-zoo's MountainCar-v0 DQN settings: 256×256, Adam 4e-3, batch 128, buffer 10 000, γ 0.98,
+/// 8 gradient steps every 16 environment steps, the target copied every 600 environment steps, ε from
+/// 1 to 0.07 over the first 20 % of 120 000 steps.
 fn mountaincar_dqn() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
         gamma: 0.98,
         approximator: ApproximatorConfig::Mlp {
-            hidden: vec![128, 128],
+            hidden: vec![256, 256],
             learning_rate: 4e-3,
             max_grad_norm: 10.0,
+            input_scaling: InputScaling::None,
         },
         replay: ReplayConfig::Uniform { capacity: 10_000 },
         exploration: Schedule::Linear {
@@ -142,8 +154,8 @@ fn mountaincar_dqn() -> AgentConfig {
             train_every: 16,
             batch_size: 128,
             updates_per_train: 8,
-            target_sync_every: 38,
-            ..TrainingConfig::default()
+            target_sync_steps: 600,
+            ..cartpole_dqn().training
         },
         ..cartpole_dqn()
     }
@@ -264,12 +276,12 @@ pub fn all() -> Vec<Preset> {
     }
     presets.push(Preset {
         name: "cartpole-dqn".into(),
-        description: "MLP DQN baseline on CartPole-v1 (rl-zoo-like: 64x64 ReLU, Adam 2.3e-3, Huber, target network, 3-step returns)".into(),
+        description: "MLP DQN baseline on CartPole-v1 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 2.3e-3, Huber, 128 gradient steps every 256 env steps, target every 10 env steps)".into(),
         config: cartpole_dqn(),
     });
     presets.push(Preset {
         name: "mountaincar-dqn".into(),
-        description: "MLP DQN baseline on MountainCar-v0 (rl-zoo-like: 128x128 ReLU, Adam 4e-3, Huber, target network)".into(),
+        description: "MLP DQN baseline on MountainCar-v0 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 4e-3, Huber, 8 gradient steps every 16 env steps, target every 600 env steps)".into(),
         config: mountaincar_dqn(),
     });
     presets.push(Preset {

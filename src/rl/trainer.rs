@@ -214,8 +214,12 @@ pub struct Trainer {
     started: Instant,
     scratch: Literals,
     q: Vec<f64>,
-    /// Online Q-values of a bootstrap state (double Q).
+    /// Bootstrap Q-values of a batch's next states, `n_actions` per sample.
+    q_next: Vec<f64>,
+    /// Online Q-values of a batch's next states (double Q).
     q_online: Vec<f64>,
+    /// `updates` when the target was last synced by the step clock (`target_sync_steps`).
+    synced_at: u64,
     sampled: Vec<Sampled>,
     targets: Vec<f64>,
     td: Vec<f64>,
@@ -238,7 +242,7 @@ impl Trainer {
             _ => Vec::new(),
         };
         let online = Approximator::build(&config, &warmup)?;
-        let target = (config.training.target_sync_every > 0).then(|| online.clone());
+        let target = config.training.has_target().then(|| online.clone());
         let mut env = env::make(spec.name).expect("a known environment");
         env.reset(Some(config.seed));
         let dim = spec.obs_dim();
@@ -297,7 +301,7 @@ impl Trainer {
         {
             return Err(CheckpointError::Hyperparameters);
         }
-        match (&checkpoint.target, config.training.target_sync_every > 0) {
+        match (&checkpoint.target, config.training.has_target()) {
             (Some(target), true) => target
                 .check_integrity(spec)
                 .map_err(CheckpointError::Target)?,
@@ -345,7 +349,9 @@ impl Trainer {
             started: Instant::now(),
             scratch: state.online.scratch(),
             q: vec![0.0; spec.n_actions()],
-            q_online: vec![0.0; spec.n_actions()],
+            q_next: Vec::new(),
+            q_online: Vec::new(),
+            synced_at: u64::MAX,
             sampled: Vec::new(),
             targets: Vec::new(),
             td: Vec::new(),
@@ -401,7 +407,13 @@ impl Trainer {
     /// Takes one environment step (and trains when the cadence says so); returns the episode's report
     /// when this step ended it.
     pub fn step(&mut self) -> Option<EpisodeReport> {
-        let epsilon = self.epsilon();
+        let training = &self.config.training;
+        let epsilon =
+            if training.random_until_learning_starts && self.steps < training.learning_starts {
+                1.0
+            } else {
+                self.epsilon()
+            };
         let n_actions = self.spec.n_actions();
         let action = if self.rng.random::<f64>() < epsilon {
             self.rng.random_range(0..n_actions)
@@ -438,6 +450,13 @@ impl Trainer {
         let warm = self.steps >= training.learning_starts;
         if !training.per_episode && warm && self.steps.is_multiple_of(training.train_every) {
             self.train_round();
+        }
+        // Synced by the step clock, skipping copies of an online approximator unchanged since the last.
+        let sync_steps = self.config.training.target_sync_steps;
+        if sync_steps > 0 && self.steps.is_multiple_of(sync_steps) && self.synced_at != self.updates
+        {
+            self.target = Some(self.online.clone());
+            self.synced_at = self.updates;
         }
         std::mem::swap(&mut self.obs, &mut self.next_obs);
         if !outcome.done() {
@@ -488,7 +507,7 @@ impl Trainer {
             rng,
             steps,
             scratch,
-            q: q_next,
+            q_next,
             q_online,
             sampled,
             targets,
@@ -500,34 +519,42 @@ impl Trainer {
         if sampled.is_empty() {
             return;
         }
+        let n = online.n_actions();
+        let valid = "replayed observations are valid";
+        // Q-values of every sampled next state in one pass (one GEMM per layer for the MLP).
+        let next_states = || sampled.iter().map(|s| replay.next_obs(s.index));
         let bootstrap = target.as_ref().unwrap_or(online);
+        bootstrap
+            .q_values_batch(next_states(), scratch, q_next)
+            .expect(valid);
+        if training.double_q {
+            online
+                .q_values_batch(next_states(), scratch, q_online)
+                .expect(valid);
+        }
         targets.clear();
-        for s in sampled.iter() {
+        for (k, s) in sampled.iter().enumerate() {
             let discount = replay.discount(s.index);
             let mut y = replay.ret(s.index);
             if discount > 0.0 {
-                let next = replay.next_obs(s.index);
-                bootstrap
-                    .q_values_with(next, scratch, q_next)
-                    .expect("replayed observations are valid");
+                let values = &q_next[k * n..(k + 1) * n];
                 let value = if training.double_q {
-                    online
-                        .q_values_with(next, scratch, q_online)
-                        .expect("replayed observations are valid");
-                    q_next[greedy(q_online)]
+                    values[greedy(&q_online[k * n..(k + 1) * n])]
                 } else {
-                    q_next.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                    values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
                 };
                 y += discount * value;
             }
-            if training.q_learning_rate < 1.0 {
-                online
-                    .q_values_with(replay.obs(s.index), scratch, q_next)
-                    .expect("replayed observations are valid");
-                let q = q_next[replay.action(s.index)];
-                y = q + training.q_learning_rate * (y - q);
-            }
             targets.push(y);
+        }
+        if training.q_learning_rate < 1.0 {
+            online
+                .q_values_batch(sampled.iter().map(|s| replay.obs(s.index)), scratch, q_next)
+                .expect(valid);
+            for (k, (s, y)) in sampled.iter().zip(targets.iter_mut()).enumerate() {
+                let q = q_next[k * n + replay.action(s.index)];
+                *y = q + training.q_learning_rate * (*y - q);
+            }
         }
         let batch = sampled
             .iter()

@@ -1,0 +1,267 @@
+//! `clausal bench learning`: trains a preset (optionally patched) on each of a list of seeds through the
+//! same hub and worker loop as the server, evaluates the policy each agent serves on evaluation seeds
+//! no training or selection used, optionally trains again as a second `train` request would and
+//! evaluates again, and prints one row per seed and a summary (solved k/n, mean, min). Stability is
+//! read from the agent's periodic evaluations: the share of evaluations after the first one at the
+//! solved threshold that stay at it, and the worst of them.
+
+use std::io::Write;
+use std::num::NonZeroU64;
+use std::time::Instant;
+
+use clap::Args;
+use clausal::hub::{Budget, Hub, HubOptions, TrainRequest};
+use clausal::rl::trainer::evaluate;
+use clausal::rl::{AgentConfig, ValidConfig, presets};
+use serde_json::{Value, json};
+
+use super::CliError;
+
+#[derive(Debug, Args)]
+pub struct LearningArgs {
+    /// The preset to train.
+    preset: String,
+    /// A JSON merge patch over the preset's configuration.
+    #[arg(long)]
+    patch: Option<String>,
+    /// Training seeds: `101-110` or `101,102,105`.
+    #[arg(long, default_value = "101-110")]
+    seeds: String,
+    /// Environment steps of the first training request.
+    #[arg(long)]
+    steps: u64,
+    /// Environment steps of a second request on the finished agent (0: none).
+    #[arg(long, default_value_t = 0)]
+    again: u64,
+    /// Periodic greedy evaluations during training, every this many episodes.
+    #[arg(long, default_value_t = 10)]
+    eval_every: u64,
+    /// Episodes per periodic evaluation.
+    #[arg(long, default_value_t = 20)]
+    eval_episodes: u32,
+    /// Episodes of each reported evaluation of the served policy.
+    #[arg(long, default_value_t = 100)]
+    final_episodes: u32,
+    /// First seed of the reported evaluations (apart from training seeds and from the agent's own
+    /// evaluation seeds).
+    #[arg(long, default_value_t = 5_000_000)]
+    eval_seed: u64,
+    /// Agents training at once.
+    #[arg(long, default_value_t = 1)]
+    workers: usize,
+    /// JSON lines instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `101-110` or `1,2,5` as a list.
+fn parse_seeds(text: &str) -> Result<Vec<u64>, CliError> {
+    let mut seeds = Vec::new();
+    for part in text.split(',') {
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (u64, u64) = (a.trim().parse()?, b.trim().parse()?);
+                if a > b {
+                    return Err(format!("empty seed range {part}").into());
+                }
+                seeds.extend(a..=b);
+            }
+            None => seeds.push(part.trim().parse()?),
+        }
+    }
+    Ok(seeds)
+}
+
+/// What one seed's run measured.
+struct SeedRow {
+    seed: u64,
+    after: f64,
+    after_again: Option<f64>,
+    wall_s: f64,
+    stay_share: Option<f64>,
+    worst_after_solved: Option<f64>,
+}
+
+pub fn run(args: LearningArgs) -> Result<(), CliError> {
+    let seeds = parse_seeds(&args.seeds)?;
+    let mut config = serde_json::to_value(
+        presets::get(&args.preset)
+            .ok_or_else(|| format!("unknown preset {:?}", args.preset))?
+            .config,
+    )?;
+    if let Some(patch) = &args.patch {
+        let patch: Value = serde_json::from_str(patch).map_err(|e| format!("--patch: {e}"))?;
+        presets::merge_patch(&mut config, &patch);
+    }
+    let base: AgentConfig = serde_json::from_value(config)?;
+    let steps = NonZeroU64::new(args.steps).ok_or("--steps must be at least 1")?;
+    let request = TrainRequest::new(Budget::Steps(steps), args.eval_every, args.eval_episodes)?;
+    let again = NonZeroU64::new(args.again)
+        .map(|n| TrainRequest::new(Budget::Steps(n), args.eval_every, args.eval_episodes))
+        .transpose()?;
+    let hub = Hub::new(HubOptions {
+        workers: args.workers.max(1),
+        max_agents: seeds.len(),
+        checkpoint_every: u64::MAX,
+        checkpoint_interval: std::time::Duration::MAX,
+        checkpoint_replay: false,
+        ..HubOptions::default()
+    });
+    let mut agents = Vec::new();
+    for &seed in &seeds {
+        let config = ValidConfig::parse(AgentConfig {
+            seed,
+            ..base.clone()
+        })?;
+        let agent = hub.create(None, Some(args.preset.clone()), config)?;
+        hub.train(agent.id(), request)?;
+        agents.push((seed, agent));
+    }
+    let spec = agents
+        .first()
+        .map(|(_, a)| a.spec())
+        .ok_or("give at least one seed")?;
+    let threshold = spec.solved_threshold;
+    let started = Instant::now();
+    let served_return = |agent: &clausal::hub::Agent| {
+        let snapshot = agent.snapshot();
+        evaluate(
+            &snapshot.approximator,
+            spec,
+            args.final_episodes,
+            args.eval_seed,
+        )
+        .report(snapshot.episodes, snapshot.steps)
+        .mean_return
+    };
+    let mut firsts = Vec::new();
+    for (_, agent) in &agents {
+        let state = agent.wait_for_job_end();
+        if state.status != clausal::hub::Status::Finished {
+            return Err(format!("agent {} ended {}", agent.id(), state.status.name()).into());
+        }
+        firsts.push((served_return(agent), state.train_s));
+        if let Some(again) = again {
+            hub.train(agent.id(), again)?;
+        }
+    }
+    let mut rows = Vec::new();
+    for ((seed, agent), (after, first_s)) in agents.iter().zip(firsts) {
+        let (after_again, wall_s) = match again {
+            Some(_) => {
+                let state = agent.wait_for_job_end();
+                (Some(served_return(agent)), first_s + state.train_s)
+            }
+            None => (None, first_s),
+        };
+        let evaluations: Vec<f64> =
+            agent.read_history(|h| h.evaluations.iter().map(|e| e.mean_return).collect());
+        let solved_at = evaluations.iter().position(|&r| r >= threshold);
+        let later = solved_at.map(|i| &evaluations[i + 1..]);
+        rows.push(SeedRow {
+            seed: *seed,
+            after,
+            after_again,
+            wall_s,
+            stay_share: later
+                .filter(|l| !l.is_empty())
+                .map(|l| l.iter().filter(|&&r| r >= threshold).count() as f64 / l.len() as f64),
+            worst_after_solved: later.and_then(|l| l.iter().copied().reduce(f64::min)),
+        });
+    }
+    hub.shutdown();
+    print_rows(&args, threshold, &rows, started.elapsed().as_secs_f64())
+}
+
+fn summary(values: impl Iterator<Item = f64> + Clone, threshold: f64) -> Value {
+    let n = values.clone().count();
+    let solved = values.clone().filter(|&r| r >= threshold).count();
+    let mean = values.clone().sum::<f64>() / n.max(1) as f64;
+    let min = values.reduce(f64::min);
+    json!({"solved": solved, "of": n, "mean": mean, "min": min})
+}
+
+fn print_rows(
+    args: &LearningArgs,
+    threshold: f64,
+    rows: &[SeedRow],
+    wall_s: f64,
+) -> Result<(), CliError> {
+    let mut out = std::io::stdout().lock();
+    let first = summary(rows.iter().map(|r| r.after), threshold);
+    let second = rows
+        .iter()
+        .all(|r| r.after_again.is_some())
+        .then(|| summary(rows.iter().filter_map(|r| r.after_again), threshold));
+    if args.json {
+        for r in rows {
+            writeln!(
+                out,
+                "{}",
+                json!({"type": "seed", "seed": r.seed, "after": r.after, "after_again": r.after_again,
+                       "wall_s": r.wall_s, "stay_share": r.stay_share, "worst_after_solved": r.worst_after_solved})
+            )?;
+        }
+        writeln!(
+            out,
+            "{}",
+            json!({"type": "summary", "preset": args.preset, "patch": args.patch, "steps": args.steps,
+                   "again": args.again, "threshold": threshold, "after": first, "after_again": second,
+                   "wall_s": wall_s})
+        )?;
+        return Ok(());
+    }
+    let again = args.again > 0;
+    writeln!(
+        out,
+        "| seed | after {} steps | {}wall s | evaluations staying ≥ {threshold} after the first | worst after it |",
+        args.steps,
+        if again {
+            format!("after {} more | ", args.again)
+        } else {
+            String::new()
+        },
+    )?;
+    writeln!(
+        out,
+        "|---|---|{}---|---|---|",
+        if again { "---|" } else { "" }
+    )?;
+    let fmt = |x: Option<f64>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
+    for r in rows {
+        writeln!(
+            out,
+            "| {} | {:.1} | {}{:.1} | {} | {} |",
+            r.seed,
+            r.after,
+            if again {
+                format!("{} | ", fmt(r.after_again, 1))
+            } else {
+                String::new()
+            },
+            r.wall_s,
+            r.stay_share
+                .map_or("–".to_string(), |s| format!("{:.0} %", 100.0 * s)),
+            fmt(r.worst_after_solved, 1),
+        )?;
+    }
+    let line = |s: &Value| {
+        format!(
+            "solved {}/{}, mean {:.1}, min {:.1}",
+            s["solved"],
+            s["of"],
+            s["mean"].as_f64().unwrap_or(0.0),
+            s["min"].as_f64().unwrap_or(0.0)
+        )
+    };
+    writeln!(
+        out,
+        "| **summary** | {} | {}{:.1} total | | |",
+        line(&first),
+        second
+            .as_ref()
+            .map_or(String::new(), |s| format!("{} | ", line(s))),
+        wall_s
+    )?;
+    Ok(())
+}
