@@ -577,6 +577,14 @@ components:
         exploration: {type: object, required: [kind], properties: {kind: {type: string, enum: [constant, exponential, stretched_exponential, linear]}}}
         training: {type: object}
         eval_seed: {type: integer, minimum: 0}
+        selection:
+          type: object
+          additionalProperties: false
+          description: What evaluations decide (off by default).
+          properties:
+            keep_best: {type: boolean, description: Serve the policy of the best evaluation so far (strictly better replaces it).}
+            stop_when_solved: {type: boolean, description: End a training request as finished when an evaluation reaches the threshold.}
+            threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
     Preset:
       type: object
       required: [name, description, config]
@@ -629,12 +637,17 @@ components:
             - {type: "null"}
         progress:
           type: object
-          required: [episodes, steps, steps_per_s, last_evaluation, job]
+          required: [episodes, steps, steps_per_s, last_evaluation, best_evaluation, job]
           properties:
             episodes: {type: integer}
             steps: {type: integer}
             steps_per_s: {type: number}
             last_evaluation:
+              oneOf:
+                - {$ref: "#/components/schemas/Evaluation"}
+                - {type: "null"}
+            best_evaluation:
+              description: With selection.keep_best, the evaluation of the policy the agent serves.
               oneOf:
                 - {$ref: "#/components/schemas/Evaluation"}
                 - {type: "null"}
@@ -954,6 +967,16 @@ components:
             episode: {type: integer}
             actions: {type: array}
             literal_importance: {type: array}
+        - type: object
+          required: [type, agent, after_episode, total_steps, mean_return, threshold]
+          description: An evaluation reached the solved threshold for the first time.
+          properties:
+            type: {const: solved}
+            agent: {type: string}
+            after_episode: {type: integer}
+            total_steps: {type: integer}
+            mean_return: {type: number}
+            threshold: {type: number}
         - type: object
           required: [type, sweep, total, done, running, pending, failed, trial, best]
           description: A sweep's trial ended (only on /v1/stream).

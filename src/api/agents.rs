@@ -164,6 +164,7 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
             "steps": state.steps,
             "steps_per_s": state.steps_per_s,
             "last_evaluation": state.last_evaluation,
+            "best_evaluation": state.best_evaluation,
             "job": state.remaining_job(),
         }),
         config: with_config.then(|| agent.config().clone().into_inner()),

@@ -68,12 +68,17 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
-    /// A snapshot of a trainer's current state.
+    /// A snapshot of the policy a trainer serves (its latest, or its best with keep-best).
     pub fn of(trainer: &Trainer) -> Self {
+        let (episodes, steps) = trainer
+            .best()
+            .map_or((trainer.episodes(), trainer.steps()), |b| {
+                (b.after_episode, b.total_steps)
+            });
         Self {
-            approximator: trainer.online().clone(),
-            episodes: trainer.episodes(),
-            steps: trainer.steps(),
+            approximator: trainer.served().clone(),
+            episodes,
+            steps,
             recent: trainer
                 .replay()
                 .recent_obs(RECENT_OBSERVATIONS)
@@ -98,6 +103,8 @@ pub struct AgentState {
     pub steps_per_s: f64,
     /// The latest greedy evaluation.
     pub last_evaluation: Option<EvaluationReport>,
+    /// The evaluation of the policy served with keep-best.
+    pub best_evaluation: Option<EvaluationReport>,
     /// The training job under way (queued, training or paused).
     pub job: Option<Job>,
     /// Seconds spent training in the current or last job (pauses not counted).
@@ -193,6 +200,7 @@ impl Agent {
                 steps: trainer.steps(),
                 steps_per_s: 0.0,
                 last_evaluation: history.evaluations.last().cloned(),
+                best_evaluation: trainer.best().cloned(),
                 job,
                 train_s: 0.0,
             }),
@@ -364,6 +372,11 @@ impl Agent {
     /// The latest published policy.
     pub fn snapshot(&self) -> Arc<Snapshot> {
         self.snapshot.read().expect("snapshot lock").clone()
+    }
+
+    /// Notes the evaluation of a newly kept best policy.
+    pub(super) fn record_best(&self, evaluation: &EvaluationReport) {
+        self.lock_state().best_evaluation = Some(evaluation.clone());
     }
 
     /// Publishes a new policy.

@@ -79,6 +79,8 @@ pub(super) fn save_checkpoint(hub: &HubInner, agent: &Agent, trainer: &Trainer, 
 /// How a job's stepping ended.
 enum Ending {
     Finished,
+    /// An evaluation reached the solved threshold and the agent stops when solved.
+    Solved,
     Stopped,
     Paused,
     Interrupted,
@@ -133,6 +135,13 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
             agent.park_trainer(trainer, clock.seconds());
             let (trigger, reason) = match ending {
                 Ending::Finished => (Trigger::BudgetSpent, None),
+                Ending::Solved => (
+                    Trigger::BudgetSpent,
+                    Some(
+                        "solved: an evaluation reached the threshold (stop_when_solved)"
+                            .to_string(),
+                    ),
+                ),
                 Ending::Stopped => (Trigger::Halted, None),
                 Ending::Paused => (Trigger::Parked, None),
                 Ending::Interrupted => (
@@ -194,7 +203,7 @@ fn train(
         }
         if job.spent(trainer.episodes(), trainer.steps()) {
             let evaluation = trainer.evaluate(job.request.eval_episodes);
-            record_evaluation(hub, agent, &evaluation);
+            after_evaluation(hub, agent, trainer, &evaluation);
             return Ending::Finished;
         }
         let Some(report) = trainer.step() else {
@@ -206,8 +215,9 @@ fn train(
         agent.record_episode(&report, rate, clock.seconds());
         hub.bus.publish(agent.id(), "episode", &report);
         hub.recorder.episode(agent.id(), &report);
-        // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD.
-        if last_snapshot.elapsed() >= SNAPSHOT_PERIOD {
+        // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD
+        // (and never while a kept best policy is served: it changes only with evaluations).
+        if last_snapshot.elapsed() >= SNAPSHOT_PERIOD && trainer.best().is_none() {
             agent.publish_snapshot(Snapshot::of(trainer));
             last_snapshot = Instant::now();
         }
@@ -218,7 +228,9 @@ fn train(
         }
         if job.evaluation_due(report.episode) && !job.spent(trainer.episodes(), trainer.steps()) {
             let evaluation = trainer.evaluate(job.request.eval_episodes);
-            record_evaluation(hub, agent, &evaluation);
+            if after_evaluation(hub, agent, trainer, &evaluation) {
+                return Ending::Solved;
+            }
         }
         let periodic = report
             .episode
@@ -260,8 +272,44 @@ fn publish_clauses(hub: &HubInner, agent: &Agent, episode: u64) {
     );
 }
 
-fn record_evaluation(hub: &HubInner, agent: &Agent, evaluation: &EvaluationReport) {
+#[derive(Serialize)]
+struct SolvedEvent {
+    after_episode: u64,
+    total_steps: u64,
+    mean_return: f64,
+    threshold: f64,
+}
+
+/// Records an evaluation and acts on it: a better one becomes the served policy (keep-best), the first
+/// one at the solved threshold is announced; returns whether the job should end as solved.
+fn after_evaluation(
+    hub: &HubInner,
+    agent: &Agent,
+    trainer: &mut Trainer,
+    evaluation: &EvaluationReport,
+) -> bool {
+    let threshold = trainer.solved_threshold();
+    let solved = evaluation.mean_return >= threshold;
+    let solved_before =
+        agent.read_history(|h| h.evaluations.iter().any(|e| e.mean_return >= threshold));
     hub.bus.publish(agent.id(), "evaluation", evaluation);
     hub.recorder.evaluation(agent.id(), evaluation);
     agent.record_evaluation(evaluation);
+    if trainer.consider(evaluation) {
+        agent.record_best(evaluation);
+        agent.publish_snapshot(Snapshot::of(trainer));
+    }
+    if solved && !solved_before {
+        hub.bus.publish(
+            agent.id(),
+            "solved",
+            &SolvedEvent {
+                after_episode: evaluation.after_episode,
+                total_steps: evaluation.total_steps,
+                mean_return: evaluation.mean_return,
+                threshold,
+            },
+        );
+    }
+    solved && trainer.config().selection.stop_when_solved
 }

@@ -296,6 +296,24 @@ pub struct AgentConfig {
     /// First seed of greedy evaluation episodes (episode i uses eval_seed + i).
     #[serde(default = "default_eval_seed")]
     pub eval_seed: u64,
+    /// What evaluations decide: which policy is served and when training stops.
+    #[serde(default)]
+    pub selection: Selection,
+}
+
+/// What the greedy evaluations during training decide (rl-zoo's evaluation callback and SB3's
+/// `StopTrainingOnRewardThreshold`). Both are off by default: the agent serves its latest policy and
+/// trains its whole budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Selection {
+    /// Serve the policy of the best evaluation so far (strictly better replaces it, as rl-zoo's best
+    /// model), across training requests and restarts, while training goes on from the latest.
+    pub keep_best: bool,
+    /// End a training request as finished when an evaluation reaches the threshold.
+    pub stop_when_solved: bool,
+    /// The mean return that counts as solved; the environment's own threshold when absent.
+    pub threshold: Option<f64>,
 }
 
 fn default_seed() -> u64 {
@@ -347,6 +365,11 @@ impl AgentConfig {
             ));
         }
         self.replay.validate().map_err(|m| error("replay", m))?;
+        if let Some(threshold) = self.selection.threshold
+            && !threshold.is_finite()
+        {
+            return Err(error("selection.threshold", "must be a finite number"));
+        }
         self.exploration
             .validate()
             .map_err(|m| error("exploration", m))?;

@@ -22,4 +22,6 @@ pub mod trainer;
 
 pub use approximator::Approximator;
 pub use config::{AgentConfig, ConfigError, ValidConfig};
-pub use trainer::{Checkpoint, CheckpointError, EpisodeReport, EvaluationReport, Trainer};
+pub use trainer::{
+    BestPolicy, Checkpoint, CheckpointError, EpisodeReport, EvaluationReport, Trainer,
+};

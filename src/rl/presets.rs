@@ -12,8 +12,8 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, TmParams, TrainingConfig,
-    ValidConfig,
+    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, Selection, TmParams,
+    TrainingConfig, ValidConfig,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
@@ -89,6 +89,7 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
+        selection: Selection::default(),
     }
 }
 
@@ -126,6 +127,7 @@ fn cartpole_dqn() -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
+        selection: Selection::default(),
     }
 }
 
@@ -198,6 +200,7 @@ fn cartpole_tm() -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
+        selection: Selection::default(),
     }
 }
 
@@ -240,6 +243,7 @@ fn mountaincar_tm() -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
+        selection: Selection::default(),
     }
 }
 

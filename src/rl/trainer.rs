@@ -142,6 +142,9 @@ pub enum CheckpointError {
     /// The target copy is inconsistent.
     #[error("target approximator: {0}")]
     Target(IntegrityError),
+    /// The best kept policy is inconsistent.
+    #[error("best policy: {0}")]
+    Best(IntegrityError),
     /// The approximator is of another kind than the configuration names.
     #[error("the approximator is not of the configured kind")]
     Kind,
@@ -160,6 +163,15 @@ pub enum CheckpointError {
     /// The environment state cannot be restored.
     #[error("environment: {0}")]
     Environment(#[from] crate::env::EnvError),
+}
+
+/// The policy of the best evaluation so far, which an agent with `selection.keep_best` serves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestPolicy {
+    /// The approximator as it was evaluated.
+    pub approximator: Approximator,
+    /// Its evaluation.
+    pub evaluation: EvaluationReport,
 }
 
 /// Everything a trainer needs to continue exactly where it was: approximators, replay (optional),
@@ -192,6 +204,9 @@ pub struct Checkpoint {
     pub obs: Vec<f32>,
     /// The environment.
     pub env: EnvSnapshot,
+    /// The best evaluated policy so far (kept with `selection.keep_best`).
+    #[serde(default)]
+    pub best: Option<BestPolicy>,
 }
 
 /// An agent in training: environment, approximators, replay and counters.
@@ -201,6 +216,7 @@ pub struct Trainer {
     env: Box<dyn Environment>,
     online: Approximator,
     target: Option<Approximator>,
+    best: Option<BestPolicy>,
     replay: Replay,
     nstep: NStep,
     rng: TmRng,
@@ -256,6 +272,7 @@ impl Trainer {
             episode_steps: 0,
             obs: env.observation().to_vec(),
             env: env.snapshot(),
+            best: None,
             replay: None,
             online,
             target,
@@ -281,6 +298,7 @@ impl Trainer {
             episode_steps: self.episode_steps,
             obs: self.obs.clone(),
             env: self.env.snapshot(),
+            best: self.best.clone(),
         }
     }
 
@@ -307,6 +325,11 @@ impl Trainer {
                 .map_err(CheckpointError::Target)?,
             (None, false) => {}
             _ => return Err(CheckpointError::TargetPresence),
+        }
+        if let Some(best) = &checkpoint.best {
+            best.approximator
+                .check_integrity(spec)
+                .map_err(CheckpointError::Best)?;
         }
         let dim = spec.obs_dim();
         let replay = match checkpoint.replay.take() {
@@ -358,6 +381,7 @@ impl Trainer {
             env,
             online: state.online,
             target: state.target,
+            best: state.best,
             spec,
             config: state.config,
         }
@@ -376,6 +400,51 @@ impl Trainer {
     /// The approximator being trained.
     pub fn online(&self) -> &Approximator {
         &self.online
+    }
+
+    /// The policy to serve: the best evaluated one with `selection.keep_best` (once there is one),
+    /// else the one being trained.
+    pub fn served(&self) -> &Approximator {
+        match (&self.best, self.config.selection.keep_best) {
+            (Some(best), true) => &best.approximator,
+            _ => &self.online,
+        }
+    }
+
+    /// The best evaluation so far, when the agent keeps its best policy.
+    pub fn best(&self) -> Option<&EvaluationReport> {
+        self.best
+            .as_ref()
+            .filter(|_| self.config.selection.keep_best)
+            .map(|b| &b.evaluation)
+    }
+
+    /// The mean return that counts as solved: the configured one, else the environment's.
+    pub fn solved_threshold(&self) -> f64 {
+        self.config
+            .selection
+            .threshold
+            .unwrap_or(self.spec.solved_threshold)
+    }
+
+    /// Offers an evaluation of the current policy: with `selection.keep_best`, a strictly better one
+    /// becomes the served policy. Returns whether the served policy changed.
+    pub fn consider(&mut self, evaluation: &EvaluationReport) -> bool {
+        if !self.config.selection.keep_best {
+            return false;
+        }
+        if self
+            .best
+            .as_ref()
+            .is_some_and(|b| b.evaluation.mean_return >= evaluation.mean_return)
+        {
+            return false;
+        }
+        self.best = Some(BestPolicy {
+            approximator: self.online.clone(),
+            evaluation: evaluation.clone(),
+        });
+        true
     }
 
     /// The replay memory.

@@ -8,6 +8,7 @@ mod lifecycle;
 mod openapi;
 mod persist;
 mod rl;
+mod selection;
 mod support;
 mod sweeps;
 mod tm;
