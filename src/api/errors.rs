@@ -73,6 +73,10 @@ impl From<HubError> for ApiError {
                 Self::new(StatusCode::TOO_MANY_REQUESTS, "too_many_agents", message)
             }
             HubError::ShuttingDown | HubError::NoWorker(_) => Self::unavailable(message),
+            HubError::NothingLearned(_) => {
+                Self::new(StatusCode::CONFLICT, "nothing_learned", message)
+            }
+            HubError::Cancelled => Self::new(StatusCode::REQUEST_TIMEOUT, "timeout", message),
         }
     }
 }

@@ -16,6 +16,7 @@ use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
     Status, TrainRequest,
 };
+use clausal::rl::policy::{CompactPolicy, Limits};
 use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, ValidConfig, presets};
 use clausal::store::Store;
 use clausal::timestamp::Timestamp;
@@ -67,6 +68,15 @@ pub struct TrainArgs {
     /// Name of the recorded agent (with --data-dir).
     #[arg(long)]
     name: Option<String>,
+    /// Distil the trained agent into a compact rule policy and print it with its evaluation.
+    #[arg(long)]
+    compact: bool,
+    /// Rules per action of the compact policy.
+    #[arg(long, default_value_t = 10)]
+    max_rules: usize,
+    /// Conditions per rule of the compact policy.
+    #[arg(long, default_value_t = 4)]
+    max_conditions: usize,
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
@@ -192,6 +202,10 @@ impl Recorder for Printer {
         self.store().episode(id, report);
     }
 
+    fn policy(&self, id: &str, policy: &CompactPolicy) {
+        self.store().policy(id, policy);
+    }
+
     fn evaluation(&self, id: &str, report: &EvaluationReport) {
         if let Output::Json = self.output {
             Self::line("evaluation", report);
@@ -306,6 +320,16 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let agent = hub.create(name, args.preset.clone(), config)?;
     hub.train(agent.id(), request)?;
     let state = agent.wait_for_job_end();
+    let policy = if args.compact && state.status == Status::Finished {
+        let limits = Limits {
+            max_rules_per_action: args.max_rules,
+            max_conditions: args.max_conditions,
+        };
+        check_limits(limits)?;
+        Some(hub.build_policy(agent.id(), limits, agent.config().seed, &|| false)?)
+    } else {
+        None
+    };
     hub.shutdown();
     if let Some(store) = &store {
         store.close();
@@ -340,10 +364,30 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         eprintln!();
     }
     let mut stdout = std::io::stdout().lock();
+    if let Some(policy) = &policy {
+        if args.json {
+            let mut line = serde_json::to_value(&**policy)?;
+            line["type"] = json!("policy");
+            writeln!(stdout, "{line}")?;
+        } else {
+            writeln!(stdout, "{}", clausal::rl::policy::text(policy))?;
+        }
+    }
     if args.json {
         writeln!(stdout, "{summary}")?;
     } else {
         writeln!(stdout, "{}", serde_json::to_string_pretty(&summary)?)?;
+    }
+    Ok(())
+}
+
+/// Limits must be whole numbers in 1..=1000.
+fn check_limits(limits: Limits) -> Result<(), CliError> {
+    let max = clausal::rl::policy::MAX_LIMIT;
+    if !(1..=max).contains(&limits.max_rules_per_action)
+        || !(1..=max).contains(&limits.max_conditions)
+    {
+        return Err(format!("--max-rules and --max-conditions must be in 1..={max}").into());
     }
     Ok(())
 }

@@ -11,6 +11,7 @@ use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::sweep::SweepTag;
 use crate::env::EnvSpec;
+use crate::rl::policy::CompactPolicy;
 use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
 use crate::timestamp::Timestamp;
 
@@ -149,6 +150,7 @@ pub(super) struct AgentParts {
     pub reason: Option<String>,
     pub job: Option<Job>,
     pub history: History,
+    pub policy: Option<CompactPolicy>,
 }
 
 /// A hosted agent.
@@ -169,6 +171,8 @@ pub struct Agent {
     trainer: Mutex<Option<Trainer>>,
     history: Mutex<History>,
     last_checkpoint: Mutex<Option<SavedCheckpoint>>,
+    /// The compact rule policy distilled from it, if one was built.
+    policy: RwLock<Option<Arc<CompactPolicy>>>,
 }
 
 impl Agent {
@@ -185,6 +189,7 @@ impl Agent {
             reason,
             job,
             history,
+            policy,
         } = parts;
         Self {
             id,
@@ -210,6 +215,7 @@ impl Agent {
             trainer: Mutex::new(Some(trainer)),
             history: Mutex::new(history),
             last_checkpoint: Mutex::new(None),
+            policy: RwLock::new(policy.map(Arc::new)),
         }
     }
 
@@ -418,6 +424,16 @@ impl Agent {
     /// Keeps `checkpoint` as the one export serves.
     pub(super) fn keep_checkpoint(&self, checkpoint: SavedCheckpoint) {
         *self.last_checkpoint.lock().expect("checkpoint lock") = Some(checkpoint);
+    }
+
+    /// The compact policy, if one was built.
+    pub fn policy(&self) -> Option<Arc<CompactPolicy>> {
+        self.policy.read().expect("policy lock").clone()
+    }
+
+    /// Keeps a newly built compact policy.
+    pub(super) fn keep_policy(&self, policy: Arc<CompactPolicy>) {
+        *self.policy.write().expect("policy lock") = Some(policy);
     }
 
     /// The latest serialized checkpoint, if one was taken.

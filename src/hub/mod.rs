@@ -9,6 +9,7 @@
 //! waits for training.
 
 pub mod agent;
+pub mod compact;
 pub mod events;
 pub mod job;
 pub mod lifecycle;
@@ -31,6 +32,7 @@ pub use job::{Budget, Job, TrainRequest};
 pub use lifecycle::{Refusal, Status, Trigger};
 pub use repository::{AgentRecord, CheckpointRecord, NullRecorder, Recorder, Repository};
 
+use crate::rl::policy::CompactPolicy;
 use crate::rl::{CheckpointError, ConfigError, Trainer, ValidConfig};
 use crate::tm::random::TmRng;
 use agent::{AgentParts, History};
@@ -62,6 +64,12 @@ pub enum HubError {
     /// No worker thread could be started.
     #[error("cannot start a worker: {0}")]
     NoWorker(std::io::Error),
+    /// The agent has not learned anything yet (no training update).
+    #[error("agent {0} has nothing learned yet; train it first")]
+    NothingLearned(String),
+    /// The work was cancelled (the request timed out or went away).
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// Why a stored agent could not be hosted again.
@@ -88,6 +96,16 @@ pub struct RestoreFailure {
     pub id: String,
     /// Why.
     pub error: RestoreError,
+}
+
+/// A new agent's parts (created or imported), before it has an id.
+struct Arrival {
+    name: Option<AgentName>,
+    preset: Option<String>,
+    sweep: Option<sweep::SweepTag>,
+    trainer: Trainer,
+    history: History,
+    policy: Option<CompactPolicy>,
 }
 
 /// Hub limits and sizes.
@@ -290,7 +308,14 @@ impl Hub {
         // the lock.
         self.check_room()?;
         let trainer = Trainer::build(config)?;
-        self.host(name, preset, sweep, trainer, History::default())
+        self.host(Arrival {
+            name,
+            preset,
+            sweep,
+            trainer,
+            history: History::default(),
+            policy: None,
+        })
     }
 
     /// Hosts an imported agent under a new id: its trainer (from the imported checkpoint) and history.
@@ -301,8 +326,16 @@ impl Hub {
             preset,
             trainer,
             history,
+            policy,
         } = imported;
-        self.host(name, preset, None, trainer, history)
+        self.host(Arrival {
+            name,
+            preset,
+            sweep: None,
+            trainer,
+            history,
+            policy,
+        })
     }
 
     fn check_room(&self) -> Result<(), HubError> {
@@ -316,14 +349,15 @@ impl Hub {
     }
 
     /// Registers a new agent under a fresh id, records it, checkpoints it.
-    fn host(
-        &self,
-        name: Option<AgentName>,
-        preset: Option<String>,
-        sweep: Option<sweep::SweepTag>,
-        trainer: Trainer,
-        history: History,
-    ) -> Result<Arc<Agent>, HubError> {
+    fn host(&self, arrival: Arrival) -> Result<Arc<Agent>, HubError> {
+        let Arrival {
+            name,
+            preset,
+            sweep,
+            trainer,
+            history,
+            policy,
+        } = arrival;
         if self.inner.shutting_down() {
             return Err(HubError::ShuttingDown);
         }
@@ -348,6 +382,7 @@ impl Hub {
             reason: None,
             job: None,
             history,
+            policy,
         }));
         agents.push(agent.clone());
         drop(agents);
@@ -401,6 +436,7 @@ impl Hub {
             checkpoint,
             mut episodes,
             mut evaluations,
+            policy,
         } = record;
         let (trainer, job) = match checkpoint {
             Some(checkpoint) => {
@@ -437,6 +473,7 @@ impl Hub {
                 episodes,
                 evaluations,
             },
+            policy,
         }));
         self.inner
             .agents

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use super::job::Job;
 use super::lifecycle::Status;
 use super::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
 
@@ -51,6 +52,8 @@ pub struct AgentRecord {
     pub episodes: Vec<EpisodeReport>,
     /// Evaluations, in order.
     pub evaluations: Vec<EvaluationReport>,
+    /// Its compact policy, if one was built.
+    pub policy: Option<CompactPolicy>,
 }
 
 /// A sink for everything that must survive a restart. Every method queues work and returns at once.
@@ -79,6 +82,8 @@ pub trait Recorder: Send + Sync {
     fn episode(&self, id: &str, report: &EpisodeReport);
     /// A greedy evaluation.
     fn evaluation(&self, id: &str, report: &EvaluationReport);
+    /// A newly built compact policy.
+    fn policy(&self, id: &str, policy: &CompactPolicy);
     /// A checkpoint (serialized trainer) and the job under way then.
     fn checkpoint(
         &self,
@@ -132,6 +137,7 @@ impl Recorder for NullRecorder {
     fn status(&self, _: &str, _: Status, _: Option<&str>, _: Option<&Job>, _: u64, _: u64) {}
     fn episode(&self, _: &str, _: &EpisodeReport) {}
     fn evaluation(&self, _: &str, _: &EvaluationReport) {}
+    fn policy(&self, _: &str, _: &CompactPolicy) {}
     fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
     fn truncate(&self, _: &str, _: u64) {}
     fn deleted(&self, _: &str) {}

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
 use super::agent::{Agent, AgentName, History};
+use crate::rl::policy::CompactPolicy;
 use crate::rl::trainer::Checkpoint;
 use crate::rl::{CheckpointError, EpisodeReport, EvaluationReport, Trainer};
 use crate::timestamp::Timestamp;
@@ -26,6 +27,8 @@ struct ExportOut<'a> {
     exported_at: Timestamp,
     checkpoint: &'a RawValue,
     history: HistoryOut<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    policy: Option<&'a CompactPolicy>,
 }
 
 #[derive(Serialize)]
@@ -55,6 +58,8 @@ struct ExportIn {
     _exported_at: Timestamp,
     checkpoint: Checkpoint,
     history: HistoryIn,
+    #[serde(default)]
+    policy: Option<CompactPolicy>,
 }
 
 #[derive(Deserialize)]
@@ -88,6 +93,9 @@ pub enum ImportError {
     /// The checkpoint cannot be resumed.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] CheckpointError),
+    /// The compact policy does not fit the agent's environment.
+    #[error("policy: {0}")]
+    Policy(String),
 }
 
 /// An export file, checked and turned into the parts of a new agent.
@@ -100,6 +108,8 @@ pub struct Imported {
     pub trainer: Trainer,
     /// Its history up to the checkpoint.
     pub history: History,
+    /// Its compact policy, if it had one.
+    pub policy: Option<CompactPolicy>,
 }
 
 /// The export file of `agent` from its latest checkpoint, or `None` when it has none yet. The history
@@ -123,6 +133,7 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
     });
     let raw: &RawValue =
         serde_json::from_slice(&checkpoint.data).expect("checkpoints are serialized as JSON");
+    let policy = agent.policy();
     Some(
         serde_json::to_vec(&ExportOut {
             format: FORMAT,
@@ -136,6 +147,7 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
                 episodes: &episodes,
                 evaluations: &evaluations,
             },
+            policy: policy.as_deref(),
         })
         .expect("exports serialize"),
     )
@@ -167,6 +179,9 @@ pub fn parse_import(bytes: &[u8]) -> Result<Imported, ImportError> {
         .transpose()
         .map_err(ImportError::Name)?;
     let trainer = Trainer::from_checkpoint(file.checkpoint)?;
+    if let Some(policy) = &file.policy {
+        policy.check(trainer.spec()).map_err(ImportError::Policy)?;
+    }
     Ok(Imported {
         name,
         preset: file.preset,
@@ -175,5 +190,6 @@ pub fn parse_import(bytes: &[u8]) -> Result<Imported, ImportError> {
             episodes: file.history.episodes,
             evaluations: file.history.evaluations,
         },
+        policy: file.policy,
     })
 }

@@ -32,6 +32,15 @@ pub enum Approximator {
         /// Output `a` estimates Q(·, a).
         machine: Box<MultiOutputRegressor>,
     },
+    /// Q(s, a) = V(s) + A(s, a): a value machine and a bank of bounded advantages.
+    Dueling {
+        /// Observation binarizer.
+        encoder: Encoder,
+        /// V(s).
+        value: Box<Regressor>,
+        /// Output `a` estimates A(s, a).
+        advantage: Box<MultiOutputRegressor>,
+    },
     /// The DQN baseline.
     Mlp(Box<Mlp>),
 }
@@ -107,6 +116,25 @@ impl Approximator {
         let bits = encoder.n_bits();
         let tm_err = |e: crate::tm::TmError| err("approximator.tm", &e);
         Ok(match &config.approximator {
+            ApproximatorConfig::Dueling {
+                value,
+                advantage_range: r,
+                ..
+            } => Approximator::Dueling {
+                value: Box::new(
+                    Regressor::new(value.machine(q_range, true, config.seed), bits)
+                        .map_err(|e| err("approximator.value", &e))?,
+                ),
+                advantage: Box::new(
+                    MultiOutputRegressor::new(
+                        tm.machine([-r, *r], true, config.seed.wrapping_add(0xad)),
+                        bits,
+                        n_actions,
+                    )
+                    .map_err(tm_err)?,
+                ),
+                encoder,
+            },
             ApproximatorConfig::MultiOutput { .. } => Approximator::Shared {
                 machine: Box::new(
                     MultiOutputRegressor::new(
@@ -157,15 +185,29 @@ impl Approximator {
                 machine.check_integrity()?;
                 fits(encoder, machine.bank().n_features())
             }
+            Approximator::Dueling {
+                encoder,
+                value,
+                advantage,
+            } => {
+                value.check_integrity()?;
+                advantage.check_integrity()?;
+                fits(encoder, value.bank().n_features())?;
+                fits(encoder, advantage.bank().n_features())
+            }
             Approximator::Mlp(net) => net
                 .check_integrity(spec.obs_dim(), spec.n_actions())
                 .map_err(IntegrityError::Network),
         }
     }
 
-    /// Whether every Tsetlin machine has these hyperparameters (always true for the MLP).
-    pub fn machines_match(&self, params: &TmParams) -> bool {
-        let same = |c: &crate::tm::TmConfig| {
+    /// Whether every Tsetlin machine has the hyperparameters `config` gives it (always true for the
+    /// MLP).
+    pub fn machines_match(&self, config: &ApproximatorConfig) -> bool {
+        let Some((_, params, _)) = config.tm_parts() else {
+            return true;
+        };
+        let same_as = |c: &crate::tm::TmConfig, params: &TmParams| {
             c.clauses == params.clauses
                 && c.threshold == params.threshold
                 && c.s == params.s
@@ -176,9 +218,18 @@ impl Approximator {
                 && c.feedback_cap == params.feedback_cap
                 && c.weight_cap == params.weight_cap
         };
+        let same = |c: &crate::tm::TmConfig| same_as(c, params);
         match self {
             Approximator::PerAction { machines, .. } => machines.iter().all(|m| same(m.config())),
             Approximator::Shared { machine, .. } => same(machine.config()),
+            Approximator::Dueling {
+                value, advantage, ..
+            } => {
+                same(advantage.config())
+                    && config.dueling_parts().is_some_and(|(v, range)| {
+                        same_as(value.config(), v) && advantage.config().y_max == range
+                    })
+            }
             Approximator::Mlp(_) => true,
         }
     }
@@ -194,6 +245,7 @@ impl Approximator {
                 }
             }
             Approximator::Shared { .. } => "multi_output",
+            Approximator::Dueling { .. } => "dueling",
             Approximator::Mlp(_) => "mlp",
         }
     }
@@ -203,6 +255,7 @@ impl Approximator {
         match self {
             Approximator::PerAction { machines, .. } => machines.len(),
             Approximator::Shared { machine, .. } => machine.outputs(),
+            Approximator::Dueling { advantage, .. } => advantage.outputs(),
             Approximator::Mlp(net) => net.outputs(),
         }
     }
@@ -210,9 +263,9 @@ impl Approximator {
     /// The encoder of a Tsetlin-machine approximator.
     pub fn encoder(&self) -> Option<&Encoder> {
         match self {
-            Approximator::PerAction { encoder, .. } | Approximator::Shared { encoder, .. } => {
-                Some(encoder)
-            }
+            Approximator::PerAction { encoder, .. }
+            | Approximator::Shared { encoder, .. }
+            | Approximator::Dueling { encoder, .. } => Some(encoder),
             Approximator::Mlp(_) => None,
         }
     }
@@ -239,6 +292,16 @@ impl Approximator {
             Approximator::Shared { encoder, machine } => {
                 encoder.encode(obs, scratch)?;
                 machine.predict_all(scratch, out);
+            }
+            Approximator::Dueling {
+                encoder,
+                value,
+                advantage,
+            } => {
+                encoder.encode(obs, scratch)?;
+                advantage.predict_all(scratch, out);
+                let v = value.predict(scratch);
+                out.iter_mut().for_each(|q| *q += v);
             }
             Approximator::Mlp(net) => {
                 if obs.iter().any(|x| x.is_nan()) {
@@ -310,6 +373,22 @@ impl Approximator {
                     machine.fit_weighted(scratch, action, target, weight);
                 }
             }
+            Approximator::Dueling {
+                encoder,
+                value,
+                advantage,
+            } => {
+                for (obs, action, target, weight) in batch {
+                    encoder
+                        .encode(obs, scratch)
+                        .expect("replayed observations are valid");
+                    let v = value.predict(scratch);
+                    td.push(target - v - advantage.predict(scratch, action));
+                    // The value learns the target; the advantage what the value leaves of it.
+                    value.fit_weighted(scratch, target, weight);
+                    advantage.fit_weighted(scratch, action, target - v, weight);
+                }
+            }
             Approximator::Mlp(net) => net.train(batch, td),
         }
     }
@@ -326,6 +405,24 @@ impl Approximator {
                 Some(
                     (0..machine.outputs())
                         .map(|a| machine.explain(&lits, a))
+                        .collect(),
+                )
+            }
+            Approximator::Dueling {
+                encoder,
+                value,
+                advantage,
+            } => {
+                // The advantage clauses decide between actions; each Q adds the value V(s).
+                let lits = encoder.literals(obs)?;
+                let v = value.predict(&lits);
+                Some(
+                    (0..advantage.outputs())
+                        .map(|a| {
+                            let mut e = advantage.explain(&lits, a);
+                            e.value += v;
+                            e
+                        })
                         .collect(),
                 )
             }

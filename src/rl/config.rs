@@ -131,6 +131,26 @@ pub enum ApproximatorConfig {
         #[serde(default)]
         q_range: Option<[f64; 2]>,
     },
+    /// Q(s, a) = V(s) + A(s, a): a state-value machine, and one clause bank shared by all actions for
+    /// bounded advantages. The value machine learns the (n-step) target itself; the advantage bank
+    /// learns what the value leaves, on its own narrow range, so the small differences between
+    /// actions that decide the greedy action get the advantage bank's whole vote resolution.
+    Dueling {
+        /// Observation binarizer.
+        encoder: EncoderConfig,
+        /// The advantage bank's hyperparameters.
+        #[serde(default)]
+        tm: TmParams,
+        /// The value machine's Q range; eq. 4.1 when absent.
+        #[serde(default)]
+        q_range: Option<[f64; 2]>,
+        /// The value machine's hyperparameters.
+        #[serde(default)]
+        value: TmParams,
+        /// Advantages lie in [−advantage_range, advantage_range].
+        #[serde(default = "default_advantage_range")]
+        advantage_range: f64,
+    },
     /// An MLP Q-network (the DQN baseline).
     Mlp {
         /// Hidden layer widths.
@@ -160,6 +180,10 @@ pub enum InputScaling {
     Ranges,
 }
 
+fn default_advantage_range() -> f64 {
+    20.0
+}
+
 fn default_hidden() -> Vec<usize> {
     vec![64, 64]
 }
@@ -171,13 +195,26 @@ fn default_grad_norm() -> f64 {
 }
 
 impl ApproximatorConfig {
-    /// A short name of the approximator kind (`rtm`, `iw_rtm`, `multi_output`, `mlp`).
+    /// A short name of the approximator kind (`rtm`, `iw_rtm`, `multi_output`, `dueling`, `mlp`).
     pub fn kind(&self) -> &'static str {
         match self {
             ApproximatorConfig::Rtm { .. } => "rtm",
             ApproximatorConfig::IwRtm { .. } => "iw_rtm",
             ApproximatorConfig::MultiOutput { .. } => "multi_output",
+            ApproximatorConfig::Dueling { .. } => "dueling",
             ApproximatorConfig::Mlp { .. } => "mlp",
+        }
+    }
+
+    /// The value machine's hyperparameters and the advantage range of a dueling approximator.
+    pub fn dueling_parts(&self) -> Option<(&TmParams, f64)> {
+        match self {
+            ApproximatorConfig::Dueling {
+                value,
+                advantage_range,
+                ..
+            } => Some((value, *advantage_range)),
+            _ => None,
         }
     }
 
@@ -186,7 +223,8 @@ impl ApproximatorConfig {
         match self {
             ApproximatorConfig::Rtm { tm, .. }
             | ApproximatorConfig::IwRtm { tm, .. }
-            | ApproximatorConfig::MultiOutput { tm, .. } => Some(tm),
+            | ApproximatorConfig::MultiOutput { tm, .. }
+            | ApproximatorConfig::Dueling { tm, .. } => Some(tm),
             ApproximatorConfig::Mlp { .. } => None,
         }
     }
@@ -208,6 +246,12 @@ impl ApproximatorConfig {
                 encoder,
                 tm,
                 q_range,
+            }
+            | ApproximatorConfig::Dueling {
+                encoder,
+                tm,
+                q_range,
+                ..
             } => Some((encoder, tm, *q_range)),
             ApproximatorConfig::Mlp { .. } => None,
         }
@@ -446,18 +490,31 @@ impl AgentConfig {
                 {
                     return Err(error("approximator.q_range", "need finite low < high"));
                 }
-                let machine = tm.machine(self.q_range()?, true, self.seed);
-                machine.validate().map_err(|e| match e {
-                    crate::tm::TmError::InvalidConfig { field, message } => {
-                        error(&format!("approximator.tm.{field}"), message)
+                let check = |params: &TmParams, prefix: &str| {
+                    params
+                        .machine(self.q_range()?, true, self.seed)
+                        .validate()
+                        .map_err(|e| match e {
+                            crate::tm::TmError::InvalidConfig { field, message } => {
+                                error(&format!("{prefix}.{field}"), message)
+                            }
+                            other => error(prefix, other.to_string()),
+                        })
+                };
+                check(tm, "approximator.tm")?;
+                if let Some((value, range)) = approximator.dueling_parts() {
+                    check(value, "approximator.value")?;
+                    if !(range.is_finite() && range > 0.0) {
+                        return Err(error(
+                            "approximator.advantage_range",
+                            format!("must be a positive number, got {range}"),
+                        ));
                     }
-                    other => error("approximator.tm", other.to_string()),
-                })?;
-                let per_action = !matches!(approximator, ApproximatorConfig::MultiOutput { .. });
-                let total = if per_action {
-                    tm.clauses * spec.n_actions()
-                } else {
-                    tm.clauses
+                }
+                let total = match approximator {
+                    ApproximatorConfig::MultiOutput { .. } => tm.clauses,
+                    ApproximatorConfig::Dueling { value, .. } => tm.clauses + value.clauses,
+                    _ => tm.clauses * spec.n_actions(),
                 };
                 if total > MAX_CLAUSES_TIMES_ACTIONS {
                     return Err(error(

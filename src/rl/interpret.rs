@@ -243,7 +243,10 @@ fn banks(approximator: &Approximator) -> Vec<ActionBank<'_>> {
                 )
             })
             .collect(),
-        Approximator::Shared { machine, .. } => (0..machine.outputs())
+        Approximator::Shared { machine, .. }
+        | Approximator::Dueling {
+            advantage: machine, ..
+        } => (0..machine.outputs())
             .map(|a| {
                 (
                     machine.bank(),

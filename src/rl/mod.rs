@@ -7,6 +7,7 @@
 //! * [`approximator`]: per-action RTMs, the shared multi-output machine, the MLP.
 //! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
+//! * [`policy`]: compact interval-rule policies distilled from a trained agent.
 //! * [`trainer`]: the training loop, checkpoints and greedy evaluation.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
 
@@ -14,6 +15,7 @@ pub mod approximator;
 pub mod config;
 pub mod interpret;
 pub mod mlp;
+pub mod policy;
 pub mod presets;
 pub mod replay;
 pub mod rollout;

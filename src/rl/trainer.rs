@@ -75,7 +75,27 @@ pub struct Evaluation {
     pub wins: u32,
 }
 
+impl EvaluationReport {
+    /// A report of no episodes (a placeholder until one is run).
+    pub fn empty() -> Self {
+        Self {
+            after_episode: 0,
+            total_steps: 0,
+            mean_return: 0.0,
+            std_return: 0.0,
+            win_rate: 0.0,
+            episodes: 0,
+            time: None,
+        }
+    }
+}
+
 impl Evaluation {
+    /// The mean return (0 for no episodes).
+    pub fn mean(&self) -> f64 {
+        self.returns.iter().sum::<f64>() / self.returns.len().max(1) as f64
+    }
+
     /// The report at a point in training.
     pub fn report(&self, after_episode: u64, total_steps: u64) -> EvaluationReport {
         let n = self.returns.len().max(1) as f64;
@@ -106,9 +126,25 @@ pub fn evaluate(
     episodes: u32,
     first_seed: u64,
 ) -> Evaluation {
-    let mut environment = env::make(spec.name).expect("a known environment");
     let mut scratch = approximator.scratch();
     let mut q = vec![0.0; spec.n_actions()];
+    run_episodes(spec, episodes, first_seed, |obs| {
+        approximator
+            .q_values_with(obs, &mut scratch, &mut q)
+            .expect("environment observations are valid");
+        greedy(&q)
+    })
+}
+
+/// Runs `episodes` episodes of the policy `act` on `spec`'s environment, episode i reset with
+/// `first_seed + i`.
+pub fn run_episodes(
+    spec: &'static EnvSpec,
+    episodes: u32,
+    first_seed: u64,
+    mut act: impl FnMut(&[f32]) -> usize,
+) -> Evaluation {
+    let mut environment = env::make(spec.name).expect("a known environment");
     let mut evaluation = Evaluation {
         returns: Vec::with_capacity(episodes as usize),
         wins: 0,
@@ -117,10 +153,8 @@ pub fn evaluate(
         environment.reset(Some(first_seed.wrapping_add(u64::from(i))));
         let mut total = 0.0;
         loop {
-            approximator
-                .q_values_with(environment.observation(), &mut scratch, &mut q)
-                .expect("environment observations are valid");
-            let outcome = environment.step(greedy(&q)).expect("a valid action");
+            let action = act(environment.observation());
+            let outcome = environment.step(action).expect("a valid action");
             total += outcome.reward;
             if outcome.done() {
                 evaluation.wins +=
@@ -314,9 +348,7 @@ impl Trainer {
         if checkpoint.online.kind() != config.approximator.kind() {
             return Err(CheckpointError::Kind);
         }
-        if let Some((_, params, _)) = config.approximator.tm_parts()
-            && !checkpoint.online.machines_match(params)
-        {
+        if !checkpoint.online.machines_match(&config.approximator) {
             return Err(CheckpointError::Hyperparameters);
         }
         match (&checkpoint.target, config.training.has_target()) {

@@ -18,6 +18,7 @@ use rusqlite::{Connection, OptionalExtension, params};
 use crate::hub::repository::RepositoryError;
 use crate::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
+use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
 
@@ -25,6 +26,7 @@ use crate::timestamp::Timestamp;
 const MIGRATIONS: &[&str] = &[
     include_str!("migrations/001_init.sql"),
     include_str!("migrations/002_sweeps.sql"),
+    include_str!("migrations/003_policies.sql"),
 ];
 
 /// Why the store could not do something.
@@ -79,6 +81,10 @@ enum Write {
     },
     SweepDeleted {
         id: String,
+    },
+    Policy {
+        id: String,
+        data: String,
     },
     Status {
         id: String,
@@ -265,7 +271,18 @@ impl Store {
                 evaluations
                     .push(serde_json::from_str(&report?).map_err(|e| corrupt("evaluation", &e))?);
             }
+            let policy = conn
+                .query_row(
+                    "SELECT data FROM policies WHERE agent_id = ?1",
+                    [&id],
+                    |r| r.get::<_, String>(0),
+                )
+                .optional()?
+                .map(|data| serde_json::from_str(&data))
+                .transpose()
+                .map_err(|e| corrupt("policy", &e))?;
             agents.push(AgentRecord {
+                policy,
                 id,
                 name,
                 preset,
@@ -464,6 +481,13 @@ impl Recorder for Store {
         self.send(Write::Delete { id: id.to_string() });
     }
 
+    fn policy(&self, id: &str, policy: &CompactPolicy) {
+        self.send(Write::Policy {
+            id: id.to_string(),
+            data: serde_json::to_string(policy).expect("policies serialize"),
+        });
+    }
+
     fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp) {
         self.send(Write::SweepCreated {
             id: id.to_string(),
@@ -578,6 +602,13 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
             }
             Write::SweepDeleted { id } => {
                 tx.execute("DELETE FROM sweeps WHERE id = ?1", [id])?;
+            }
+            Write::Policy { id, data } => {
+                tx.execute(
+                    "INSERT OR REPLACE INTO policies (agent_id, data, created_at) SELECT ?1, ?2, ?3
+                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                    params![id, data, Timestamp::now().unix_seconds()],
+                )?;
             }
             Write::Status {
                 id,

@@ -1,0 +1,45 @@
+//! Compact policies on the hub: distil an agent's served policy into a few interval rules (see
+//! [`crate::rl::policy`]), keep the result with the agent and record it.
+
+use std::sync::Arc;
+
+use super::{Hub, HubError};
+use crate::rl::policy::{CompactPolicy, Limits, distill};
+
+/// Greedy episodes of each policy's evaluation when a compact policy is built.
+pub const POLICY_EVAL_EPISODES: u32 = 100;
+
+impl Hub {
+    /// Distils agent `id`'s served policy within `limits` (the distillation's rollouts seeded by
+    /// `seed`), keeps and records it. CPU work of a few seconds: call it off the async runtime.
+    /// `cancelled` ends it early with [`HubError::Cancelled`].
+    pub fn build_policy(
+        &self,
+        id: &str,
+        limits: Limits,
+        seed: u64,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Arc<CompactPolicy>, HubError> {
+        let agent = self.get(id)?;
+        let snapshot = agent.snapshot();
+        let learning_starts = agent.config().training.learning_starts;
+        if snapshot.steps == 0 || snapshot.steps < learning_starts {
+            return Err(HubError::NothingLearned(id.to_string()));
+        }
+        let mut policy = distill(
+            &snapshot.approximator,
+            agent.spec(),
+            limits,
+            seed,
+            POLICY_EVAL_EPISODES,
+            agent.config().eval_seed,
+            cancelled,
+        )
+        .ok_or(HubError::Cancelled)?;
+        policy.built_at_episode = snapshot.episodes;
+        let policy = Arc::new(policy);
+        agent.keep_policy(policy.clone());
+        self.inner.recorder.policy(id, &policy);
+        Ok(policy)
+    }
+}
