@@ -12,12 +12,13 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::errors::{ApiError, ApiJson};
 use crate::env::{self, EnvSpec};
+use crate::hub::job::Whole;
 use crate::hub::{Agent, AgentName, TrainRequest};
 use crate::rl::AgentConfig;
-use crate::rl::interpret::{ClauseOrder, clause_report, decide};
+use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP, clause_report, decide};
 use crate::rl::presets::{self as preset_list, ResolveError};
 use crate::rl::rollout::greedy_rollout;
-use crate::rl::trainer::evaluate as run_evaluation;
+use crate::rl::trainer::{evaluate_until, run_episodes_until};
 
 /// Query parameters whose rejections use the API's error shape.
 pub struct ApiQuery<T>(pub T);
@@ -278,12 +279,40 @@ pub(super) async fn evaluations(
     history_page(&state, &id, &params, |h| &h.evaluations)
 }
 
+/// Which policy of an agent to use.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum Which {
+    /// The agent's served policy (its approximator).
+    #[default]
+    Full,
+    /// Its compact rule policy.
+    Compact,
+}
+
+/// The agent's compact policy, or 409 when none was built.
+fn compact_of(agent: &Agent) -> Result<std::sync::Arc<crate::rl::policy::CompactPolicy>, ApiError> {
+    agent.policy().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "no_policy",
+            format!(
+                "agent {} has no compact policy; POST /v1/agents/{}/policy builds one",
+                agent.id(),
+                agent.id()
+            ),
+        )
+    })
+}
+
 /// Body of `POST …/evaluate`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct EvaluateRequest {
-    episodes: u32,
-    seed: Option<u64>,
+    episodes: Whole,
+    seed: Option<Whole>,
+    #[serde(default)]
+    policy: Which,
 }
 
 pub(super) async fn evaluate(
@@ -291,28 +320,45 @@ pub(super) async fn evaluate(
     Path(id): Path<String>,
     ApiJson(body): ApiJson<EvaluateRequest>,
 ) -> Result<Json<Value>, ApiError> {
-    if !(1..=1000).contains(&body.episodes) {
-        return Err(ApiError::invalid(format!(
-            "episodes must be in 1..=1000, got {}",
-            body.episodes
-        )));
-    }
+    let episodes = u32::try_from(body.episodes.0)
+        .ok()
+        .filter(|n| (1..=1000).contains(n))
+        .ok_or_else(|| {
+            ApiError::invalid(format!(
+                "episodes must be in 1..=1000, got {}",
+                body.episodes.0
+            ))
+        })?;
     let agent = state.hub.get(&id)?;
     let snapshot = agent.snapshot();
-    let seed = body.seed.unwrap_or(agent.config().eval_seed);
+    let seed = body.seed.map_or(agent.config().eval_seed, |s| s.0);
     let spec = agent.spec();
+    let compact = match body.policy {
+        Which::Full => None,
+        Which::Compact => Some(compact_of(&agent)?),
+    };
     let result = state
-        .blocking(move || {
-            let evaluation = run_evaluation(&snapshot.approximator, spec, body.episodes, seed);
-            (
-                evaluation.report(snapshot.episodes, snapshot.steps),
-                evaluation.returns,
-            )
+        .cancellable(move |cancelled| {
+            let evaluation = match &compact {
+                Some(policy) => {
+                    run_episodes_until(spec, episodes, seed, |o| policy.act(o), cancelled)
+                }
+                None => evaluate_until(&snapshot.approximator, spec, episodes, seed, cancelled),
+            };
+            let at = compact
+                .as_ref()
+                .map_or(snapshot.episodes, |p| p.built_at_episode);
+            (evaluation.report(at, snapshot.steps), evaluation.returns)
         })
         .await?;
     let mut value = serde_json::to_value(&result.0).expect("reports serialize");
     value["returns"] = json!(result.1);
     value["seed"] = json!(seed);
+    value["policy"] = json!(if body.policy == Which::Compact {
+        "compact"
+    } else {
+        "full"
+    });
     Ok(Json(value))
 }
 
@@ -323,6 +369,10 @@ pub(super) struct ActRequest {
     observation: Vec<f64>,
     #[serde(default)]
     explain: bool,
+    /// At most this many clauses per action in an explanation.
+    explain_top: Option<Whole>,
+    #[serde(default)]
+    policy: Which,
 }
 
 /// Checks an observation against an environment and converts it to float32.
@@ -350,6 +400,10 @@ fn observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, ApiError> {
     Ok(obs)
 }
 
+/// Largest inference (clauses × outputs, or network weights) answered on the async runtime itself; a
+/// larger one goes to the blocking pool so that it never stalls other requests.
+const INLINE_INFERENCE: usize = 20_000;
+
 pub(super) async fn act(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -358,17 +412,37 @@ pub(super) async fn act(
     let agent = state.hub.get(&id)?;
     let spec = agent.spec();
     let obs = observation(spec, &body.observation)?;
-    let snapshot = agent.snapshot();
-    let decision = if body.explain {
-        state
-            .blocking(move || {
-                decide(&snapshot.approximator, spec, &obs, true).map(|d| (d, snapshot.episodes))
-            })
-            .await?
-    } else {
-        decide(&snapshot.approximator, spec, &obs, false).map(|d| (d, snapshot.episodes))
+    if body.policy == Which::Compact {
+        let policy = compact_of(&agent)?;
+        let mut value = serde_json::to_value(policy.decide(&obs)).expect("decisions serialize");
+        value["agent"] = json!(id);
+        value["policy"] = json!("compact");
+        value["built_at_episode"] = json!(policy.built_at_episode);
+        return Ok(Json(value));
     }
-    .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let top = match body.explain_top {
+        None => DEFAULT_TOP,
+        Some(Whole(k)) if (1..=1000).contains(&k) => k as usize,
+        Some(Whole(k)) => {
+            return Err(ApiError::invalid(format!(
+                "explain_top must be in 1..=1000, got {k}"
+            )));
+        }
+    };
+    let explain = body.explain.then_some(top);
+    let snapshot = agent.snapshot();
+    let decision =
+        if explain.is_some() || snapshot.approximator.inference_cost() > INLINE_INFERENCE {
+            state
+                .blocking(move || {
+                    decide(&snapshot.approximator, spec, &obs, explain)
+                        .map(|d| (d, snapshot.episodes))
+                })
+                .await?
+        } else {
+            decide(&snapshot.approximator, spec, &obs, None).map(|d| (d, snapshot.episodes))
+        }
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
     Ok(from_snapshot(&decision.0, &id, decision.1))
 }
 
@@ -465,8 +539,17 @@ pub(super) async fn rollout(
     let snapshot = agent.snapshot();
     let spec = agent.spec();
     let seed = query.seed.unwrap_or(agent.config().eval_seed);
+    let compact = agent.policy();
     let rollout = state
-        .blocking(move || greedy_rollout(&snapshot.approximator, spec, seed, &|| false))
+        .cancellable(move |cancelled| {
+            greedy_rollout(
+                &snapshot.approximator,
+                compact.as_deref(),
+                spec,
+                seed,
+                cancelled,
+            )
+        })
         .await?;
     Ok(Json(
         json!({"agent": id, "env": spec.name, "seed": seed, "frames": rollout.frames, "return": rollout.total}),

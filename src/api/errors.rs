@@ -47,6 +47,15 @@ impl ApiError {
         Self::new(StatusCode::NOT_FOUND, "not_found", message)
     }
 
+    /// 500 with code `internal` (details go to the log only).
+    pub fn internal() -> Self {
+        Self::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            "the server failed to handle the request; see its log",
+        )
+    }
+
     /// 503 with code `unavailable`.
     pub fn unavailable(message: impl Into<String>) -> Self {
         Self::new(StatusCode::SERVICE_UNAVAILABLE, "unavailable", message)
@@ -79,6 +88,21 @@ impl From<HubError> for ApiError {
             HubError::Cancelled => Self::new(StatusCode::REQUEST_TIMEOUT, "timeout", message),
         }
     }
+}
+
+/// A body that is empty (then `T::default()`) or JSON that deserializes into `T`: 400 when it is not
+/// JSON, 422 when it does not fit `T`.
+pub fn json_or_default<T: DeserializeOwned + Default>(body: &[u8]) -> Result<T, ApiError> {
+    if body.iter().all(u8::is_ascii_whitespace) {
+        return Ok(T::default());
+    }
+    serde_json::from_slice(body).map_err(|e| {
+        if e.is_syntax() || e.is_eof() {
+            ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", e.to_string())
+        } else {
+            ApiError::invalid(e.to_string())
+        }
+    })
 }
 
 /// A JSON body that must deserialize into `T`; every rejection is an [`ApiError`].

@@ -10,6 +10,7 @@ mod auth;
 pub mod dashboard;
 pub mod errors;
 mod metrics;
+mod policy;
 mod stream;
 mod sweeps;
 mod transfer;
@@ -17,6 +18,7 @@ mod transfer;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use axum::Router;
@@ -101,12 +103,30 @@ impl AppState {
         })
         .await
         .map_err(|e| {
-            ApiError::new(
-                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
-                "internal",
-                e.to_string(),
-            )
+            // A panic's text is for the log, not for clients.
+            tracing::error!(error = %e, "a blocking task failed");
+            ApiError::internal()
         })
+    }
+
+    /// [`Self::blocking`] for work that can stop early: `work` gets a function that turns true once
+    /// the request is gone (it timed out with 408, or the client left), so it stops and frees its
+    /// slot instead of running on for nobody.
+    pub async fn cancellable<T: Send + 'static>(
+        &self,
+        work: impl FnOnce(&dyn Fn() -> bool) -> T + Send + 'static,
+    ) -> Result<T, ApiError> {
+        /// Sets the flag when the request's future is dropped, finished or not.
+        struct CancelOnDrop(Arc<AtomicBool>);
+        impl Drop for CancelOnDrop {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Relaxed);
+            }
+        }
+        let flag = Arc::new(AtomicBool::new(false));
+        let _guard = CancelOnDrop(flag.clone());
+        self.blocking(move || work(&|| flag.load(Ordering::Relaxed)))
+            .await
     }
 }
 
@@ -134,6 +154,10 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/act", post(agents::act)),
         ("/v1/agents/{id}/clauses", get(agents::clauses)),
         ("/v1/agents/{id}/rollout", get(agents::rollout)),
+        (
+            "/v1/agents/{id}/policy",
+            post(policy::build).get(policy::get),
+        ),
         ("/v1/agents/{id}/stream", get(stream::agent_stream)),
         ("/v1/agents/{id}/export", get(transfer::export)),
         (

@@ -438,12 +438,18 @@ impl Hub {
             mut evaluations,
             policy,
         } = record;
-        let (trainer, job) = match checkpoint {
+        let (trainer, job, saved) = match checkpoint {
             Some(checkpoint) => {
                 let state = serde_json::from_slice(&checkpoint.data)?;
-                (Trainer::from_checkpoint(state)?, checkpoint.job)
+                let trainer = Trainer::from_checkpoint(state)?;
+                // Export serves the stored checkpoint until the next one is taken.
+                let saved = agent::SavedCheckpoint {
+                    episodes: checkpoint.episodes,
+                    data: Arc::new(checkpoint.data),
+                };
+                (trainer, checkpoint.job, Some(saved))
             }
-            None => (Trainer::build(ValidConfig::parse(config)?)?, None),
+            None => (Trainer::build(ValidConfig::parse(config)?)?, None, None),
         };
         let at = trainer.episodes();
         episodes.retain(|e| e.episode <= at);
@@ -475,6 +481,9 @@ impl Hub {
             },
             policy,
         }));
+        if let Some(saved) = saved {
+            agent.keep_checkpoint(saved);
+        }
         self.inner
             .agents
             .write()

@@ -250,6 +250,20 @@ impl Approximator {
         }
     }
 
+    /// How much work one prediction is: clauses × outputs for Tsetlin machines, weights for the MLP.
+    pub fn inference_cost(&self) -> usize {
+        match self {
+            Approximator::PerAction { machines, .. } => {
+                machines.iter().map(|m| m.bank().n_clauses()).sum()
+            }
+            Approximator::Shared { machine, .. } => machine.bank().n_clauses() * machine.outputs(),
+            Approximator::Dueling {
+                value, advantage, ..
+            } => value.bank().n_clauses() + advantage.bank().n_clauses() * advantage.outputs(),
+            Approximator::Mlp(net) => net.parameters(),
+        }
+    }
+
     /// Number of actions.
     pub fn n_actions(&self) -> usize {
         match self {

@@ -43,8 +43,47 @@ pub struct ActionExplanation {
     pub action_name: &'static str,
     /// Q-value.
     pub q_value: f64,
-    /// The clauses that fired, largest |weight| first.
+    /// The fewest fired clauses, largest |weight| first, that carry at least [`TOP_SHARE`] of the
+    /// action's vote (at most the asked-for number).
     pub fired: Vec<FiredRule>,
+    /// The other fired clauses.
+    pub rest: RestOfVote,
+}
+
+/// The fired clauses an explanation leaves out: how many, and their share of the vote.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RestOfVote {
+    /// Clauses.
+    pub clauses: usize,
+    /// Σ |share| of those clauses.
+    pub share: f64,
+}
+
+/// The share of an action's vote the listed clauses of an explanation carry at least.
+pub const TOP_SHARE: f64 = 0.8;
+
+/// Clauses an explanation lists per action unless asked for another number.
+pub const DEFAULT_TOP: usize = 5;
+
+/// The fewest of `fired` (largest |share| first) that carry [`TOP_SHARE`] of the vote, at most `top`,
+/// and what is left.
+fn top_of(fired: Vec<FiredRule>, top: usize) -> (Vec<FiredRule>, RestOfVote) {
+    let mut kept = Vec::new();
+    let mut carried = 0.0;
+    let mut rest = RestOfVote {
+        clauses: 0,
+        share: 0.0,
+    };
+    for f in fired {
+        if carried < TOP_SHARE && kept.len() < top {
+            carried += f.share.abs();
+            kept.push(f);
+        } else {
+            rest.clauses += 1;
+            rest.share += f.share.abs();
+        }
+    }
+    (kept, rest)
 }
 
 /// An agent's decision for one observation.
@@ -118,25 +157,23 @@ pub fn rule_text(encoder: &Encoder, literals: &[LiteralRef]) -> String {
         .join(" AND ")
 }
 
-/// The greedy decision for `obs`, with the clauses behind it when `explain` is set.
+/// The greedy decision for `obs`, with (when `explain` gives a number of clauses) the clauses behind
+/// each action's value: the fewest that carry 80 % of its vote, at most that many, and the rest summed.
 pub fn decide(
     approximator: &Approximator,
     spec: &'static EnvSpec,
     obs: &[f32],
-    explain: bool,
+    explain: Option<usize>,
 ) -> Result<Decision, EncodeError> {
     let q_values = approximator.q_values(obs)?;
     let action = greedy(&q_values);
     let explanation = match (explain, approximator.encoder()) {
-        (true, Some(encoder)) => approximator.explain(obs)?.map(|per_action| {
+        (Some(top), Some(encoder)) => approximator.explain(obs)?.map(|per_action| {
             per_action
                 .into_iter()
                 .enumerate()
-                .map(|(a, e)| ActionExplanation {
-                    action: a,
-                    action_name: spec.actions[a],
-                    q_value: e.value,
-                    fired: e
+                .map(|(a, e)| {
+                    let fired = e
                         .fired
                         .into_iter()
                         .map(|c| FiredRule {
@@ -148,7 +185,15 @@ pub fn decide(
                                 weight: c.weight,
                             },
                         })
-                        .collect(),
+                        .collect();
+                    let (fired, rest) = top_of(fired, top);
+                    ActionExplanation {
+                        action: a,
+                        action_name: spec.actions[a],
+                        q_value: e.value,
+                        fired,
+                        rest,
+                    }
                 })
                 .collect()
         }),

@@ -208,6 +208,11 @@ impl Mlp {
         Ok(())
     }
 
+    /// Number of weights and biases.
+    pub fn parameters(&self) -> usize {
+        self.adam.m.len()
+    }
+
     /// Number of outputs (actions).
     pub fn outputs(&self) -> usize {
         self.layers.last().map_or(0, |l| l.outputs)

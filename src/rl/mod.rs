@@ -8,6 +8,7 @@
 //! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
 //! * [`policy`]: compact interval-rule policies distilled from a trained agent.
+//! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
 //! * [`trainer`]: the training loop, checkpoints and greedy evaluation.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
 
@@ -16,6 +17,7 @@ pub mod config;
 pub mod interpret;
 pub mod mlp;
 pub mod policy;
+pub mod policy_code;
 pub mod presets;
 pub mod replay;
 pub mod rollout;

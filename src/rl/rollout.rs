@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use super::approximator::Approximator;
 use super::interpret::decide;
+use super::policy::{CompactDecision, CompactPolicy};
 use crate::env::{self, EnvSpec};
 
 /// Clauses listed per frame for the chosen action.
@@ -46,6 +47,9 @@ pub struct Frame {
     pub terminated: bool,
     /// Whether the step hit the time limit.
     pub truncated: bool,
+    /// What the agent's compact policy would do here and which of its rules fired, if it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compact: Option<CompactDecision>,
 }
 
 /// A greedy episode.
@@ -58,10 +62,12 @@ pub struct Rollout {
     pub total: f64,
 }
 
-/// Runs one greedy episode of `approximator` from `reset(seed)`; `cancelled` is checked every step
-/// and ends the episode early when it returns true.
+/// Runs one greedy episode of `approximator` from `reset(seed)`, noting at every frame what `compact`
+/// (the agent's compact policy, if any) would do; `cancelled` is checked every step and ends the
+/// episode early when it returns true.
 pub fn greedy_rollout(
     approximator: &Approximator,
+    compact: Option<&CompactPolicy>,
     spec: &'static EnvSpec,
     seed: u64,
     cancelled: &dyn Fn() -> bool,
@@ -72,7 +78,7 @@ pub fn greedy_rollout(
     let mut total = 0.0;
     loop {
         let observation = environment.observation().to_vec();
-        let decision = decide(approximator, spec, &observation, true)
+        let decision = decide(approximator, spec, &observation, Some(FIRED_PER_FRAME))
             .expect("environment observations are valid");
         let fired = decision
             .explanation
@@ -92,6 +98,7 @@ pub fn greedy_rollout(
             })
             .unwrap_or_default();
         let state = environment.state().to_vec();
+        let compact = compact.map(|p| p.decide(&observation));
         let outcome = environment.step(decision.action).expect("a valid action");
         total += outcome.reward;
         frames.push(Frame {
@@ -105,6 +112,7 @@ pub fn greedy_rollout(
             reward: outcome.reward,
             terminated: outcome.terminated,
             truncated: outcome.truncated,
+            compact,
         });
         if outcome.done() || cancelled() {
             return Rollout { frames, total };

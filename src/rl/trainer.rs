@@ -126,14 +126,31 @@ pub fn evaluate(
     episodes: u32,
     first_seed: u64,
 ) -> Evaluation {
+    evaluate_until(approximator, spec, episodes, first_seed, &|| false)
+}
+
+/// [`evaluate`] that stops early (with fewer episodes) once `cancelled` returns true.
+pub fn evaluate_until(
+    approximator: &Approximator,
+    spec: &'static EnvSpec,
+    episodes: u32,
+    first_seed: u64,
+    cancelled: &dyn Fn() -> bool,
+) -> Evaluation {
     let mut scratch = approximator.scratch();
     let mut q = vec![0.0; spec.n_actions()];
-    run_episodes(spec, episodes, first_seed, |obs| {
-        approximator
-            .q_values_with(obs, &mut scratch, &mut q)
-            .expect("environment observations are valid");
-        greedy(&q)
-    })
+    run_episodes_until(
+        spec,
+        episodes,
+        first_seed,
+        |obs| {
+            approximator
+                .q_values_with(obs, &mut scratch, &mut q)
+                .expect("environment observations are valid");
+            greedy(&q)
+        },
+        cancelled,
+    )
 }
 
 /// Runs `episodes` episodes of the policy `act` on `spec`'s environment, episode i reset with
@@ -142,7 +159,19 @@ pub fn run_episodes(
     spec: &'static EnvSpec,
     episodes: u32,
     first_seed: u64,
+    act: impl FnMut(&[f32]) -> usize,
+) -> Evaluation {
+    run_episodes_until(spec, episodes, first_seed, act, &|| false)
+}
+
+/// [`run_episodes`] that stops early (checked every step; the episode under way is dropped) once
+/// `cancelled` returns true.
+pub fn run_episodes_until(
+    spec: &'static EnvSpec,
+    episodes: u32,
+    first_seed: u64,
     mut act: impl FnMut(&[f32]) -> usize,
+    cancelled: &dyn Fn() -> bool,
 ) -> Evaluation {
     let mut environment = env::make(spec.name).expect("a known environment");
     let mut evaluation = Evaluation {
@@ -153,6 +182,9 @@ pub fn run_episodes(
         environment.reset(Some(first_seed.wrapping_add(u64::from(i))));
         let mut total = 0.0;
         loop {
+            if cancelled() {
+                return evaluation;
+            }
             let action = act(environment.observation());
             let outcome = environment.step(action).expect("a valid action");
             total += outcome.reward;

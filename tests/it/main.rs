@@ -7,6 +7,7 @@ mod env;
 mod lifecycle;
 mod openapi;
 mod persist;
+mod policy;
 mod rl;
 mod selection;
 mod support;

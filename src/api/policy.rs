@@ -1,0 +1,108 @@
+//! Compact-policy routes: `POST …/policy` distils the agent's served policy into a few interval rules
+//! (on the blocking pool, answering 200 with the policy when done), `GET …/policy` returns it as JSON
+//! or, with `?format=python|rust`, as dependency-free source code.
+
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use serde_json::json;
+
+use super::AppState;
+use super::agents::ApiQuery;
+use super::errors::{ApiError, json_or_default};
+use crate::hub::job::Whole;
+use crate::rl::policy::{Limits, MAX_LIMIT};
+use crate::rl::policy_code;
+
+/// Body of `POST …/policy` (every field optional).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct BuildRequest {
+    max_rules_per_action: Option<Whole>,
+    max_conditions: Option<Whole>,
+    seed: Option<Whole>,
+}
+
+fn limit(value: Option<Whole>, default: usize, name: &str) -> Result<usize, ApiError> {
+    match value {
+        None => Ok(default),
+        Some(Whole(n)) if (1..=MAX_LIMIT as u64).contains(&n) => Ok(n as usize),
+        Some(Whole(n)) => Err(ApiError::invalid(format!(
+            "{name} must be in 1..={MAX_LIMIT}, got {n}"
+        ))),
+    }
+}
+
+pub(super) async fn build(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    body: axum::body::Bytes,
+) -> Result<Json<serde_json::Value>, ApiError> {
+    let body: BuildRequest = json_or_default(&body)?;
+    let defaults = Limits::default();
+    let limits = Limits {
+        max_rules_per_action: limit(
+            body.max_rules_per_action,
+            defaults.max_rules_per_action,
+            "max_rules_per_action",
+        )?,
+        max_conditions: limit(
+            body.max_conditions,
+            defaults.max_conditions,
+            "max_conditions",
+        )?,
+    };
+    let agent = state.hub.get(&id)?;
+    let seed = body.seed.map_or(agent.config().seed, |s| s.0);
+    let hub = state.hub.clone();
+    let policy = state
+        .cancellable(move |cancelled| hub.build_policy(&id, limits, seed, cancelled))
+        .await??;
+    Ok(Json(json!(*policy)))
+}
+
+/// Query of `GET …/policy`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct GetQuery {
+    format: Option<Format>,
+}
+
+/// How `GET …/policy` writes the policy.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum Format {
+    Json,
+    Python,
+    Rust,
+}
+
+pub(super) async fn get(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiQuery(query): ApiQuery<GetQuery>,
+) -> Result<Response, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let policy = agent.policy().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "no_policy",
+            format!("agent {id} has no compact policy; POST /v1/agents/{id}/policy builds one"),
+        )
+    })?;
+    Ok(match query.format.unwrap_or(Format::Json) {
+        Format::Json => Json(json!(*policy)).into_response(),
+        Format::Python => (
+            [(header::CONTENT_TYPE, "text/x-python; charset=utf-8")],
+            policy_code::python(&policy, &id),
+        )
+            .into_response(),
+        Format::Rust => (
+            [(header::CONTENT_TYPE, "text/x-rust; charset=utf-8")],
+            policy_code::rust(&policy, &id),
+        )
+            .into_response(),
+    })
+}

@@ -1,0 +1,292 @@
+//! Compact policies over HTTP: limits enforced and bad ones refused, the policy served, acted and
+//! evaluated with, exported as Python and Rust that agree with the server, and kept across restarts
+//! and export/import; the full agent's explanations list only the clauses that carry its vote.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use rand::{Rng, SeedableRng};
+use serde_json::{Value, json};
+
+use crate::support::{TempDir, TestApp, spawn_persistent_app};
+
+fn options() -> clausal::hub::HubOptions {
+    clausal::hub::HubOptions {
+        workers: 1,
+        checkpoint_interval: Duration::ZERO,
+        ..Default::default()
+    }
+}
+
+async fn trained_agent(app: &TestApp) -> String {
+    let id = app
+        .create(json!({
+            "preset": "cartpole-tm",
+            "config": {
+                "approximator": {"tm": {"clauses": 60, "T": 120}},
+                "training": {"learning_starts": 100},
+                "replay": {"kind": "uniform", "capacity": 5000}
+            }
+        }))
+        .await;
+    let (status, body) = app
+        .post(&format!("/v1/agents/{id}/policy"), json!({}))
+        .await;
+    assert_eq!(
+        (status, body["error"]["code"].as_str()),
+        (409, Some("nothing_learned")),
+        "{body}"
+    );
+    let (status, _) = app
+        .post(&format!("/v1/agents/{id}/train"), json!({"steps": 4000}))
+        .await;
+    assert_eq!(status, 202);
+    let agent = app.hub.get(&id).unwrap();
+    tokio::task::spawn_blocking(move || agent.wait_for_job_end())
+        .await
+        .unwrap();
+    id
+}
+
+/// Random observations around the region CartPole visits (and a little beyond).
+fn observations(n: usize) -> Vec<[f32; 4]> {
+    let mut rng = clausal::tm::random::TmRng::seed_from_u64(42);
+    (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-2.6f32..2.6),
+                rng.random_range(-3.0f32..3.0),
+                rng.random_range(-0.25f32..0.25),
+                rng.random_range(-3.5f32..3.5),
+            ]
+        })
+        .collect()
+}
+
+/// Runs `program` with one observation per stdin line (space separated); returns its output lines.
+fn run_lines(mut program: Command, observations: &[[f32; 4]]) -> Vec<usize> {
+    let mut child = program
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("the program starts");
+    {
+        let mut stdin = child.stdin.take().unwrap();
+        for o in observations {
+            writeln!(stdin, "{} {} {} {}", o[0], o[1], o[2], o[3]).unwrap();
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().parse().unwrap())
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() {
+    let dir = TempDir::new("policy");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let id = trained_agent(&app).await;
+    let path = format!("/v1/agents/{id}/policy");
+    assert_eq!(app.get(&path).await.0, 404, "none built yet");
+    for bad in [
+        json!({"max_rules_per_action": 0}),
+        json!({"max_rules_per_action": 1001}),
+        json!({"max_conditions": 2.5}),
+        json!({"max_conditions": "two"}),
+        json!({"seed": -1}),
+        json!({"colour": 1}),
+    ] {
+        let (status, body) = app.post(&path, bad.clone()).await;
+        assert_eq!(status, 422, "{bad}: {body}");
+        assert!(body["error"]["message"].as_str().is_some());
+    }
+    assert_eq!(app.get(&path).await.0, 404, "bad limits built nothing");
+
+    let (status, policy) = app
+        .post(
+            &path,
+            json!({"max_rules_per_action": 3, "max_conditions": 2, "seed": 5}),
+        )
+        .await;
+    assert_eq!(status, 200, "{policy}");
+    for a in policy["actions"].as_array().unwrap() {
+        let rules = a["rules"].as_array().unwrap();
+        assert!(rules.len() <= 3, "{a}");
+        for r in rules {
+            assert!(r["conditions"].as_array().unwrap().len() <= 2, "{r}");
+            assert!(r["weight"].as_f64().unwrap() > 0.0);
+        }
+    }
+    assert_eq!(
+        policy["limits"],
+        json!({"max_rules_per_action": 3, "max_conditions": 2})
+    );
+    let fidelity = policy["fidelity"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&fidelity));
+    assert_eq!(policy["evaluation"]["compact"]["episodes"], 100);
+    assert_eq!(policy["evaluation"]["full"]["episodes"], 100);
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(policy["built_at_episode"], agent["progress"]["episodes"]);
+    assert_eq!(app.get(&path).await.1, policy);
+
+    // Acting and evaluating with it decide exactly as the policy does.
+    let compact = app.hub.get(&id).unwrap().policy().unwrap();
+    let obs = observations(200);
+    for o in &obs[..50] {
+        let (status, decision) = app
+            .post(
+                &format!("/v1/agents/{id}/act"),
+                json!({"observation": o, "policy": "compact"}),
+            )
+            .await;
+        assert_eq!(status, 200, "{decision}");
+        assert_eq!(decision["action"], compact.act(o));
+        assert_eq!(decision["policy"], "compact");
+        let fired = decision["fired"].as_array().unwrap();
+        assert_eq!(decision["default"], fired.is_empty());
+        assert!(
+            fired
+                .iter()
+                .all(|f| f["weight"].as_f64().is_some() && f["rule"].is_string())
+        );
+    }
+    let (_, evaluation) = app
+        .post(
+            &format!("/v1/agents/{id}/evaluate"),
+            json!({"episodes": 100, "policy": "compact"}),
+        )
+        .await;
+    assert_eq!(
+        evaluation["mean_return"],
+        policy["evaluation"]["compact"]["mean_return"]
+    );
+    assert_eq!(evaluation["policy"], "compact");
+
+    // The exported Python and Rust decide as the server does.
+    let expected: Vec<usize> = obs.iter().map(|o| compact.act(o)).collect();
+    let python = reqwest::get(format!("{}{path}?format=python", app.base))
+        .await
+        .unwrap();
+    assert!(
+        python.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/x-python")
+    );
+    let python = python.text().await.unwrap();
+    let work = TempDir::new("policy-code");
+    std::fs::write(work.0.join("policy.py"), &python).unwrap();
+    let mut program = Command::new("python3");
+    program.current_dir(&work.0).args([
+        "-c",
+        "import sys, policy\nfor line in sys.stdin:\n    print(policy.act([float(v) for v in line.split()]))",
+    ]);
+    assert_eq!(run_lines(program, &obs), expected, "python agrees");
+    let rust = reqwest::get(format!("{}{path}?format=rust", app.base))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    std::fs::write(work.0.join("policy.rs"), &rust).unwrap();
+    std::fs::write(
+        work.0.join("main.rs"),
+        "mod policy;\nuse std::io::BufRead;\nfn main() {\n    for line in std::io::stdin().lock().lines() {\n        let obs: Vec<f64> = line.unwrap().split_whitespace().map(|v| v.parse().unwrap()).collect();\n        println!(\"{}\", policy::act(&obs));\n    }\n}\n",
+    )
+    .unwrap();
+    let compiled = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
+        .current_dir(&work.0)
+        .args(["--edition", "2024", "-O", "-o", "policy-bin", "main.rs"])
+        .output()
+        .unwrap();
+    assert!(
+        compiled.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compiled.stderr)
+    );
+    assert_eq!(
+        run_lines(Command::new(work.0.join("policy-bin")), &obs),
+        expected,
+        "rust agrees"
+    );
+
+    // Kept across a restart and carried by export/import.
+    app.stop().await;
+    store.close();
+    drop(store);
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    assert_eq!(app.get(&path).await.1, policy);
+    let file = reqwest::get(format!("{}/v1/agents/{id}/export", app.base))
+        .await
+        .unwrap()
+        .bytes()
+        .await
+        .unwrap();
+    let imported: Value = reqwest::Client::new()
+        .post(format!("{}/v1/agents/import", app.base))
+        .body(file)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let copy = imported["id"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{imported}"));
+    assert_eq!(
+        app.get(&format!("/v1/agents/{copy}/policy")).await.1,
+        policy
+    );
+    app.stop().await;
+    store.close();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_explanation_lists_the_clauses_that_carry_the_vote_and_sums_the_rest() {
+    let dir = TempDir::new("explain-top");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let id = trained_agent(&app).await;
+    for (top, cap) in [(None, 5), (Some(2), 2), (Some(50), 50)] {
+        let mut body = json!({"observation": [0.01, -0.2, 0.03, 0.25], "explain": true});
+        if let Some(k) = top {
+            body["explain_top"] = json!(k);
+        }
+        let (status, decision) = app.post(&format!("/v1/agents/{id}/act"), body).await;
+        assert_eq!(status, 200, "{decision}");
+        for e in decision["explanation"].as_array().unwrap() {
+            let fired = e["fired"].as_array().unwrap();
+            assert!(fired.len() <= cap, "{e}");
+            let listed: f64 = fired
+                .iter()
+                .map(|f| f["share"].as_f64().unwrap().abs())
+                .sum();
+            let rest = e["rest"]["share"].as_f64().unwrap();
+            if !fired.is_empty() {
+                assert!((listed + rest - 1.0).abs() < 1e-9, "shares add up: {e}");
+                // Fewest that carry 80 %: without the last listed one, less than 80 % was carried.
+                let without_last = listed - fired.last().unwrap()["share"].as_f64().unwrap().abs();
+                assert!(without_last < 0.8, "{e}");
+                assert!(listed >= 0.8 || fired.len() == cap, "{e}");
+            }
+        }
+    }
+    let (status, _) = app
+        .post(
+            &format!("/v1/agents/{id}/act"),
+            json!({"observation": [0.0, 0.0, 0.0, 0.0], "explain": true, "explain_top": 0}),
+        )
+        .await;
+    assert_eq!(status, 422);
+    app.stop().await;
+    store.close();
+}
