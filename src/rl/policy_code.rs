@@ -5,8 +5,11 @@
 
 use super::policy::CompactPolicy;
 
+/// A condition as code writes it: feature index, low bound, high bound.
+type Bound = (usize, Option<f64>, Option<f64>);
+
 /// The rules in the order the server scans them: (action, weight, conditions).
-fn rules(policy: &CompactPolicy) -> Vec<(usize, f64, Vec<(usize, Option<f64>, Option<f64>)>)> {
+fn rules(policy: &CompactPolicy) -> Vec<(usize, f64, Vec<Bound>)> {
     policy
         .actions
         .iter()
