@@ -223,8 +223,10 @@ paths:
               properties:
                 episodes: {type: integer, minimum: 1, maximum: 1000}
                 seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
+                policy: {type: string, enum: [full, compact], default: full, description: The agent's served policy, or its compact rule policy.}
       responses:
         "408": {$ref: "#/components/responses/Timeout"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "200":
           description: The evaluation, with every episode's return.
           content:
@@ -233,10 +235,11 @@ paths:
                 allOf:
                   - {$ref: "#/components/schemas/Evaluation"}
                   - type: object
-                    required: [returns, seed]
+                    required: [returns, seed, policy]
                     properties:
                       returns: {type: array, items: {type: number}}
                       seed: {type: integer}
+                      policy: {type: string, enum: [full, compact]}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -260,12 +263,18 @@ paths:
               properties:
                 observation: {type: array, items: {type: number}}
                 explain: {type: boolean, default: false}
+                explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
+                policy: {type: string, enum: [full, compact], default: full}
       responses:
         "200":
-          description: The decision.
+          description: The decision of the full agent, or of its compact policy (policy = compact).
           content:
             application/json:
-              schema: {$ref: "#/components/schemas/Decision"}
+              schema:
+                oneOf:
+                  - {$ref: "#/components/schemas/Decision"}
+                  - {$ref: "#/components/schemas/CompactDecision"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -273,6 +282,54 @@ paths:
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/policy:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: buildPolicy
+      summary: Distil the agent's served policy into a compact rule policy (synchronous, a few seconds, off the async runtime).
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                max_rules_per_action: {type: integer, minimum: 1, maximum: 1000, default: 10}
+                max_conditions: {type: integer, minimum: 1, maximum: 1000, default: 4}
+                seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the distillation's rollouts (default the agent's seed).}
+      responses:
+        "200":
+          description: The compact policy, now kept with the agent.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/CompactPolicy"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "408": {$ref: "#/components/responses/Timeout"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    get:
+      operationId: getPolicy
+      summary: The agent's compact policy, as JSON or as dependency-free source code.
+      parameters:
+        - name: format
+          in: query
+          schema: {type: string, enum: [json, python, rust], default: json}
+      responses:
+        "200":
+          description: The policy (JSON), or a module with act(observation) -> action (text/x-python, text/x-rust).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/CompactPolicy"}
+            text/x-python: {schema: {type: string}}
+            text/x-rust: {schema: {type: string}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}/clauses:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
@@ -713,12 +770,93 @@ components:
           type: array
           items:
             type: object
-            required: [action, action_name, q_value, fired]
+            required: [action, action_name, q_value, fired, rest]
             properties:
               action: {type: integer}
               action_name: {type: string}
               q_value: {type: number}
-              fired: {type: array, items: {$ref: "#/components/schemas/FiredRule"}}
+              fired: {type: array, description: "The fewest fired clauses that carry at least 80 % of the action's vote (at most explain_top).", items: {$ref: "#/components/schemas/FiredRule"}}
+              rest:
+                type: object
+                required: [clauses, share]
+                description: The other fired clauses.
+                properties:
+                  clauses: {type: integer}
+                  share: {type: number}
+    CompactCondition:
+      type: object
+      required: [feature, index, low, high]
+      description: "low ≤ observation[index] < high; a null end is open."
+      properties:
+        feature: {type: string}
+        index: {type: integer}
+        low: {type: [number, "null"]}
+        high: {type: [number, "null"]}
+    CompactPolicy:
+      type: object
+      required: [env, actions, default_action, default_action_name, fidelity, evaluation, limits, built_at_episode, seed]
+      description: |
+        The action is the argmax of the summed weights of the rules that fire (all conditions hold, on the
+        observation rounded to float32); ties go to the lowest action index; when no rule fires, the
+        default action.
+      properties:
+        env: {type: string}
+        actions:
+          type: array
+          items:
+            type: object
+            required: [action, action_name, rules]
+            properties:
+              action: {type: integer}
+              action_name: {type: string}
+              rules:
+                type: array
+                items:
+                  type: object
+                  required: [rule, conditions, weight]
+                  properties:
+                    rule: {type: string}
+                    conditions: {type: array, items: {$ref: "#/components/schemas/CompactCondition"}}
+                    weight: {type: number}
+        default_action: {type: integer}
+        default_action_name: {type: string}
+        fidelity: {type: number, minimum: 0, maximum: 1, description: "Share of states on both policies' own greedy rollouts where they choose the same action."}
+        evaluation:
+          type: object
+          required: [compact, full, seed]
+          properties:
+            compact: {$ref: "#/components/schemas/Evaluation"}
+            full: {$ref: "#/components/schemas/Evaluation"}
+            seed: {type: integer}
+        limits:
+          type: object
+          required: [max_rules_per_action, max_conditions]
+          properties:
+            max_rules_per_action: {type: integer}
+            max_conditions: {type: integer}
+        built_at_episode: {type: integer}
+        seed: {type: integer}
+    CompactDecision:
+      type: object
+      required: [agent, policy, action, action_name, scores, default, fired, built_at_episode]
+      properties:
+        agent: {type: string}
+        policy: {const: compact}
+        action: {type: integer}
+        action_name: {type: string}
+        scores: {type: array, items: {type: number}}
+        default: {type: boolean, description: No rule fired; the default action was taken.}
+        fired:
+          type: array
+          items:
+            type: object
+            required: [action, index, rule, weight]
+            properties:
+              action: {type: integer}
+              index: {type: integer}
+              rule: {type: string}
+              weight: {type: number}
+        built_at_episode: {type: integer}
     ClauseReport:
       type: object
       required: [agent, snapshot_episode, actions, literal_importance]
@@ -795,6 +933,16 @@ components:
               reward: {type: number}
               terminated: {type: boolean}
               truncated: {type: boolean}
+              compact:
+                type: object
+                description: What the agent's compact policy (if it has one) does here, and which of its rules fired.
+                required: [action, action_name, scores, default, fired]
+                properties:
+                  action: {type: integer}
+                  action_name: {type: string}
+                  scores: {type: array, items: {type: number}}
+                  default: {type: boolean}
+                  fired: {type: array, items: {type: object}}
     ExportFile:
       type: object
       required: [format, version, source_id, name, preset, exported_at, checkpoint, history]
