@@ -967,6 +967,7 @@ components:
           properties:
             episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
             evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+        policy: {$ref: "#/components/schemas/CompactPolicy"}
     SweepSpec:
       type: object
       additionalProperties: false
