@@ -687,6 +687,16 @@ components:
         status: {$ref: "#/components/schemas/Status"}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
+        policy:
+          description: A summary of its compact policy, if one was built (GET …/policy has it whole).
+          oneOf:
+            - type: object
+              required: [built_at_episode, rules, fidelity]
+              properties:
+                built_at_episode: {type: integer}
+                rules: {type: integer}
+                fidelity: {type: number}
+            - {type: "null"}
         sweep:
           description: The sweep trial this agent runs, if any.
           oneOf:

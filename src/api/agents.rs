@@ -143,6 +143,8 @@ pub(super) struct AgentView {
     reason: Option<String>,
     created_at: crate::timestamp::Timestamp,
     sweep: Option<crate::hub::sweep::SweepTag>,
+    /// A summary of its compact policy, if one was built.
+    policy: Option<Value>,
     progress: Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     config: Option<AgentConfig>,
@@ -160,6 +162,9 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
         reason: state.reason.clone(),
         created_at: agent.created_at(),
         sweep: agent.sweep().cloned(),
+        policy: agent.policy().map(|p| {
+            json!({"built_at_episode": p.built_at_episode, "rules": p.rule_count(), "fidelity": p.fidelity})
+        }),
         progress: json!({
             "episodes": state.episodes,
             "steps": state.steps,

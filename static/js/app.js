@@ -4,6 +4,7 @@
 
 import { all, call, setToken, token } from "./api.js";
 import { attempt, el, fmt, label } from "./dom.js";
+import { compactFrameText, policyPanel } from "./policy.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
@@ -193,8 +194,14 @@ async function agentView(id) {
     const f = rollout.frames[i];
     frameSlider.value = String(i);
     drawFrame(canvas, rollout.env, f.state);
+    document.querySelectorAll("#policy-panel li.fired").forEach((li) => li.classList.remove("fired"));
+    const compact = compactFrameText(f.compact);
+    if (f.compact) {
+      for (const r of f.compact.fired) document.querySelector(`#policy-panel li[data-rule="${r.action}-${r.index}"]`)?.classList.add("fired");
+    }
     frameInfo.replaceChildren(
       el("p", {}, `t = ${f.t}: action ${f.action_name}, Q = [${f.q_values.map((q) => fmt(q, 2)).join(", ")}]`),
+      ...(compact ? [el("p", { id: "frame-compact" }, compact)] : []),
       f.fired.length ? el("ul", { class: "rules" }, f.fired.map((c) => el("li", {}, `${c.rule} `, el("span", { class: "weight" }, `(w ${c.weight}, ${fmt(100 * c.share, 0)}%)`)))) : el("p", { class: "muted" }, "no clause fired for the chosen action"));
   };
   const play = () => {
@@ -230,7 +237,8 @@ async function agentView(id) {
     el("div", { class: "grid two" },
       el("section", { class: "panel" }, el("h2", {}, "Exploration ε"), epsBox),
       el("section", { class: "panel" }, el("h2", {}, "Training speed (steps/s)"), rateBox, rateNote)),
-    el("div", { class: "grid two" }, clausesPanel, replayPanel));
+    el("div", { class: "grid two" }, clausesPanel, replayPanel),
+    policyPanel(id, Boolean(agent.policy), () => { rollout = null; }));
 
   let chart, epsChart, rateChart;
   let rates = [];

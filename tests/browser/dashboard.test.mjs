@@ -91,9 +91,18 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.evaluate(() => window.scrollTo(0, 0));
     await page.screenshot({ path: join(artifacts, "agent-top.png"), clip: { x: 0, y: 0, width: 1280, height: 720 } });
 
+    // Build a compact policy from the card; the replay then names the compact rule of each frame.
+    await page.locator("#policy-panel").scrollIntoViewIfNeeded();
+    await page.fill("#policy-rules", "4");
+    await page.fill("#policy-conditions", "3");
+    await page.click("#build-policy");
+    await page.waitForFunction(() => document.querySelector("#policy-body strong")?.textContent.includes("compact"), null, { timeout: 120000 });
+    await page.screenshot({ path: join(artifacts, "policy.png"), fullPage: true });
+
     await page.click("#load-rollout");
     await page.waitForFunction(() => Number(document.getElementById("replay-canvas").dataset.frames || 0) > 0);
     await page.waitForSelector("#frame-info p");
+    await page.waitForSelector("#frame-compact");
     await page.locator("#replay-panel").scrollIntoViewIfNeeded();
     await page.screenshot({ path: join(artifacts, "replay.png") });
 
