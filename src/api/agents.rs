@@ -13,7 +13,7 @@ use super::AppState;
 use super::errors::{ApiError, ApiJson};
 use crate::env::{self, EnvSpec};
 use crate::hub::job::Whole;
-use crate::hub::{Agent, AgentName, TrainRequest};
+use crate::hub::{Agent, AgentName, Hub, StorageHealth, TrainRequest};
 use crate::rl::AgentConfig;
 use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP, clause_report, decide};
 use crate::rl::presets::{self as preset_list, ResolveError};
@@ -79,11 +79,23 @@ pub(super) fn page<T: Serialize>(
 }
 
 pub(super) async fn health(State(state): State<AppState>) -> Json<Value> {
-    Json(json!({
-        "status": "ok",
+    let storage = state.hub.storage_health();
+    let mut body = json!({
+        "status": if storage.is_ok() { "ok" } else { "degraded" },
         "version": env!("CARGO_PKG_VERSION"),
         "agents": state.hub.len(),
-    }))
+        "storage": {
+            "failed_writes": storage.failed_writes,
+            "unsaved_checkpoints": storage.unsaved_checkpoints.len(),
+        },
+    });
+    if let Some(error) = storage.last_error {
+        body["reason"] = json!(format!(
+            "{} writes could not be stored; the last: {error}",
+            storage.failed_writes
+        ));
+    }
+    Json(body)
 }
 
 pub(super) async fn environments(
@@ -150,8 +162,16 @@ pub(super) struct AgentView {
     config: Option<AgentConfig>,
 }
 
-fn view(agent: &Agent, with_config: bool) -> AgentView {
+/// An agent's view; `storage` turns a checkpoint that could not be stored into its status reason.
+fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView {
     let state = agent.state();
+    let reason = match storage.unsaved_checkpoints.get(agent.id()) {
+        Some(error) => Some(match &state.reason {
+            Some(reason) => format!("{reason}; its latest checkpoint could not be stored: {error}"),
+            None => format!("its latest checkpoint could not be stored: {error}"),
+        }),
+        None => state.reason.clone(),
+    };
     AgentView {
         id: agent.id().to_string(),
         name: agent.name().map(String::from),
@@ -159,7 +179,7 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
         env: agent.config().env.clone(),
         approximator: agent.config().approximator.kind(),
         status: state.status,
-        reason: state.reason.clone(),
+        reason,
         created_at: agent.created_at(),
         sweep: agent.sweep().cloned(),
         policy: agent.policy().map(|p| {
@@ -178,8 +198,8 @@ fn view(agent: &Agent, with_config: bool) -> AgentView {
 }
 
 /// An agent's full JSON view (with configuration).
-pub(super) fn agent_json(agent: &Agent) -> Json<AgentView> {
-    Json(view(agent, true))
+pub(super) fn agent_json(hub: &Hub, agent: &Agent) -> Json<AgentView> {
+    Json(view(agent, true, &hub.storage_health()))
 }
 
 pub(super) async fn create(
@@ -191,13 +211,17 @@ pub(super) async fn create(
     let agent = state
         .blocking(move || hub.create(body.name, body.preset, config))
         .await??;
-    Ok((StatusCode::CREATED, Json(view(&agent, true))))
+    Ok((
+        StatusCode::CREATED,
+        Json(view(&agent, true, &state.hub.storage_health())),
+    ))
 }
 
 pub(super) async fn list(
     State(state): State<AppState>,
     ApiQuery(query): ApiQuery<AgentListQuery>,
 ) -> Result<Json<Value>, ApiError> {
+    let storage = state.hub.storage_health();
     let views: Vec<AgentView> = state
         .hub
         .list()
@@ -208,7 +232,7 @@ pub(super) async fn list(
                 .as_ref()
                 .is_none_or(|s| a.sweep().is_some_and(|t| t.sweep == *s))
         })
-        .map(|a| view(a, false))
+        .map(|a| view(a, false, &storage))
         .collect();
     let params = PageParams {
         limit: query.limit,
@@ -221,7 +245,11 @@ pub(super) async fn detail(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<AgentView>, ApiError> {
-    Ok(Json(view(&*state.hub.get(&id)?, true)))
+    Ok(Json(view(
+        &*state.hub.get(&id)?,
+        true,
+        &state.hub.storage_health(),
+    )))
 }
 
 pub(super) async fn delete(
@@ -240,7 +268,11 @@ pub(super) async fn train(
     state.hub.train(&id, job)?;
     Ok((
         StatusCode::ACCEPTED,
-        Json(view(&*state.hub.get(&id)?, false)),
+        Json(view(
+            &*state.hub.get(&id)?,
+            false,
+            &state.hub.storage_health(),
+        )),
     ))
 }
 
@@ -252,7 +284,10 @@ pub(super) fn control(
         move |State(state): State<AppState>, Path(id): Path<String>| async move {
             command(&state.hub, &id)?;
             let agent = state.hub.get(&id)?;
-            Ok::<_, ApiError>((StatusCode::ACCEPTED, Json(view(&agent, false))))
+            Ok::<_, ApiError>((
+                StatusCode::ACCEPTED,
+                Json(view(&agent, false, &state.hub.storage_health())),
+            ))
         },
     )
 }

@@ -86,6 +86,9 @@ impl From<HubError> for ApiError {
                 Self::new(StatusCode::CONFLICT, "nothing_learned", message)
             }
             HubError::Cancelled => Self::new(StatusCode::REQUEST_TIMEOUT, "timeout", message),
+            HubError::Storage(_) => {
+                Self::new(StatusCode::SERVICE_UNAVAILABLE, "storage_failed", message)
+            }
         }
     }
 }

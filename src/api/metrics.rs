@@ -58,6 +58,14 @@ pub async fn render(State(state): State<AppState>) -> impl IntoResponse {
     out.push_str("# HELP clausal_env_steps_total Environment steps taken by all agents.\n");
     out.push_str("# TYPE clausal_env_steps_total counter\n");
     let _ = writeln!(out, "clausal_env_steps_total {}", state.hub.env_steps());
+    let storage = state.hub.storage_health();
+    out.push_str("# HELP clausal_store_failed_writes_total Writes the store could not commit.\n");
+    out.push_str("# TYPE clausal_store_failed_writes_total counter\n");
+    let _ = writeln!(
+        out,
+        "clausal_store_failed_writes_total {}",
+        storage.failed_writes
+    );
     out.push_str("# HELP clausal_trainer_steps_per_second Environment steps per second of training agents.\n");
     out.push_str("# TYPE clausal_trainer_steps_per_second gauge\n");
     for agent in agents.iter() {

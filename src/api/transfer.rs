@@ -55,6 +55,6 @@ pub(super) async fn import(
         .await??;
     Ok((
         StatusCode::CREATED,
-        super::agents::agent_json(&agent).into_response(),
+        super::agents::agent_json(&state.hub, &agent).into_response(),
     ))
 }

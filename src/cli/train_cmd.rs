@@ -14,7 +14,7 @@ use clausal::hub::repository::RepositoryError;
 use clausal::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
-    Status, TrainRequest,
+    Status, StorageError, StorageHealth, TrainRequest,
 };
 use clausal::rl::policy::{CompactPolicy, Limits};
 use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, ValidConfig, presets};
@@ -248,8 +248,12 @@ impl Recorder for Printer {
         self.store().sweep_deleted(id);
     }
 
-    fn flush(&self) {
-        self.store().flush();
+    fn flush(&self) -> Result<(), StorageError> {
+        self.store().flush()
+    }
+
+    fn health(&self) -> StorageHealth {
+        self.store().health()
     }
 }
 

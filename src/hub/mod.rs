@@ -30,7 +30,9 @@ pub use agent::{Agent, AgentName, AgentState, Snapshot};
 pub use events::{BusEvent, EventBus};
 pub use job::{Budget, Job, TrainRequest};
 pub use lifecycle::{Refusal, Status, Trigger};
-pub use repository::{AgentRecord, CheckpointRecord, NullRecorder, Recorder, Repository};
+pub use repository::{
+    AgentRecord, CheckpointRecord, NullRecorder, Recorder, Repository, StorageError, StorageHealth,
+};
 
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{CheckpointError, ConfigError, Trainer, ValidConfig};
@@ -70,6 +72,9 @@ pub enum HubError {
     /// The work was cancelled (the request timed out or went away).
     #[error("cancelled")]
     Cancelled,
+    /// What was asked could not be stored, so it was not done.
+    #[error("{0}; nothing was changed")]
+    Storage(#[from] StorageError),
 }
 
 /// Why a stored agent could not be hosted again.
@@ -186,6 +191,18 @@ impl HubInner {
     fn count_steps(&self, steps: u64) {
         self.env_steps.fetch_add(steps, Ordering::Relaxed);
     }
+}
+
+/// Waits until the repository has committed everything recorded so far; an error when it failed to
+/// store anything since it had failed `failed_before` writes (another agent's failure counts too: while
+/// the store fails, nothing new is acknowledged).
+fn stored_since(recorder: &dyn Repository, failed_before: u64) -> Result<(), StorageError> {
+    recorder.flush()?;
+    let health = recorder.health();
+    if health.failed_writes > failed_before {
+        return Err(StorageError::Failed(health.last_error.unwrap_or_default()));
+    }
+    Ok(())
 }
 
 /// The agent registry.
@@ -387,6 +404,7 @@ impl Hub {
         agents.push(agent.clone());
         drop(agents);
         let recorder = &self.inner.recorder;
+        let failed_before = recorder.health().failed_writes;
         recorder.agent_created(
             agent.id(),
             agent.name(),
@@ -404,6 +422,16 @@ impl Hub {
                 .for_each(|e| recorder.evaluation(agent.id(), e));
         });
         agent.with_parked_trainer(|t| worker::save_checkpoint(&self.inner, &agent, t, None));
+        if let Err(e) = stored_since(recorder.as_ref(), failed_before) {
+            // Not stored, so not created: take it back out rather than host an agent a restart loses.
+            self.inner
+                .agents
+                .write()
+                .expect("agents lock")
+                .retain(|a| a.id() != agent.id());
+            recorder.deleted(agent.id());
+            return Err(e.into());
+        }
         worker::announce(&self.inner, &agent, &agent.state());
         Ok(agent)
     }
@@ -634,6 +662,13 @@ impl Hub {
         for handle in handles {
             let _ = handle.join();
         }
-        self.inner.recorder.flush();
+        if let Err(e) = self.inner.recorder.flush() {
+            tracing::error!(error = %e, "not everything was stored before shutdown");
+        }
+    }
+
+    /// What the repository has failed to store so far.
+    pub fn storage_health(&self) -> StorageHealth {
+        self.inner.recorder.health()
     }
 }

@@ -105,8 +105,46 @@ pub trait Recorder: Send + Sync {
     fn sweep_status(&self, id: &str, status: SweepStatus);
     /// A sweep was deleted.
     fn sweep_deleted(&self, id: &str);
-    /// Waits until everything recorded so far is durable.
-    fn flush(&self);
+    /// Waits until everything recorded so far is durable; an error when some of it could not be
+    /// stored (or the store did not answer in time).
+    fn flush(&self) -> Result<(), StorageError>;
+    /// What has failed to be stored so far.
+    fn health(&self) -> StorageHealth;
+}
+
+/// Why recorded data is not durable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StorageError {
+    /// Writes failed; the last failure's text.
+    #[error("storage failed: {0}")]
+    Failed(String),
+    /// The store did not commit within the flush timeout.
+    #[error("storage did not answer within {0:?}")]
+    Timeout(std::time::Duration),
+    /// The store is closed.
+    #[error("storage is closed")]
+    Closed,
+}
+
+/// The store's failures so far (all zero and empty for a healthy store).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct StorageHealth {
+    /// Writes that could not be stored since start.
+    pub failed_writes: u64,
+    /// The last failure, if any.
+    pub last_error: Option<String>,
+    /// Agents whose latest checkpoint could not be stored, with why (cleared by the next stored
+    /// checkpoint).
+    pub unsaved_checkpoints: std::collections::BTreeMap<String, String>,
+    /// Whether the latest batch of writes failed (cleared when one commits whole again).
+    pub failing: bool,
+}
+
+impl StorageHealth {
+    /// Whether the store is writing: its latest batch committed and every checkpoint is stored.
+    pub fn is_ok(&self) -> bool {
+        !self.failing && self.unsaved_checkpoints.is_empty()
+    }
 }
 
 /// A recorder that can also give back what it recorded.
@@ -145,7 +183,12 @@ impl Recorder for NullRecorder {
     fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
     fn sweep_status(&self, _: &str, _: SweepStatus) {}
     fn sweep_deleted(&self, _: &str) {}
-    fn flush(&self) {}
+    fn flush(&self) -> Result<(), StorageError> {
+        Ok(())
+    }
+    fn health(&self) -> StorageHealth {
+        StorageHealth::default()
+    }
 }
 
 impl Repository for NullRecorder {

@@ -7,15 +7,17 @@
 //! store must see every episode.) Checkpoints are rows replaced inside a transaction, so a crash leaves either the old
 //! checkpoint or the new one, never half of one.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use crate::hub::repository::RepositoryError;
+use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
 use crate::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
 use crate::rl::policy::CompactPolicy;
@@ -118,14 +120,83 @@ enum Write {
     Delete {
         id: String,
     },
-    Flush(Sender<()>),
+    /// Answers with the count of failed writes once everything before it is committed.
+    Flush(Sender<u64>),
+}
+
+impl Write {
+    /// What the write is about, for failure reports: its kind and the agent or sweep.
+    fn describe(&self) -> String {
+        let (kind, id) = match self {
+            Write::Agent { id, .. } => ("agent", id),
+            Write::SweepCreated { id, .. } => ("sweep", id),
+            Write::SweepTrial { id, .. } => ("sweep trial", id),
+            Write::SweepStatus { id, .. } => ("sweep status", id),
+            Write::SweepDeleted { id } => ("sweep deletion", id),
+            Write::Policy { id, .. } => ("policy", id),
+            Write::Status { id, .. } => ("status", id),
+            Write::Episode { id, .. } => ("episode", id),
+            Write::Evaluation { id, .. } => ("evaluation", id),
+            Write::Checkpoint { id, .. } => ("checkpoint", id),
+            Write::Truncate { id, .. } => ("history truncation", id),
+            Write::Delete { id } => ("deletion", id),
+            Write::Flush(_) => return "flush".into(),
+        };
+        format!("{kind} of {id}")
+    }
+}
+
+/// Writes queued at most (senders wait beyond it: back-pressure instead of unbounded memory, since
+/// checkpoints can be megabytes each).
+const QUEUE_CAPACITY: usize = 256;
+/// Longest [`Recorder::flush`] waits for the writer.
+const FLUSH_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Failures the writer thread has seen, shared with the store's readers.
+#[derive(Debug, Default)]
+struct Failures {
+    count: AtomicU64,
+    detail: Mutex<FailureDetail>,
+}
+
+#[derive(Debug, Default)]
+struct FailureDetail {
+    failing: bool,
+    last_error: Option<String>,
+    unsaved_checkpoints: BTreeMap<String, String>,
+}
+
+impl Failures {
+    fn record(&self, write: &Write, error: &rusqlite::Error) {
+        let message = format!("{}: {error}", write.describe());
+        tracing::error!(error = %message, "store: a write failed");
+        self.count.fetch_add(1, Ordering::AcqRel);
+        let mut detail = self.detail.lock().expect("failures lock");
+        if let Write::Checkpoint { id, .. } = write {
+            detail
+                .unsaved_checkpoints
+                .insert(id.clone(), error.to_string());
+        }
+        detail.last_error = Some(message);
+        detail.failing = true;
+    }
+
+    fn stored(&self, write: &Write) {
+        if let Write::Checkpoint { id, .. } | Write::Delete { id } = write {
+            let mut detail = self.detail.lock().expect("failures lock");
+            if !detail.unsaved_checkpoints.is_empty() {
+                detail.unsaved_checkpoints.remove(id);
+            }
+        }
+    }
 }
 
 /// The database and its writer thread.
 pub struct Store {
     path: PathBuf,
-    sender: Mutex<Option<Sender<Write>>>,
+    sender: Mutex<Option<SyncSender<Write>>>,
     writer: Mutex<Option<JoinHandle<()>>>,
+    failures: Arc<Failures>,
 }
 
 fn open_connection(path: &Path) -> Result<Connection, StoreError> {
@@ -171,15 +242,21 @@ impl Store {
         // Prove the directory takes writes now rather than failing later, mid-training.
         conn.execute_batch("CREATE TABLE IF NOT EXISTS write_probe (x); DROP TABLE write_probe;")
             .map_err(|e| dir_error(format!("cannot write to the database: {e}")))?;
-        let (sender, receiver) = mpsc::channel();
+        // Keep the write-ahead log bounded: SQLite truncates it to this size after checkpointing it.
+        conn.pragma_update(None, "journal_size_limit", WAL_SIZE_LIMIT)
+            .map_err(|e| dir_error(format!("cannot configure the database: {e}")))?;
+        let (sender, receiver) = mpsc::sync_channel(QUEUE_CAPACITY);
+        let failures = Arc::new(Failures::default());
+        let writer_failures = failures.clone();
         let writer = std::thread::Builder::new()
             .name("store-writer".into())
-            .spawn(move || write_loop(conn, receiver))
+            .spawn(move || write_loop(conn, receiver, &writer_failures))
             .map_err(|e| dir_error(format!("cannot start the writer: {e}")))?;
         Ok(Self {
             path,
             sender: Mutex::new(Some(sender)),
             writer: Mutex::new(Some(writer)),
+            failures,
         })
     }
 
@@ -188,15 +265,25 @@ impl Store {
         &self.path
     }
 
-    fn send(&self, write: Write) {
-        if let Some(sender) = self.sender.lock().expect("store lock").as_ref() {
-            let _ = sender.send(write);
+    /// Queues a write, waiting while the queue is full; false when the writer is gone.
+    fn send(&self, write: Write) -> bool {
+        // Clone the sender so that a full queue does not hold the lock (and block `close`).
+        let sender = self.sender.lock().expect("store lock").clone();
+        let sent = sender.is_some_and(|s| s.send(write).is_ok());
+        if !sent {
+            self.failures.count.fetch_add(1, Ordering::AcqRel);
+            self.failures
+                .detail
+                .lock()
+                .expect("failures lock")
+                .last_error = Some("the store is closed".into());
         }
+        sent
     }
 
     /// Reads every stored agent with its history and checkpoint, in creation order.
     pub fn load_agents(&self) -> Result<Vec<AgentRecord>, StoreError> {
-        self.flush();
+        let _ = self.flush();
         let conn = open_connection(&self.path)?;
         let mut agents = Vec::new();
         let mut stmt = conn.prepare(
@@ -301,7 +388,7 @@ impl Store {
 
     /// Reads every stored sweep with its trials' states, in creation order.
     pub fn load_sweep_records(&self) -> Result<Vec<SweepRecord>, StoreError> {
-        self.flush();
+        let _ = self.flush();
         let conn = open_connection(&self.path)?;
         let mut stmt =
             conn.prepare("SELECT id, spec, status, created_at FROM sweeps ORDER BY seq")?;
@@ -349,7 +436,7 @@ impl Store {
 
     /// The ids of every stored agent.
     pub fn agent_ids(&self) -> Result<Vec<String>, StoreError> {
-        self.flush();
+        let _ = self.flush();
         let conn = open_connection(&self.path)?;
         let mut stmt = conn.prepare("SELECT id FROM agents ORDER BY seq")?;
         let ids = stmt
@@ -360,7 +447,9 @@ impl Store {
 
     /// Commits everything queued so far, then stops the writer thread.
     pub fn close(&self) {
-        self.flush();
+        if let Err(e) = self.flush() {
+            tracing::error!(error = %e, "store: not everything was stored before closing");
+        }
         self.sender.lock().expect("store lock").take();
         if let Some(writer) = self.writer.lock().expect("store lock").take() {
             let _ = writer.join();
@@ -520,10 +609,33 @@ impl Recorder for Store {
         self.send(Write::SweepDeleted { id: id.to_string() });
     }
 
-    fn flush(&self) {
+    fn flush(&self) -> Result<(), StorageError> {
+        let before = self.failures.count.load(Ordering::Acquire);
         let (done, wait) = mpsc::channel();
-        self.send(Write::Flush(done));
-        let _ = wait.recv_timeout(Duration::from_secs(60));
+        if !self.send(Write::Flush(done)) {
+            return Err(StorageError::Closed);
+        }
+        let after = wait.recv_timeout(FLUSH_TIMEOUT).map_err(|e| match e {
+            mpsc::RecvTimeoutError::Timeout => StorageError::Timeout(FLUSH_TIMEOUT),
+            mpsc::RecvTimeoutError::Disconnected => StorageError::Closed,
+        })?;
+        if after > before {
+            let detail = self.failures.detail.lock().expect("failures lock");
+            return Err(StorageError::Failed(
+                detail.last_error.clone().unwrap_or_default(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn health(&self) -> StorageHealth {
+        let detail = self.failures.detail.lock().expect("failures lock");
+        StorageHealth {
+            failed_writes: self.failures.count.load(Ordering::Acquire),
+            last_error: detail.last_error.clone(),
+            unsaved_checkpoints: detail.unsaved_checkpoints.clone(),
+            failing: detail.failing,
+        }
     }
 }
 
@@ -532,7 +644,10 @@ const BATCH_WINDOW: Duration = Duration::from_millis(50);
 /// Most writes in one transaction.
 const BATCH_MAX: usize = 2000;
 
-fn write_loop(mut conn: Connection, receiver: Receiver<Write>) {
+/// Largest write-ahead log kept on disk between checkpoints, in bytes.
+const WAL_SIZE_LIMIT: i64 = 64 << 20;
+
+fn write_loop(mut conn: Connection, receiver: Receiver<Write>, failures: &Failures) {
     while let Ok(first) = receiver.recv() {
         let mut batch = vec![first];
         let deadline = Instant::now() + BATCH_WINDOW;
@@ -547,20 +662,45 @@ fn write_loop(mut conn: Connection, receiver: Receiver<Write>) {
                 Err(_) => break,
             }
         }
-        if let Err(e) = apply(&mut conn, &mut batch) {
-            tracing::error!(error = %e, "store: a batch of writes failed");
-        }
+        commit(&mut conn, &batch, failures);
         for write in batch {
             if let Write::Flush(done) = write {
-                let _ = done.send(());
+                let _ = done.send(failures.count.load(Ordering::Acquire));
             }
         }
     }
 }
 
-fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Error> {
-    let tx = conn.transaction()?;
-    for write in batch.iter() {
+/// Commits a batch in one transaction; when that fails, commits each write on its own so that one bad
+/// write loses only itself, and records each failure.
+fn commit(conn: &mut Connection, batch: &[Write], failures: &Failures) {
+    let all = conn.transaction().and_then(|tx| {
+        batch.iter().try_for_each(|w| apply(&tx, w))?;
+        tx.commit()
+    });
+    match all {
+        Ok(()) => {
+            batch.iter().for_each(|w| failures.stored(w));
+            failures.detail.lock().expect("failures lock").failing = false;
+        }
+        Err(_) => {
+            for write in batch {
+                let one = conn.transaction().and_then(|tx| {
+                    apply(&tx, write)?;
+                    tx.commit()
+                });
+                match one {
+                    Ok(()) => failures.stored(write),
+                    Err(e) => failures.record(write, &e),
+                }
+            }
+        }
+    }
+}
+
+/// Executes one write inside `tx`.
+fn apply(tx: &rusqlite::Transaction<'_>, write: &Write) -> Result<(), rusqlite::Error> {
+    {
         match write {
             Write::Agent {
                 id,
@@ -676,5 +816,5 @@ fn apply(conn: &mut Connection, batch: &mut [Write]) -> Result<(), rusqlite::Err
             Write::Flush(_) => {}
         }
     }
-    tx.commit()
+    Ok(())
 }

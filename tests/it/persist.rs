@@ -455,3 +455,102 @@ async fn headless_training_runs_show_up_in_the_server() {
     app.stop().await;
     store.close();
 }
+
+/// Makes every checkpoint write fail inside SQLite itself (a trigger), as a full disk would, while the
+/// rest of the database keeps working.
+fn fail_checkpoint_writes(data_dir: &std::path::Path, fail: bool) {
+    let conn = rusqlite::Connection::open(data_dir.join("clausal.db")).unwrap();
+    conn.busy_timeout(Duration::from_secs(10)).unwrap();
+    let sql = if fail {
+        "CREATE TRIGGER fail_checkpoints BEFORE INSERT ON checkpoints BEGIN SELECT RAISE(ABORT, 'injected disk failure'); END;"
+    } else {
+        "DROP TRIGGER fail_checkpoints;"
+    };
+    conn.execute_batch(sql).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn storage_failures_are_reported_and_nothing_unstored_is_acknowledged() {
+    use clausal::hub::Recorder;
+    let dir = TempDir::new("failing-store");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    let trained = app.create(small_agent("trained")).await;
+    let (_, health) = app.get("/v1/health").await;
+    assert_eq!(health["status"], "ok", "{health}");
+
+    fail_checkpoint_writes(&dir.0, true);
+    // Creating an agent stores its first checkpoint: that fails, so the agent is not created.
+    let (status, body) = app.post("/v1/agents", small_agent("unstored")).await;
+    assert_eq!(status, 503, "{body}");
+    assert_eq!(body["error"]["code"], "storage_failed", "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("injected disk failure"),
+        "{body}"
+    );
+    let (_, list) = app.get("/v1/agents").await;
+    let names: Vec<&Value> = list["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| &a["name"])
+        .collect();
+    assert_eq!(names, [&json!("trained")], "no half-created agent");
+
+    // A training agent's checkpoints fail: its status says so, health is degraded, the metric counts.
+    let (status, _) = app
+        .post(
+            &format!("/v1/agents/{trained}/train"),
+            json!({"episodes": 3}),
+        )
+        .await;
+    assert_eq!(status, 202);
+    wait_for_status(&app, &trained, "finished").await;
+    // Wait until the writer has tried every queued write (the result says whether this flush saw a new
+    // failure, which depends on timing; the health below does not).
+    let _ = store.flush();
+    let (_, agent) = app.get(&format!("/v1/agents/{trained}")).await;
+    let reason = agent["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("checkpoint could not be stored"), "{agent}");
+    let (_, health) = app.get("/v1/health").await;
+    assert_eq!(health["status"], "degraded", "{health}");
+    assert!(health["storage"]["failed_writes"].as_u64().unwrap() >= 1);
+    assert!(
+        health["reason"].as_str().unwrap().contains("checkpoint of"),
+        "{health}"
+    );
+    let metrics = app
+        .http
+        .get(format!("{}/metrics", app.base))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    let failed: u64 = metrics
+        .lines()
+        .find_map(|l| l.strip_prefix("clausal_store_failed_writes_total "))
+        .and_then(|n| n.parse().ok())
+        .expect("the failure metric");
+    assert!(failed >= 2, "{failed}");
+
+    // Once the disk takes writes again, the next checkpoint clears the agent's reason and the health.
+    fail_checkpoint_writes(&dir.0, false);
+    let (status, _) = app
+        .post(
+            &format!("/v1/agents/{trained}/train"),
+            json!({"episodes": 1}),
+        )
+        .await;
+    assert_eq!(status, 202);
+    wait_for_status(&app, &trained, "finished").await;
+    store.flush().expect("stored again");
+    let (_, agent) = app.get(&format!("/v1/agents/{trained}")).await;
+    assert!(agent["reason"].is_null(), "{agent}");
+    let (_, health) = app.get("/v1/health").await;
+    assert_eq!(health["status"], "ok", "{health}");
+    app.stop().await;
+}
