@@ -1,5 +1,7 @@
 //! Optional bearer-token authentication: with a token set, every `/v1` route but `/v1/health` needs
-//! `Authorization: Bearer <token>`, compared in constant time.
+//! `Authorization: Bearer <token>`, compared in constant time. The WebSocket streams (whose browser
+//! clients cannot set headers) also take it as a percent-encoded `token` query parameter; no other
+//! route does, so a token never has to appear in the URLs of ordinary requests and their logs.
 
 use axum::extract::{Request, State};
 use axum::http::StatusCode;
@@ -12,6 +14,18 @@ use super::{ApiError, AppState};
 /// Compares two byte strings in time that depends only on their lengths.
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// Whether `path` is a WebSocket stream route.
+fn is_stream(path: &str) -> bool {
+    path == "/v1/stream" || (path.starts_with("/v1/agents/") && path.ends_with("/stream"))
+}
+
+/// The percent-decoded `token` parameter of a query string.
+fn query_token(query: &str) -> Option<Vec<u8>> {
+    form_urlencoded::parse(query.as_bytes())
+        .find(|(key, _)| key == "token")
+        .map(|(_, value)| value.as_bytes().to_vec())
 }
 
 /// The middleware.
@@ -33,14 +47,11 @@ pub async fn require_token(
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.strip_prefix("Bearer "))
         .map(str::as_bytes);
-    // Browsers cannot set headers on WebSockets: accept the token as a `token` query parameter too.
-    let from_query = request.uri().query().and_then(|q| {
-        q.split('&')
-            .find_map(|kv| kv.strip_prefix("token="))
-            .map(str::as_bytes)
-    });
-    match given.or(from_query) {
-        Some(given) if constant_time_eq(given, token.as_bytes()) => next.run(request).await,
+    let from_query = is_stream(path)
+        .then(|| query_token(request.uri().query()?))
+        .flatten();
+    match given.map(<[u8]>::to_vec).or(from_query) {
+        Some(given) if constant_time_eq(&given, token.as_bytes()) => next.run(request).await,
         Some(_) => ApiError::new(
             StatusCode::UNAUTHORIZED,
             "unauthorized",

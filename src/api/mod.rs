@@ -185,6 +185,12 @@ pub fn router(state: AppState) -> Router {
         Some(dir) => api.fallback_service(tower_http::services::ServeDir::new(dir)),
         None => api.fallback(dashboard::embedded),
     };
+    with_layers(api, state)
+}
+
+/// Wraps routes in the server's layers: auth, metrics, body limit, deadline, and a panic guard that
+/// answers 500 in the error shape (the panic's text goes to the log, never to the client).
+fn with_layers(api: Router<AppState>, state: AppState) -> Router {
     api.layer(axum::middleware::from_fn_with_state(
         state.clone(),
         auth::require_token,
@@ -198,7 +204,22 @@ pub fn router(state: AppState) -> Router {
         state.clone(),
         deadline,
     ))
+    .layer(tower_http::catch_panic::CatchPanicLayer::custom(
+        panic_response,
+    ))
     .with_state(state)
+}
+
+/// The answer to a request whose handler panicked.
+fn panic_response(panic: Box<dyn std::any::Any + Send>) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    let text = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("(no message)");
+    tracing::error!(panic = text, "a request handler panicked");
+    ApiError::internal().into_response()
 }
 
 /// Answers 408 in the API's error shape when a request takes longer than the configured timeout.
@@ -230,4 +251,38 @@ pub async fn serve(listener: TcpListener, state: AppState) -> std::io::Result<()
     axum::serve(listener, app)
         .with_graceful_shutdown(async move { shutdown.cancelled().await })
         .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tower::ServiceExt;
+
+    #[tokio::test]
+    async fn a_panicking_handler_answers_500_in_the_error_shape_without_its_text() {
+        let state = AppState::new(
+            Hub::new(Default::default()),
+            ApiOptions::default(),
+            CancellationToken::new(),
+        );
+        async fn boom() -> &'static str {
+            panic!("secret internals")
+        }
+        let api = Router::new().route("/v1/boom", get(boom));
+        let response = with_layers(api, state)
+            .oneshot(
+                axum::http::Request::get("/v1/boom")
+                    .body(axum::body::Body::empty())
+                    .unwrap(),
+            )
+            .await
+            .expect("an answer, not a dropped connection");
+        assert_eq!(response.status(), 500);
+        let body = axum::body::to_bytes(response.into_body(), 1 << 16)
+            .await
+            .unwrap();
+        let body: serde_json::Value = serde_json::from_slice(&body).unwrap();
+        assert_eq!(body["error"]["code"], "internal");
+        assert!(!body.to_string().contains("secret"));
+    }
 }

@@ -33,10 +33,11 @@ pub struct LearningArgs {
     /// Environment steps of a second request on the finished agent (0: none).
     #[arg(long, default_value_t = 0)]
     again: u64,
-    /// Periodic greedy evaluations during training, every this many episodes.
-    #[arg(long, default_value_t = 10)]
+    /// Periodic greedy evaluations during training, every this many episodes (0: the agent's own
+    /// `selection` cadence, as a training request to the server without `eval_every` gets).
+    #[arg(long, default_value_t = 0)]
     eval_every: u64,
-    /// Episodes per periodic evaluation.
+    /// Episodes per periodic evaluation (with `--eval-every` above 0).
     #[arg(long, default_value_t = 20)]
     eval_episodes: u32,
     /// Episodes of each reported evaluation of the served policy.

@@ -4,6 +4,7 @@
 use clap::Args;
 use futures_util::StreamExt;
 use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 
 use super::CliError;
 
@@ -35,13 +36,18 @@ async fn watch(args: WatchArgs) -> Result<(), CliError> {
         Some(id) => format!("/v1/agents/{id}/stream"),
         None => "/v1/stream".to_string(),
     };
-    let query = args
-        .token
-        .as_ref()
-        .map(|t| format!("?token={t}"))
-        .unwrap_or_default();
-    let url = format!("ws://{}{path}{query}", args.addr);
-    let (mut socket, _) = tokio_tungstenite::connect_async(&url)
+    let url = format!("ws://{}{path}", args.addr);
+    let mut request = url
+        .as_str()
+        .into_client_request()
+        .map_err(|e| format!("bad address {url}: {e}"))?;
+    if let Some(token) = &args.token {
+        let value = format!("Bearer {token}")
+            .parse()
+            .map_err(|_| "the token is not a valid header value".to_string())?;
+        request.headers_mut().insert("authorization", value);
+    }
+    let (mut socket, _) = tokio_tungstenite::connect_async(request)
         .await
         .map_err(|e| format!("cannot connect to ws://{}{path}: {e}", args.addr))?;
     while let Some(message) = socket.next().await {

@@ -575,6 +575,16 @@ impl Hub {
     pub fn train(&self, id: &str, request: TrainRequest) -> Result<(), HubError> {
         let agent = self.get(id)?;
         let state = agent.state();
+        let selection = &agent.config().selection;
+        let request = if request.eval_every == 0 && selection.is_active() {
+            TrainRequest {
+                eval_every: selection.eval_every,
+                eval_episodes: selection.eval_episodes,
+                ..request
+            }
+        } else {
+            request
+        };
         let job = Job::start(request, state.episodes, state.steps);
         self.command(&agent, Trigger::Train, Some(job))
     }

@@ -348,7 +348,7 @@ pub struct AgentConfig {
 /// What the greedy evaluations during training decide (rl-zoo's evaluation callback and SB3's
 /// `StopTrainingOnRewardThreshold`). Both are off by default: the agent serves its latest policy and
 /// trains its whole budget.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Selection {
     /// Serve the policy of the best evaluation so far (strictly better replaces it, as rl-zoo's best
@@ -358,6 +358,30 @@ pub struct Selection {
     pub stop_when_solved: bool,
     /// The mean return that counts as solved; the environment's own threshold when absent.
     pub threshold: Option<f64>,
+    /// With `keep_best` or `stop_when_solved`: evaluate every this many episodes when a training
+    /// request sets no cadence of its own (`eval_every` 0), as rl-zoo's evaluation callback does.
+    pub eval_every: u64,
+    /// Episodes of those evaluations.
+    pub eval_episodes: u32,
+}
+
+impl Default for Selection {
+    fn default() -> Self {
+        Self {
+            keep_best: false,
+            stop_when_solved: false,
+            threshold: None,
+            eval_every: 10,
+            eval_episodes: 20,
+        }
+    }
+}
+
+impl Selection {
+    /// Whether evaluations decide anything (which policy is served, or when training stops).
+    pub fn is_active(&self) -> bool {
+        self.keep_best || self.stop_when_solved
+    }
 }
 
 fn default_seed() -> u64 {
@@ -413,6 +437,12 @@ impl AgentConfig {
             && !threshold.is_finite()
         {
             return Err(error("selection.threshold", "must be a finite number"));
+        }
+        if self.selection.eval_every == 0 {
+            return Err(error("selection.eval_every", "must be at least 1"));
+        }
+        if !(1..=1000).contains(&self.selection.eval_episodes) {
+            return Err(error("selection.eval_episodes", "must be in 1..=1000"));
         }
         self.exploration
             .validate()

@@ -574,3 +574,71 @@ async fn bad_requests_get_the_right_status_and_code_and_change_nothing() {
     );
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_query_token_is_decoded_and_accepted_only_on_websocket_streams() {
+    // Characters that percent-encoding changes, as in base64 tokens.
+    const ODD: &str = "a+b/c=d%e";
+    let app = spawn_app_with(
+        clausal::hub::HubOptions::default(),
+        clausal::api::ApiOptions {
+            token: Some(ODD.into()),
+            ..Default::default()
+        },
+    )
+    .await;
+    let encoded: String = url_encode(ODD);
+    let ws = |query: String| {
+        let url = format!("{}/v1/stream{query}", app.ws_base);
+        async move { tokio_tungstenite::connect_async(url).await.map(|_| ()) }
+    };
+    assert!(
+        ws(format!("?token={encoded}")).await.is_ok(),
+        "decoded token"
+    );
+    assert!(
+        ws(format!("?token={ODD}")).await.is_err(),
+        "an unencoded + is a space"
+    );
+    assert!(ws(String::new()).await.is_err(), "no token");
+    // Header auth works on the stream too (what `clausal watch` sends).
+    let mut request =
+        tokio_tungstenite::tungstenite::client::IntoClientRequest::into_client_request(format!(
+            "{}/v1/stream",
+            app.ws_base
+        ))
+        .unwrap();
+    request
+        .headers_mut()
+        .insert("authorization", format!("Bearer {ODD}").parse().unwrap());
+    assert!(tokio_tungstenite::connect_async(request).await.is_ok());
+    // Ordinary routes do not take the token from the query.
+    let response = app
+        .http
+        .get(format!("{}/v1/agents?token={encoded}", app.base))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 401);
+    let response = app
+        .http
+        .get(format!("{}/v1/agents", app.base))
+        .bearer_auth(ODD)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    app.stop().await;
+}
+
+/// Percent-encodes everything but unreserved characters.
+fn url_encode(text: &str) -> String {
+    text.bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' => {
+                (b as char).to_string()
+            }
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
