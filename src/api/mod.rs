@@ -25,7 +25,7 @@ use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::routing::{MethodRouter, get, post};
 use tokio::net::TcpListener;
-use tokio::sync::Semaphore;
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio_util::sync::CancellationToken;
 
 use crate::hub::Hub;
@@ -47,6 +47,8 @@ pub struct ApiOptions {
     /// A folder to serve the dashboard from, read live (development); `None` serves the files
     /// embedded in the binary.
     pub static_dir: Option<PathBuf>,
+    /// Largest export file `POST /v1/agents/import` takes (read only once a blocking slot is held).
+    pub max_import_bytes: usize,
 }
 
 impl Default for ApiOptions {
@@ -56,10 +58,16 @@ impl Default for ApiOptions {
             max_body_bytes: 1 << 20,
             request_timeout: Duration::from_secs(60),
             max_ws_message_bytes: 64 << 10,
-            blocking_slots: 8,
+            blocking_slots: default_blocking_slots(),
             static_dir: None,
+            max_import_bytes: 512 << 20,
         }
     }
+}
+
+/// Blocking slots by default: one per core, at least two, so requests keep a core while agents train.
+pub fn default_blocking_slots() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get().max(2))
 }
 
 /// What every handler can reach.
@@ -89,26 +97,40 @@ impl AppState {
         }
     }
 
+    /// A blocking slot, or 503 when every one is taken.
+    pub fn blocking_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
+        self.blocking.clone().try_acquire_owned().map_err(|_| {
+            ApiError::unavailable("too many CPU-heavy requests at once; retry shortly")
+        })
+    }
+
     /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when too many already run.
     pub async fn blocking<T: Send + 'static>(
         &self,
         work: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, ApiError> {
-        let permit = self.blocking.clone().try_acquire_owned().map_err(|_| {
-            ApiError::unavailable("too many CPU-heavy requests at once; retry shortly")
-        })?;
-        tokio::task::spawn_blocking(move || {
-            let _permit = permit;
-            work()
-        })
-        .await
-        .map_err(|e| {
-            // A panic's text is for the log, not for clients.
-            tracing::error!(error = %e, "a blocking task failed");
-            ApiError::internal()
-        })
+        run_in_slot(self.blocking_slot()?, work).await
     }
+}
 
+/// Runs `work` on the blocking pool holding `slot` until it ends.
+pub async fn run_in_slot<T: Send + 'static>(
+    slot: OwnedSemaphorePermit,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        work()
+    })
+    .await
+    .map_err(|e| {
+        // A panic's text is for the log, not for clients.
+        tracing::error!(error = %e, "a blocking task failed");
+        ApiError::internal()
+    })
+}
+
+impl AppState {
     /// [`Self::blocking`] for work that can stop early: `work` gets a function that turns true once
     /// the request is gone (it timed out with 408, or the client left), so it stops and frees its
     /// slot instead of running on for nobody.
@@ -129,9 +151,6 @@ impl AppState {
             .await
     }
 }
-
-/// Largest export file `POST /v1/agents/import` takes (a checkpoint with a large replay memory).
-pub const IMPORT_BODY_LIMIT: usize = 512 << 20;
 
 /// Every API route: its path and method router. The OpenAPI parity test reads this list.
 pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
@@ -162,7 +181,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/export", get(transfer::export)),
         (
             "/v1/agents/import",
-            post(transfer::import).layer(DefaultBodyLimit::max(IMPORT_BODY_LIMIT)),
+            post(transfer::import).layer(DefaultBodyLimit::disable()),
         ),
         ("/v1/sweeps", post(sweeps::create).get(sweeps::list)),
         ("/v1/sweeps/{id}", get(sweeps::get).delete(sweeps::delete)),
@@ -193,6 +212,10 @@ pub fn router(state: AppState) -> Router {
 fn with_layers(api: Router<AppState>, state: AppState) -> Router {
     api.layer(axum::middleware::from_fn_with_state(
         state.clone(),
+        refuse_oversized,
+    ))
+    .layer(axum::middleware::from_fn_with_state(
+        state.clone(),
         auth::require_token,
     ))
     .layer(axum::middleware::from_fn_with_state(
@@ -208,6 +231,51 @@ fn with_layers(api: Router<AppState>, state: AppState) -> Router {
         panic_response,
     ))
     .with_state(state)
+}
+
+/// Largest oversized body read and discarded so that its 413 reaches the client.
+const DRAIN_MAX: u64 = 64 << 20;
+/// Longest spent discarding an oversized body.
+const DRAIN_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Answers 413 to a body declared larger than the route takes. It first reads and discards the body
+/// (up to [`DRAIN_MAX`]): a client that writes its whole body before reading (Python's urllib and
+/// requests do) would otherwise see the connection reset instead of the answer.
+async fn refuse_oversized(
+    axum::extract::State(state): axum::extract::State<AppState>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    use futures_util::StreamExt;
+    let limit = if request.uri().path() == "/v1/agents/import" {
+        state.options.max_import_bytes
+    } else {
+        state.options.max_body_bytes
+    };
+    let declared = request
+        .headers()
+        .get(axum::http::header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok()?.parse::<u64>().ok());
+    let Some(declared) = declared.filter(|&n| n > limit as u64) else {
+        return next.run(request).await;
+    };
+    if declared <= DRAIN_MAX {
+        let mut body = request.into_body().into_data_stream();
+        let drain = async { while let Some(Ok(_)) = body.next().await {} };
+        let _ = tokio::time::timeout(DRAIN_TIMEOUT, drain).await;
+    }
+    let mut response = ApiError::new(
+        axum::http::StatusCode::PAYLOAD_TOO_LARGE,
+        "body_too_large",
+        format!("the body is {declared} bytes; this route takes at most {limit}"),
+    )
+    .into_response();
+    response.headers_mut().insert(
+        axum::http::header::CONNECTION,
+        axum::http::HeaderValue::from_static("close"),
+    );
+    response
 }
 
 /// The answer to a request whose handler panicked.

@@ -1,7 +1,7 @@
 //! `GET …/export` and `POST /v1/agents/import`: the hub's export file over HTTP. The file format and
 //! its checks live in [`crate::hub::transfer`]; these handlers only move bytes and map errors.
 
-use axum::body::Bytes;
+use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -45,14 +45,28 @@ impl From<ImportError> for ApiError {
     }
 }
 
+/// Takes a blocking slot before reading the (possibly large) file, so a burst of imports is refused
+/// with 503 instead of holding many files in memory at once.
 pub(super) async fn import(
     State(state): State<AppState>,
-    body: Bytes,
+    body: Body,
 ) -> Result<(StatusCode, Response), ApiError> {
+    let slot = state.blocking_slot()?;
+    let limit = state.options.max_import_bytes;
+    let body = axum::body::to_bytes(body, limit).await.map_err(|_| {
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body_too_large",
+            format!(
+                "an export file may be at most {limit} bytes (the server's --max-import-bytes)"
+            ),
+        )
+    })?;
     let hub = state.hub.clone();
-    let agent = state
-        .blocking(move || -> Result<_, ApiError> { Ok(hub.import(parse_import(&body)?)?) })
-        .await??;
+    let agent = super::run_in_slot(slot, move || -> Result<_, ApiError> {
+        Ok(hub.import(parse_import(&body)?)?)
+    })
+    .await??;
     Ok((
         StatusCode::CREATED,
         super::agents::agent_json(&state.hub, &agent).into_response(),

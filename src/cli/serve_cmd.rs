@@ -19,9 +19,17 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
-    /// Agents training at once (default: the number of cores).
+    /// Agents training at once (default: the number of cores less one, at least one, so that
+    /// training leaves a core to requests).
     #[arg(long)]
     workers: Option<usize>,
+    /// CPU-heavy requests (evaluate, act with explanations, rollouts, policy builds, create, import)
+    /// running at once; more are answered 503 (default: the number of cores, at least 2).
+    #[arg(long)]
+    blocking_slots: Option<usize>,
+    /// Largest export file `POST /v1/agents/import` takes, in bytes.
+    #[arg(long, default_value_t = 512 << 20)]
+    max_import_bytes: usize,
     /// Require `Authorization: Bearer <token>` on every /v1 route but health.
     #[arg(long, env = "CLAUSAL_TOKEN", hide_env_values = true)]
     token: Option<String>,
@@ -65,8 +73,16 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         )
         .with_writer(std::io::stderr)
         .init();
+    let slots = args
+        .blocking_slots
+        .unwrap_or_else(clausal::api::default_blocking_slots);
+    if slots == 0 {
+        return Err("--blocking-slots must be at least 1".into());
+    }
+    // The blocking pool holds the slots' work plus a few short file and store operations.
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
+        .max_blocking_threads(slots + 4)
         .build()?;
     runtime.block_on(serve(args))
 }
@@ -88,12 +104,15 @@ async fn serve(args: ServeArgs) -> Result<(), CliError> {
         return Err("--checkpoint-interval-s must be a non-negative number".into());
     }
     hub.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
+    let api_defaults = ApiOptions::default();
     let api = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
         max_body_bytes: args.max_body_bytes,
         request_timeout: Duration::from_secs(args.request_timeout_s.max(1)),
         static_dir: args.static_dir,
-        ..ApiOptions::default()
+        blocking_slots: args.blocking_slots.unwrap_or(api_defaults.blocking_slots),
+        max_import_bytes: args.max_import_bytes,
+        ..api_defaults
     };
     let config = ServerConfig {
         hub,

@@ -133,7 +133,9 @@ pub struct HubOptions {
 impl Default for HubOptions {
     fn default() -> Self {
         Self {
-            workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
+            // One core stays free for requests (evaluate, act, rollouts) while agents train.
+            workers: std::thread::available_parallelism()
+                .map_or(1, |n| n.get().saturating_sub(1).max(1)),
             max_agents: 100,
             event_capacity: 1024,
             checkpoint_every: 10,

@@ -642,3 +642,47 @@ fn url_encode(text: &str) -> String {
         })
         .collect()
 }
+
+/// Sends `POST path` with a body of `len` bytes the way Python's urllib does: the whole body is written
+/// before anything is read. Returns the response's status line.
+async fn post_whole_body_then_read(base: &str, path: &str, len: usize) -> String {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let addr = base.trim_start_matches("http://");
+    let mut stream = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let head = format!(
+        "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {len}\r\nConnection: close\r\n\r\n"
+    );
+    stream.write_all(head.as_bytes()).await.unwrap();
+    stream
+        .write_all(&vec![b' '; len])
+        .await
+        .expect("the server reads the body instead of resetting the connection");
+    let mut response = Vec::new();
+    stream
+        .read_to_end(&mut response)
+        .await
+        .expect("the answer arrives");
+    let text = String::from_utf8_lossy(&response);
+    text.lines().next().unwrap_or_default().to_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_oversized_body_gets_its_413_even_when_the_client_writes_it_all_first() {
+    let app = spawn_app_with(
+        clausal::hub::HubOptions::default(),
+        clausal::api::ApiOptions {
+            max_body_bytes: 16 << 10,
+            max_import_bytes: 64 << 10,
+            ..Default::default()
+        },
+    )
+    .await;
+    let status = post_whole_body_then_read(&app.base, "/v1/agents", 4 << 20).await;
+    assert!(status.contains("413"), "{status}");
+    // Import has its own limit: above the general one is read, above its own is refused.
+    let status = post_whole_body_then_read(&app.base, "/v1/agents/import", 32 << 10).await;
+    assert!(status.contains("422"), "{status}");
+    let status = post_whole_body_then_read(&app.base, "/v1/agents/import", 128 << 10).await;
+    assert!(status.contains("413"), "{status}");
+    app.stop().await;
+}
