@@ -309,12 +309,15 @@ async fn a_subscriber_that_falls_behind_is_told_how_much_it_missed_and_continues
         .await;
     assert_eq!(status, 202);
     // Bounded polling of the hub: the status is not an event this (deliberately idle) client sees.
-    for _ in 0..6000 {
-        if app.hub.get(&id).unwrap().state().status == clausal::hub::Status::Finished {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    let agent = app.hub.get(&id).unwrap();
+    let end = tokio::task::spawn_blocking(move || agent.wait_for_job_end())
+        .await
+        .unwrap();
+    assert_eq!(
+        end.status,
+        clausal::hub::Status::Finished,
+        "the job ran to its end"
+    );
     let events = read_until(&mut ws, |e| is_status(e, "finished")).await;
     let lagged: Vec<&Value> = events.iter().filter(|e| e["type"] == "lagged").collect();
     assert!(!lagged.is_empty(), "the slow subscriber was told it lagged");

@@ -64,6 +64,7 @@ async fn each_path_answers_exactly_its_documented_methods() {
                 .as_u16();
             if methods.contains(method) {
                 assert_ne!(status, 405, "{method} {path} is documented but not routed");
+                assert!(status < 500, "{method} {path} failed with {status}");
             } else {
                 assert_eq!(status, 405, "{method} {path} is routed but not documented");
             }

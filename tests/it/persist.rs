@@ -381,7 +381,8 @@ async fn export_then_import_gives_an_identical_policy() {
 
 #[test]
 fn unusable_data_directories_fail_at_start_with_a_clear_error() {
-    let full = TempDir::new("full");
+    // (The label must not contain the expected message: the error names the directory.)
+    let full = TempDir::new("dev-sink");
     std::os::unix::fs::symlink("/dev/full", full.0.join("clausal.db")).unwrap();
     let file = TempDir::new("file");
     let not_a_dir = file.0.join("plain-file");
@@ -391,7 +392,7 @@ fn unusable_data_directories_fail_at_start_with_a_clear_error() {
             std::path::PathBuf::from("/proc/clausal-read-only"),
             "cannot create it",
         ),
-        (full.0.clone(), "full"),
+        (full.0.clone(), "disk is full"),
         (not_a_dir, "cannot create it"),
     ];
     for (dir, message) in cases {

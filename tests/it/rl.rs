@@ -320,8 +320,7 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
     for preset in ["cartpole-tm", "cartpole-dqn"] {
         let mut config = presets::get(preset).unwrap().config;
         config.training.learning_starts = 200;
-        if let clausal::rl::config::ApproximatorConfig::IwRtm { tm, .. } = &mut config.approximator
-        {
+        if let Some(tm) = config.approximator.tm_params_mut() {
             tm.clauses = 60;
         }
         config.training.train_every = config.training.train_every.min(8);
