@@ -541,8 +541,8 @@ components:
     cursor:
       name: cursor
       in: query
-      description: The next_cursor of the previous page.
-      schema: {type: string}
+      description: The next_cursor of the previous page (a position; past the end gives an empty page).
+      schema: {type: string, pattern: "^[0-9]{1,18}$"}
   responses:
     Malformed:
       description: The body is not valid JSON.
@@ -663,20 +663,32 @@ components:
       description: A preset, a full config, or a preset with a partial config merged into it (JSON merge patch).
       properties:
         name: {type: string, minLength: 1, maxLength: 64}
-        preset: {type: string}
+        preset: {$ref: "#/components/schemas/PresetName"}
         config: {type: object}
     Status:
       type: string
       enum: [created, queued, training, paused, finished, stopped, failed]
     TrainRequest:
-      type: object
-      additionalProperties: false
-      description: Exactly one of episodes or steps.
-      properties:
-        episodes: {type: integer, minimum: 1, maximum: 100000000}
-        steps: {type: integer, minimum: 1, maximum: 100000000}
-        eval_every: {type: integer, minimum: 0}
-        eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+      description: "Exactly one of episodes or steps. Without eval_every (or 0), an agent whose selection keeps its best policy or stops when solved evaluates on its own selection cadence; otherwise it evaluates only at the end."
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [episodes]
+          properties:
+            episodes: {type: integer, minimum: 1, maximum: 100000000}
+            eval_every: {type: integer, minimum: 0}
+            eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+        - type: object
+          additionalProperties: false
+          required: [steps]
+          properties:
+            steps: {type: integer, minimum: 1, maximum: 100000000}
+            eval_every: {type: integer, minimum: 0}
+            eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+    PresetName:
+      type: string
+      description: A preset's name (GET /v1/presets lists them with their configurations).
+      enum: [cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
       required: [id, name, preset, env, approximator, status, reason, created_at, progress]
@@ -685,7 +697,7 @@ components:
         name: {type: [string, "null"]}
         preset: {type: [string, "null"]}
         env: {type: string}
-        approximator: {type: string, enum: [rtm, iw_rtm, multi_output, mlp]}
+        approximator: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}
         status: {$ref: "#/components/schemas/Status"}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
@@ -991,7 +1003,7 @@ components:
           additionalProperties: false
           description: A preset, a merge patch over it (config), or a whole config.
           properties:
-            preset: {type: string}
+            preset: {$ref: "#/components/schemas/PresetName"}
             config: {type: object}
         settings:
           type: array
@@ -1014,12 +1026,18 @@ components:
               additionalProperties: {type: object}
         seeds: {type: array, minItems: 1, maxItems: 1000, uniqueItems: true, items: {type: integer, minimum: 0}}
         budget:
-          type: object
-          additionalProperties: false
           description: Exactly one of steps or episodes, each trial.
-          properties:
-            steps: {type: integer, minimum: 1, maximum: 100000000}
-            episodes: {type: integer, minimum: 1, maximum: 100000000}
+          oneOf:
+            - type: object
+              additionalProperties: false
+              required: [steps]
+              properties:
+                steps: {type: integer, minimum: 1, maximum: 100000000}
+            - type: object
+              additionalProperties: false
+              required: [episodes]
+              properties:
+                episodes: {type: integer, minimum: 1, maximum: 100000000}
         eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 100}
         eval_every: {type: integer, minimum: 0, default: 0}
         keep_agents: {type: boolean, default: false, description: "Keep each finished trial's agent (it counts toward --max-agents); otherwise a finished trial becomes a result and its agent is removed."}

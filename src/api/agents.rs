@@ -68,7 +68,7 @@ pub(super) fn page<T: Serialize>(
         Some(c) => c
             .parse::<usize>()
             .ok()
-            .filter(|&n| n <= items.len())
+            .map(|n| n.min(items.len()))
             .ok_or_else(|| ApiError::invalid(format!("invalid cursor {c:?}")))?,
     };
     let end = (start + limit).min(items.len());

@@ -127,7 +127,10 @@ fn cartpole_dqn() -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
-        selection: Selection::default(),
+        selection: Selection {
+            keep_best: true,
+            ..Selection::default()
+        },
     }
 }
 
@@ -163,25 +166,30 @@ fn mountaincar_dqn() -> AgentConfig {
     }
 }
 
-/// Tuned by a random search over 65 configurations and confirmed on six seeds (see the README's
-/// learning results): a shared multi-output bank, 32 thermometer bits per feature, 5-step returns.
+/// Tuned on training seeds 1–10 only (`clausal bench learning cartpole-tm --seeds 1-10 --patch …`, see
+/// the README's learning results): a dueling pair — a value machine on [0, 130] and a bank of
+/// advantages in [−10, 10], 500 clauses each, 32 thermometer bits per feature — with 5-step returns, a
+/// target synced every 100 updates, and the best evaluated policy served (rl-zoo's best model).
 fn cartpole_tm() -> AgentConfig {
+    let machine = TmParams {
+        clauses: 500,
+        threshold: 5000,
+        s: 2.0,
+        ..TmParams::default()
+    };
     AgentConfig {
         env: "CartPole-v1".into(),
         seed: 1,
         gamma: 0.99,
-        approximator: ApproximatorConfig::MultiOutput {
+        approximator: ApproximatorConfig::Dueling {
             encoder: EncoderConfig::Thermometer {
                 bins: 32,
                 ranges: RangeSpec::Default,
             },
-            tm: TmParams {
-                clauses: 1000,
-                threshold: 5000,
-                s: 2.0,
-                ..TmParams::default()
-            },
-            q_range: None,
+            tm: machine.clone(),
+            q_range: Some([0.0, 130.0]),
+            value: machine,
+            advantage_range: 10.0,
         },
         replay: ReplayConfig::Uniform { capacity: 50_000 },
         exploration: Schedule::Linear {
@@ -195,12 +203,15 @@ fn cartpole_tm() -> AgentConfig {
             train_every: 1,
             batch_size: 16,
             updates_per_train: 1,
-            target_sync_every: 250,
+            target_sync_every: 100,
             n_step: 5,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
-        selection: Selection::default(),
+        selection: Selection {
+            keep_best: true,
+            ..Selection::default()
+        },
     }
 }
 
@@ -243,7 +254,10 @@ fn mountaincar_tm() -> AgentConfig {
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
-        selection: Selection::default(),
+        selection: Selection {
+            keep_best: true,
+            ..Selection::default()
+        },
     }
 }
 
@@ -290,7 +304,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "cartpole-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for CartPole-v1: one multi-output bank of 1000 clauses, 32 thermometer bits per feature, 5-step returns, target copy".into(),
+        description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy".into(),
         config: cartpole_tm(),
     });
     presets.push(Preset {

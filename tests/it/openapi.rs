@@ -83,3 +83,45 @@ fn clausal_openapi_prints_the_contract() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap()
     );
 }
+
+/// The values of the one-line `enum: [...]` under `    NAME:` in the spec's schemas.
+fn schema_enum(name: &str) -> BTreeSet<String> {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
+    let start = text
+        .find(&format!("\n    {name}:\n"))
+        .unwrap_or_else(|| panic!("schema {name}"));
+    let line = text[start..]
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("enum: ["))
+        .unwrap();
+    line.trim_end_matches(']')
+        .split(',')
+        .map(|v| v.trim().to_string())
+        .collect()
+}
+
+#[test]
+fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
+    let presets: BTreeSet<String> = clausal::rl::presets::all()
+        .into_iter()
+        .map(|p| p.name)
+        .collect();
+    assert_eq!(schema_enum("PresetName"), presets);
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
+    let kinds: BTreeSet<&str> = text
+        .lines()
+        .find_map(|l| {
+            l.trim()
+                .strip_prefix("approximator: {type: string, enum: [")?
+                .strip_suffix("]}")
+        })
+        .expect("the Agent schema's approximator")
+        .split(", ")
+        .collect();
+    for preset in clausal::rl::presets::all() {
+        let kind = preset.config.approximator.kind();
+        assert!(kinds.contains(kind), "the Agent schema lacks {kind}");
+    }
+}
