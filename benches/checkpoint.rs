@@ -52,7 +52,7 @@ fn serialize_and_commit(bencher: Bencher, replay: bool) {
     bencher.bench_local(|| {
         let data = std::sync::Arc::new(serde_json::to_vec(&trainer.checkpoint(replay)).unwrap());
         store.checkpoint("bench", trainer.episodes(), trainer.steps(), None, data);
-        store.flush();
+        store.flush().expect("stored");
     });
     store.close();
     let _ = std::fs::remove_dir_all(dir);

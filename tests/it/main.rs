@@ -4,6 +4,7 @@ mod api;
 mod bad_input;
 mod dashboard;
 mod env;
+mod fuzz;
 mod lifecycle;
 mod openapi;
 mod persist;
