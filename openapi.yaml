@@ -642,8 +642,7 @@ components:
             keep_best: {type: boolean, description: Serve the policy of the best evaluation so far (strictly better replaces it).}
             stop_when_solved: {type: boolean, description: End a training request as finished when an evaluation reaches the threshold.}
             threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
-            eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes when a training request sets no eval_every of its own (default 10)."}
-            eval_episodes: {type: integer, minimum: 1, maximum: 1000, description: Episodes of those evaluations (default 20).}
+            eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own (default 10)."}
     Preset:
       type: object
       required: [name, description, config]

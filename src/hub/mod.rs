@@ -581,7 +581,6 @@ impl Hub {
         let request = if request.eval_every == 0 && selection.is_active() {
             TrainRequest {
                 eval_every: selection.eval_every,
-                eval_episodes: selection.eval_episodes,
                 ..request
             }
         } else {

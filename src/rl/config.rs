@@ -358,11 +358,10 @@ pub struct Selection {
     pub stop_when_solved: bool,
     /// The mean return that counts as solved; the environment's own threshold when absent.
     pub threshold: Option<f64>,
-    /// With `keep_best` or `stop_when_solved`: evaluate every this many episodes when a training
-    /// request sets no cadence of its own (`eval_every` 0), as rl-zoo's evaluation callback does.
+    /// With `keep_best` or `stop_when_solved`: evaluate every this many episodes (of the request's
+    /// `eval_episodes` each) when a training request sets no cadence of its own (`eval_every` 0), as
+    /// rl-zoo's evaluation callback does.
     pub eval_every: u64,
-    /// Episodes of those evaluations.
-    pub eval_episodes: u32,
 }
 
 impl Default for Selection {
@@ -372,7 +371,6 @@ impl Default for Selection {
             stop_when_solved: false,
             threshold: None,
             eval_every: 10,
-            eval_episodes: 20,
         }
     }
 }
@@ -440,9 +438,6 @@ impl AgentConfig {
         }
         if self.selection.eval_every == 0 {
             return Err(error("selection.eval_every", "must be at least 1"));
-        }
-        if !(1..=1000).contains(&self.selection.eval_episodes) {
-            return Err(error("selection.eval_episodes", "must be in 1..=1000"));
         }
         self.exploration
             .validate()

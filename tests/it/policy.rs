@@ -135,7 +135,12 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     assert_eq!(policy["evaluation"]["compact"]["episodes"], 100);
     assert_eq!(policy["evaluation"]["full"]["episodes"], 100);
     let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
-    assert_eq!(policy["built_at_episode"], agent["progress"]["episodes"]);
+    // Distilled from the policy the agent serves: its best evaluated one (the preset keeps it).
+    let served_episode = match &agent["progress"]["best_evaluation"] {
+        Value::Null => &agent["progress"]["episodes"],
+        best => &best["after_episode"],
+    };
+    assert_eq!(&policy["built_at_episode"], served_episode, "{agent}");
     assert_eq!(app.get(&path).await.1, policy);
 
     // Acting and evaluating with it decide exactly as the policy does.
