@@ -65,6 +65,10 @@ impl Default for ApiOptions {
     }
 }
 
+/// Longest a CPU-heavy request waits for a blocking slot before it is answered 503: a short burst
+/// queues, a sustained overload is refused.
+pub const SLOT_WAIT: Duration = Duration::from_secs(2);
+
 /// Blocking slots by default: one per core, at least two, so requests keep a core while agents train.
 pub fn default_blocking_slots() -> usize {
     std::thread::available_parallelism().map_or(2, |n| n.get().max(2))
@@ -97,11 +101,14 @@ impl AppState {
         }
     }
 
-    /// A blocking slot, or 503 when every one is taken.
-    pub fn blocking_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
-        self.blocking.clone().try_acquire_owned().map_err(|_| {
-            ApiError::unavailable("too many CPU-heavy requests at once; retry shortly")
-        })
+    /// A blocking slot, waiting up to [`SLOT_WAIT`] for one to free; 503 after that.
+    pub async fn blocking_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
+        let unavailable =
+            || ApiError::unavailable("too many CPU-heavy requests at once; retry shortly");
+        match tokio::time::timeout(SLOT_WAIT, self.blocking.clone().acquire_owned()).await {
+            Ok(Ok(slot)) => Ok(slot),
+            _ => Err(unavailable()),
+        }
     }
 
     /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when too many already run.
@@ -109,7 +116,7 @@ impl AppState {
         &self,
         work: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, ApiError> {
-        run_in_slot(self.blocking_slot()?, work).await
+        run_in_slot(self.blocking_slot().await?, work).await
     }
 }
 

@@ -51,7 +51,7 @@ pub(super) async fn import(
     State(state): State<AppState>,
     body: Body,
 ) -> Result<(StatusCode, Response), ApiError> {
-    let slot = state.blocking_slot()?;
+    let slot = state.blocking_slot().await?;
     let limit = state.options.max_import_bytes;
     let body = axum::body::to_bytes(body, limit).await.map_err(|_| {
         ApiError::new(
