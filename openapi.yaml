@@ -621,7 +621,8 @@ components:
       type: object
       description: |
         The agent configuration (see `clausal train --print-config`): env, seed, gamma, approximator
-        (kind rtm | iw_rtm | multi_output with encoder, tm and q_range; or kind mlp), replay (uniform |
+        (kind rtm | iw_rtm | multi_output with encoder, tm and q_range; dueling with encoder, tm (the
+        advantage bank), q_range and value (the value machine), advantage_range; or kind mlp), replay (uniform |
         prioritized), exploration (constant | exponential | stretched_exponential | linear), training
         (cadence, n-step, target sync, double Q) and eval_seed. Unknown fields are rejected.
       required: [env, approximator]
@@ -629,7 +630,7 @@ components:
         env: {type: string}
         seed: {type: integer, minimum: 0}
         gamma: {type: number}
-        approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, mlp]}}}
+        approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}}}
         replay: {type: object, required: [kind], properties: {kind: {type: string, enum: [uniform, prioritized]}}}
         exploration: {type: object, required: [kind], properties: {kind: {type: string, enum: [constant, exponential, stretched_exponential, linear]}}}
         training: {type: object}

@@ -110,18 +110,20 @@ fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
     assert_eq!(schema_enum("PresetName"), presets);
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
-    let kinds: BTreeSet<&str> = text
-        .lines()
-        .find_map(|l| {
-            l.trim()
-                .strip_prefix("approximator: {type: string, enum: [")?
-                .strip_suffix("]}")
-        })
-        .expect("the Agent schema's approximator")
-        .split(", ")
-        .collect();
-    for preset in clausal::rl::presets::all() {
-        let kind = preset.config.approximator.kind();
-        assert!(kinds.contains(kind), "the Agent schema lacks {kind}");
+    // The Agent schema's approximator and the AgentConfig schema's approximator kind.
+    for prefix in [
+        "approximator: {type: string, enum: [",
+        "approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [",
+    ] {
+        let kinds: BTreeSet<&str> = text
+            .lines()
+            .find_map(|l| l.trim().strip_prefix(prefix)?.split(']').next())
+            .unwrap_or_else(|| panic!("{prefix}"))
+            .split(", ")
+            .collect();
+        for preset in clausal::rl::presets::all() {
+            let kind = preset.config.approximator.kind();
+            assert!(kinds.contains(kind), "{prefix} lacks {kind}");
+        }
     }
 }
