@@ -9,6 +9,11 @@ use crate::rl::policy::{CompactPolicy, Limits, distill};
 /// Greedy episodes of each policy's evaluation when a compact policy is built.
 pub const POLICY_EVAL_EPISODES: u32 = 100;
 
+/// Added to the agent's `eval_seed` for the seeds of a compact policy's evaluation: apart from the
+/// agent's periodic evaluations (which chose the policy it serves with `selection.keep_best`, so they
+/// would flatter it).
+pub const POLICY_EVAL_SEED_OFFSET: u64 = 3_000_000;
+
 impl Hub {
     /// Distils agent `id`'s served policy within `limits` (the distillation's rollouts seeded by
     /// `seed`), keeps and records it. CPU work of a few seconds: call it off the async runtime.
@@ -32,7 +37,7 @@ impl Hub {
             limits,
             seed,
             POLICY_EVAL_EPISODES,
-            agent.config().eval_seed,
+            agent.config().eval_seed.wrapping_add(POLICY_EVAL_SEED_OFFSET),
             cancelled,
         )
         .ok_or(HubError::Cancelled)?;
