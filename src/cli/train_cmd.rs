@@ -330,7 +330,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             max_conditions: args.max_conditions,
         };
         check_limits(limits)?;
-        Some(hub.build_policy(agent.id(), limits, agent.config().seed, &|| false)?)
+        let building = Instant::now();
+        let policy = hub.build_policy(agent.id(), limits, agent.config().seed, &|| false)?;
+        Some((policy, building.elapsed().as_secs_f64()))
     } else {
         None
     };
@@ -368,13 +370,15 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         eprintln!();
     }
     let mut stdout = std::io::stdout().lock();
-    if let Some(policy) = &policy {
+    if let Some((policy, build_s)) = &policy {
         if args.json {
             let mut line = serde_json::to_value(&**policy)?;
             line["type"] = json!("policy");
+            line["build_s"] = json!(build_s);
             writeln!(stdout, "{line}")?;
         } else {
             writeln!(stdout, "{}", clausal::rl::policy::text(policy))?;
+            writeln!(stdout, "built in {build_s:.1} s")?;
         }
     }
     if args.json {

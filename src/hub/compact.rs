@@ -37,7 +37,10 @@ impl Hub {
             limits,
             seed,
             POLICY_EVAL_EPISODES,
-            agent.config().eval_seed.wrapping_add(POLICY_EVAL_SEED_OFFSET),
+            agent
+                .config()
+                .eval_seed
+                .wrapping_add(POLICY_EVAL_SEED_OFFSET),
             cancelled,
         )
         .ok_or(HubError::Cancelled)?;

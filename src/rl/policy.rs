@@ -6,7 +6,7 @@
 //! it, with a weight. The action is the argmax of the summed weights of the rules that fire; ties go to
 //! the lowest action index; when no rule fires the action is `default_action`.
 //!
-//! **Method** (measured against pruning the machine's clauses, see the README): DAgger-style
+//! **Method**: DAgger-style
 //! distillation into a decision tree over the observation features. States come from the full agent's
 //! greedy rollouts (with a little ε noise, to see around its path) and then from the compact policy's
 //! own rollouts, always labelled with the full agent's greedy action, so the small policy is taught

@@ -166,16 +166,21 @@ fn mountaincar_dqn() -> AgentConfig {
     }
 }
 
-/// Tuned on training seeds 1–10 only (`clausal bench learning cartpole-tm --seeds 1-10 --patch …`, see
-/// the README's learning results): a dueling pair — a value machine on [0, 130] and a bank of
-/// advantages in [−10, 10], 500 clauses each, 32 thermometer bits per feature — with 5-step returns, a
-/// target synced every 100 updates, and the best evaluated policy served (rl-zoo's best model).
+/// Tuned on training seeds 1–10 and confirmed on 11–20 only (`clausal bench learning cartpole-tm
+/// --seeds 1-10 --patch …`, see the README's learning results): a dueling pair — a value machine on
+/// [0, 130] (T = 5000) and a bank of advantages in [−10, 10] (T = 3000), 500 clauses each, 32
+/// thermometer bits per feature — with 5-step returns, a target synced every 100 updates, and the
+/// best evaluated policy served (rl-zoo's best model).
 fn cartpole_tm() -> AgentConfig {
-    let machine = TmParams {
+    let value = TmParams {
         clauses: 500,
         threshold: 5000,
         s: 2.0,
         ..TmParams::default()
+    };
+    let advantage = TmParams {
+        threshold: 3000,
+        ..value.clone()
     };
     AgentConfig {
         env: "CartPole-v1".into(),
@@ -186,9 +191,9 @@ fn cartpole_tm() -> AgentConfig {
                 bins: 32,
                 ranges: RangeSpec::Default,
             },
-            tm: machine.clone(),
+            tm: advantage,
             q_range: Some([0.0, 130.0]),
-            value: machine,
+            value,
             advantage_range: 10.0,
         },
         replay: ReplayConfig::Uniform { capacity: 50_000 },

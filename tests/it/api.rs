@@ -292,7 +292,7 @@ async fn a_subscriber_that_falls_behind_is_told_how_much_it_missed_and_continues
         .create(json!({
             "preset": "cartpole-tm",
             "config": {
-                "approximator": {"tm": {"clauses": 8, "T": 16}},
+                "approximator": {"tm": {"clauses": 8, "T": 16}, "value": {"clauses": 8, "T": 16}},
                 // Merge-patch semantics: the preset's linear-schedule keys are removed with null.
                 "exploration": {"kind": "constant", "epsilon": 1.0, "start": null, "end": null, "duration": null, "per": null},
                 "training": {"learning_starts": 100_000_000},

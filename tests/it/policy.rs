@@ -24,7 +24,7 @@ async fn trained_agent(app: &TestApp) -> String {
         .create(json!({
             "preset": "cartpole-tm",
             "config": {
-                "approximator": {"tm": {"clauses": 60, "T": 120}},
+                "approximator": {"tm": {"clauses": 60, "T": 120}, "value": {"clauses": 60, "T": 120}},
                 "training": {"learning_starts": 100},
                 "replay": {"kind": "uniform", "capacity": 5000}
             }
@@ -167,9 +167,11 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     let (_, evaluation) = app
         .post(
             &format!("/v1/agents/{id}/evaluate"),
-            json!({"episodes": 100, "policy": "compact"}),
+            // On the seeds the policy's own evaluation used (apart from the agent's evaluations).
+            json!({"episodes": 100, "policy": "compact", "seed": policy["evaluation"]["seed"]}),
         )
         .await;
+    assert_ne!(policy["evaluation"]["seed"], 1_000_000);
     assert_eq!(
         evaluation["mean_return"],
         policy["evaluation"]["compact"]["mean_return"]

@@ -13,7 +13,7 @@ fn agent(selection: Value) -> Value {
     json!({
         "preset": "cartpole-tm",
         "config": {
-            "approximator": {"tm": {"clauses": 40, "T": 80}},
+            "approximator": {"tm": {"clauses": 40, "T": 80}, "value": {"clauses": 40, "T": 80}},
             "training": {"learning_starts": 100},
             "replay": {"kind": "uniform", "capacity": 5000},
             "selection": selection

@@ -187,7 +187,7 @@ pub fn small_agent(name: &str) -> serde_json::Value {
     serde_json::json!({
         "name": name,
         "preset": "cartpole-tm",
-        "config": {"approximator": {"tm": {"clauses": 40, "T": 80}}, "training": {"learning_starts": 100}}
+        "config": {"approximator": {"tm": {"clauses": 40, "T": 80}, "value": {"clauses": 40, "T": 80}}, "training": {"learning_starts": 100}}
     })
 }
 

@@ -14,7 +14,7 @@ fn small_spec(name: &str, steps: u64, seeds: Value) -> Value {
     json!({
         "name": name,
         "base": {"preset": "cartpole-tm", "config": {
-            "approximator": {"tm": {"clauses": 40, "T": 80}},
+            "approximator": {"tm": {"clauses": 40, "T": 80}, "value": {"clauses": 40, "T": 80}},
             "training": {"learning_starts": 100},
             "replay": {"kind": "uniform", "capacity": 5000}}},
         "grid": {"approximator.tm.s": [2.0, 4.0]},
