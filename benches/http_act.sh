@@ -15,13 +15,9 @@ while [ $# -gt 0 ]; do
   esac
 done
 command -v wrk >/dev/null || { apt-get update -qq && apt-get install -y -qq wrk >/dev/null; }
-cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
-port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-base="http://127.0.0.1:$port"
-work="$(mktemp -d)"
-"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$work/data" >"$work/server.log" 2>&1 &
-server=$!
-trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$work"' EXIT
+# shellcheck source=benches/server.sh
+. "$repo/benches/server.sh"
+start_server --workers 1
 
 ids="$(python3 - "$base" <<'PY'
 import json, sys, time, urllib.request

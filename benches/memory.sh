@@ -8,14 +8,10 @@ repo="$(cd "$(dirname "$0")/.." && pwd)"
 preset="${1:-mountaincar-tm}"
 n="${2:-20}"
 episodes="${3:-3}"
-cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
-port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-data="$(mktemp -d)"
-"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --max-agents "$((n + 1))" \
-  --data-dir "$data/db" >"$data/server.log" 2>&1 &
-server=$!
-trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$data"' EXIT
-python3 - "http://127.0.0.1:$port" "$server" "$preset" "$n" "$episodes" "$data/db" <<'PY'
+# shellcheck source=benches/server.sh
+. "$repo/benches/server.sh"
+start_server --workers 1 --max-agents "$((n + 1))"
+python3 - "$base" "$server" "$preset" "$n" "$episodes" "$work/data" <<'PY'
 import json, os, sqlite3, sys, time, urllib.request
 
 base, pid, preset, n, episodes, db = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), sys.argv[6]

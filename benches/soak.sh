@@ -8,14 +8,10 @@ set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 minutes=10
 if [ "${1:-}" = "--minutes" ]; then minutes="$2"; fi
-cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
-port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-data="$(mktemp -d)"
-log="$data/server.log"
-"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 2 --data-dir "$data/db" >"$log" 2>&1 &
-server=$!
-trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$data"' EXIT
-python3 - "http://127.0.0.1:$port" "$server" "$minutes" <<'PY'
+# shellcheck source=benches/server.sh
+. "$repo/benches/server.sh"
+start_server --workers 2
+python3 - "$base" "$server" "$minutes" <<'PY'
 import json, random, sys, threading, time, urllib.error, urllib.request
 
 base, pid, minutes = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
