@@ -197,9 +197,9 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
     }
 }
 
-/// An agent's full JSON view (with configuration).
-pub(super) fn agent_json(hub: &Hub, agent: &Agent) -> Json<AgentView> {
-    Json(view(agent, true, &hub.storage_health()))
+/// One agent's JSON view (with its configuration when `with_config`).
+pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<AgentView> {
+    Json(view(agent, with_config, &hub.storage_health()))
 }
 
 pub(super) async fn create(
@@ -211,10 +211,7 @@ pub(super) async fn create(
     let agent = state
         .blocking(move || hub.create(body.name, body.preset, config))
         .await??;
-    Ok((
-        StatusCode::CREATED,
-        Json(view(&agent, true, &state.hub.storage_health())),
-    ))
+    Ok((StatusCode::CREATED, agent_json(&state.hub, &agent, true)))
 }
 
 pub(super) async fn list(
@@ -245,11 +242,7 @@ pub(super) async fn detail(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<AgentView>, ApiError> {
-    Ok(Json(view(
-        &*state.hub.get(&id)?,
-        true,
-        &state.hub.storage_health(),
-    )))
+    Ok(agent_json(&state.hub, &*state.hub.get(&id)?, true))
 }
 
 pub(super) async fn delete(
@@ -268,11 +261,7 @@ pub(super) async fn train(
     state.hub.train(&id, job)?;
     Ok((
         StatusCode::ACCEPTED,
-        Json(view(
-            &*state.hub.get(&id)?,
-            false,
-            &state.hub.storage_health(),
-        )),
+        agent_json(&state.hub, &*state.hub.get(&id)?, false),
     ))
 }
 
@@ -284,10 +273,7 @@ pub(super) fn control(
         move |State(state): State<AppState>, Path(id): Path<String>| async move {
             command(&state.hub, &id)?;
             let agent = state.hub.get(&id)?;
-            Ok::<_, ApiError>((
-                StatusCode::ACCEPTED,
-                Json(view(&agent, false, &state.hub.storage_health())),
-            ))
+            Ok::<_, ApiError>((StatusCode::ACCEPTED, agent_json(&state.hub, &agent, false)))
         },
     )
 }

@@ -50,7 +50,10 @@ pub async fn require_token(
     let from_query = is_stream(path)
         .then(|| query_token(request.uri().query()?))
         .flatten();
-    match given.map(<[u8]>::to_vec).or(from_query) {
+    match given
+        .map(std::borrow::Cow::Borrowed)
+        .or(from_query.map(std::borrow::Cow::Owned))
+    {
         Some(given) if constant_time_eq(&given, token.as_bytes()) => next.run(request).await,
         Some(_) => ApiError::new(
             StatusCode::UNAUTHORIZED,

@@ -60,10 +60,16 @@ impl Default for ApiOptions {
             max_ws_message_bytes: 64 << 10,
             blocking_slots: default_blocking_slots(),
             static_dir: None,
-            max_import_bytes: 512 << 20,
+            max_import_bytes: DEFAULT_MAX_IMPORT_BYTES,
         }
     }
 }
+
+/// The import route, which has its own body limit.
+const IMPORT_PATH: &str = "/v1/agents/import";
+
+/// Largest export file import takes by default (a checkpoint with a large replay memory).
+pub const DEFAULT_MAX_IMPORT_BYTES: usize = 512 << 20;
 
 /// Longest a CPU-heavy request waits for a blocking slot before it is answered 503: a short burst
 /// queues, a sustained overload is refused.
@@ -103,41 +109,22 @@ impl AppState {
 
     /// A blocking slot, waiting up to [`SLOT_WAIT`] for one to free; 503 after that.
     pub async fn blocking_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
-        let unavailable =
-            || ApiError::unavailable("too many CPU-heavy requests at once; retry shortly");
         match tokio::time::timeout(SLOT_WAIT, self.blocking.clone().acquire_owned()).await {
             Ok(Ok(slot)) => Ok(slot),
-            _ => Err(unavailable()),
+            _ => Err(ApiError::unavailable(
+                "too many CPU-heavy requests at once; retry shortly",
+            )),
         }
     }
 
-    /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when too many already run.
+    /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when no slot frees in time.
     pub async fn blocking<T: Send + 'static>(
         &self,
         work: impl FnOnce() -> T + Send + 'static,
     ) -> Result<T, ApiError> {
         run_in_slot(self.blocking_slot().await?, work).await
     }
-}
 
-/// Runs `work` on the blocking pool holding `slot` until it ends.
-pub async fn run_in_slot<T: Send + 'static>(
-    slot: OwnedSemaphorePermit,
-    work: impl FnOnce() -> T + Send + 'static,
-) -> Result<T, ApiError> {
-    tokio::task::spawn_blocking(move || {
-        let _slot = slot;
-        work()
-    })
-    .await
-    .map_err(|e| {
-        // A panic's text is for the log, not for clients.
-        tracing::error!(error = %e, "a blocking task failed");
-        ApiError::internal()
-    })
-}
-
-impl AppState {
     /// [`Self::blocking`] for work that can stop early: `work` gets a function that turns true once
     /// the request is gone (it timed out with 408, or the client left), so it stops and frees its
     /// slot instead of running on for nobody.
@@ -157,6 +144,23 @@ impl AppState {
         self.blocking(move || work(&|| flag.load(Ordering::Relaxed)))
             .await
     }
+}
+
+/// Runs `work` on the blocking pool holding `slot` until it ends.
+pub async fn run_in_slot<T: Send + 'static>(
+    slot: OwnedSemaphorePermit,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    tokio::task::spawn_blocking(move || {
+        let _slot = slot;
+        work()
+    })
+    .await
+    .map_err(|e| {
+        // A panic's text is for the log, not for clients.
+        tracing::error!(error = %e, "a blocking task failed");
+        ApiError::internal()
+    })
 }
 
 /// Every API route: its path and method router. The OpenAPI parity test reads this list.
@@ -187,7 +191,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/stream", get(stream::agent_stream)),
         ("/v1/agents/{id}/export", get(transfer::export)),
         (
-            "/v1/agents/import",
+            IMPORT_PATH,
             post(transfer::import).layer(DefaultBodyLimit::disable()),
         ),
         ("/v1/sweeps", post(sweeps::create).get(sweeps::list)),
@@ -255,7 +259,7 @@ async fn refuse_oversized(
 ) -> axum::response::Response {
     use axum::response::IntoResponse;
     use futures_util::StreamExt;
-    let limit = if request.uri().path() == "/v1/agents/import" {
+    let limit = if request.uri().path() == IMPORT_PATH {
         state.options.max_import_bytes
     } else {
         state.options.max_body_bytes

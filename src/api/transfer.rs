@@ -69,6 +69,6 @@ pub(super) async fn import(
     .await??;
     Ok((
         StatusCode::CREATED,
-        super::agents::agent_json(&state.hub, &agent).into_response(),
+        super::agents::agent_json(&state.hub, &agent, true).into_response(),
     ))
 }

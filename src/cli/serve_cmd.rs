@@ -28,7 +28,7 @@ pub struct ServeArgs {
     #[arg(long)]
     blocking_slots: Option<usize>,
     /// Largest export file `POST /v1/agents/import` takes, in bytes.
-    #[arg(long, default_value_t = 512 << 20)]
+    #[arg(long, default_value_t = clausal::api::DEFAULT_MAX_IMPORT_BYTES)]
     max_import_bytes: usize,
     /// Require `Authorization: Bearer <token>` on every /v1 route but health.
     #[arg(long, env = "CLAUSAL_TOKEN", hide_env_values = true)]
@@ -84,10 +84,10 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
         .enable_all()
         .max_blocking_threads(slots + 4)
         .build()?;
-    runtime.block_on(serve(args))
+    runtime.block_on(serve(args, slots))
 }
 
-async fn serve(args: ServeArgs) -> Result<(), CliError> {
+async fn serve(args: ServeArgs, blocking_slots: usize) -> Result<(), CliError> {
     let mut hub = HubOptions {
         max_agents: args.max_agents,
         ..HubOptions::default()
@@ -104,15 +104,14 @@ async fn serve(args: ServeArgs) -> Result<(), CliError> {
         return Err("--checkpoint-interval-s must be a non-negative number".into());
     }
     hub.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
-    let api_defaults = ApiOptions::default();
     let api = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
         max_body_bytes: args.max_body_bytes,
         request_timeout: Duration::from_secs(args.request_timeout_s.max(1)),
         static_dir: args.static_dir,
-        blocking_slots: args.blocking_slots.unwrap_or(api_defaults.blocking_slots),
+        blocking_slots,
         max_import_bytes: args.max_import_bytes,
-        ..api_defaults
+        ..ApiOptions::default()
     };
     let config = ServerConfig {
         hub,

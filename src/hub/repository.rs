@@ -105,8 +105,8 @@ pub trait Recorder: Send + Sync {
     fn sweep_status(&self, id: &str, status: SweepStatus);
     /// A sweep was deleted.
     fn sweep_deleted(&self, id: &str);
-    /// Waits until everything recorded so far is durable; an error when some of it could not be
-    /// stored (or the store did not answer in time).
+    /// Waits until the store has tried everything recorded so far (whether each write was stored,
+    /// [`Self::health`] counts); an error when it did not answer in time or is closed.
     fn flush(&self) -> Result<(), StorageError>;
     /// What has failed to be stored so far.
     fn health(&self) -> StorageHealth;
@@ -115,7 +115,7 @@ pub trait Recorder: Send + Sync {
 /// Why recorded data is not durable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StorageError {
-    /// Writes failed; the last failure's text.
+    /// Writes failed (see [`StorageHealth`]); the last failure's text.
     #[error("storage failed: {0}")]
     Failed(String),
     /// The store did not commit within the flush timeout.

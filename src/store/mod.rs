@@ -120,8 +120,8 @@ enum Write {
     Delete {
         id: String,
     },
-    /// Answers with the count of failed writes once everything before it is committed.
-    Flush(Sender<u64>),
+    /// Answers once everything queued before it has been tried.
+    Flush(Sender<()>),
 }
 
 impl Write {
@@ -167,7 +167,8 @@ struct FailureDetail {
 }
 
 impl Failures {
-    fn record(&self, write: &Write, error: &rusqlite::Error) {
+    /// Counts `write` as not stored, because of `error`.
+    fn record(&self, write: &Write, error: &dyn std::fmt::Display) {
         let message = format!("{}: {error}", write.describe());
         tracing::error!(error = %message, "store: a write failed");
         self.count.fetch_add(1, Ordering::AcqRel);
@@ -181,12 +182,17 @@ impl Failures {
         detail.failing = true;
     }
 
-    fn stored(&self, write: &Write) {
-        if let Write::Checkpoint { id, .. } | Write::Delete { id } = write {
-            let mut detail = self.detail.lock().expect("failures lock");
-            if !detail.unsaved_checkpoints.is_empty() {
+    /// Notes writes that were stored: a stored checkpoint (or a deletion) clears its agent's failure;
+    /// `whole_batch` says the store is writing again.
+    fn stored<'a>(&self, writes: impl IntoIterator<Item = &'a Write>, whole_batch: bool) {
+        let mut detail = self.detail.lock().expect("failures lock");
+        for write in writes {
+            if let Write::Checkpoint { id, .. } | Write::Delete { id } = write {
                 detail.unsaved_checkpoints.remove(id);
             }
+        }
+        if whole_batch {
+            detail.failing = false;
         }
     }
 }
@@ -269,16 +275,17 @@ impl Store {
     fn send(&self, write: Write) -> bool {
         // Clone the sender so that a full queue does not hold the lock (and block `close`).
         let sender = self.sender.lock().expect("store lock").clone();
-        let sent = sender.is_some_and(|s| s.send(write).is_ok());
-        if !sent {
-            self.failures.count.fetch_add(1, Ordering::AcqRel);
-            self.failures
-                .detail
-                .lock()
-                .expect("failures lock")
-                .last_error = Some("the store is closed".into());
+        let unsent = match sender {
+            Some(sender) => sender.send(write).err().map(|e| e.0),
+            None => Some(write),
+        };
+        match unsent {
+            Some(write) => {
+                self.failures.record(&write, &"the store is closed");
+                false
+            }
+            None => true,
         }
-        sent
     }
 
     /// Reads every stored agent with its history and checkpoint, in creation order.
@@ -610,22 +617,14 @@ impl Recorder for Store {
     }
 
     fn flush(&self) -> Result<(), StorageError> {
-        let before = self.failures.count.load(Ordering::Acquire);
         let (done, wait) = mpsc::channel();
         if !self.send(Write::Flush(done)) {
             return Err(StorageError::Closed);
         }
-        let after = wait.recv_timeout(FLUSH_TIMEOUT).map_err(|e| match e {
+        wait.recv_timeout(FLUSH_TIMEOUT).map_err(|e| match e {
             mpsc::RecvTimeoutError::Timeout => StorageError::Timeout(FLUSH_TIMEOUT),
             mpsc::RecvTimeoutError::Disconnected => StorageError::Closed,
-        })?;
-        if after > before {
-            let detail = self.failures.detail.lock().expect("failures lock");
-            return Err(StorageError::Failed(
-                detail.last_error.clone().unwrap_or_default(),
-            ));
-        }
-        Ok(())
+        })
     }
 
     fn health(&self) -> StorageHealth {
@@ -665,7 +664,7 @@ fn write_loop(mut conn: Connection, receiver: Receiver<Write>, failures: &Failur
         commit(&mut conn, &batch, failures);
         for write in batch {
             if let Write::Flush(done) = write {
-                let _ = done.send(failures.count.load(Ordering::Acquire));
+                let _ = done.send(());
             }
         }
     }
@@ -678,143 +677,137 @@ fn commit(conn: &mut Connection, batch: &[Write], failures: &Failures) {
         batch.iter().try_for_each(|w| apply(&tx, w))?;
         tx.commit()
     });
-    match all {
-        Ok(()) => {
-            batch.iter().for_each(|w| failures.stored(w));
-            failures.detail.lock().expect("failures lock").failing = false;
-        }
-        Err(_) => {
-            for write in batch {
-                let one = conn.transaction().and_then(|tx| {
-                    apply(&tx, write)?;
-                    tx.commit()
-                });
-                match one {
-                    Ok(()) => failures.stored(write),
-                    Err(e) => failures.record(write, &e),
-                }
-            }
+    if all.is_ok() {
+        failures.stored(batch, true);
+        return;
+    }
+    for write in batch {
+        let one = conn.transaction().and_then(|tx| {
+            apply(&tx, write)?;
+            tx.commit()
+        });
+        match one {
+            Ok(()) => failures.stored([write], false),
+            Err(e) => failures.record(write, &e),
         }
     }
 }
 
 /// Executes one write inside `tx`.
 fn apply(tx: &rusqlite::Transaction<'_>, write: &Write) -> Result<(), rusqlite::Error> {
-    {
-        match write {
-            Write::Agent {
-                id,
-                name,
-                preset,
-                sweep,
-                config,
-                created_at,
-            } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO agents (id, seq, name, preset, config, status, created_at, updated_at, sweep)
-                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM agents), ?2, ?3, ?4, 'created', ?5, ?5, ?6)",
-                    params![id, name, preset, config, created_at, sweep],
-                )?;
-            }
-            Write::SweepCreated {
-                id,
-                spec,
-                created_at,
-            } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO sweeps (id, seq, spec, status, created_at, updated_at)
-                     VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM sweeps), ?2, 'running', ?3, ?3)",
-                    params![id, spec, created_at],
-                )?;
-            }
-            Write::SweepTrial { id, trial, state } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO sweep_trials (sweep_id, trial, state) SELECT ?1, ?2, ?3
-                     WHERE EXISTS (SELECT 1 FROM sweeps WHERE id = ?1)",
-                    params![id, *trial as i64, state],
-                )?;
-            }
-            Write::SweepStatus { id, status } => {
-                tx.execute(
-                    "UPDATE sweeps SET status = ?2, updated_at = ?3 WHERE id = ?1",
-                    params![id, status, Timestamp::now().unix_seconds()],
-                )?;
-            }
-            Write::SweepDeleted { id } => {
-                tx.execute("DELETE FROM sweeps WHERE id = ?1", [id])?;
-            }
-            Write::Policy { id, data } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO policies (agent_id, data, created_at) SELECT ?1, ?2, ?3
-                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, data, Timestamp::now().unix_seconds()],
-                )?;
-            }
-            Write::Status {
-                id,
-                status,
-                reason,
-                job,
-                episodes,
-                steps,
-            } => {
-                tx.execute(
-                    "UPDATE agents SET status = ?2, reason = ?3, job = ?4, episodes = ?5, steps = ?6, updated_at = ?7
-                     WHERE id = ?1",
-                    params![id, status.name(), reason, job, *episodes as i64, *steps as i64, Timestamp::now().unix_seconds()],
-                )?;
-            }
-            Write::Episode {
-                id,
-                episode,
-                report,
-            } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO episodes (agent_id, episode, report) SELECT ?1, ?2, ?3
-                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, *episode as i64, report],
-                )?;
-            }
-            Write::Evaluation {
-                id,
-                after_episode,
-                report,
-            } => {
-                tx.execute(
-                    "INSERT INTO evaluations (agent_id, seq, after_episode, report)
-                     SELECT ?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM evaluations WHERE agent_id = ?1), ?2, ?3
-                     WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, *after_episode as i64, report],
-                )?;
-            }
-            Write::Checkpoint {
-                id,
-                episodes,
-                steps,
-                job,
-                data,
-            } => {
-                tx.execute(
-                    "INSERT OR REPLACE INTO checkpoints (agent_id, episodes, steps, job_remaining, created_at, data)
-                     SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
-                    params![id, *episodes as i64, *steps as i64, job, Timestamp::now().unix_seconds(), data.as_slice()],
-                )?;
-            }
-            Write::Truncate { id, episodes } => {
-                tx.execute(
-                    "DELETE FROM episodes WHERE agent_id = ?1 AND episode > ?2",
-                    params![id, *episodes as i64],
-                )?;
-                tx.execute(
-                    "DELETE FROM evaluations WHERE agent_id = ?1 AND after_episode > ?2",
-                    params![id, *episodes as i64],
-                )?;
-            }
-            Write::Delete { id } => {
-                tx.execute("DELETE FROM agents WHERE id = ?1", [id])?;
-            }
-            Write::Flush(_) => {}
+    match write {
+        Write::Agent {
+            id,
+            name,
+            preset,
+            sweep,
+            config,
+            created_at,
+        } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO agents (id, seq, name, preset, config, status, created_at, updated_at, sweep)
+                 VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM agents), ?2, ?3, ?4, 'created', ?5, ?5, ?6)",
+                params![id, name, preset, config, created_at, sweep],
+            )?;
         }
+        Write::SweepCreated {
+            id,
+            spec,
+            created_at,
+        } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO sweeps (id, seq, spec, status, created_at, updated_at)
+                 VALUES (?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM sweeps), ?2, 'running', ?3, ?3)",
+                params![id, spec, created_at],
+            )?;
+        }
+        Write::SweepTrial { id, trial, state } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO sweep_trials (sweep_id, trial, state) SELECT ?1, ?2, ?3
+                 WHERE EXISTS (SELECT 1 FROM sweeps WHERE id = ?1)",
+                params![id, *trial as i64, state],
+            )?;
+        }
+        Write::SweepStatus { id, status } => {
+            tx.execute(
+                "UPDATE sweeps SET status = ?2, updated_at = ?3 WHERE id = ?1",
+                params![id, status, Timestamp::now().unix_seconds()],
+            )?;
+        }
+        Write::SweepDeleted { id } => {
+            tx.execute("DELETE FROM sweeps WHERE id = ?1", [id])?;
+        }
+        Write::Policy { id, data } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO policies (agent_id, data, created_at) SELECT ?1, ?2, ?3
+                 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                params![id, data, Timestamp::now().unix_seconds()],
+            )?;
+        }
+        Write::Status {
+            id,
+            status,
+            reason,
+            job,
+            episodes,
+            steps,
+        } => {
+            tx.execute(
+                "UPDATE agents SET status = ?2, reason = ?3, job = ?4, episodes = ?5, steps = ?6, updated_at = ?7
+                 WHERE id = ?1",
+                params![id, status.name(), reason, job, *episodes as i64, *steps as i64, Timestamp::now().unix_seconds()],
+            )?;
+        }
+        Write::Episode {
+            id,
+            episode,
+            report,
+        } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO episodes (agent_id, episode, report) SELECT ?1, ?2, ?3
+                 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                params![id, *episode as i64, report],
+            )?;
+        }
+        Write::Evaluation {
+            id,
+            after_episode,
+            report,
+        } => {
+            tx.execute(
+                "INSERT INTO evaluations (agent_id, seq, after_episode, report)
+                 SELECT ?1, (SELECT COALESCE(MAX(seq), 0) + 1 FROM evaluations WHERE agent_id = ?1), ?2, ?3
+                 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                params![id, *after_episode as i64, report],
+            )?;
+        }
+        Write::Checkpoint {
+            id,
+            episodes,
+            steps,
+            job,
+            data,
+        } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO checkpoints (agent_id, episodes, steps, job_remaining, created_at, data)
+                 SELECT ?1, ?2, ?3, ?4, ?5, ?6 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                params![id, *episodes as i64, *steps as i64, job, Timestamp::now().unix_seconds(), data.as_slice()],
+            )?;
+        }
+        Write::Truncate { id, episodes } => {
+            tx.execute(
+                "DELETE FROM episodes WHERE agent_id = ?1 AND episode > ?2",
+                params![id, *episodes as i64],
+            )?;
+            tx.execute(
+                "DELETE FROM evaluations WHERE agent_id = ?1 AND after_episode > ?2",
+                params![id, *episodes as i64],
+            )?;
+        }
+        Write::Delete { id } => {
+            tx.execute("DELETE FROM agents WHERE id = ?1", [id])?;
+        }
+        Write::Flush(_) => {}
     }
     Ok(())
 }

@@ -57,6 +57,18 @@ async fn wait_for_status(app: &TestApp, id: &str, status: &str) -> Value {
     panic!("agent {id} never became {status}");
 }
 
+/// Trains agent `id` for `episodes` episodes and waits until it has finished.
+async fn train_to_end(app: &TestApp, id: &str, episodes: u64) {
+    let (status, body) = app
+        .post(
+            &format!("/v1/agents/{id}/train"),
+            json!({"episodes": episodes}),
+        )
+        .await;
+    assert_eq!(status, 202, "{body}");
+    wait_for_status(app, id, "finished").await;
+}
+
 async fn wait_for_episodes(app: &TestApp, id: &str, at_least: u64) {
     for _ in 0..6000 {
         let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
@@ -279,9 +291,7 @@ fn send_sigterm(child: &Child) {
 async fn export_then_import_gives_an_identical_policy() {
     let app = spawn_app().await;
     let id = app.create(small_agent("exported")).await;
-    app.post(&format!("/v1/agents/{id}/train"), json!({"episodes": 30}))
-        .await;
-    wait_for_status(&app, &id, "finished").await;
+    train_to_end(&app, &id, 30).await;
     let file = app
         .http
         .get(format!("{}/v1/agents/{id}/export", app.base))
@@ -501,17 +511,9 @@ async fn storage_failures_are_reported_and_nothing_unstored_is_acknowledged() {
     assert_eq!(names, [&json!("trained")], "no half-created agent");
 
     // A training agent's checkpoints fail: its status says so, health is degraded, the metric counts.
-    let (status, _) = app
-        .post(
-            &format!("/v1/agents/{trained}/train"),
-            json!({"episodes": 3}),
-        )
-        .await;
-    assert_eq!(status, 202);
-    wait_for_status(&app, &trained, "finished").await;
-    // Wait until the writer has tried every queued write (the result says whether this flush saw a new
-    // failure, which depends on timing; the health below does not).
-    let _ = store.flush();
+    train_to_end(&app, &trained, 3).await;
+    // Wait until the writer has tried every queued write; the health says what failed.
+    store.flush().expect("the writer answers");
     let (_, agent) = app.get(&format!("/v1/agents/{trained}")).await;
     let reason = agent["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("checkpoint could not be stored"), "{agent}");
@@ -540,14 +542,7 @@ async fn storage_failures_are_reported_and_nothing_unstored_is_acknowledged() {
 
     // Once the disk takes writes again, the next checkpoint clears the agent's reason and the health.
     fail_checkpoint_writes(&dir.0, false);
-    let (status, _) = app
-        .post(
-            &format!("/v1/agents/{trained}/train"),
-            json!({"episodes": 1}),
-        )
-        .await;
-    assert_eq!(status, 202);
-    wait_for_status(&app, &trained, "finished").await;
+    train_to_end(&app, &trained, 1).await;
     store.flush().expect("stored again");
     let (_, agent) = app.get(&format!("/v1/agents/{trained}")).await;
     assert!(agent["reason"].is_null(), "{agent}");
