@@ -190,6 +190,26 @@ enum FeatureRule {
 }
 
 impl FeatureRule {
+    /// Whether the rule can encode: a finite range with lo ≤ hi (and a usable bin count), as
+    /// [`Encoder::build`] makes them; a rule read back from a file may not be.
+    fn is_sound(&self) -> bool {
+        let (lo, hi) = match self {
+            FeatureRule::Thesis { lo, hi, bins, .. } | FeatureRule::Onehot { lo, hi, bins } => {
+                if !(1..=MAX_BINS).contains(bins) {
+                    return false;
+                }
+                (lo, hi)
+            }
+            FeatureRule::Thermometer { lo, hi, thresholds } => {
+                if thresholds.iter().any(|t| t.is_nan()) {
+                    return false;
+                }
+                (lo, hi)
+            }
+        };
+        lo.is_finite() && hi.is_finite() && lo <= hi
+    }
+
     fn n_bits(&self) -> usize {
         match self {
             FeatureRule::Thesis {
@@ -374,6 +394,7 @@ impl Encoder {
             || self.names.len() != spec.obs_dim()
             || bits != self.meanings.len()
             || self.meanings.iter().any(|m| m.feature >= spec.obs_dim())
+            || !self.rules.iter().all(FeatureRule::is_sound)
         {
             return Err(EncodeError::InvalidConfig(
                 "encoder does not match the environment".into(),

@@ -1,7 +1,8 @@
 //! Structured fuzzing of every parser a client reaches: agent configurations and merge patches,
 //! training, evaluation, act and policy bodies, import files and checkpoints. Inputs are arbitrary
 //! JSON built from the real field names (so that they get past the first check) and mutations of valid
-//! documents; each must end in a typed error or a 4xx, never a panic or a 5xx.
+//! documents; each must end in a typed error or a 4xx, never a panic or a 5xx. The cases come from a
+//! fixed seed so that CI is reproducible; `CLAUSAL_FUZZ_SEED=n cargo test fuzz::` explores others.
 
 use std::sync::OnceLock;
 
@@ -12,6 +13,7 @@ use clausal::hub::{Hub, HubOptions, TrainRequest};
 use clausal::rl::presets;
 use clausal::rl::trainer::{Checkpoint, Trainer};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use serde_json::{Map, Value, json};
 use tower::ServiceExt;
 
@@ -232,6 +234,19 @@ fn app() -> &'static (tokio::runtime::Runtime, axum::Router, Vec<String>) {
     })
 }
 
+/// `cases` cases from the fixed seed (or `CLAUSAL_FUZZ_SEED`).
+fn config(cases: u32) -> ProptestConfig {
+    let seed = std::env::var("CLAUSAL_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    ProptestConfig {
+        cases,
+        rng_seed: RngSeed::Fixed(seed),
+        ..ProptestConfig::default()
+    }
+}
+
 /// Sends `POST path` with `body` to the in-process server; its status.
 fn post(path: &str, body: &[u8]) -> u16 {
     let (runtime, router, _) = app();
@@ -247,7 +262,7 @@ fn post(path: &str, body: &[u8]) -> u16 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(config(400))]
 
     #[test]
     fn any_patch_over_a_preset_is_a_config_or_an_error(patch in document()) {
@@ -286,7 +301,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(config(200))]
 
     #[test]
     fn a_byte_mutated_export_file_imports_or_is_refused(

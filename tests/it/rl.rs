@@ -364,6 +364,9 @@ fn corrupt_checkpoints_are_errors() {
         ("/online/machines", json!([])),
         ("/nstep/n", json!(7)),
         ("/config/approximator/tm/clauses", json!(51)),
+        // An encoder range that cannot clamp (found by the fuzz tests: it panicked in encode).
+        ("/online/encoder/rules/0/lo", json!(5.6e18)),
+        ("/online/encoder/rules/1/hi", json!(-1e308)),
     ];
     for (pointer, value) in mutations {
         let mut v = good.clone();
