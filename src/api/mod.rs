@@ -87,7 +87,7 @@ pub struct AppState {
     pub hub: Hub,
     /// API settings.
     pub options: Arc<ApiOptions>,
-    /// Request counters.
+    /// Request counters and the metrics registry.
     pub metrics: Arc<metrics::Metrics>,
     /// Admission control for CPU-heavy requests.
     pub blocking: Arc<Semaphore>,
@@ -98,11 +98,13 @@ pub struct AppState {
 impl AppState {
     /// State for a hub and options.
     pub fn new(hub: Hub, options: ApiOptions, shutdown: CancellationToken) -> Self {
+        let slots = options.blocking_slots.max(1);
+        let blocking = Arc::new(Semaphore::new(slots));
         Self {
-            blocking: Arc::new(Semaphore::new(options.blocking_slots.max(1))),
+            metrics: Arc::new(metrics::Metrics::new(hub.clone(), blocking.clone(), slots)),
+            blocking,
             hub,
             options: Arc::new(options),
-            metrics: Arc::new(metrics::Metrics::default()),
             shutdown,
         }
     }
@@ -218,8 +220,9 @@ pub fn router(state: AppState) -> Router {
     with_layers(api, state)
 }
 
-/// Wraps routes in the server's layers: auth, metrics, body limit, deadline, and a panic guard that
-/// answers 500 in the error shape (the panic's text goes to the log, never to the client).
+/// Wraps routes in the server's layers: auth, body limit, deadline, a panic guard that answers 500 in
+/// the error shape (the panic's text goes to the log, never to the client), and outermost the request
+/// metrics, so that 408s and those 500s are counted and timed too.
 fn with_layers(api: Router<AppState>, state: AppState) -> Router {
     api.layer(axum::middleware::from_fn_with_state(
         state.clone(),
@@ -229,10 +232,6 @@ fn with_layers(api: Router<AppState>, state: AppState) -> Router {
         state.clone(),
         auth::require_token,
     ))
-    .layer(axum::middleware::from_fn_with_state(
-        state.clone(),
-        metrics::count,
-    ))
     .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
     .layer(axum::middleware::from_fn_with_state(
         state.clone(),
@@ -240,6 +239,10 @@ fn with_layers(api: Router<AppState>, state: AppState) -> Router {
     ))
     .layer(tower_http::catch_panic::CatchPanicLayer::custom(
         panic_response,
+    ))
+    .layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        metrics::count,
     ))
     .with_state(state)
 }
@@ -363,5 +366,65 @@ mod tests {
         let body: serde_json::Value = serde_json::from_slice(&body).unwrap();
         assert_eq!(body["error"]["code"], "internal");
         assert!(!body.to_string().contains("secret"));
+    }
+
+    #[tokio::test]
+    async fn timed_out_and_panicked_requests_are_counted_and_timed() {
+        let state = AppState::new(
+            Hub::new(Default::default()),
+            ApiOptions {
+                request_timeout: Duration::from_millis(20),
+                ..ApiOptions::default()
+            },
+            CancellationToken::new(),
+        );
+        async fn never() -> &'static str {
+            std::future::pending().await
+        }
+        async fn boom() -> &'static str {
+            panic!("boom")
+        }
+        let api = Router::new()
+            .route("/v1/never", get(never))
+            .route("/v1/boom", get(boom))
+            .route("/metrics", get(metrics::render));
+        let app = with_layers(api, state);
+        let call = |path: &'static str| {
+            let app = app.clone();
+            async move {
+                let request = axum::http::Request::get(path)
+                    .body(axum::body::Body::empty())
+                    .unwrap();
+                app.oneshot(request).await.unwrap()
+            }
+        };
+        assert_eq!(call("/v1/never").await.status(), 408);
+        assert_eq!(call("/v1/boom").await.status(), 500);
+        let response = call("/metrics").await;
+        let body = axum::body::to_bytes(response.into_body(), 1 << 20)
+            .await
+            .unwrap();
+        let text = String::from_utf8(body.to_vec()).unwrap();
+        for (route, status) in [("/v1/never", 408), ("/v1/boom", 500)] {
+            let labels = format!("method=\"GET\",route=\"{route}\",status=\"{status}\"");
+            assert!(
+                text.contains(&format!("clausal_http_requests_total{{{labels}}} 1")),
+                "{text}"
+            );
+            assert!(
+                text.contains(&format!(
+                    "clausal_http_request_duration_seconds_count{{{labels}}} 1"
+                )),
+                "{text}"
+            );
+        }
+        // The request that timed out took at least the deadline: it is not in the 10 ms bucket.
+        let labels = "method=\"GET\",route=\"/v1/never\",status=\"408\"";
+        assert!(
+            text.contains(&format!(
+                "clausal_http_request_duration_seconds_bucket{{le=\"0.01\",{labels}}} 0"
+            )),
+            "{text}"
+        );
     }
 }

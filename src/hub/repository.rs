@@ -138,6 +138,8 @@ pub struct StorageHealth {
     pub unsaved_checkpoints: std::collections::BTreeMap<String, String>,
     /// Whether the latest batch of writes failed (cleared when one commits whole again).
     pub failing: bool,
+    /// Writes sent to the store and not yet committed (or failed).
+    pub queued_writes: u64,
 }
 
 impl StorageHealth {

@@ -152,11 +152,13 @@ const QUEUE_CAPACITY: usize = 256;
 /// Longest [`Recorder::flush`] waits for the writer.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(60);
 
-/// Failures the writer thread has seen, shared with the store's readers.
+/// Failures the writer thread has seen, and the writes it has yet to commit, shared with the store's
+/// readers.
 #[derive(Debug, Default)]
 struct Failures {
     count: AtomicU64,
     detail: Mutex<FailureDetail>,
+    queued: AtomicU64,
 }
 
 #[derive(Debug, Default)]
@@ -275,12 +277,14 @@ impl Store {
     fn send(&self, write: Write) -> bool {
         // Clone the sender so that a full queue does not hold the lock (and block `close`).
         let sender = self.sender.lock().expect("store lock").clone();
+        self.failures.queued.fetch_add(1, Ordering::AcqRel);
         let unsent = match sender {
             Some(sender) => sender.send(write).err().map(|e| e.0),
             None => Some(write),
         };
         match unsent {
             Some(write) => {
+                self.failures.queued.fetch_sub(1, Ordering::AcqRel);
                 self.failures.record(&write, &"the store is closed");
                 false
             }
@@ -634,6 +638,7 @@ impl Recorder for Store {
             last_error: detail.last_error.clone(),
             unsaved_checkpoints: detail.unsaved_checkpoints.clone(),
             failing: detail.failing,
+            queued_writes: self.failures.queued.load(Ordering::Acquire),
         }
     }
 }
@@ -662,6 +667,9 @@ fn write_loop(mut conn: Connection, receiver: Receiver<Write>, failures: &Failur
             }
         }
         commit(&mut conn, &batch, failures);
+        failures
+            .queued
+            .fetch_sub(batch.len() as u64, Ordering::AcqRel);
         for write in batch {
             if let Write::Flush(done) = write {
                 let _ = done.send(());
