@@ -261,7 +261,12 @@ paths:
               additionalProperties: false
               required: [observation]
               properties:
-                observation: {type: array, items: {type: number}}
+                observation:
+                  type: array
+                  description: "The environment's observation, float32 values (CartPole 4, MountainCar 2); one of another length is refused with 409 env_mismatch."
+                  minItems: 2
+                  maxItems: 4
+                  items: {type: number, minimum: -3.4028234663852886e38, maximum: 3.4028234663852886e38}
                 explain: {type: boolean, default: false}
                 explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
                 policy: {type: string, enum: [full, compact], default: full}
@@ -338,8 +343,8 @@ paths:
       parameters:
         - name: action
           in: query
-          description: An action index or name.
-          schema: {type: string}
+          description: "One of the agent's actions, by index or name; another is refused with 409 env_mismatch."
+          schema: {type: string, minLength: 1}
         - name: limit
           in: query
           schema: {type: integer, minimum: 1, maximum: 1000, default: 20}
@@ -381,6 +386,11 @@ paths:
     get:
       operationId: agentStream
       summary: WebSocket stream of one agent's events (see x-websocket-events).
+      parameters:
+        - {$ref: "#/components/parameters/wsUpgrade"}
+        - {$ref: "#/components/parameters/wsConnection"}
+        - {$ref: "#/components/parameters/wsVersion"}
+        - {$ref: "#/components/parameters/wsKey"}
       responses:
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
@@ -509,6 +519,11 @@ paths:
     get:
       operationId: stream
       summary: WebSocket stream of every agent's events (see x-websocket-events).
+      parameters:
+        - {$ref: "#/components/parameters/wsUpgrade"}
+        - {$ref: "#/components/parameters/wsConnection"}
+        - {$ref: "#/components/parameters/wsVersion"}
+        - {$ref: "#/components/parameters/wsKey"}
       responses:
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
@@ -517,18 +532,45 @@ paths:
   /metrics:
     get:
       operationId: metrics
-      summary: Prometheus metrics (requests by route and status, agents by status, env steps, steps/s).
+      summary: >-
+        Prometheus metrics in the OpenMetrics text format: requests and a latency histogram by method,
+        route and status (timeouts and panics included), agents by status, each agent's steps,
+        episodes, steps/s and latest evaluation return, environment steps, store failures and queued
+        writes, blocking slots in use.
       security: []
       responses:
         "200":
-          description: Prometheus text format.
+          description: OpenMetrics text format.
           content:
-            text/plain:
+            application/openmetrics-text:
               schema: {type: string}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
   parameters:
+    wsUpgrade:
+      name: Upgrade
+      in: header
+      required: true
+      description: The WebSocket handshake (RFC 6455 §4.1), in any case.
+      schema: {type: string, pattern: "^[Ww][Ee][Bb][Ss][Oo][Cc][Kk][Ee][Tt]$"}
+    wsConnection:
+      name: Connection
+      in: header
+      required: true
+      description: A list of connection options that includes upgrade (in any case).
+      schema: {type: string, pattern: "^(.*,)?[ \\t]*[Uu][Pp][Gg][Rr][Aa][Dd][Ee][ \\t]*(,.*)?$"}
+    wsVersion:
+      name: Sec-WebSocket-Version
+      in: header
+      required: true
+      schema: {type: string, enum: ["13"]}
+    wsKey:
+      name: Sec-WebSocket-Key
+      in: header
+      required: true
+      description: A nonce of 16 bytes in base64.
+      schema: {type: string, pattern: "^[A-Za-z0-9+/]{21}[AQgw]==$"}
     id:
       name: id
       in: path
@@ -617,6 +659,9 @@ components:
       properties:
         items: {type: array, items: {$ref: "#/components/schemas/Environment"}}
         next_cursor: {type: [string, "null"]}
+    EnvName:
+      type: string
+      enum: [CartPole-v1, CartPole-v0, MountainCar-v0]
     AgentConfig:
       type: object
       description: |
@@ -625,9 +670,10 @@ components:
         advantage bank), q_range and value (the value machine), advantage_range; or kind mlp), replay (uniform |
         prioritized), exploration (constant | exponential | stretched_exponential | linear), training
         (cadence, n-step, target sync, double Q) and eval_seed. Unknown fields are rejected.
+      additionalProperties: false
       required: [env, approximator]
       properties:
-        env: {type: string}
+        env: {$ref: "#/components/schemas/EnvName"}
         seed: {type: integer, minimum: 0}
         gamma: {type: number}
         approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}}}
@@ -644,6 +690,7 @@ components:
             stop_when_solved: {type: boolean, description: End a training request as finished when an evaluation reaches the threshold.}
             threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
             eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own (default 10)."}
+            confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's (default 0, none)."}
     Preset:
       type: object
       required: [name, description, config]
@@ -661,6 +708,11 @@ components:
       type: object
       additionalProperties: false
       description: A preset, a full config, or a preset with a partial config merged into it (JSON merge patch).
+      anyOf:
+        - required: [preset]
+        - required: [config]
+          properties:
+            config: {$ref: "#/components/schemas/AgentConfig"}
       properties:
         name: {type: string, minLength: 1, maxLength: 64}
         preset: {$ref: "#/components/schemas/PresetName"}
@@ -992,6 +1044,13 @@ components:
             episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
             evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
         policy: {$ref: "#/components/schemas/CompactPolicy"}
+    RandomParam:
+      description: How one parameter of a random search is drawn.
+      oneOf:
+        - {type: object, additionalProperties: false, required: [uniform], properties: {uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number}}}}
+        - {type: object, additionalProperties: false, required: [log_uniform], properties: {log_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}}}
+        - {type: object, additionalProperties: false, required: [int_uniform], properties: {int_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: integer}}}}
+        - {type: object, additionalProperties: false, required: [choice], properties: {choice: {type: array, minItems: 1}}}
     SweepSpec:
       type: object
       additionalProperties: false
@@ -1002,6 +1061,11 @@ components:
           type: object
           additionalProperties: false
           description: A preset, a merge patch over it (config), or a whole config.
+          anyOf:
+            - required: [preset]
+            - required: [config]
+              properties:
+                config: {$ref: "#/components/schemas/AgentConfig"}
           properties:
             preset: {$ref: "#/components/schemas/PresetName"}
             config: {type: object}
@@ -1023,7 +1087,8 @@ components:
             params:
               type: object
               description: "Path → one of {uniform: [lo, hi]}, {log_uniform: [lo, hi]}, {int_uniform: [lo, hi]}, {choice: [values]}."
-              additionalProperties: {type: object}
+              minProperties: 1
+              additionalProperties: {$ref: "#/components/schemas/RandomParam"}
         seeds: {type: array, minItems: 1, maxItems: 1000, uniqueItems: true, items: {type: integer, minimum: 0}}
         budget:
           description: Exactly one of steps or episodes, each trial.

@@ -129,8 +129,11 @@ pub(super) async fn presets(
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct CreateAgent {
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     name: Option<AgentName>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     preset: Option<String>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     config: Option<Value>,
 }
 
@@ -336,6 +339,7 @@ fn compact_of(agent: &Agent) -> Result<std::sync::Arc<crate::rl::policy::Compact
 #[serde(deny_unknown_fields)]
 pub(super) struct EvaluateRequest {
     episodes: Whole,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     seed: Option<Whole>,
     #[serde(default)]
     policy: Which,
@@ -396,6 +400,7 @@ pub(super) struct ActRequest {
     #[serde(default)]
     explain: bool,
     /// At most this many clauses per action in an explanation.
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     explain_top: Option<Whole>,
     #[serde(default)]
     policy: Which,
@@ -404,7 +409,7 @@ pub(super) struct ActRequest {
 /// Checks an observation against an environment and converts it to float32.
 fn observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, ApiError> {
     if values.len() != spec.obs_dim() {
-        return Err(ApiError::invalid(format!(
+        return Err(ApiError::env_mismatch(format!(
             "observation must have {} values for {} ({}), got {}",
             spec.obs_dim(),
             spec.name,
@@ -516,8 +521,8 @@ pub(super) async fn clauses(
                 .filter(|&i| i < spec.n_actions())
                 .or_else(|| spec.actions.iter().position(|n| n == a))
                 .ok_or_else(|| {
-                    ApiError::invalid(format!(
-                        "action {a:?} is not an index below {} or one of {:?}",
+                    ApiError::env_mismatch(format!(
+                        "action {a:?} is not one of this agent's: an index below {} or one of {:?}",
                         spec.n_actions(),
                         spec.actions
                     ))

@@ -37,6 +37,12 @@ impl ApiError {
         Self::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_value", message)
     }
 
+    /// 409 with code `env_mismatch`: a well-formed value that does not fit the agent's environment
+    /// (an observation of another length, an action it does not have).
+    pub fn env_mismatch(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::CONFLICT, "env_mismatch", message)
+    }
+
     /// 400 with code `bad_request`.
     pub fn bad_request(message: impl Into<String>) -> Self {
         Self::new(StatusCode::BAD_REQUEST, "bad_request", message)

@@ -20,8 +20,11 @@ use crate::rl::policy_code;
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct BuildRequest {
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     max_rules_per_action: Option<Whole>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     max_conditions: Option<Whole>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     seed: Option<Whole>,
 }
 

@@ -9,32 +9,67 @@ use std::time::Duration;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::Response;
+use base64::Engine;
+use base64::engine::general_purpose::STANDARD as BASE64;
 use tokio::sync::broadcast::error::RecvError;
 
 use super::{ApiError, AppState};
 
 const PING_EVERY: Duration = Duration::from_secs(20);
 
+/// What is wrong with a WebSocket handshake's headers, checked as the API's schema states them (RFC
+/// 6455 §4.1): `Upgrade` is `websocket` and `Connection` lists `upgrade` (both in any case),
+/// `Sec-WebSocket-Version` is `13`, and `Sec-WebSocket-Key` is 16 bytes in base64. axum checks all but
+/// the key's form.
+fn handshake_problem(headers: &HeaderMap) -> Option<&'static str> {
+    let header = |name| headers.get(name).and_then(|v| v.to_str().ok());
+    let is_upgrade = |token: &str| {
+        token
+            .trim_matches([' ', '\t'])
+            .eq_ignore_ascii_case("upgrade")
+    };
+    if !header(header::UPGRADE).is_some_and(|v| v.eq_ignore_ascii_case("websocket")) {
+        return Some("Upgrade must be websocket");
+    }
+    if !header(header::CONNECTION).is_some_and(|v| v.split(',').any(is_upgrade)) {
+        return Some("Connection must list upgrade");
+    }
+    if header(header::SEC_WEBSOCKET_VERSION) != Some("13") {
+        return Some("Sec-WebSocket-Version must be 13");
+    }
+    let key = header(header::SEC_WEBSOCKET_KEY).map(|k| BASE64.decode(k));
+    if !key.is_some_and(|k| k.is_ok_and(|bytes| bytes.len() == 16)) {
+        return Some("Sec-WebSocket-Key must be 16 bytes in base64");
+    }
+    None
+}
+
 /// A request that is not a WebSocket handshake gets the API's error shape.
 fn handshake(
+    headers: &HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<WebSocketUpgrade, ApiError> {
-    upgrade.map_err(|e| {
+    let refuse = |why: &str| {
         ApiError::new(
             StatusCode::BAD_REQUEST,
             "websocket_required",
-            format!("this route is a WebSocket stream: {}", e.body_text()),
+            format!("this route is a WebSocket stream: {why}"),
         )
-    })
+    };
+    if let Some(problem) = handshake_problem(headers) {
+        return Err(refuse(problem));
+    }
+    upgrade.map_err(|e| refuse(&e.body_text()))
 }
 
 pub(super) async fn all_stream(
     State(state): State<AppState>,
+    headers: HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
-    let upgrade = handshake(upgrade)?;
+    let upgrade = handshake(&headers, upgrade)?;
     let limit = state.options.max_ws_message_bytes;
     Ok(upgrade
         .max_message_size(limit)
@@ -45,10 +80,11 @@ pub(super) async fn all_stream(
 pub(super) async fn agent_stream(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    headers: HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     state.hub.get(&id)?;
-    let upgrade = handshake(upgrade)?;
+    let upgrade = handshake(&headers, upgrade)?;
     let limit = state.options.max_ws_message_bytes;
     Ok(upgrade
         .max_message_size(limit)

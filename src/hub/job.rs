@@ -57,6 +57,19 @@ impl Budget {
     }
 }
 
+/// For an optional request field that may be left out but not given as `null` (the API's schema
+/// says which fields are optional; none is nullable): use with `#[serde(default, deserialize_with)]`.
+pub fn not_null<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Option<T>, D::Error> {
+    match Option::<T>::deserialize(deserializer)? {
+        None => Err(serde::de::Error::custom(
+            "null is not a value here; leave the field out instead",
+        )),
+        some => Ok(some),
+    }
+}
+
 /// A whole number from JSON: an unsigned integer, or a float with no fractional part (`133.0`), which
 /// JSON Schema's `integer` also accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -97,9 +110,17 @@ impl<'de> Deserialize<'de> for Whole {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TrainRequestBody {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     episodes: Option<Whole>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     steps: Option<Whole>,
     #[serde(default = "zero")]
     eval_every: Whole,

@@ -362,7 +362,17 @@ pub struct Selection {
     /// `eval_episodes` each) when a training request sets no cadence of its own (`eval_every` 0), as
     /// rl-zoo's evaluation callback does.
     pub eval_every: u64,
+    /// With `keep_best`: an evaluation that beats the best so far is confirmed over this many more
+    /// episodes on seeds of their own (from `eval_seed` + [`CONFIRM_SEED_OFFSET`]) and replaces the best
+    /// only if its confirmation beats the best's (0: no confirmation). Periodic evaluations reuse the
+    /// same start states, so the best of many of them overrates its policy; the confirmation does not.
+    pub confirm_episodes: u32,
 }
+
+/// How far the seeds of keep-best confirmations are from the agent's `eval_seed`.
+pub const CONFIRM_SEED_OFFSET: u64 = 2_000_000;
+/// Most episodes a keep-best confirmation runs.
+pub const MAX_CONFIRM_EPISODES: u32 = 1000;
 
 impl Default for Selection {
     fn default() -> Self {
@@ -371,6 +381,7 @@ impl Default for Selection {
             stop_when_solved: false,
             threshold: None,
             eval_every: 10,
+            confirm_episodes: 0,
         }
     }
 }
@@ -438,6 +449,12 @@ impl AgentConfig {
         }
         if self.selection.eval_every == 0 {
             return Err(error("selection.eval_every", "must be at least 1"));
+        }
+        if self.selection.confirm_episodes > MAX_CONFIRM_EPISODES {
+            return Err(error(
+                "selection.confirm_episodes",
+                format!("must be at most {MAX_CONFIRM_EPISODES}"),
+            ));
         }
         self.exploration
             .validate()

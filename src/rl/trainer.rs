@@ -15,7 +15,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::approximator::{Approximator, IntegrityError, greedy, warmup_observations};
-use super::config::{AgentConfig, ConfigError, ValidConfig};
+use super::config::{AgentConfig, CONFIRM_SEED_OFFSET, ConfigError, ValidConfig};
 use super::replay::{NStep, Replay, ReplayError, Sampled};
 use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSnapshot, EnvSpec, Environment};
@@ -238,6 +238,9 @@ pub struct BestPolicy {
     pub approximator: Approximator,
     /// Its evaluation.
     pub evaluation: EvaluationReport,
+    /// Mean return of its confirmation (with `selection.confirm_episodes`).
+    #[serde(default)]
+    pub confirmed_return: Option<f64>,
 }
 
 /// Everything a trainer needs to continue exactly where it was: approximators, replay (optional),
@@ -492,21 +495,34 @@ impl Trainer {
     }
 
     /// Offers an evaluation of the current policy: with `selection.keep_best`, a strictly better one
-    /// becomes the served policy. Returns whether the served policy changed.
+    /// becomes the served policy; with `selection.confirm_episodes`, better is judged by confirmations
+    /// (the best's confirmed return is the bar the evaluation must pass before it is confirmed).
+    /// Returns whether the served policy changed.
     pub fn consider(&mut self, evaluation: &EvaluationReport) -> bool {
-        if !self.config.selection.keep_best {
+        let selection = &self.config.selection;
+        if !selection.keep_best {
             return false;
         }
-        if self
+        let bar = self
             .best
             .as_ref()
-            .is_some_and(|b| b.evaluation.mean_return >= evaluation.mean_return)
+            .map(|b| b.confirmed_return.unwrap_or(b.evaluation.mean_return));
+        if bar.is_some_and(|bar| bar >= evaluation.mean_return) {
+            return false;
+        }
+        let confirmed_return = (selection.confirm_episodes > 0).then(|| {
+            let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
+            evaluate(&self.online, self.spec, selection.confirm_episodes, seed).mean()
+        });
+        if let (Some(bar), Some(confirmed)) = (bar, confirmed_return)
+            && bar >= confirmed
         {
             return false;
         }
         self.best = Some(BestPolicy {
             approximator: self.online.clone(),
             evaluation: evaluation.clone(),
+            confirmed_return,
         });
         true
     }

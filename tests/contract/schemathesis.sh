@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Contract test: runs schemathesis against a live `clausal serve` with openapi.yaml, checking that no
-# request causes a server error and that every status, content type and body matches the contract.
+# Contract test: runs schemathesis against a live `clausal serve` with openapi.yaml and every check
+# (`--checks all`: no server error, every status, content type, header and body as the contract says,
+# schema-valid requests accepted and schema-violating ones rejected) on every route. Where a request
+# the schema allows can still be refused, tests/contract/schemathesis.toml says which and why.
 # Installs schemathesis into a virtualenv outside the repo on first use.
 #   tests/contract/schemathesis.sh [extra schemathesis args]
 set -euo pipefail
@@ -35,8 +37,7 @@ for preset in ("cartpole-tm", "cartpole-dqn"):
                                  headers={"content-type": "application/json"})
     urllib.request.urlopen(req, timeout=30)
 PY
-"$venv/bin/schemathesis" run "$repo/openapi.yaml" --url "$base" \
-  --checks not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance \
-  --exclude-path-regex 'stream$' \
+"$venv/bin/schemathesis" --config-file "$repo/tests/contract/schemathesis.toml" \
+  run "$repo/openapi.yaml" --url "$base" --checks all \
   --max-examples 25 --seed 1 --phases examples,coverage,fuzzing \
   --no-color "$@"

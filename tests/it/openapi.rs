@@ -108,6 +108,11 @@ fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
         .map(|p| p.name)
         .collect();
     assert_eq!(schema_enum("PresetName"), presets);
+    let envs: BTreeSet<String> = clausal::env::specs()
+        .iter()
+        .map(|s| s.name.to_string())
+        .collect();
+    assert_eq!(schema_enum("EnvName"), envs);
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
     // The Agent schema's approximator and the AgentConfig schema's approximator kind.

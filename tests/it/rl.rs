@@ -415,3 +415,37 @@ fn rules_merge_thermometer_bits_into_intervals() {
         "position in [0, 0.5) AND NOT velocity in [0.5, 1]"
     );
 }
+
+#[test]
+fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation() {
+    let mut config = small_config();
+    config.selection.keep_best = true;
+    config.selection.confirm_episodes = 20;
+    let mut trainer = Trainer::new(config.clone()).unwrap();
+    let lucky = clausal::rl::trainer::EvaluationReport {
+        mean_return: 1e9,
+        ..clausal::rl::trainer::EvaluationReport::empty()
+    };
+    assert!(trainer.consider(&lucky), "the first evaluation becomes the best");
+    let confirmed = clausal::rl::trainer::evaluate(
+        trainer.online(),
+        trainer.spec(),
+        20,
+        config.eval_seed + clausal::rl::config::CONFIRM_SEED_OFFSET,
+    )
+    .mean();
+    let best = trainer.checkpoint(false).best.unwrap();
+    assert_eq!(best.confirmed_return, Some(confirmed));
+    assert!(confirmed < 1e9);
+    // An even luckier evaluation of the same policy is confirmed again, and the same policy does not
+    // beat its own confirmation; without confirmation it would replace the best.
+    let luckier = clausal::rl::trainer::EvaluationReport {
+        mean_return: 2e9,
+        ..lucky.clone()
+    };
+    assert!(!trainer.consider(&luckier));
+    config.selection.confirm_episodes = 0;
+    let mut unconfirmed = Trainer::new(config).unwrap();
+    assert!(unconfirmed.consider(&lucky));
+    assert!(unconfirmed.consider(&luckier));
+}

@@ -51,10 +51,18 @@ fn spec_error(path: impl Into<String>, message: impl Into<String>) -> SpecError 
 #[serde(deny_unknown_fields)]
 pub struct Base {
     /// A preset name.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub preset: Option<String>,
     /// A merge patch over the preset, or a whole configuration without one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub config: Option<Value>,
 }
 
@@ -132,10 +140,18 @@ pub struct RandomSearch {
 #[serde(deny_unknown_fields)]
 pub struct BudgetSpec {
     /// Environment steps per trial.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub steps: Option<Whole>,
     /// Or episodes per trial.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub episodes: Option<Whole>,
 }
 
@@ -154,7 +170,11 @@ pub struct SweepSpec {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub grid: BTreeMap<String, Vec<Value>>,
     /// Random settings.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "crate::hub::job::not_null",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub random: Option<RandomSearch>,
     /// The seeds every setting runs with (`config.seed`).
     pub seeds: Vec<u64>,
