@@ -18,10 +18,8 @@ fn trained() -> Trainer {
     while trainer.steps() < 20_000 {
         trainer.step();
     }
-    let with = serde_json::to_vec(&trainer.checkpoint(true)).unwrap().len();
-    let without = serde_json::to_vec(&trainer.checkpoint(false))
-        .unwrap()
-        .len();
+    let with = trainer.checkpoint(true).to_bytes().len();
+    let without = trainer.checkpoint(false).to_bytes().len();
     eprintln!("checkpoint bytes: {with} with replay, {without} without");
     trainer
 }
@@ -29,11 +27,7 @@ fn trained() -> Trainer {
 #[divan::bench(args = [true, false])]
 fn serialize(bencher: Bencher, replay: bool) {
     let trainer = trained();
-    bencher.bench_local(|| {
-        serde_json::to_vec(&trainer.checkpoint(replay))
-            .unwrap()
-            .len()
-    });
+    bencher.bench_local(|| trainer.checkpoint(replay).to_bytes().len());
 }
 
 #[divan::bench(args = [true, false])]
@@ -50,7 +44,7 @@ fn serialize_and_commit(bencher: Bencher, replay: bool) {
         clausal::timestamp::Timestamp::now(),
     );
     bencher.bench_local(|| {
-        let data = std::sync::Arc::new(serde_json::to_vec(&trainer.checkpoint(replay)).unwrap());
+        let data = std::sync::Arc::new(trainer.checkpoint(replay).to_bytes());
         store.checkpoint("bench", trainer.episodes(), trainer.steps(), None, data);
         store.flush().expect("stored");
     });

@@ -85,7 +85,7 @@ pub enum RestoreError {
     Config(#[from] ConfigError),
     /// Its checkpoint is not a checkpoint.
     #[error("checkpoint does not parse: {0}")]
-    CheckpointFormat(#[from] serde_json::Error),
+    CheckpointFormat(#[from] crate::rl::trainer::CheckpointDecodeError),
     /// Its checkpoint cannot be resumed.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] CheckpointError),
@@ -470,7 +470,7 @@ impl Hub {
         } = record;
         let (trainer, job, saved) = match checkpoint {
             Some(checkpoint) => {
-                let state = serde_json::from_slice(&checkpoint.data)?;
+                let state = crate::rl::trainer::Checkpoint::from_bytes(&checkpoint.data)?;
                 let trainer = Trainer::from_checkpoint(state)?;
                 // Export serves the stored checkpoint until the next one is taken.
                 let saved = agent::SavedCheckpoint {

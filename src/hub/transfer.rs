@@ -4,7 +4,6 @@
 //! nothing is hosted until the whole file has been checked.
 
 use serde::{Deserialize, Serialize};
-use serde_json::value::RawValue;
 
 use super::agent::{Agent, AgentName, History};
 use crate::rl::policy::CompactPolicy;
@@ -25,7 +24,7 @@ struct ExportOut<'a> {
     name: Option<&'a str>,
     preset: Option<&'a str>,
     exported_at: Timestamp,
-    checkpoint: &'a RawValue,
+    checkpoint: &'a Checkpoint,
     history: HistoryOut<'a>,
     #[serde(skip_serializing_if = "Option::is_none")]
     policy: Option<&'a CompactPolicy>,
@@ -131,8 +130,7 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
                 .collect::<Vec<_>>(),
         )
     });
-    let raw: &RawValue =
-        serde_json::from_slice(&checkpoint.data).expect("checkpoints are serialized as JSON");
+    let state = Checkpoint::from_bytes(&checkpoint.data).expect("kept checkpoints decode");
     let policy = agent.policy();
     Some(
         serde_json::to_vec(&ExportOut {
@@ -142,7 +140,7 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
             name: agent.name(),
             preset: agent.preset(),
             exported_at: Timestamp::now(),
-            checkpoint: raw,
+            checkpoint: &state,
             history: HistoryOut {
                 episodes: &episodes,
                 evaluations: &evaluations,

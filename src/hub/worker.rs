@@ -67,7 +67,7 @@ fn report(hub: &HubInner, agent: &Agent, trigger: Trigger, reason: Option<String
 /// with the job it continues (`None` when the job is over).
 pub(super) fn save_checkpoint(hub: &HubInner, agent: &Agent, trainer: &Trainer, job: Option<&Job>) {
     let checkpoint = trainer.checkpoint(hub.options.checkpoint_replay);
-    let data = Arc::new(serde_json::to_vec(&checkpoint).expect("checkpoints serialize"));
+    let data = Arc::new(checkpoint.to_bytes());
     agent.keep_checkpoint(SavedCheckpoint {
         episodes: trainer.episodes(),
         data: data.clone(),

@@ -278,6 +278,30 @@ pub struct Checkpoint {
     pub best: Option<BestPolicy>,
 }
 
+/// Why stored checkpoint bytes are not a checkpoint.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct CheckpointDecodeError(String);
+
+impl Checkpoint {
+    /// The stored form: CBOR, with packed arrays as raw bytes (a quarter smaller than their base64 in
+    /// JSON, and no text to parse).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(self, &mut bytes).expect("checkpoints serialize");
+        bytes
+    }
+
+    /// Reads the stored form; a checkpoint stored as JSON (by earlier versions) reads too.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointDecodeError> {
+        if bytes.first() == Some(&b'{') {
+            serde_json::from_slice(bytes).map_err(|e| CheckpointDecodeError(e.to_string()))
+        } else {
+            ciborium::from_reader(bytes).map_err(|e| CheckpointDecodeError(e.to_string()))
+        }
+    }
+}
+
 /// An agent in training: environment, approximators, replay and counters.
 pub struct Trainer {
     config: ValidConfig,

@@ -340,8 +340,20 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
             partial = partial.or(first.step());
         }
         assert!(partial.is_none(), "episode 13 lasts more than 5 steps");
-        let text = serde_json::to_string(&first.checkpoint(true)).unwrap();
-        let checkpoint: Checkpoint = serde_json::from_str(&text).unwrap();
+        // Stored as binary; as JSON (export files, and checkpoints stored by earlier versions) it
+        // reads back the same, and the binary form is smaller.
+        let saved = first.checkpoint(true);
+        let bytes = saved.to_bytes();
+        let text = serde_json::to_vec(&saved).unwrap();
+        assert_eq!(Checkpoint::from_bytes(&text).unwrap(), saved);
+        assert!(
+            bytes.len() * 5 < text.len() * 4,
+            "{} vs {}",
+            bytes.len(),
+            text.len()
+        );
+        let checkpoint = Checkpoint::from_bytes(&bytes).unwrap();
+        assert_eq!(checkpoint, saved);
         let mut second = Trainer::from_checkpoint(checkpoint).unwrap();
         resumed.extend((0..12).map(|_| second.run_episode().episode_return));
         assert_eq!(
@@ -426,7 +438,10 @@ fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation(
         mean_return: 1e9,
         ..clausal::rl::trainer::EvaluationReport::empty()
     };
-    assert!(trainer.consider(&lucky), "the first evaluation becomes the best");
+    assert!(
+        trainer.consider(&lucky),
+        "the first evaluation becomes the best"
+    );
     let confirmed = clausal::rl::trainer::evaluate(
         trainer.online(),
         trainer.spec(),
