@@ -369,18 +369,22 @@ fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> 
     let dim = data.first().map_or(0, |d| d.obs.len());
     let all: Vec<usize> = (0..data.len()).collect();
     let (label, _) = majority(&all, data, n_actions);
-    let mut leaves = vec![Leaf {
+    let root = Leaf {
         bounds: vec![(None, None); dim],
         features: Vec::new(),
         samples: all,
         label,
-    }];
-    let count = |leaves: &[Leaf], a: usize| leaves.iter().filter(|l| l.label == a).count();
+    };
+    // Each leaf with its best split, found once when the leaf is made.
+    let mut leaves = vec![(best_split(&root, data, n_actions, limits), root)];
+    let count = |leaves: &[(Option<Split>, Leaf)], a: usize| {
+        leaves.iter().filter(|(_, l)| l.label == a).count()
+    };
     loop {
         // The split that fixes the most labels without pushing an action past its rule limit.
-        let mut chosen: Option<(usize, Split)> = None;
-        for (i, leaf) in leaves.iter().enumerate() {
-            let Some(split) = best_split(leaf, data, n_actions, limits) else {
+        let mut chosen: Option<(usize, usize)> = None;
+        for (i, (split, leaf)) in leaves.iter().enumerate() {
+            let Some(split) = split else {
                 continue;
             };
             let mut counts: Vec<usize> = (0..n_actions).map(|a| count(&leaves, a)).collect();
@@ -389,14 +393,15 @@ fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> 
             counts[split.right.1] += 1;
             let fits =
                 (0..n_actions).all(|a| a == default || counts[a] <= limits.max_rules_per_action);
-            if fits && chosen.as_ref().is_none_or(|(_, c)| split.gain > c.gain) {
-                chosen = Some((i, split));
+            if fits && chosen.is_none_or(|(_, gain)| split.gain > gain) {
+                chosen = Some((i, split.gain));
             }
         }
-        let Some((i, split)) = chosen else {
-            return leaves;
+        let Some((i, _)) = chosen else {
+            return leaves.into_iter().map(|(_, leaf)| leaf).collect();
         };
-        let leaf = leaves.swap_remove(i);
+        let (split, leaf) = leaves.swap_remove(i);
+        let split = split.expect("the chosen leaf has a split");
         let mut features = leaf.features.clone();
         if !features.contains(&split.feature) {
             features.push(split.feature);
@@ -413,18 +418,22 @@ fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> 
                 .0
                 .map_or(split.threshold, |l| l.max(split.threshold)),
         );
-        leaves.push(Leaf {
-            bounds: left_bounds,
-            features: features.clone(),
-            samples: split.left.0,
-            label: split.left.1,
-        });
-        leaves.push(Leaf {
-            bounds: right_bounds,
-            features,
-            samples: split.right.0,
-            label: split.right.1,
-        });
+        for child in [
+            Leaf {
+                bounds: left_bounds,
+                features: features.clone(),
+                samples: split.left.0,
+                label: split.left.1,
+            },
+            Leaf {
+                bounds: right_bounds,
+                features,
+                samples: split.right.0,
+                label: split.right.1,
+            },
+        ] {
+            leaves.push((best_split(&child, data, n_actions, limits), child));
+        }
     }
 }
 
@@ -529,12 +538,15 @@ fn visit(
     }
 }
 
-/// Seeds of the distillation's rollouts, apart from evaluation seeds.
+/// Seeds of the distillation's rollouts, apart from evaluation seeds: each build seed has a window of
+/// 10 000 from here (round k's rollouts at +1000·k, fidelity's at +9000, validation's at +9500).
 const DISTILL_SEEDS: u64 = 7_000_000;
 /// DAgger rounds after the first tree.
-const ROUNDS: u64 = 5;
+const ROUNDS: u64 = 8;
 /// Episodes per rollout batch.
 const EPISODES: u32 = 20;
+/// Episodes that judge each round's tree (the compact policy alone: cheap to run).
+const VALIDATION_EPISODES: u32 = 100;
 /// ε of the full agent's first rollouts.
 const NOISE: f64 = 0.1;
 /// States kept for the tree (a random subset of the rest).
@@ -572,7 +584,7 @@ pub fn distill(
     );
     let all: Vec<usize> = (0..data.len()).collect();
     let default = majority(&all, &data, n_actions).0;
-    let validation_seed = base.wrapping_add(5_000);
+    let validation_seed = base.wrapping_add(9_500);
     let mut best: Option<(f64, CompactPolicy)> = None;
     for round in 0..=ROUNDS {
         if cancelled() {
@@ -587,7 +599,10 @@ pub fn distill(
         }
         let leaves = grow(&data, n_actions, limits, default);
         let policy = to_policy(&leaves, &data, spec, default, limits);
-        let score = run_episodes(spec, EPISODES, validation_seed, |obs| policy.act(obs)).mean();
+        let score = run_episodes(spec, VALIDATION_EPISODES, validation_seed, |obs| {
+            policy.act(obs)
+        })
+        .mean();
         if best.as_ref().is_none_or(|(s, _)| score > *s) {
             best = Some((score, policy.clone()));
         }

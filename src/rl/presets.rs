@@ -215,6 +215,7 @@ fn cartpole_tm() -> AgentConfig {
         eval_seed: 1_000_000,
         selection: Selection {
             keep_best: true,
+            confirm_episodes: 100,
             ..Selection::default()
         },
     }
@@ -309,7 +310,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "cartpole-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy".into(),
+        description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: cartpole_tm(),
     });
     presets.push(Preset {
