@@ -299,11 +299,32 @@ struct Leaf {
     label: usize,
 }
 
-/// The best split of a leaf: feature, threshold, and how many more labels it gets right.
+/// How a tree ranks splits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Criterion {
+    /// How many more labels the split gets right.
+    Errors,
+    /// How much it lowers the Gini impurity (in samples): it also takes splits that fix no label yet
+    /// but separate the actions for a later split, which counting errors never takes.
+    Gini,
+}
+
+/// Gini impurity of a set of `n` labels with these counts, times `n`.
+fn gini_mass(counts: &[usize]) -> f64 {
+    let n: usize = counts.iter().sum();
+    if n == 0 {
+        return 0.0;
+    }
+    let squares: f64 = counts.iter().map(|&c| (c * c) as f64).sum();
+    n as f64 - squares / n as f64
+}
+
+/// The best split of a leaf: feature, threshold, how much better it is by the tree's criterion, and
+/// its two sides with their labels.
 struct Split {
     feature: usize,
     threshold: f64,
-    gain: usize,
+    gain: f64,
     left: (Vec<usize>, usize),
     right: (Vec<usize>, usize),
 }
@@ -313,19 +334,31 @@ const CANDIDATES: usize = 48;
 /// A split must fix at least this share of a leaf's labels (and at least two), against noise.
 const MIN_GAIN_SHARE: f64 = 0.002;
 
-fn majority(samples: &[usize], data: &[Labelled], n_actions: usize) -> (usize, usize) {
+fn label_counts(samples: &[usize], data: &[Labelled], n_actions: usize) -> Vec<usize> {
     let mut counts = vec![0usize; n_actions];
     for &i in samples {
         counts[data[i].label] += 1;
     }
+    counts
+}
+
+fn majority(samples: &[usize], data: &[Labelled], n_actions: usize) -> (usize, usize) {
+    let counts = label_counts(samples, data, n_actions);
     let label = (0..n_actions)
         .max_by_key(|&a| (counts[a], std::cmp::Reverse(a)))
         .unwrap_or(0);
     (label, counts[label])
 }
 
-fn best_split(leaf: &Leaf, data: &[Labelled], n_actions: usize, limits: Limits) -> Option<Split> {
+fn best_split(
+    leaf: &Leaf,
+    data: &[Labelled],
+    n_actions: usize,
+    limits: Limits,
+    criterion: Criterion,
+) -> Option<Split> {
     let (_, correct) = majority(&leaf.samples, data, n_actions);
+    let impurity = gini_mass(&label_counts(&leaf.samples, data, n_actions));
     let dim = data.first()?.obs.len();
     let mut best: Option<Split> = None;
     for feature in 0..dim {
@@ -347,7 +380,14 @@ fn best_split(leaf: &Leaf, data: &[Labelled], n_actions: usize, limits: Limits) 
                 .partition(|&&i| f64::from(data[i].obs[feature]) < threshold);
             let (ll, lc) = majority(&left, data, n_actions);
             let (rl, rc) = majority(&right, data, n_actions);
-            let gain = (lc + rc).saturating_sub(correct);
+            let gain = match criterion {
+                Criterion::Errors => (lc + rc).saturating_sub(correct) as f64,
+                Criterion::Gini => {
+                    impurity
+                        - gini_mass(&label_counts(&left, data, n_actions))
+                        - gini_mass(&label_counts(&right, data, n_actions))
+                }
+            };
             if best.as_ref().is_none_or(|b| gain > b.gain) {
                 best = Some(Split {
                     feature,
@@ -359,13 +399,19 @@ fn best_split(leaf: &Leaf, data: &[Labelled], n_actions: usize, limits: Limits) 
             }
         }
     }
-    let floor = ((leaf.samples.len() as f64 * MIN_GAIN_SHARE).ceil() as usize).max(2);
+    let floor = (leaf.samples.len() as f64 * MIN_GAIN_SHARE).ceil().max(2.0);
     best.filter(|b| b.gain >= floor)
 }
 
 /// Grows a tree on `data` within `limits` and returns its leaves; `default` is the action whose
 /// leaves need no rule.
-fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> Vec<Leaf> {
+fn grow(
+    data: &[Labelled],
+    n_actions: usize,
+    limits: Limits,
+    default: usize,
+    criterion: Criterion,
+) -> Vec<Leaf> {
     let dim = data.first().map_or(0, |d| d.obs.len());
     let all: Vec<usize> = (0..data.len()).collect();
     let (label, _) = majority(&all, data, n_actions);
@@ -376,13 +422,14 @@ fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> 
         label,
     };
     // Each leaf with its best split, found once when the leaf is made.
-    let mut leaves = vec![(best_split(&root, data, n_actions, limits), root)];
+    let split_of = |leaf: &Leaf| best_split(leaf, data, n_actions, limits, criterion);
+    let mut leaves = vec![(split_of(&root), root)];
     let count = |leaves: &[(Option<Split>, Leaf)], a: usize| {
         leaves.iter().filter(|(_, l)| l.label == a).count()
     };
     loop {
         // The split that fixes the most labels without pushing an action past its rule limit.
-        let mut chosen: Option<(usize, usize)> = None;
+        let mut chosen: Option<(usize, f64)> = None;
         for (i, (split, leaf)) in leaves.iter().enumerate() {
             let Some(split) = split else {
                 continue;
@@ -432,7 +479,7 @@ fn grow(data: &[Labelled], n_actions: usize, limits: Limits, default: usize) -> 
                 label: split.right.1,
             },
         ] {
-            leaves.push((best_split(&child, data, n_actions, limits), child));
+            leaves.push((split_of(&child), child));
         }
     }
 }
@@ -597,12 +644,20 @@ pub fn distill(
             }
             data.truncate(MAX_STATES);
         }
-        let leaves = grow(&data, n_actions, limits, default);
-        let policy = to_policy(&leaves, &data, spec, default, limits);
-        let score = run_episodes(spec, VALIDATION_EPISODES, validation_seed, |obs| {
-            policy.act(obs)
-        })
-        .mean();
+        // A tree by each criterion; the better on validation episodes goes on.
+        let (score, policy) = [Criterion::Errors, Criterion::Gini]
+            .map(|criterion| {
+                let leaves = grow(&data, n_actions, limits, default, criterion);
+                let policy = to_policy(&leaves, &data, spec, default, limits);
+                let score = run_episodes(spec, VALIDATION_EPISODES, validation_seed, |obs| {
+                    policy.act(obs)
+                })
+                .mean();
+                (score, policy)
+            })
+            .into_iter()
+            .reduce(|a, b| if b.0 > a.0 { b } else { a })
+            .expect("two trees");
         if best.as_ref().is_none_or(|(s, _)| score > *s) {
             best = Some((score, policy.clone()));
         }
@@ -665,6 +720,40 @@ pub fn distill(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gini_takes_a_split_that_fixes_no_label_yet_and_counting_errors_does_not() {
+        // Action 1 only where both features are positive (a quarter of the states): splitting on either
+        // feature alone leaves action 0 the majority on both sides, so it fixes no label.
+        let data: Vec<Labelled> = (0..400)
+            .map(|i| {
+                let obs = vec![(i % 20) as f32 - 9.5, (i / 20) as f32 - 9.5];
+                let label = usize::from(obs[0] > 0.0 && obs[1] > 0.0);
+                Labelled { obs, label }
+            })
+            .collect();
+        let limits = Limits {
+            max_rules_per_action: 10,
+            max_conditions: 4,
+        };
+        let right = |leaves: &[Leaf]| {
+            leaves
+                .iter()
+                .map(|l| {
+                    l.samples
+                        .iter()
+                        .filter(|&&i| data[i].label == l.label)
+                        .count()
+                })
+                .sum::<usize>()
+        };
+        let errors = grow(&data, 2, limits, 0, Criterion::Errors);
+        assert_eq!(errors.len(), 1);
+        assert_eq!(right(&errors), 300);
+        let gini = grow(&data, 2, limits, 0, Criterion::Gini);
+        assert_eq!(right(&gini), 400);
+        assert_eq!(gini.iter().filter(|l| l.label == 1).count(), 1);
+    }
 
     fn condition(index: usize, low: Option<f64>, high: Option<f64>) -> Condition {
         Condition {
@@ -762,7 +851,7 @@ mod tests {
                 max_rules_per_action: rules,
                 max_conditions: conditions,
             };
-            let leaves = grow(&data, 2, limits, 0);
+            let leaves = grow(&data, 2, limits, 0, Criterion::Errors);
             assert!(leaves.iter().filter(|l| l.label == 1).count() <= rules);
             assert!(leaves.iter().all(|l| l.features.len() <= conditions));
             let right = leaves

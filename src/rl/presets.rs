@@ -262,6 +262,7 @@ fn mountaincar_tm() -> AgentConfig {
         eval_seed: 1_000_000,
         selection: Selection {
             keep_best: true,
+            confirm_episodes: 100,
             ..Selection::default()
         },
     }
