@@ -721,6 +721,19 @@ pub fn distill(
 mod tests {
     use super::*;
 
+    /// How many states the leaves' labels get right.
+    fn labels_right(leaves: &[Leaf], data: &[Labelled]) -> usize {
+        leaves
+            .iter()
+            .map(|l| {
+                l.samples
+                    .iter()
+                    .filter(|&&i| data[i].label == l.label)
+                    .count()
+            })
+            .sum()
+    }
+
     #[test]
     fn gini_takes_a_split_that_fixes_no_label_yet_and_counting_errors_does_not() {
         // Action 1 only where both features are positive (a quarter of the states): splitting on either
@@ -736,22 +749,11 @@ mod tests {
             max_rules_per_action: 10,
             max_conditions: 4,
         };
-        let right = |leaves: &[Leaf]| {
-            leaves
-                .iter()
-                .map(|l| {
-                    l.samples
-                        .iter()
-                        .filter(|&&i| data[i].label == l.label)
-                        .count()
-                })
-                .sum::<usize>()
-        };
         let errors = grow(&data, 2, limits, 0, Criterion::Errors);
         assert_eq!(errors.len(), 1);
-        assert_eq!(right(&errors), 300);
+        assert_eq!(labels_right(&errors, &data), 300);
         let gini = grow(&data, 2, limits, 0, Criterion::Gini);
-        assert_eq!(right(&gini), 400);
+        assert_eq!(labels_right(&gini, &data), 400);
         assert_eq!(gini.iter().filter(|l| l.label == 1).count(), 1);
     }
 
@@ -854,15 +856,7 @@ mod tests {
             let leaves = grow(&data, 2, limits, 0, Criterion::Errors);
             assert!(leaves.iter().filter(|l| l.label == 1).count() <= rules);
             assert!(leaves.iter().all(|l| l.features.len() <= conditions));
-            let right = leaves
-                .iter()
-                .map(|l| {
-                    l.samples
-                        .iter()
-                        .filter(|&&i| data[i].label == l.label)
-                        .count()
-                })
-                .sum::<usize>();
+            let right = labels_right(&leaves, &data);
             let accuracy = right as f64 / data.len() as f64;
             if conditions >= 2 {
                 assert!(
