@@ -342,14 +342,21 @@ fn label_counts(samples: &[usize], data: &[Labelled], n_actions: usize) -> Vec<u
     counts
 }
 
-fn majority(samples: &[usize], data: &[Labelled], n_actions: usize) -> (usize, usize) {
-    let counts = label_counts(samples, data, n_actions);
-    let label = (0..n_actions)
+/// The most frequent label of these counts (ties to the lowest action) and its count.
+fn majority_of(counts: &[usize]) -> (usize, usize) {
+    let label = (0..counts.len())
         .max_by_key(|&a| (counts[a], std::cmp::Reverse(a)))
         .unwrap_or(0);
-    (label, counts[label])
+    (label, counts.get(label).copied().unwrap_or(0))
 }
 
+fn majority(samples: &[usize], data: &[Labelled], n_actions: usize) -> (usize, usize) {
+    majority_of(&label_counts(samples, data, n_actions))
+}
+
+/// The best split of `leaf` by `criterion`, if it gains enough. Each feature's candidate thresholds
+/// (midpoints between at most [`CANDIDATES`] evenly spaced distinct values) are scored in one sweep
+/// over the leaf's states sorted by that feature; only the winner's two sides are built.
 fn best_split(
     leaf: &Leaf,
     data: &[Labelled],
@@ -357,50 +364,68 @@ fn best_split(
     limits: Limits,
     criterion: Criterion,
 ) -> Option<Split> {
-    let (_, correct) = majority(&leaf.samples, data, n_actions);
-    let impurity = gini_mass(&label_counts(&leaf.samples, data, n_actions));
+    let total = label_counts(&leaf.samples, data, n_actions);
+    let correct = majority_of(&total).1;
+    let impurity = gini_mass(&total);
     let dim = data.first()?.obs.len();
-    let mut best: Option<Split> = None;
+    // (gain, feature, threshold) of the best candidate so far.
+    let mut best: Option<(f64, usize, f64)> = None;
+    let mut sorted: Vec<(f32, usize)> = Vec::with_capacity(leaf.samples.len());
+    let mut right = vec![0usize; n_actions];
     for feature in 0..dim {
         if !leaf.features.contains(&feature) && leaf.features.len() >= limits.max_conditions {
             continue;
         }
-        let mut values: Vec<f32> = leaf.samples.iter().map(|&i| data[i].obs[feature]).collect();
-        values.sort_by(f32::total_cmp);
+        sorted.clear();
+        sorted.extend(
+            leaf.samples
+                .iter()
+                .map(|&i| (data[i].obs[feature], data[i].label)),
+        );
+        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut values: Vec<f32> = sorted.iter().map(|s| s.0).collect();
         values.dedup();
         if values.len() < 2 {
             continue;
         }
         let step = (values.len() - 1).div_ceil(CANDIDATES).max(1);
+        let mut left = vec![0usize; n_actions];
+        let mut next = 0;
         for k in (0..values.len() - 1).step_by(step) {
             let threshold = (f64::from(values[k]) + f64::from(values[k + 1])) / 2.0;
-            let (left, right): (Vec<usize>, Vec<usize>) = leaf
-                .samples
-                .iter()
-                .partition(|&&i| f64::from(data[i].obs[feature]) < threshold);
-            let (ll, lc) = majority(&left, data, n_actions);
-            let (rl, rc) = majority(&right, data, n_actions);
+            while next < sorted.len() && f64::from(sorted[next].0) < threshold {
+                left[sorted[next].1] += 1;
+                next += 1;
+            }
+            for (r, (t, l)) in right.iter_mut().zip(total.iter().zip(&left)) {
+                *r = t - l;
+            }
             let gain = match criterion {
-                Criterion::Errors => (lc + rc).saturating_sub(correct) as f64,
-                Criterion::Gini => {
-                    impurity
-                        - gini_mass(&label_counts(&left, data, n_actions))
-                        - gini_mass(&label_counts(&right, data, n_actions))
+                Criterion::Errors => {
+                    (majority_of(&left).1 + majority_of(&right).1).saturating_sub(correct) as f64
                 }
+                Criterion::Gini => impurity - gini_mass(&left) - gini_mass(&right),
             };
-            if best.as_ref().is_none_or(|b| gain > b.gain) {
-                best = Some(Split {
-                    feature,
-                    threshold,
-                    gain,
-                    left: (left, ll),
-                    right: (right, rl),
-                });
+            if best.is_none_or(|(g, _, _)| gain > g) {
+                best = Some((gain, feature, threshold));
             }
         }
     }
     let floor = (leaf.samples.len() as f64 * MIN_GAIN_SHARE).ceil().max(2.0);
-    best.filter(|b| b.gain >= floor)
+    let (gain, feature, threshold) = best.filter(|&(gain, _, _)| gain >= floor)?;
+    let (left, right): (Vec<usize>, Vec<usize>) = leaf
+        .samples
+        .iter()
+        .partition(|&&i| f64::from(data[i].obs[feature]) < threshold);
+    let left_label = majority(&left, data, n_actions).0;
+    let right_label = majority(&right, data, n_actions).0;
+    Some(Split {
+        feature,
+        threshold,
+        gain,
+        left: (left, left_label),
+        right: (right, right_label),
+    })
 }
 
 /// Grows a tree on `data` within `limits` and returns its leaves; `default` is the action whose
