@@ -19,10 +19,10 @@ use super::{ApiError, AppState};
 
 const PING_EVERY: Duration = Duration::from_secs(20);
 
-/// What is wrong with a WebSocket handshake's headers, checked as the API's schema states them (RFC
-/// 6455 §4.1): `Upgrade` is `websocket` and `Connection` lists `upgrade` (both in any case),
-/// `Sec-WebSocket-Version` is `13`, and `Sec-WebSocket-Key` is 16 bytes in base64. axum checks all but
-/// the key's form.
+/// What is wrong with a WebSocket handshake's headers where axum checks less than the API's schema
+/// states (RFC 6455 §4.1): `Connection` must list `upgrade` as one of its tokens (axum takes any value
+/// containing the word) and `Sec-WebSocket-Key` must be 16 bytes in base64 (axum takes any key).
+/// `Upgrade: websocket` and `Sec-WebSocket-Version: 13` are axum's own checks, as the schema says them.
 fn handshake_problem(headers: &HeaderMap) -> Option<&'static str> {
     let header = |name| headers.get(name).and_then(|v| v.to_str().ok());
     let is_upgrade = |token: &str| {
@@ -30,14 +30,8 @@ fn handshake_problem(headers: &HeaderMap) -> Option<&'static str> {
             .trim_matches([' ', '\t'])
             .eq_ignore_ascii_case("upgrade")
     };
-    if !header(header::UPGRADE).is_some_and(|v| v.eq_ignore_ascii_case("websocket")) {
-        return Some("Upgrade must be websocket");
-    }
     if !header(header::CONNECTION).is_some_and(|v| v.split(',').any(is_upgrade)) {
         return Some("Connection must list upgrade");
-    }
-    if header(header::SEC_WEBSOCKET_VERSION) != Some("13") {
-        return Some("Sec-WebSocket-Version must be 13");
     }
     let key = header(header::SEC_WEBSOCKET_KEY).map(|k| BASE64.decode(k));
     if !key.is_some_and(|k| k.is_ok_and(|bytes| bytes.len() == 16)) {

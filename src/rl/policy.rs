@@ -449,17 +449,17 @@ fn grow(
     // Each leaf with its best split, found once when the leaf is made.
     let split_of = |leaf: &Leaf| best_split(leaf, data, n_actions, limits, criterion);
     let mut leaves = vec![(split_of(&root), root)];
-    let count = |leaves: &[(Option<Split>, Leaf)], a: usize| {
-        leaves.iter().filter(|(_, l)| l.label == a).count()
-    };
     loop {
-        // The split that fixes the most labels without pushing an action past its rule limit.
+        // The split that gains most by the criterion without pushing an action past its rule limit.
+        let leaves_per_action: Vec<usize> = (0..n_actions)
+            .map(|a| leaves.iter().filter(|(_, l)| l.label == a).count())
+            .collect();
         let mut chosen: Option<(usize, f64)> = None;
         for (i, (split, leaf)) in leaves.iter().enumerate() {
             let Some(split) = split else {
                 continue;
             };
-            let mut counts: Vec<usize> = (0..n_actions).map(|a| count(&leaves, a)).collect();
+            let mut counts = leaves_per_action.clone();
             counts[leaf.label] -= 1;
             counts[split.left.1] += 1;
             counts[split.right.1] += 1;
