@@ -690,7 +690,7 @@ components:
             stop_when_solved: {type: boolean, description: End a training request as finished when an evaluation reaches the threshold.}
             threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
             eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own (default 10)."}
-            confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's (default 0, none)."}
+            confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (default 0, none)."}
     Preset:
       type: object
       required: [name, description, config]

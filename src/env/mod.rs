@@ -108,6 +108,16 @@ pub struct EnvSpec {
 }
 
 impl EnvSpec {
+    /// The most an episode can return: every step rewarded until the time limit when rewards are
+    /// positive, a single step when they are costs.
+    pub fn best_episode_return(&self) -> f64 {
+        if self.reward_per_step > 0.0 {
+            self.reward_per_step * f64::from(self.max_episode_steps)
+        } else {
+            self.reward_per_step
+        }
+    }
+
     /// Number of actions.
     pub fn n_actions(&self) -> usize {
         self.actions.len()

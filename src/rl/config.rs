@@ -364,8 +364,9 @@ pub struct Selection {
     pub eval_every: u64,
     /// With `keep_best`: an evaluation that beats the best so far is confirmed over this many more
     /// episodes on seeds of their own (from `eval_seed` + [`CONFIRM_SEED_OFFSET`]) and replaces the best
-    /// only if its confirmation beats the best's (0: no confirmation). Periodic evaluations reuse the
-    /// same start states, so the best of many of them overrates its policy; the confirmation does not.
+    /// only if its confirmation beats the best's (0: no confirmation); a confirmation stops as soon as
+    /// it can no longer beat it. Periodic evaluations reuse the same start states, so the best of many
+    /// of them overrates its policy; the confirmation does not.
     pub confirm_episodes: u32,
 }
 

@@ -153,6 +153,31 @@ pub fn evaluate_until(
     )
 }
 
+/// A keep-best confirmation: the mean return of `episodes` greedy episodes from `first_seed` when it
+/// is above `bar`, `None` when it is not. Stops as soon as the episodes left cannot lift the mean above
+/// `bar` even at the environment's best possible return, so a policy that fails early costs few
+/// episodes; the decision is the one the full run would make.
+pub fn confirm(
+    approximator: &Approximator,
+    spec: &'static EnvSpec,
+    episodes: u32,
+    first_seed: u64,
+    bar: Option<f64>,
+) -> Option<f64> {
+    let best_episode = spec.best_episode_return();
+    let mut total = 0.0;
+    for i in 0..episodes {
+        let seed = first_seed.wrapping_add(u64::from(i));
+        total += evaluate(approximator, spec, 1, seed).mean();
+        let left = f64::from(episodes - i - 1);
+        let best_mean = (total + left * best_episode) / f64::from(episodes);
+        if bar.is_some_and(|bar| bar >= best_mean) {
+            return None;
+        }
+    }
+    Some(total / f64::from(episodes))
+}
+
 /// Runs `episodes` episodes of the policy `act` on `spec`'s environment, episode i reset with
 /// `first_seed + i`.
 pub fn run_episodes(
@@ -534,15 +559,21 @@ impl Trainer {
         if bar.is_some_and(|bar| bar >= evaluation.mean_return) {
             return false;
         }
-        let confirmed_return = (selection.confirm_episodes > 0).then(|| {
+        let confirmed_return = if selection.confirm_episodes > 0 {
             let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
-            evaluate(&self.online, self.spec, selection.confirm_episodes, seed).mean()
-        });
-        if let (Some(bar), Some(confirmed)) = (bar, confirmed_return)
-            && bar >= confirmed
-        {
-            return false;
-        }
+            match confirm(
+                &self.online,
+                self.spec,
+                selection.confirm_episodes,
+                seed,
+                bar,
+            ) {
+                Some(confirmed) => Some(confirmed),
+                None => return false,
+            }
+        } else {
+            None
+        };
         self.best = Some(BestPolicy {
             approximator: self.online.clone(),
             evaluation: evaluation.clone(),

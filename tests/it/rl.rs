@@ -429,6 +429,27 @@ fn rules_merge_thermometer_bits_into_intervals() {
 }
 
 #[test]
+fn a_confirmation_that_stops_early_decides_as_the_full_run_would() {
+    use clausal::rl::trainer::{confirm, evaluate};
+    let trainer = Trainer::new(small_config()).unwrap();
+    let (online, spec) = (trainer.online(), trainer.spec());
+    let full = evaluate(online, spec, 20, 7);
+    let mean = full.mean();
+    assert_eq!(confirm(online, spec, 20, 7, None), Some(mean));
+    assert_eq!(confirm(online, spec, 20, 7, Some(mean - 1.0)), Some(mean));
+    assert_eq!(
+        confirm(online, spec, 20, 7, Some(mean)),
+        None,
+        "equal is not better"
+    );
+    // A bar that only a perfect run could pass: the first episode short of the best possible return
+    // decides it, and so would the full run.
+    let best = spec.best_episode_return();
+    assert!(full.returns.iter().any(|r| *r < best));
+    assert_eq!(confirm(online, spec, 20, 7, Some(best - 1e-9)), None);
+}
+
+#[test]
 fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation() {
     let mut config = small_config();
     config.selection.keep_best = true;
