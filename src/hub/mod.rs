@@ -462,6 +462,7 @@ impl Hub {
             config,
             status,
             reason,
+            job: recorded_job,
             created_at,
             checkpoint,
             mut episodes,
@@ -485,6 +486,9 @@ impl Hub {
         episodes.retain(|e| e.episode <= at);
         evaluations.retain(|e| e.after_episode <= at);
         self.inner.recorder.truncate(&id, at);
+        // The checkpoint's job matches its counters; without one, a job recorded with the status (an
+        // agent queued again after its last checkpoint, or before its first) is still to be done.
+        let job = job.or(recorded_job);
         let (status, reason, job) = match (status.has_job(), job) {
             (true, Some(job)) => (
                 Status::Paused,

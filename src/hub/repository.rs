@@ -44,6 +44,9 @@ pub struct AgentRecord {
     pub status: Status,
     /// Reason for that status.
     pub reason: Option<String>,
+    /// The job recorded with that status: what a queued agent that never reached a checkpoint with
+    /// its job still has to do.
+    pub job: Option<Job>,
     /// When the agent was created.
     pub created_at: Timestamp,
     /// Latest checkpoint.

@@ -298,7 +298,8 @@ impl Store {
         let conn = open_connection(&self.path)?;
         let mut agents = Vec::new();
         let mut stmt = conn.prepare(
-            "SELECT id, name, preset, config, status, reason, created_at, sweep FROM agents ORDER BY seq",
+            "SELECT id, name, preset, config, status, reason, created_at, sweep, job, episodes, steps
+             FROM agents ORDER BY seq",
         )?;
         let rows = stmt.query_map([], |r| {
             Ok((
@@ -310,10 +311,25 @@ impl Store {
                 r.get::<_, Option<String>>(5)?,
                 r.get::<_, f64>(6)?,
                 r.get::<_, Option<String>>(7)?,
+                r.get::<_, Option<String>>(8)?,
+                r.get::<_, i64>(9)? as u64,
+                r.get::<_, i64>(10)? as u64,
             ))
         })?;
         for row in rows {
-            let (id, name, preset, config, status, reason, created_at, sweep) = row?;
+            let (
+                id,
+                name,
+                preset,
+                config,
+                status,
+                reason,
+                created_at,
+                sweep,
+                job,
+                at_episodes,
+                at_steps,
+            ) = row?;
             let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
                 what,
                 agent: id.clone(),
@@ -327,6 +343,10 @@ impl Store {
                 .map(|s| serde_json::from_str(&s))
                 .transpose()
                 .map_err(|e| corrupt("sweep", &e))?;
+            let job = job
+                .map(|j| parse_job(&j, at_episodes, at_steps))
+                .transpose()
+                .map_err(|err| corrupt("job", &err))?;
             let checkpoint = conn
                 .query_row(
                     "SELECT episodes, steps, job_remaining, data FROM checkpoints WHERE agent_id = ?1",
@@ -388,6 +408,7 @@ impl Store {
                 config,
                 status,
                 reason,
+                job,
                 created_at: Timestamp::from_unix_seconds(created_at),
                 checkpoint,
                 episodes,

@@ -154,6 +154,59 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     store.close();
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_still_queued_at_a_restart_is_kept_and_runs_after_it() {
+    let dir = TempDir::new("queued-restart");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    // The only worker is busy with `busy` (a budget no test waits for), so `queued` never starts and
+    // has no checkpoint before the shutdown; `again` finished once and is queued for a second request.
+    let busy = app.create(small_agent("busy")).await;
+    let queued = app.create(small_agent("queued")).await;
+    let again = app.create(small_agent("again")).await;
+    train_to_end(&app, &again, 3).await;
+    let (status, _) = app
+        .post(
+            &format!("/v1/agents/{busy}/train"),
+            json!({"episodes": 100_000}),
+        )
+        .await;
+    assert_eq!(status, 202);
+    wait_for_episodes(&app, &busy, 1).await;
+    for id in [&queued, &again] {
+        let (status, body) = app
+            .post(&format!("/v1/agents/{id}/train"), json!({"episodes": 4}))
+            .await;
+        assert_eq!(status, 202, "{body}");
+        let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+        assert_eq!(agent["status"], "queued");
+    }
+    app.stop().await;
+    store.close();
+    drop(store);
+
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    for (id, done) in [(&queued, 0), (&again, 3)] {
+        let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+        assert_eq!(agent["status"], "paused", "{agent}");
+        assert_eq!(agent["progress"]["episodes"], done);
+        assert_eq!(agent["progress"]["job"]["episodes"], 4, "{agent}");
+        let (status, body) = app
+            .post(&format!("/v1/agents/{id}/resume"), json!({}))
+            .await;
+        assert_eq!(status, 202, "{body}");
+    }
+    let (status, _) = app
+        .post(&format!("/v1/agents/{busy}/stop"), json!({}))
+        .await;
+    assert_eq!(status, 202);
+    for (id, done) in [(&queued, 0), (&again, 3)] {
+        let agent = wait_for_status(&app, id, "finished").await;
+        assert_eq!(agent["progress"]["episodes"], done + 4, "{agent}");
+    }
+    app.stop().await;
+    store.close();
+}
+
 /// Starts `clausal serve` on a free port with a data directory; returns the child and base URL.
 async fn start_server(data_dir: &std::path::Path, extra: &[&str]) -> (Child, String) {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
