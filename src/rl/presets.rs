@@ -96,7 +96,9 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
 /// Stable-Baselines3's DQN with the rl-baselines3-zoo settings for CartPole-v1 (`hyperparams/dqn.yml`):
 /// 256×256 ReLU, Adam 2.3e-3, batch 64, buffer 100 000, learning starts at 1000 with random actions
 /// before, γ 0.99, 128 gradient steps every 256 environment steps, the target copied every 10
-/// environment steps (so once per round), ε from 1 to 0.04 over the first 16 % of 50 000 steps.
+/// environment steps (so once per round), ε from 1 to 0.04 over the first 16 % of 50 000 steps; the
+/// best evaluated policy served (rl-zoo's best model), a new best confirmed over 100 more episodes
+/// (measured better on training seeds 1–20: 19/20 solved at 50 000 steps against 18/20 without).
 fn cartpole_dqn() -> AgentConfig {
     AgentConfig {
         env: "CartPole-v1".into(),
@@ -129,6 +131,7 @@ fn cartpole_dqn() -> AgentConfig {
         eval_seed: 1_000_000,
         selection: Selection {
             keep_best: true,
+            confirm_episodes: 100,
             ..Selection::default()
         },
     }
@@ -136,7 +139,7 @@ fn cartpole_dqn() -> AgentConfig {
 
 /// The rl-zoo's MountainCar-v0 DQN settings: 256×256, Adam 4e-3, batch 128, buffer 10 000, γ 0.98,
 /// 8 gradient steps every 16 environment steps, the target copied every 600 environment steps, ε from
-/// 1 to 0.07 over the first 20 % of 120 000 steps.
+/// 1 to 0.07 over the first 20 % of 120 000 steps; the best evaluated policy served.
 fn mountaincar_dqn() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
@@ -161,6 +164,10 @@ fn mountaincar_dqn() -> AgentConfig {
             updates_per_train: 8,
             target_sync_steps: 600,
             ..cartpole_dqn().training
+        },
+        selection: Selection {
+            keep_best: true,
+            ..Selection::default()
         },
         ..cartpole_dqn()
     }
@@ -301,7 +308,7 @@ pub fn all() -> Vec<Preset> {
     }
     presets.push(Preset {
         name: "cartpole-dqn".into(),
-        description: "MLP DQN baseline on CartPole-v1 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 2.3e-3, Huber, 128 gradient steps every 256 env steps, target every 10 env steps)".into(),
+        description: "MLP DQN baseline on CartPole-v1 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 2.3e-3, Huber, 128 gradient steps every 256 env steps, target every 10 env steps), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: cartpole_dqn(),
     });
     presets.push(Preset {
