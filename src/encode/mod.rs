@@ -201,7 +201,7 @@ impl FeatureRule {
                 (lo, hi)
             }
             FeatureRule::Thermometer { lo, hi, thresholds } => {
-                if thresholds.iter().any(|t| t.is_nan()) {
+                if thresholds.iter().any(|t| t.is_nan()) || !thresholds.is_sorted() {
                     return false;
                 }
                 (lo, hi)
@@ -220,26 +220,30 @@ impl FeatureRule {
         }
     }
 
-    fn encode(&self, x: f64, bit: &mut dyn FnMut(usize, bool)) {
+    /// Writes the rule's bits for `x` into `out` from input bit `offset` on.
+    fn encode(&self, x: f64, out: &mut Literals, offset: usize) {
         match self {
             FeatureRule::Thesis {
                 algorithm,
                 lo,
                 hi,
                 bins,
-            } => algorithm.encode(x.clamp(*lo, *hi), *lo, *hi, *bins, bit),
+            } => algorithm.encode(x.clamp(*lo, *hi), *lo, *hi, *bins, &mut |i, b| {
+                out.assign(offset + i, b)
+            }),
             FeatureRule::Onehot { lo, hi, bins } => {
                 let x = x.clamp(*lo, *hi);
                 let index = (((x - lo) / (hi - lo)) * *bins as f64) as usize;
                 let index = index.min(bins - 1);
-                (0..*bins).for_each(|i| bit(i, i == index));
+                (0..*bins).for_each(|i| out.assign(offset + i, i == index));
             }
             FeatureRule::Thermometer { lo, hi, thresholds } => {
+                // Thresholds ascend (checked when read back), so the bits x ≥ tᵢ are a run of ones
+                // then a run of zeros, written a word at a time.
                 let x = x.clamp(*lo, *hi);
-                thresholds
-                    .iter()
-                    .enumerate()
-                    .for_each(|(i, &t)| bit(i, x >= t));
+                let ones = thresholds.partition_point(|&t| x >= t);
+                out.assign_range(offset, ones, true);
+                out.assign_range(offset + ones, thresholds.len() - ones, false);
             }
         }
     }
@@ -429,7 +433,7 @@ impl Encoder {
         }
         let mut offset = 0;
         for (rule, &x) in self.rules.iter().zip(obs) {
-            rule.encode(f64::from(x), &mut |i, b| out.assign(offset + i, b));
+            rule.encode(f64::from(x), out, offset);
             offset += rule.n_bits();
         }
         Ok(())

@@ -67,6 +67,18 @@ impl Literals {
         self.words[clear / 64] &= !(1 << (clear % 64));
     }
 
+    /// Sets input bits `start..start + len` to `value` and their negations to its opposite, a word
+    /// at a time ([`Literals::assign`] for each bit, faster).
+    pub fn assign_range(&mut self, start: usize, len: usize, value: bool) {
+        let (set, clear) = if value {
+            (start, self.n_features + start)
+        } else {
+            (self.n_features + start, start)
+        };
+        fill(&mut self.words, set, len, true);
+        fill(&mut self.words, clear, len, false);
+    }
+
     /// Number of input bits (half the number of literals).
     pub fn n_features(&self) -> usize {
         self.n_features
@@ -88,6 +100,27 @@ impl Literals {
     }
 }
 
+/// Sets (`one`) or clears bits `start..start + len` of `words`, a word at a time.
+fn fill(words: &mut [u64], start: usize, len: usize, one: bool) {
+    let end = start + len;
+    let mut i = start;
+    while i < end {
+        let shift = i % 64;
+        let n = (64 - shift).min(end - i);
+        let mask = if n == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << n) - 1) << shift
+        };
+        if one {
+            words[i / 64] |= mask;
+        } else {
+            words[i / 64] &= !mask;
+        }
+        i += n;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,6 +131,23 @@ mod tests {
         assert_eq!(lits.words(), &[0b01_0101]);
         assert!(lits.bit(0) && !lits.bit(1) && lits.bit(2));
         assert!(!lits.literal(3) && lits.literal(4) && !lits.literal(5));
+    }
+
+    #[test]
+    fn a_range_is_assigned_as_its_bits_one_by_one() {
+        let n = 150;
+        for (start, len, value) in [(0, 0, true), (3, 70, true), (60, 90, false), (64, 64, true)] {
+            let initial: Vec<bool> = (0..n).map(|i| i % 5 < 2).collect();
+            let mut by_range = Literals::from_bits(&initial);
+            let mut by_bit = by_range.clone();
+            by_range.assign_range(start, len, value);
+            (start..start + len).for_each(|i| by_bit.assign(i, value));
+            assert_eq!(
+                by_range.words(),
+                by_bit.words(),
+                "{start}..+{len} = {value}"
+            );
+        }
     }
 
     #[test]

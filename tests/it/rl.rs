@@ -115,6 +115,21 @@ fn encoders_reject_nan_and_wrong_lengths() {
     assert!(Encoder::build(&bad, env::spec("CartPole-v1").unwrap(), &[]).is_err());
 }
 
+#[test]
+fn a_thermometer_read_back_with_thresholds_out_of_order_is_refused() {
+    let spec = env::spec("CartPole-v1").unwrap();
+    let e = encoder(json!({"kind": "thermometer", "bins": 4}), "CartPole-v1");
+    assert!(e.check_integrity(spec).is_ok());
+    let mut value = serde_json::to_value(&e).unwrap();
+    let text = value.to_string();
+    let thresholds = value
+        .pointer_mut("/rules/0/thresholds")
+        .unwrap_or_else(|| panic!("no thresholds in {text}"));
+    thresholds.as_array_mut().unwrap().swap(0, 3);
+    let swapped: Encoder = serde_json::from_value(value).unwrap();
+    assert!(swapped.check_integrity(spec).is_err());
+}
+
 /// A small per-action IW-RTM agent with 1-step returns, written out so that tuning the presets does not
 /// change what these tests exercise.
 fn small_config() -> AgentConfig {
