@@ -371,6 +371,8 @@ fn best_split(
     // (gain, feature, threshold) of the best candidate so far.
     let mut best: Option<(f64, usize, f64)> = None;
     let mut sorted: Vec<(f32, usize)> = Vec::with_capacity(leaf.samples.len());
+    let mut values: Vec<f32> = Vec::with_capacity(leaf.samples.len());
+    let mut left = vec![0usize; n_actions];
     let mut right = vec![0usize; n_actions];
     for feature in 0..dim {
         if !leaf.features.contains(&feature) && leaf.features.len() >= limits.max_conditions {
@@ -383,13 +385,14 @@ fn best_split(
                 .map(|&i| (data[i].obs[feature], data[i].label)),
         );
         sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut values: Vec<f32> = sorted.iter().map(|s| s.0).collect();
+        values.clear();
+        values.extend(sorted.iter().map(|s| s.0));
         values.dedup();
         if values.len() < 2 {
             continue;
         }
         let step = (values.len() - 1).div_ceil(CANDIDATES).max(1);
-        let mut left = vec![0usize; n_actions];
+        left.fill(0);
         let mut next = 0;
         for k in (0..values.len() - 1).step_by(step) {
             let threshold = (f64::from(values[k]) + f64::from(values[k + 1])) / 2.0;

@@ -164,11 +164,22 @@ pub fn confirm(
     first_seed: u64,
     bar: Option<f64>,
 ) -> Option<f64> {
-    let best_episode = spec.best_episode_return();
+    confirm_by(episodes, spec.best_episode_return(), bar, |i| {
+        let seed = first_seed.wrapping_add(u64::from(i));
+        evaluate(approximator, spec, 1, seed).mean()
+    })
+}
+
+/// [`confirm`] over the returns `episode(i)`, i in `0..episodes`, none above `best_episode`.
+fn confirm_by(
+    episodes: u32,
+    best_episode: f64,
+    bar: Option<f64>,
+    mut episode: impl FnMut(u32) -> f64,
+) -> Option<f64> {
     let mut total = 0.0;
     for i in 0..episodes {
-        let seed = first_seed.wrapping_add(u64::from(i));
-        total += evaluate(approximator, spec, 1, seed).mean();
+        total += episode(i);
         let left = f64::from(episodes - i - 1);
         let best_mean = (total + left * best_episode) / f64::from(episodes);
         if bar.is_some_and(|bar| bar >= best_mean) {
@@ -559,20 +570,15 @@ impl Trainer {
         if bar.is_some_and(|bar| bar >= evaluation.mean_return) {
             return false;
         }
-        let confirmed_return = if selection.confirm_episodes > 0 {
-            let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
-            match confirm(
-                &self.online,
-                self.spec,
-                selection.confirm_episodes,
-                seed,
-                bar,
-            ) {
-                Some(confirmed) => Some(confirmed),
-                None => return false,
+        let confirmed_return = match selection.confirm_episodes {
+            0 => None,
+            episodes => {
+                let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
+                let Some(confirmed) = confirm(&self.online, self.spec, episodes, seed, bar) else {
+                    return false;
+                };
+                Some(confirmed)
             }
-        } else {
-            None
         };
         self.best = Some(BestPolicy {
             approximator: self.online.clone(),
@@ -773,5 +779,28 @@ impl Trainer {
         if sync > 0 && self.updates.is_multiple_of(sync) {
             self.target = Some(self.online.clone());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_confirmation_stops_at_the_first_episode_after_which_the_bar_is_out_of_reach() {
+        // 100 episodes of at most 500 against a bar of 490: a shortfall of 1000 in all is allowed, so
+        // two episodes returning 0 settle it, and a policy returning 500 runs all 100.
+        let mut run = 0;
+        let failing = confirm_by(100, 500.0, Some(490.0), |_| {
+            run += 1;
+            0.0
+        });
+        assert_eq!((failing, run), (None, 2));
+        let mut run = 0;
+        let passing = confirm_by(100, 500.0, Some(490.0), |_| {
+            run += 1;
+            500.0
+        });
+        assert_eq!((passing, run), (Some(500.0), 100));
     }
 }
