@@ -93,8 +93,10 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
     }
 }
 
-/// Stable-Baselines3's DQN with the rl-baselines3-zoo settings for CartPole-v1 (`hyperparams/dqn.yml`):
-/// 256×256 ReLU, Adam 2.3e-3, batch 64, buffer 100 000, learning starts at 1000 with random actions
+/// Stable-Baselines3's DQN with the rl-baselines3-zoo settings for CartPole-v1 (`hyperparams/dqn.yml`)
+/// but for the replay buffer, 10 000 transitions instead of the zoo's 100 000 (training seeds 1–20: 20/20
+/// solved at 50 000 steps, every one at 500.0, against 19/20): 256×256 ReLU, Adam 2.3e-3, batch 64,
+/// learning starts at 1000 with random actions
 /// before, γ 0.99, 128 gradient steps every 256 environment steps, the target copied every 10
 /// environment steps (so once per round), ε from 1 to 0.04 over the first 16 % of 50 000 steps; the
 /// best evaluated policy served (rl-zoo's best model), a new best confirmed over 100 more episodes
@@ -110,7 +112,7 @@ fn cartpole_dqn() -> AgentConfig {
             max_grad_norm: 10.0,
             input_scaling: InputScaling::None,
         },
-        replay: ReplayConfig::Uniform { capacity: 100_000 },
+        replay: ReplayConfig::Uniform { capacity: 10_000 },
         exploration: Schedule::Linear {
             start: 1.0,
             end: 0.04,
@@ -309,7 +311,7 @@ pub fn all() -> Vec<Preset> {
     }
     presets.push(Preset {
         name: "cartpole-dqn".into(),
-        description: "MLP DQN baseline on CartPole-v1 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 2.3e-3, Huber, 128 gradient steps every 256 env steps, target every 10 env steps), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "MLP DQN baseline on CartPole-v1 with the rl-baselines3-zoo settings but a 10 000-transition replay buffer (256x256 ReLU, Adam 2.3e-3, Huber, 128 gradient steps every 256 env steps, target every 10 env steps), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: cartpole_dqn(),
     });
     presets.push(Preset {
