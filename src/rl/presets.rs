@@ -94,13 +94,13 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
 }
 
 /// Stable-Baselines3's DQN with the rl-baselines3-zoo settings for CartPole-v1 (`hyperparams/dqn.yml`)
-/// but for the replay buffer, 10 000 transitions instead of the zoo's 100 000 (training seeds 1–20: 20/20
-/// solved at 50 000 steps, every one at 500.0, against 19/20): 256×256 ReLU, Adam 2.3e-3, batch 64,
-/// learning starts at 1000 with random actions
-/// before, γ 0.99, 128 gradient steps every 256 environment steps, the target copied every 10
-/// environment steps (so once per round), ε from 1 to 0.04 over the first 16 % of 50 000 steps; the
-/// best evaluated policy served (rl-zoo's best model), a new best confirmed over 100 more episodes
-/// (measured better on training seeds 1–20: 19/20 solved at 50 000 steps against 18/20 without).
+/// but for the replay buffer: 256×256 ReLU, Adam 2.3e-3, batch 64, a buffer of 10 000 (the zoo's is
+/// 100 000; training seeds 1–20 solved 20/20 at 50 000 steps with it, every one at 500.0, against
+/// 19/20), learning starts at 1000 with random actions before, γ 0.99, 128 gradient steps every 256
+/// environment steps, the target copied every 10 environment steps (so once per round), ε from 1 to
+/// 0.04 over the first 16 % of 50 000 steps; the best evaluated policy served (rl-zoo's best model), a
+/// new best confirmed over 100 more episodes (measured better on training seeds 1–20 with the zoo's
+/// buffer: 19/20 solved at 50 000 steps against 18/20 without).
 fn cartpole_dqn() -> AgentConfig {
     AgentConfig {
         env: "CartPole-v1".into(),
