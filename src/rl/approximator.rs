@@ -217,6 +217,8 @@ impl Approximator {
                 && c.feedback == params.feedback
                 && c.feedback_cap == params.feedback_cap
                 && c.weight_cap == params.weight_cap
+                && c.predicted_error == params.predicted_error
+                && (c.y_max < c.y_min) == params.optimistic
         };
         let same = |c: &crate::tm::TmConfig| same_as(c, params);
         match self {
@@ -227,7 +229,8 @@ impl Approximator {
             } => {
                 same(advantage.config())
                     && config.dueling_parts().is_some_and(|(v, range)| {
-                        same_as(value.config(), v) && advantage.config().y_max == range
+                        same_as(value.config(), v)
+                            && advantage.config().y_max.max(advantage.config().y_min) == range
                     })
             }
             Approximator::Mlp(_) => true,

@@ -54,6 +54,13 @@ pub struct TmParams {
     pub feedback_cap: f64,
     /// Largest weight magnitude.
     pub weight_cap: u32,
+    /// Votes count down from the top of the Q range, so that an untrained machine predicts the
+    /// highest Q-value (optimistic initialization: actions not yet tried look best, which is what
+    /// makes the agent try them); a firing clause then lowers Q.
+    pub optimistic: bool,
+    /// The feedback error is the one of the predicted value (see the machine's `predicted_error`):
+    /// bootstrapped targets read predictions, so the machine is fit in the same terms.
+    pub predicted_error: bool,
 }
 
 impl Default for TmParams {
@@ -69,6 +76,8 @@ impl Default for TmParams {
             feedback: d.feedback,
             feedback_cap: d.feedback_cap,
             weight_cap: d.weight_cap,
+            optimistic: false,
+            predicted_error: d.predicted_error,
         }
     }
 }
@@ -87,8 +96,9 @@ impl TmParams {
             feedback_cap: self.feedback_cap,
             weighted,
             weight_cap: self.weight_cap,
-            y_min: q_range[0],
-            y_max: q_range[1],
+            predicted_error: self.predicted_error,
+            y_min: q_range[usize::from(self.optimistic)],
+            y_max: q_range[usize::from(!self.optimistic)],
             seed,
         }
     }

@@ -233,7 +233,11 @@ fn cartpole_tm() -> AgentConfig {
 
 /// Found by a random search over 50 configurations and refined one change at a time (see the README's
 /// learning results): a discount of 0.995 with Q in [−300, 0], linear feedback, 20-step returns and
-/// little exploration.
+/// little exploration; machines whose votes count down from Q = 0 (optimistic: an untried action looks
+/// best) and learn from the error of the value they predict. Those last two took training seeds 1–20
+/// from 3/20 at ≥ −110 to 19/20 (mean −102.3): with CAIR's error, in which empty clauses vote, the
+/// bootstrapped targets (read from predictions, where they do not) sat below what the machines were fit
+/// toward by the empty clauses' weight, and Q sank to the bottom of its range.
 fn mountaincar_tm() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
@@ -249,6 +253,8 @@ fn mountaincar_tm() -> AgentConfig {
                 threshold: 10_000,
                 s: 3.0,
                 feedback: crate::tm::FeedbackRule::Linear,
+                optimistic: true,
+                predicted_error: true,
                 ..TmParams::default()
             },
             q_range: Some([-300.0, 0.0]),
@@ -326,7 +332,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "mountaincar-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0]".into(),
+        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: mountaincar_tm(),
     });
     presets

@@ -70,9 +70,14 @@ pub struct TmConfig {
     pub weighted: bool,
     /// Largest clause weight magnitude.
     pub weight_cap: u32,
+    /// Compute the feedback error from the prediction (empty clauses vote 0) instead of from the
+    /// learning-mode vote sum, in which empty clauses vote too (CAIR). Empty clauses still get feedback
+    /// as if they fired, so they can pick up literals; the error is the one of the value the machine
+    /// reports.
+    pub predicted_error: bool,
     /// Output for a vote sum of 0.
     pub y_min: f64,
-    /// Output for a vote sum of T.
+    /// Output for a vote sum of T; below `y_min` for a machine whose votes count down.
     pub y_max: f64,
     /// Seed of the machine's random stream.
     pub seed: u64,
@@ -91,6 +96,7 @@ impl Default for TmConfig {
             feedback_cap: 1.0,
             weighted: true,
             weight_cap: 1_000_000,
+            predicted_error: false,
             y_min: 0.0,
             y_max: 1.0,
             seed: 1,
@@ -147,11 +153,11 @@ impl TmConfig {
                 format!("must be in 1..=2^30, got {}", self.weight_cap),
             ));
         }
-        if !(self.y_min.is_finite() && self.y_max.is_finite() && self.y_min < self.y_max) {
+        if !(self.y_min.is_finite() && self.y_max.is_finite() && self.y_min != self.y_max) {
             return Err(invalid(
                 "y_min/y_max",
                 format!(
-                    "need finite y_min < y_max, got [{}, {}]",
+                    "need finite y_min ≠ y_max, got [{}, {}]",
                     self.y_min, self.y_max
                 ),
             ));
@@ -175,7 +181,8 @@ impl TmConfig {
         let t = i64::from(self.threshold);
         let v = votes.clamp(0, t) as f64;
         // Clamped again because v·(y_max − y_min)/T can round past y_max when v = T.
-        (self.y_min + v * (self.y_max - self.y_min) / t as f64).clamp(self.y_min, self.y_max)
+        let (lo, hi) = (self.y_min.min(self.y_max), self.y_min.max(self.y_max));
+        (self.y_min + v * (self.y_max - self.y_min) / t as f64).clamp(lo, hi)
     }
 
     /// Probability that one clause gets feedback for an error of `error` votes, scaled by `importance`.

@@ -4,7 +4,8 @@
 //! Output i predicts vᵢ = Σⱼ wⱼᵢ·Cⱼ(X) clipped to [0, T], mapped onto [y_min, y_max]. Weights start at
 //! +1 or −1 at random.
 //!
-//! **Feedback rule.** Learning (X, y) for output i computes e = vᵢ − target in learning mode and picks
+//! **Feedback rule.** Learning (X, y) for output i computes e = vᵢ − target in learning mode (as predicted with
+//! `predicted_error`) and picks
 //! clauses with probability (e/T)² as the single-output machine does. Let d = +1 when vᵢ must grow
 //! (e < 0) and −1 when it must shrink. A picked clause whose weight sign agrees with d (a weight of 0
 //! counts as positive) is a clause that pushes vᵢ the right way, so it gets Type I feedback, and on
@@ -167,7 +168,7 @@ impl MultiOutputRegressor {
     pub fn fit_weighted(&mut self, input: &Literals, output: usize, y: f64, importance: f64) {
         let lits = input.words();
         let votes = self
-            .raw_votes(lits, output, true)
+            .raw_votes(lits, output, !self.config.predicted_error)
             .clamp(0, i64::from(self.config.threshold));
         let error = votes as f64 - self.config.target_votes(y);
         if error == 0.0 {

@@ -3,8 +3,9 @@
 //! Prediction: v = Σⱼ wⱼ·Cⱼ(X) clipped to [0, T], ŷ = y_min + v·(y_max − y_min)/T, where empty clauses
 //! output 0. Unweighted machines have every wⱼ = 1.
 //!
-//! Learning one sample (X, y): the target is scaled into [0, T], e = v − target with v computed in
-//! learning mode (empty clauses output 1). Every clause independently gets feedback with probability
+//! y_max may lie below y_min (votes count down). Learning one sample (X, y): the target is scaled into
+//! [0, T], e = v − target with v computed in learning mode (empty clauses output 1), or as predicted
+//! with `predicted_error`; for feedback, empty clauses count as firing either way. Every clause independently gets feedback with probability
 //! (e/T)² (or |e|/T), times an optional importance factor. e > 0 gives the firing clauses Type II
 //! feedback (and, weighted, wⱼ −= 1 but never below 1); e < 0 gives Type I feedback (and, weighted,
 //! wⱼ += 1 on Type Ia, up to the weight cap).
@@ -109,7 +110,8 @@ impl Regressor {
     /// (prioritized replay's importance-sampling weight; 1 is a plain update).
     pub fn fit_weighted(&mut self, input: &Literals, y: f64, importance: f64) {
         let lits = input.words();
-        let error = self.clipped_votes(lits, true) as f64 - self.config.target_votes(y);
+        let learning = !self.config.predicted_error;
+        let error = self.clipped_votes(lits, learning) as f64 - self.config.target_votes(y);
         if error == 0.0 {
             return;
         }
