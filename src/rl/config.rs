@@ -668,6 +668,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_optimistic_machine_counts_down_from_the_top_of_the_q_range() {
+        let params = TmParams {
+            optimistic: true,
+            predicted_error: true,
+            ..TmParams::default()
+        };
+        let machine = params.machine([-300.0, 0.0], true, 1);
+        assert_eq!((machine.y_min, machine.y_max), (0.0, -300.0));
+        assert!(machine.predicted_error);
+        let plain = TmParams::default().machine([-300.0, 0.0], true, 1);
+        assert_eq!((plain.y_min, plain.y_max), (-300.0, 0.0));
+        assert!(!plain.predicted_error);
+    }
+
+    #[test]
     fn eq_4_1_gives_the_known_ranges() {
         let cart = env::spec("CartPole-v0").unwrap();
         let [lo, hi] = q_range_eq_4_1(cart, 0.99);

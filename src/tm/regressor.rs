@@ -267,6 +267,47 @@ mod tests {
     }
 
     #[test]
+    fn a_predicted_error_does_not_count_the_votes_of_empty_clauses() {
+        let x = Literals::from_bits(&[true, false]);
+        let mut cair = one_clause(true);
+        let mut predicted = Regressor::new(
+            TmConfig {
+                predicted_error: true,
+                ..cair.config().clone()
+            },
+            2,
+        )
+        .unwrap();
+        // Target 1 vote: the empty clause votes 1 when learning, so CAIR's error is 0 and nothing is
+        // learned, while its prediction stays 0; the predicted error (1) makes it include x's literals.
+        for _ in 0..200 {
+            cair.fit(&x, 1.0);
+            predicted.fit(&x, 1.0);
+        }
+        assert_eq!(cair.bank().included_count(0), 0);
+        assert_eq!(cair.predict(&x), 0.0);
+        assert_eq!(predicted.predict(&x), 1.0);
+    }
+
+    #[test]
+    fn a_machine_counting_down_starts_at_the_top_of_its_range() {
+        let config = TmConfig {
+            threshold: 4,
+            y_min: 0.0,
+            y_max: -4.0,
+            ..TmConfig::default()
+        };
+        config.validate().unwrap();
+        assert_eq!(config.output(0), 0.0);
+        assert_eq!(config.output(1), -1.0);
+        assert_eq!(config.output(9), -4.0);
+        assert_eq!(config.target_votes(-3.0), 3.0);
+        assert_eq!(config.target_votes(2.0), 0.0);
+        let untrained = Regressor::new(config, 2).unwrap();
+        assert_eq!(untrained.predict(&Literals::from_bits(&[true, false])), 0.0);
+    }
+
+    #[test]
     fn output_never_rounds_past_the_range() {
         // Found by the property test: 15 · 60.81242741249167 / 15 rounds above 60.81242741249167.
         let config = TmConfig {
