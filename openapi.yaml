@@ -846,8 +846,9 @@ components:
           type: array
           items:
             type: object
-            required: [action, action_name, q_value, fired, rest]
+            required: [action, action_name, q_value, fired, rest, votes_lower_q]
             properties:
+              votes_lower_q: {type: boolean, description: "The fired clauses' votes lower Q instead of raising it (a machine counting down from an optimistic Q, approximator.tm.optimistic): they are the case against the action."}
               action: {type: integer}
               action_name: {type: string}
               q_value: {type: number}
@@ -978,12 +979,13 @@ components:
                     negative: {type: number}
     Rollout:
       type: object
-      required: [agent, env, seed, frames, return]
+      required: [agent, env, seed, frames, return, votes_lower_q]
       properties:
         agent: {type: string}
         env: {type: string}
         seed: {type: integer}
         return: {type: number}
+        votes_lower_q: {type: boolean, description: "The frames' fired clauses lower Q instead of raising it (approximator.tm.optimistic)."}
         frames:
           type: array
           items:

@@ -583,7 +583,8 @@ pub(super) async fn rollout(
         })
         .await?;
     Ok(Json(
-        json!({"agent": id, "env": spec.name, "seed": seed, "frames": rollout.frames, "return": rollout.total}),
+        json!({"agent": id, "env": spec.name, "seed": seed, "frames": rollout.frames, "return": rollout.total,
+               "votes_lower_q": rollout.votes_lower_q}),
     ))
 }
 

@@ -277,6 +277,19 @@ impl Approximator {
         }
     }
 
+    /// Whether the clauses that explain an action's value lower it when they fire (machines counting
+    /// down from an optimistic Q); false for the MLP.
+    pub fn votes_lower_q(&self) -> bool {
+        match self {
+            Approximator::PerAction { machines, .. } => {
+                machines.first().is_some_and(|m| m.config().counts_down())
+            }
+            Approximator::Shared { machine, .. } => machine.config().counts_down(),
+            Approximator::Dueling { advantage, .. } => advantage.config().counts_down(),
+            Approximator::Mlp(_) => false,
+        }
+    }
+
     /// The encoder of a Tsetlin-machine approximator.
     pub fn encoder(&self) -> Option<&Encoder> {
         match self {

@@ -48,6 +48,9 @@ pub struct ActionExplanation {
     pub fired: Vec<FiredRule>,
     /// The other fired clauses.
     pub rest: RestOfVote,
+    /// The fired clauses' votes lower Q instead of raising it (an optimistic machine, counting down
+    /// from the top of its Q range): they are the case against the action.
+    pub votes_lower_q: bool,
 }
 
 /// The fired clauses an explanation leaves out: how many, and their share of the vote.
@@ -167,6 +170,7 @@ pub fn decide(
 ) -> Result<Decision, EncodeError> {
     let q_values = approximator.q_values(obs)?;
     let action = greedy(&q_values);
+    let votes_lower_q = approximator.votes_lower_q();
     let explanation = match (explain, approximator.encoder()) {
         (Some(top), Some(encoder)) => approximator.explain(obs)?.map(|per_action| {
             per_action
@@ -193,6 +197,7 @@ pub fn decide(
                         q_value: e.value,
                         fired,
                         rest,
+                        votes_lower_q,
                     }
                 })
                 .collect()
@@ -395,4 +400,29 @@ pub fn clause_report(
         actions,
         literal_importance,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::presets;
+
+    fn explained(preset: &str) -> Vec<bool> {
+        let config = presets::resolve(Some(preset), None).unwrap();
+        let approximator = Approximator::build(&config, &[]).unwrap();
+        let obs = vec![0.01; config.spec().obs_dim()];
+        decide(&approximator, config.spec(), &obs, Some(5))
+            .unwrap()
+            .explanation
+            .unwrap()
+            .iter()
+            .map(|e| e.votes_lower_q)
+            .collect()
+    }
+
+    #[test]
+    fn explanations_say_when_fired_clauses_lower_q() {
+        assert_eq!(explained("mountaincar-tm"), vec![true; 3]);
+        assert_eq!(explained("cartpole-tm"), vec![false; 2]);
+    }
 }

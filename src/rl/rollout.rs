@@ -60,6 +60,8 @@ pub struct Rollout {
     /// Sum of rewards.
     #[serde(rename = "return")]
     pub total: f64,
+    /// The frames' fired clauses lower Q instead of raising it (an optimistic machine).
+    pub votes_lower_q: bool,
 }
 
 /// Runs one greedy episode of `approximator` from `reset(seed)`, noting at every frame what `compact`
@@ -115,7 +117,11 @@ pub fn greedy_rollout(
             compact,
         });
         if outcome.done() || cancelled() {
-            return Rollout { frames, total };
+            return Rollout {
+                frames,
+                total,
+                votes_lower_q: approximator.votes_lower_q(),
+            };
         }
     }
 }

@@ -165,6 +165,11 @@ impl TmConfig {
         Ok(())
     }
 
+    /// Whether the output falls as votes grow (`y_max` below `y_min`): a firing clause lowers it.
+    pub fn counts_down(&self) -> bool {
+        self.y_max < self.y_min
+    }
+
     /// Bits per automaton state.
     pub fn state_bits(&self) -> u32 {
         self.states.trailing_zeros()

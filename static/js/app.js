@@ -202,6 +202,7 @@ async function agentView(id) {
     frameInfo.replaceChildren(
       el("p", {}, `t = ${f.t}: action ${f.action_name}, Q = [${f.q_values.map((q) => fmt(q, 2)).join(", ")}]`),
       ...(compact ? [el("p", { id: "frame-compact" }, compact)] : []),
+      ...(f.fired.length && rollout.votes_lower_q ? [el("p", { class: "muted" }, "these clauses lower the action's Q (an optimistic machine counting down)")] : []),
       f.fired.length ? el("ul", { class: "rules" }, f.fired.map((c) => el("li", {}, `${c.rule} `, el("span", { class: "weight" }, `(w ${c.weight}, ${fmt(100 * c.share, 0)}%)`)))) : el("p", { class: "muted" }, "no clause fired for the chosen action"));
   };
   const play = () => {
