@@ -218,7 +218,7 @@ impl Approximator {
                 && c.feedback_cap == params.feedback_cap
                 && c.weight_cap == params.weight_cap
                 && c.predicted_error == params.predicted_error
-                && (c.y_max < c.y_min) == params.optimistic
+                && c.counts_down() == params.optimistic
         };
         let same = |c: &crate::tm::TmConfig| same_as(c, params);
         match self {

@@ -4,9 +4,9 @@
 //! Output i predicts vᵢ = Σⱼ wⱼᵢ·Cⱼ(X) clipped to [0, T], mapped onto [y_min, y_max]. Weights start at
 //! +1 or −1 at random.
 //!
-//! **Feedback rule.** Learning (X, y) for output i computes e = vᵢ − target in learning mode (as predicted with
-//! `predicted_error`) and picks
-//! clauses with probability (e/T)² as the single-output machine does. Let d = +1 when vᵢ must grow
+//! **Feedback rule.** Learning (X, y) for output i computes e = vᵢ − target in learning mode (as
+//! predicted with `predicted_error`) and picks clauses with probability (e/T)² as the single-output
+//! machine does. Let d = +1 when vᵢ must grow
 //! (e < 0) and −1 when it must shrink. A picked clause whose weight sign agrees with d (a weight of 0
 //! counts as positive) is a clause that pushes vᵢ the right way, so it gets Type I feedback, and on
 //! Type Ia its weight moves by d (growing its magnitude). A picked clause whose weight sign disagrees is
