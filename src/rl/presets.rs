@@ -234,10 +234,11 @@ fn cartpole_tm() -> AgentConfig {
 /// Found by a random search over 50 configurations and refined one change at a time (see the README's
 /// learning results): a discount of 0.995 with Q in [−300, 0], linear feedback, 20-step returns and
 /// little exploration; machines whose votes count down from Q = 0 (optimistic: an untried action looks
-/// best) and learn from the error of the value they predict. Those last two took training seeds 1–20
-/// from 3/20 at ≥ −110 to 19/20 (mean −102.3): with CAIR's error, in which empty clauses vote, the
-/// bootstrapped targets (read from predictions, where they do not) sat below what the machines were fit
-/// toward by the empty clauses' weight, and Q sank to the bottom of its range.
+/// best) and learn from the error of the value they predict. Those last two took tuning seeds 1–10
+/// from 2/10 at ≥ −110 (mean −117.0) to 9/10 (mean −101.8), and gave 10/10 on seeds 11–20 (mean
+/// −102.8): with CAIR's error, in which empty clauses vote, the bootstrapped targets (read from
+/// predictions, where they do not) sat below what the machines were fit toward by the empty clauses'
+/// weight, and Q sank to the bottom of its range.
 fn mountaincar_tm() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),

@@ -6,13 +6,13 @@
 //!
 //! **Feedback rule.** Learning (X, y) for output i computes e = vᵢ − target in learning mode (as
 //! predicted with `predicted_error`) and picks clauses with probability (e/T)² as the single-output
-//! machine does. Let d = +1 when vᵢ must grow
-//! (e < 0) and −1 when it must shrink. A picked clause whose weight sign agrees with d (a weight of 0
-//! counts as positive) is a clause that pushes vᵢ the right way, so it gets Type I feedback, and on
-//! Type Ia its weight moves by d (growing its magnitude). A picked clause whose weight sign disagrees is
-//! pushing the wrong way: if it fired it gets Type II feedback (to stop firing on X) and its weight moves
-//! by d (shrinking its magnitude, possibly changing sign). Magnitudes stay within the weight cap. Only
-//! output i's weights change; the shared clauses learn from every output's samples.
+//! machine does. Let d = +1 when vᵢ must grow (e < 0) and −1 when it must shrink. A picked clause
+//! whose weight sign agrees with d (a weight of 0 counts as positive) is a clause that pushes vᵢ
+//! the right way, so it gets Type I feedback, and on Type Ia its weight moves by d (growing its
+//! magnitude). A picked clause whose weight sign disagrees is pushing the wrong way: if it fired it
+//! gets Type II feedback (to stop firing on X) and its weight moves by d (shrinking its magnitude,
+//! possibly changing sign). Magnitudes stay within the weight cap. Only output i's weights change;
+//! the shared clauses learn from every output's samples.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};

@@ -6,9 +6,9 @@
 //! y_max may lie below y_min (votes count down). Learning one sample (X, y): the target is scaled into
 //! [0, T], e = v − target with v computed in learning mode (empty clauses output 1), or as predicted
 //! with `predicted_error`; for feedback, empty clauses count as firing either way. Every clause
-//! independently gets feedback with probability (e/T)² (or |e|/T), times an optional importance factor. e > 0 gives the firing clauses Type II
-//! feedback (and, weighted, wⱼ −= 1 but never below 1); e < 0 gives Type I feedback (and, weighted,
-//! wⱼ += 1 on Type Ia, up to the weight cap).
+//! independently gets feedback with probability (e/T)² (or |e|/T), times an optional importance
+//! factor. e > 0 gives the firing clauses Type II feedback (and, weighted, wⱼ −= 1 but never below 1);
+//! e < 0 gives Type I feedback (and, weighted, wⱼ += 1 on Type Ia, up to the weight cap).
 
 use serde::{Deserialize, Serialize};
 
