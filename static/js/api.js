@@ -29,12 +29,24 @@ export async function call(method, path, body) {
   const response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
   if (response.status === 204) return null;
   const text = await response.text();
-  const data = text ? JSON.parse(text) : null;
-  if (!response.ok) {
-    const error = data && data.error ? data.error : { code: "http_" + response.status, message: text };
+  let data;
+  try {
+    data = text ? JSON.parse(text) : null;
+  } catch {
+    data = undefined; // not the API's JSON, e.g. a proxy's HTML error page
+  }
+  if (!response.ok || data === undefined) {
+    const error = data && data.error ? data.error : { code: `http_${response.status}`, message: httpMessage(response, text) };
     throw new ApiError(response.status, error.code, error.message);
   }
   return data;
+}
+
+/** "HTTP 502 Bad Gateway: …" with the body's readable text (tags dropped, cut to 200 characters). */
+function httpMessage(response, text) {
+  const flat = text.replace(/<[^>]*>/g, " ").replace(/\s+/g, " ").trim();
+  const head = `HTTP ${response.status} ${response.statusText}`.trim();
+  return flat ? `${head}: ${flat.length > 200 ? `${flat.slice(0, 200)}…` : flat}` : head;
 }
 
 /** Every item of a paginated list. */

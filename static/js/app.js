@@ -1,14 +1,15 @@
 // The Clausal dashboard: an agents table with lifecycle buttons and a create form, an agent page with
 // live learning curves, clauses, feature importance and a rollout replay, and a compare page.
-// History comes from the REST API first; live events then arrive over one WebSocket.
+// Live events arrive over one WebSocket; a view subscribes to them before it fetches its history from
+// the REST API, then applies the events the history does not hold yet.
 
 import { all, call, setToken, token } from "./api.js";
-import { attempt, el, fmt, label } from "./dom.js";
+import { attempt, el, fmt, label, toast } from "./dom.js";
 import { compactFrameText, policyPanel } from "./policy.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
-import { connect, onConnection, onEvent, reconnect } from "./stream.js";
+import { connect, onConnection, onEvent, opened, reconnect } from "./stream.js";
 
 const view = document.getElementById("view");
 const state = { agents: new Map(), presets: [], envs: new Map(), cleanup: [] };
@@ -70,33 +71,87 @@ function scheduleRender() {
 
 // ---------- agents view ----------
 
+/** An evaluation as "mean ± std (n% wins)". */
+const evaluationText = (ev) => `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)} (${Math.round(ev.win_rate * 100)}% wins)`;
+
+/** The learner's latest evaluation and, with keep-best, that of the policy the agent serves. */
+function evaluationsText(progress) {
+  const last = progress && progress.last_evaluation;
+  const best = progress && progress.best_evaluation;
+  if (!best) return last ? evaluationText(last) : "–";
+  return `latest ${last ? evaluationText(last) : "–"} · served ${evaluationText(best)}`;
+}
+
+/** Sets a node's text only when it differs (leaves the node alone otherwise). */
+function setText(node, text) {
+  const value = String(text);
+  if (node.textContent !== value) node.textContent = value;
+}
+
+const DEFAULT_PRESET = "cartpole-tm";
+
 function agentsView() {
   const tbody = el("tbody");
   const table = el("div", { class: "table-scroll" }, el("table", {},
-    el("thead", {}, el("tr", {}, ["Agent", "Environment", "Approximator", "Status", "Episodes", "Last evaluation", "Steps/s", "Train episodes", ""].map((h) => el("th", { scope: "col" }, h)))),
+    el("thead", {}, el("tr", {}, ["Agent", "Environment", "Approximator", "Status", "Episodes", "Evaluation", "Steps/s", "Train episodes", ""].map((h) => el("th", { scope: "col" }, h)))),
     tbody));
+  // One row per agent, kept across renders: a render updates the cells whose value changed (and the
+  // buttons when the status did), so an episodes count being typed, or a focused button, stays.
+  const rows = new Map();
+  const empty = el("tr", {}, el("td", { colspan: "9", class: "muted" }, "No agents yet: create one below."));
+  const newRow = (a) => {
+    const episodes = el("input", { type: "number", min: "1", value: "300", "aria-label": `episodes to train ${label(a)}`, style: "width:6rem" });
+    const cells = {
+      link: el("a", { href: `#/agent/${a.id}` }),
+      env: el("td"),
+      approximator: el("td"),
+      status: el("span"),
+      episodes: el("td", { "data-field": "episodes" }),
+      evaluation: el("td"),
+      rate: el("td"),
+      buttons: el("td"),
+    };
+    const tr = el("tr", { "data-agent": a.id },
+      el("td", {}, cells.link), cells.env, cells.approximator, el("td", {}, cells.status),
+      cells.episodes, cells.evaluation, cells.rate, el("td", {}, episodes), cells.buttons);
+    return { tr, cells, episodes, status: null };
+  };
   const render = () => {
-    tbody.replaceChildren();
-    for (const a of state.agents.values()) {
-      const episodes = el("input", { type: "number", min: "1", value: "300", "aria-label": `episodes to train ${label(a)}`, style: "width:6rem" });
-      const ev = a.progress && a.progress.last_evaluation;
-      tbody.append(el("tr", { "data-agent": a.id },
-        el("td", {}, el("a", { href: `#/agent/${a.id}` }, label(a))),
-        el("td", {}, a.env),
-        el("td", {}, a.approximator),
-        el("td", {}, el("span", { class: `status ${a.status}` }, a.status)),
-        el("td", { "data-field": "episodes" }, a.progress ? a.progress.episodes : 0),
-        el("td", {}, ev ? `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)} (${Math.round(ev.win_rate * 100)}% wins)` : "–"),
-        el("td", {}, a.progress ? fmt(a.progress.steps_per_s, 0) : "–"),
-        el("td", {}, episodes),
-        el("td", {}, lifecycleButtons(a, episodes))));
+    for (const [id, row] of rows) {
+      if (!state.agents.has(id)) {
+        row.tr.remove();
+        rows.delete(id);
+      }
     }
-    if (!state.agents.size) tbody.append(el("tr", {}, el("td", { colspan: "9", class: "muted" }, "No agents yet: create one below.")));
+    for (const a of state.agents.values()) {
+      let row = rows.get(a.id);
+      if (!row) {
+        row = newRow(a);
+        rows.set(a.id, row);
+        tbody.append(row.tr);
+      }
+      const { cells } = row;
+      setText(cells.link, label(a));
+      setText(cells.env, a.env);
+      setText(cells.approximator, a.approximator);
+      setText(cells.episodes, a.progress ? a.progress.episodes : 0);
+      setText(cells.evaluation, evaluationsText(a.progress));
+      setText(cells.rate, a.progress ? fmt(a.progress.steps_per_s, 0) : "–");
+      if (row.status !== a.status) {
+        row.status = a.status;
+        cells.status.className = `status ${a.status}`;
+        cells.status.textContent = a.status;
+        cells.buttons.replaceChildren(lifecycleButtons(a, row.episodes));
+      }
+    }
+    if (state.agents.size) empty.remove();
+    else if (!empty.isConnected) tbody.append(empty);
   };
   renderCurrent = render;
   render();
 
-  const preset = el("select", { id: "preset" }, state.presets.map((p) => el("option", { value: p.name }, p.name)));
+  const preset = el("select", { id: "preset" }, state.presets.map((p) => el("option", { value: p.name }, p.name.includes("thesis") ? `${p.name} (thesis replica)` : p.name)));
+  if (state.presets.some((p) => p.name === DEFAULT_PRESET)) preset.value = DEFAULT_PRESET;
   const name = el("input", { id: "agent-name", maxlength: "64", placeholder: "optional" });
   const config = el("textarea", { id: "agent-config", spellcheck: "false", "aria-describedby": "config-help config-error" }, "{}");
   const error = el("p", { id: "config-error", class: "field-error", role: "alert" });
@@ -150,20 +205,41 @@ function agentsView() {
 
 // ---------- agent view ----------
 
-async function agentView(id) {
-  const agent = await call("GET", `/v1/agents/${id}`);
+async function agentView(id, current) {
+  const cleanup = state.cleanup;
+  // Subscribe before fetching the history so that no event falls between the two: until the history
+  // is in, this agent's events (and `lagged`) wait in `buffered`; then those the history does not
+  // hold yet are applied. `lagged` (events were lost) fetches the history again the same way.
+  let buffered = [];
+  let apply = null; // applies one live event, once the page is built
+  cleanup.push(onEvent((event) => {
+    if (event.type !== "lagged" && event.agent !== id) return;
+    if (buffered) buffered.push(event);
+    else apply(event);
+  }));
+  const flush = () => {
+    const pending = buffered;
+    buffered = null;
+    pending.forEach((event) => apply(event));
+  };
+  const fetchHistory = () => Promise.all([all(`/v1/agents/${id}/episodes`), all(`/v1/agents/${id}/evaluations`)]);
+  const [agent, [firstEpisodes, firstEvaluations]] = await Promise.all([call("GET", `/v1/agents/${id}`), fetchHistory()]);
+  if (!current()) return; // the user has moved on: paint nothing
   mergeAgent(agent);
   const spec = state.envs.get(agent.env);
-  const [episodes, evaluations] = await Promise.all([all(`/v1/agents/${id}/episodes`), all(`/v1/agents/${id}/evaluations`)]);
+  let episodes = firstEpisodes;
+  let evaluations = firstEvaluations;
 
   const title = el("h1", {}, `${label(agent)} `, el("span", { class: "muted" }, `${agent.env} · ${agent.approximator}`));
   const statusBadge = el("span", { class: "status" });
   const buttonsSlot = el("div");
   const episodesInput = el("input", { type: "number", min: "1", value: "300", "aria-label": "episodes to train", style: "width:6rem" });
   const statEls = {};
-  const stats = el("div", { class: "stats" }, ["episodes", "steps", "steps/s", "epsilon", "last evaluation"].map((k) => {
+  const statBoxes = {};
+  const stats = el("div", { class: "stats" }, ["episodes", "steps", "steps/s", "epsilon", "last evaluation", "served policy"].map((k) => {
     statEls[k] = el("strong", {}, "–");
-    return el("div", {}, el("span", {}, k), statEls[k]);
+    statBoxes[k] = el("div", {}, el("span", {}, k), statEls[k]);
+    return statBoxes[k];
   }));
 
   const chartBox = el("div", { class: "chart", id: "returns-chart" });
@@ -213,7 +289,7 @@ async function agentView(id) {
       showFrame(next);
     }, 40);
   };
-  state.cleanup.push(() => clearInterval(timer));
+  cleanup.push(() => clearInterval(timer));
   frameSlider.addEventListener("input", () => showFrame(Number(frameSlider.value)));
   const replayPanel = el("section", { class: "panel", id: "replay-panel" }, el("h2", {}, "Greedy rollout replay"),
     el("div", { class: "controls" },
@@ -243,8 +319,13 @@ async function agentView(id) {
 
   let chart, epsChart, rateChart;
   let rates = [];
-  const rebuildCharts = () => {
+  const destroyCharts = () => {
     if (chart) [chart, epsChart, rateChart].forEach((c) => c.destroy());
+    chart = epsChart = rateChart = null;
+  };
+  cleanup.push(destroyCharts);
+  const rebuildCharts = () => {
+    destroyCharts();
     chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null, mode);
     chart.smoothing = Number(smoothing.value);
     epsChart = lineChart(epsBox, "ε", "#9a6700", xLabel(mode));
@@ -281,12 +362,17 @@ async function agentView(id) {
   });
   loadClauses();
 
+  let shownStatus = null;
   const render = () => {
     const a = state.agents.get(id);
     if (!a) return;
-    statusBadge.className = `status ${a.status}`;
-    statusBadge.textContent = a.status;
-    buttonsSlot.replaceChildren(lifecycleButtons(a, episodesInput));
+    if (a.status !== shownStatus) {
+      // Buttons are rebuilt only when the status changes, not on every episode.
+      shownStatus = a.status;
+      statusBadge.className = `status ${a.status}`;
+      statusBadge.textContent = a.status;
+      buttonsSlot.replaceChildren(lifecycleButtons(a, episodesInput));
+    }
     const last = episodes[episodes.length - 1];
     statEls.episodes.textContent = a.progress.episodes;
     statEls.steps.textContent = a.progress.steps;
@@ -295,26 +381,47 @@ async function agentView(id) {
     statEls.epsilon.textContent = last ? fmt(last.epsilon, 3) : "–";
     const ev = evaluations[evaluations.length - 1];
     statEls["last evaluation"].textContent = ev ? `${fmt(ev.mean_return)} ± ${fmt(ev.std_return)}` : "–";
+    // With keep-best the agent serves the policy of its best evaluation, not the learner's latest.
+    const best = a.progress.best_evaluation;
+    statBoxes["served policy"].hidden = !best;
+    statEls["served policy"].textContent = best ? `${fmt(best.mean_return)} ± ${fmt(best.std_return)} (after episode ${best.after_episode})` : "–";
     redrawSeries();
   };
   renderCurrent = render;
   rebuildCharts();
   render();
 
-  state.cleanup.push(onEvent((event) => {
-    if (event.agent !== id) return;
-    if (event.type === "episode") {
+  const resync = async () => {
+    buffered = [];
+    try {
+      [episodes, evaluations] = await fetchHistory();
+    } catch (e) {
+      toast(e.message || String(e));
+    }
+    if (!current()) return;
+    flush();
+    scheduleRender();
+  };
+  apply = (event) => {
+    if (event.type === "lagged") {
+      resync();
+    } else if (event.type === "episode") {
+      const last = episodes[episodes.length - 1];
+      if (last && event.episode <= last.episode) return; // already in the history
       episodes.push(event);
       const a = state.agents.get(id);
       if (a) a.progress = { ...a.progress, episodes: event.episode, steps: event.total_steps };
       scheduleRender();
     } else if (event.type === "evaluation") {
+      const last = evaluations[evaluations.length - 1];
+      if (last && event.after_episode <= last.after_episode) return; // already in the history
       evaluations.push(event);
       scheduleRender();
     } else if (event.type === "clauses") {
       renderClauses(event);
     }
-  }));
+  };
+  flush();
 }
 
 // ---------- compare view ----------
@@ -330,7 +437,7 @@ function xAxisSelect(id, mode, onChange) {
   return el("label", {}, "x-axis ", select);
 }
 
-function compareView() {
+function compareView(current) {
   const chartBox = el("div", { class: "chart", id: "compare-chart" });
   const weight = el("input", { type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9", id: "compare-smoothing" });
   let mode = localStorage.getItem("clausal.xaxis") || "steps";
@@ -339,10 +446,15 @@ function compareView() {
     draw();
   });
   const boxes = [...state.agents.values()].map((a) => el("label", {}, el("input", { type: "checkbox", value: a.id, checked: true }), `${label(a)} (${a.approximator})`));
+  let plot = null;
+  let draws = 0;
+  state.cleanup.push(() => plot && plot.destroy());
   const draw = () => attempt(async () => {
+    const n = ++draws;
     const chosen = boxes.map((b) => b.querySelector("input")).filter((i) => i.checked).map((i) => state.agents.get(i.value));
     const runs = await Promise.all(chosen.map(async (a) => ({ label: `${label(a)} · ${a.approximator}`, episodes: await all(`/v1/agents/${a.id}/episodes`) })));
-    compareChart(chartBox, runs, Number(weight.value), mode);
+    if (n !== draws || !current()) return; // a newer draw or another view took over
+    plot = compareChart(chartBox, runs, Number(weight.value), mode, plot);
   });
   boxes.forEach((b) => b.addEventListener("change", draw));
   weight.addEventListener("change", draw);
@@ -351,29 +463,34 @@ function compareView() {
       el("div", { class: "compare-list" }, boxes.length ? boxes : el("p", { class: "muted" }, "No agents yet.")),
       el("div", { class: "controls" }, el("label", { for: "compare-smoothing" }, "smoothing"), weight, axisSelect),
       chartBox));
-  renderCurrent = () => {};
   draw();
 }
 
 // ---------- routing and start-up ----------
 
+// Bumped by every route(): a view's async work checks with current() that it is still the view shown,
+// so a slow view cannot paint over the next one.
+let navigation = 0;
+
 async function route() {
+  const nav = ++navigation;
+  const current = () => nav === navigation;
   state.cleanup.forEach((f) => f());
   state.cleanup = [];
+  renderCurrent = () => {};
   const [, page, id] = location.hash.split("/");
   document.querySelectorAll("[data-nav]").forEach((a) => a.toggleAttribute("aria-current", a.dataset.nav === ({ sweep: "sweeps", agent: "agents" }[page] || page || "agents")));
   document.querySelectorAll("[data-nav][aria-current]").forEach((a) => a.setAttribute("aria-current", "page"));
   await attempt(async () => {
-    if (page === "agent" && id) await agentView(id);
-    else if (page === "compare") compareView();
+    if (page === "agent" && id) await agentView(id, current);
+    else if (page === "compare") compareView(current);
     else if (page === "sweeps" || page === "sweep") {
-      renderCurrent = () => {};
-      if (id) await sweepView(view, id, state.cleanup);
-      else await sweepsView(view, state.cleanup);
+      if (id) await sweepView(view, id, state.cleanup, current);
+      else await sweepsView(view, state.cleanup, current);
     }
     else agentsView();
   });
-  view.focus();
+  if (current()) view.focus();
 }
 
 async function load() {
@@ -385,7 +502,21 @@ async function load() {
   });
 }
 
+// An evaluation may make its policy the served one (keep-best), which the server records after it
+// sends the evaluation; so the agent's next event (the next episode, or its status) fetches its
+// served evaluation afresh.
+const bestStale = new Set();
+function refreshBest(id) {
+  call("GET", `/v1/agents/${id}`).then((fresh) => {
+    const a = state.agents.get(id);
+    if (!a) return;
+    a.progress = { ...a.progress, best_evaluation: fresh.progress.best_evaluation };
+    scheduleRender();
+  }).catch(() => {});
+}
+
 onEvent((event) => {
+  if (event.agent && event.type !== "evaluation" && bestStale.delete(event.agent)) refreshBest(event.agent);
   if (event.type === "status") {
     const a = state.agents.get(event.agent);
     if (a) {
@@ -400,6 +531,7 @@ onEvent((event) => {
     const a = state.agents.get(event.agent);
     if (a) {
       a.progress = { ...a.progress, last_evaluation: event };
+      bestStale.add(event.agent);
       scheduleRender();
     }
   } else if (event.type === "lagged") {
@@ -418,11 +550,13 @@ document.getElementById("token-form").addEventListener("submit", async (e) => {
   e.preventDefault();
   setToken(document.getElementById("token").value.trim());
   reconnect();
+  await opened(); // subscribed before anything is fetched
   await load();
   route();
 });
 
 window.addEventListener("hashchange", route);
-await load();
 connect();
+await opened(); // subscribed before anything is fetched
+await load();
 route();

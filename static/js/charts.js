@@ -22,8 +22,19 @@ export function color(i) {
   return palette[i % palette.length];
 }
 
-function size(element) {
-  return { width: Math.max(280, element.clientWidth - 8), height: 260 };
+function size(element, height = 260) {
+  return { width: Math.max(280, element.clientWidth - 8), height };
+}
+
+/**
+ * A uPlot in `element` that follows the element's width. Its ResizeObserver is disconnected when the
+ * plot is destroyed: whoever replaces the chart or leaves its view must call destroy().
+ */
+function plotIn(element, opts, data) {
+  const observer = new ResizeObserver(() => plot.setSize(size(element, opts.height)));
+  const plot = new uPlot({ ...opts, ...size(element, opts.height), hooks: { destroy: [() => observer.disconnect()] } }, data, element);
+  observer.observe(element);
+  return plot;
 }
 
 /** The x value of an episode: environment steps (the RL convention) or the episode number. */
@@ -43,9 +54,10 @@ export class ReturnChart {
     this.solved = solved;
     this.smoothing = 0.9;
     this.mode = mode;
-    this.plot = new uPlot(
+    this.plot = plotIn(
+      element,
       {
-        ...size(element),
+        height: 260,
         scales: { x: { time: false } },
         axes: [{ label: xLabel(mode) }, { label: "return" }],
         series: [
@@ -57,9 +69,7 @@ export class ReturnChart {
         ],
       },
       [[], [], [], [], []],
-      element,
     );
-    new ResizeObserver(() => this.plot.setSize(size(element))).observe(element);
   }
 
   update(episodes, evaluations) {
@@ -77,15 +87,13 @@ export class ReturnChart {
   }
 }
 
-/** A small line chart of one series (epsilon, steps/s) against `xLabelText`. */
+/** A small line chart of one series (epsilon, steps/s) against `xLabelText`; destroy() it when done. */
 export function lineChart(element, label, stroke, xLabelText) {
-  const plot = new uPlot(
-    { ...size(element), height: 140, scales: { x: { time: false } }, axes: [{ label: xLabelText }, { label, size: 70 }], series: [{}, { label, stroke, width: 1.5, spanGaps: false }] },
-    [[], []],
+  return plotIn(
     element,
+    { height: 140, scales: { x: { time: false } }, axes: [{ label: xLabelText }, { label, size: 70 }], series: [{}, { label, stroke, width: 1.5, spanGaps: false }] },
+    [[], []],
   );
-  new ResizeObserver(() => plot.setSize({ ...size(element), height: 140 })).observe(element);
-  return plot;
 }
 
 /** Wall-clock seconds over which training speed is averaged. */
@@ -117,21 +125,25 @@ export function trainingRates(episodes, learningStarts) {
   return rates;
 }
 
-/** Smoothed return curves of several agents against steps (default) or episodes. */
-export function compareChart(element, runs, weight, mode) {
+/**
+ * Smoothed return curves of several agents against steps (default) or episodes, in place of `previous`
+ * (the plot this function returned last time for the element, destroyed here); destroy() the result
+ * when the view is left.
+ */
+export function compareChart(element, runs, weight, mode, previous) {
+  if (previous) previous.destroy();
   element.replaceChildren();
   const tables = runs.map((r) => [r.episodes.map((e) => xOf(e, mode)), ema(r.episodes.map((e) => e.return), weight)]);
   const data = tables.length ? uPlot.join(tables) : [[]];
-  const plot = new uPlot(
+  const plot = plotIn(
+    element,
     {
-      ...size(element),
       height: 360,
       scales: { x: { time: false } },
       axes: [{ label: xLabel(mode) }, { label: "smoothed return" }],
       series: [{}, ...runs.map((r, i) => ({ label: r.label, stroke: color(i), width: 2, spanGaps: true }))],
     },
     data,
-    element,
   );
   element.dataset.series = String(runs.length);
   element.dataset.mode = mode;

@@ -1,6 +1,7 @@
 // The sweeps views: a list of sweeps with a form that starts one from a JSON spec, and a sweep's page
 // with its progress, the results table (best first) and, for the chosen setting, every seed's
-// learning curve. Both refresh when the stream reports a trial's end.
+// learning curve. Both refresh when the stream reports a trial's end. `current()` says whether the
+// view is still the one shown: a render that finds it is not does nothing.
 
 import { all, call } from "./api.js";
 import { compareChart } from "./charts.js";
@@ -19,10 +20,13 @@ const EXAMPLE = {
 const progressText = (p) => `${p.done}/${p.total} done · ${p.running} running${p.failed ? ` · ${p.failed} failed` : ""}`;
 
 /** The list of sweeps and a form to start one. */
-export async function sweepsView(view, cleanup) {
+export async function sweepsView(view, cleanup, current) {
   const tbody = el("tbody");
+  let renders = 0;
   const render = async () => {
+    const n = ++renders;
     const sweeps = await all("/v1/sweeps");
+    if (n !== renders || !current()) return; // a newer render or another view took over
     tbody.replaceChildren(...sweeps.map((s) => el("tr", { "data-sweep": s.id },
       el("td", {}, el("a", { href: `#/sweep/${s.id}` }, s.name)),
       el("td", {}, el("span", { class: `status ${s.status}` }, s.status)),
@@ -67,7 +71,7 @@ export async function sweepsView(view, cleanup) {
 }
 
 /** One sweep: progress, the results table, the chosen setting's curves. */
-export async function sweepView(view, id, cleanup) {
+export async function sweepView(view, id, cleanup, current) {
   const title = el("h1", {});
   const status = el("span", { class: "status" });
   const progress = el("span", {});
@@ -76,6 +80,8 @@ export async function sweepView(view, id, cleanup) {
   const chartTitle = el("h2", {}, "Learning curves");
   let chosen = null;
   let sweep = null;
+  let plot = null;
+  cleanup.push(() => plot && plot.destroy());
   const showCurves = () => {
     const setting = chosen ?? sweep.table.best ?? 0;
     const runs = sweep.trials
@@ -85,11 +91,15 @@ export async function sweepView(view, id, cleanup) {
         episodes: t.result.curve.map(([steps, ret], i) => ({ episode: i + 1, total_steps: steps, return: ret })),
       }));
     chartTitle.textContent = `Learning curves of setting ${setting} (one line per seed)`;
-    compareChart(chartBox, runs, 0, "steps");
+    plot = compareChart(chartBox, runs, 0, "steps", plot);
   };
   let cancel = null;
+  let renders = 0;
   const render = async () => {
-    sweep = await call("GET", `/v1/sweeps/${id}?curves=true`);
+    const n = ++renders;
+    const fresh = await call("GET", `/v1/sweeps/${id}?curves=true`);
+    if (n !== renders || !current()) return; // a newer render or another view took over
+    sweep = fresh;
     title.replaceChildren(`${sweep.name} `, el("span", { class: "muted" }, id));
     status.className = `status ${sweep.status}`;
     status.textContent = sweep.status;
