@@ -379,6 +379,7 @@ paths:
               schema: {$ref: "#/components/schemas/Rollout"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /v1/agents/{id}/stream:
@@ -397,6 +398,34 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
       x-websocket-events: {$ref: "#/components/schemas/Event"}
+  /v1/agents/{id}/env:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: agentEnvironment
+      summary: WebSocket a remote environment's client attaches to (see x-websocket-messages and docs/remote-environments.md).
+      description: |
+        The server drives: it sends `hello` on connect, then `reset` and `step` requests (each with an
+        `id` and the client-side environment `env`: 0 for training, 1 for evaluations, rollouts and
+        policy builds, always reset with a seed), and the agent's `status` events. The client answers each
+        request with `reset_result` or `step_result` echoing its id. A frame that is not JSON, of an
+        unknown type, malformed, not the answer awaited, or whose observation does not fit (length,
+        non-finite values) gets an `error` frame and changes nothing; the request still waits for a
+        valid answer until the declaration's `timeout_ms`, after which the client is sent an `error`
+        of code `timeout`, disconnected, and the agent paused. One client at a time per agent.
+      parameters:
+        - {$ref: "#/components/parameters/wsUpgrade"}
+        - {$ref: "#/components/parameters/wsConnection"}
+        - {$ref: "#/components/parameters/wsVersion"}
+        - {$ref: "#/components/parameters/wsKey"}
+      responses:
+        "101": {description: Switching to the WebSocket protocol; text frames carry RemoteServerMessage and RemoteClientMessage objects.}
+        "400": {$ref: "#/components/responses/NotWebSocket"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+      x-websocket-messages:
+        server: {$ref: "#/components/schemas/RemoteServerMessage"}
+        client: {$ref: "#/components/schemas/RemoteClientMessage"}
   /v1/agents/{id}/export:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
@@ -596,7 +625,7 @@ components:
       description: No such agent or route.
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Conflict:
-      description: The agent's status does not allow this (code invalid_state), or it has no clauses (not_interpretable).
+      description: "The agent's status does not allow this (code invalid_state), it has no clauses (not_interpretable), no compact policy (no_policy), its remote environment has no client connected (no_environment), it is not remote (not_remote, on /env), or its remote environment already has a client (environment_connected)."
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     TooLarge:
       description: The body is over the size limit.
@@ -673,7 +702,12 @@ components:
       additionalProperties: false
       required: [env, approximator]
       properties:
-        env: {$ref: "#/components/schemas/EnvName"}
+        env:
+          description: An embedded environment's Gymnasium id, or (with remote) the remote environment's name.
+          anyOf:
+            - {$ref: "#/components/schemas/EnvName"}
+            - {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}
+        remote: {$ref: "#/components/schemas/RemoteDecl"}
         seed: {type: integer, minimum: 0}
         gamma: {type: number}
         approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}}}
@@ -691,6 +725,90 @@ components:
             threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
             eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own (default 10)."}
             confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (default 0, none)."}
+    RemoteDecl:
+      type: object
+      description: A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator.
+      additionalProperties: false
+      required: [observations, actions]
+      properties:
+        observations:
+          type: array
+          minItems: 1
+          maxItems: 1024
+          items:
+            type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}
+              unit: {type: [string, "null"], maxLength: 64}
+              low: {type: [number, "null"], description: Lower bound; null or absent when unbounded.}
+              high: {type: [number, "null"], description: Upper bound; null or absent when unbounded.}
+        actions: {type: array, minItems: 2, maxItems: 256, items: {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}, description: "Action names of a Discrete(n) space, indexed by action."}
+        max_episode_steps: {type: [integer, "null"], minimum: 1, maximum: 4294967295, description: The server truncates episodes at this many steps.}
+        solved_threshold: {type: [number, "null"], description: Mean return that counts as solved.}
+        win: {type: [string, "null"], enum: [reach_time_limit, reach_goal, reach_threshold, null], description: "What counts as a win (default: a return of at least solved_threshold)."}
+        reward_per_step: {type: [number, "null"], description: "A constant reward per step; with max_episode_steps it lets a Tsetlin preset derive its Q range (eq. 4.1), otherwise give approximator.q_range."}
+        timeout_ms: {type: integer, minimum: 1, maximum: 600000, default: 30000, description: How long the server waits for each answer before it disconnects the client and pauses the agent.}
+    RemoteServerMessage:
+      description: A frame the server sends on the remote-environment WebSocket.
+      oneOf:
+        - type: object
+          required: [type, agent, spec, timeout_ms]
+          properties:
+            type: {type: string, const: hello}
+            agent: {type: string}
+            spec: {$ref: "#/components/schemas/RemoteDecl"}
+            timeout_ms: {type: integer}
+        - type: object
+          required: [type, id, env, seed]
+          properties:
+            type: {type: string, const: reset}
+            id: {type: integer}
+            env: {type: integer, description: "The client-side environment: 0 training, 1 greedy episodes."}
+            seed: {type: [integer, "null"], description: "Reset with this seed, or (null) continue the environment's own random stream."}
+        - type: object
+          required: [type, id, env, action]
+          properties:
+            type: {type: string, const: step}
+            id: {type: integer}
+            env: {type: integer}
+            action: {type: integer}
+        - type: object
+          required: [type, status]
+          properties:
+            type: {type: string, const: status}
+            status: {$ref: "#/components/schemas/Status"}
+            reason: {type: [string, "null"]}
+            episodes: {type: integer}
+            steps: {type: integer}
+        - type: object
+          required: [type, code, message]
+          properties:
+            type: {type: string, const: error}
+            code: {type: string, enum: [invalid_json, unknown_message, invalid_frame, unexpected_reply, invalid_observation, timeout]}
+            message: {type: string}
+            id: {type: [integer, "null"], description: The request still awaiting an answer, if any.}
+    RemoteClientMessage:
+      description: A frame a remote environment's client sends (other fields, such as Gymnasium's info, are ignored).
+      oneOf:
+        - type: object
+          required: [type, id, observation]
+          properties:
+            type: {type: string, const: reset_result}
+            id: {type: integer}
+            env: {type: integer}
+            observation: {type: array, items: {type: number}}
+        - type: object
+          required: [type, id, observation, reward, terminated, truncated]
+          properties:
+            type: {type: string, const: step_result}
+            id: {type: integer}
+            env: {type: integer}
+            observation: {type: array, items: {type: number}}
+            reward: {type: number}
+            terminated: {type: boolean}
+            truncated: {type: boolean}
     Preset:
       type: object
       required: [name, description, config]

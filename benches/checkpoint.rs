@@ -16,7 +16,7 @@ fn trained() -> Trainer {
     }
     let mut trainer = Trainer::new(config).unwrap();
     while trainer.steps() < 20_000 {
-        trainer.step();
+        trainer.step().expect("an embedded environment steps");
     }
     let with = trainer.checkpoint(true).to_bytes().len();
     let without = trainer.checkpoint(false).to_bytes().len();

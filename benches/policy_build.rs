@@ -3,7 +3,6 @@
 //! all) trained 50 000 steps on seed 101, with the default limits (10 rules per action, 4 conditions per
 //! rule), including both 100-episode evaluations, as `POST /v1/agents/{id}/policy` does.
 
-use clausal::env;
 use clausal::rl::policy::{Limits, distill};
 use clausal::rl::{Trainer, presets};
 use divan::Bencher;
@@ -17,7 +16,7 @@ fn trained() -> Trainer {
     config.seed = 101;
     let mut trainer = Trainer::new(config).unwrap();
     while trainer.steps() < 50_000 {
-        trainer.step();
+        trainer.step().expect("an embedded environment steps");
     }
     trainer
 }
@@ -25,15 +24,24 @@ fn trained() -> Trainer {
 #[divan::bench(sample_count = 3, sample_size = 1)]
 fn build_compact_policy(bencher: Bencher) {
     let trainer = trained();
-    let spec = env::spec("CartPole-v1").unwrap();
+    let source = trainer.source().clone();
     let limits = Limits {
         max_rules_per_action: 10,
         max_conditions: 4,
     };
     bencher.bench_local(|| {
-        distill(trainer.served(), spec, limits, 1, 100, 4_000_000, &|| false)
-            .expect("not cancelled")
-            .actions
-            .len()
+        distill(
+            trainer.served(),
+            &source,
+            limits,
+            1,
+            100,
+            4_000_000,
+            &|| false,
+        )
+        .expect("an embedded environment steps")
+        .expect("not cancelled")
+        .actions
+        .len()
     });
 }

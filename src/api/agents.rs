@@ -11,14 +11,13 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::errors::{ApiError, ApiJson};
-use crate::env::{self, EnvSpec};
+use crate::env;
 use crate::hub::job::Whole;
+use crate::hub::serving::{AgentDecision, PolicyChoice};
 use crate::hub::{Agent, AgentName, Hub, StorageHealth, TrainRequest};
 use crate::rl::AgentConfig;
-use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP, clause_report, decide};
+use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP};
 use crate::rl::presets::{self as preset_list, ResolveError};
-use crate::rl::rollout::greedy_rollout;
-use crate::rl::trainer::{evaluate_until, run_episodes_until};
 
 /// Query parameters whose rejections use the API's error shape.
 pub struct ApiQuery<T>(pub T);
@@ -57,12 +56,7 @@ pub(super) fn page<T: Serialize>(
     items: &[T],
     params: &PageParams,
 ) -> Result<Json<Value>, ApiError> {
-    let limit = params.limit.unwrap_or(100);
-    if !(1..=1000).contains(&limit) {
-        return Err(ApiError::invalid(format!(
-            "limit must be in 1..=1000, got {limit}"
-        )));
-    }
+    let limit = count_1_to_1000("limit", params.limit.unwrap_or(100) as u64)?;
     let start = match &params.cursor {
         None => 0,
         Some(c) => c
@@ -308,32 +302,6 @@ pub(super) async fn evaluations(
     history_page(&state, &id, &params, |h| &h.evaluations)
 }
 
-/// Which policy of an agent to use.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub(super) enum Which {
-    /// The agent's served policy (its approximator).
-    #[default]
-    Full,
-    /// Its compact rule policy.
-    Compact,
-}
-
-/// The agent's compact policy, or 409 when none was built.
-fn compact_of(agent: &Agent) -> Result<std::sync::Arc<crate::rl::policy::CompactPolicy>, ApiError> {
-    agent.policy().ok_or_else(|| {
-        ApiError::new(
-            StatusCode::CONFLICT,
-            "no_policy",
-            format!(
-                "agent {} has no compact policy; POST /v1/agents/{}/policy builds one",
-                agent.id(),
-                agent.id()
-            ),
-        )
-    })
-}
-
 /// Body of `POST …/evaluate`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -342,7 +310,18 @@ pub(super) struct EvaluateRequest {
     #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     seed: Option<Whole>,
     #[serde(default)]
-    policy: Which,
+    policy: PolicyChoice,
+}
+
+/// A count in `1..=1000` (episodes, limits, clauses listed), or 422 naming `field`.
+pub(super) fn count_1_to_1000(field: &str, n: u64) -> Result<usize, ApiError> {
+    if (1..=1000).contains(&n) {
+        Ok(n as usize)
+    } else {
+        Err(ApiError::invalid(format!(
+            "{field} must be in 1..=1000, got {n}"
+        )))
+    }
 }
 
 pub(super) async fn evaluate(
@@ -350,46 +329,20 @@ pub(super) async fn evaluate(
     Path(id): Path<String>,
     ApiJson(body): ApiJson<EvaluateRequest>,
 ) -> Result<Json<Value>, ApiError> {
-    let episodes = u32::try_from(body.episodes.0)
-        .ok()
-        .filter(|n| (1..=1000).contains(n))
-        .ok_or_else(|| {
-            ApiError::invalid(format!(
-                "episodes must be in 1..=1000, got {}",
-                body.episodes.0
-            ))
-        })?;
+    let episodes = count_1_to_1000("episodes", body.episodes.0)? as u32;
     let agent = state.hub.get(&id)?;
-    let snapshot = agent.snapshot();
-    let seed = body.seed.map_or(agent.config().eval_seed, |s| s.0);
-    let spec = agent.spec();
-    let compact = match body.policy {
-        Which::Full => None,
-        Which::Compact => Some(compact_of(&agent)?),
-    };
-    let result = state
-        .cancellable(move |cancelled| {
-            let evaluation = match &compact {
-                Some(policy) => {
-                    run_episodes_until(spec, episodes, seed, |o| policy.act(o), cancelled)
-                }
-                None => evaluate_until(&snapshot.approximator, spec, episodes, seed, cancelled),
-            };
-            let at = compact
-                .as_ref()
-                .map_or(snapshot.episodes, |p| p.built_at_episode);
-            (evaluation.report(at, snapshot.steps), evaluation.returns)
-        })
-        .await?;
-    let mut value = serde_json::to_value(&result.0).expect("reports serialize");
-    value["returns"] = json!(result.1);
-    value["seed"] = json!(seed);
-    value["policy"] = json!(if body.policy == Which::Compact {
-        "compact"
-    } else {
-        "full"
-    });
-    Ok(Json(value))
+    let seed = body.seed.map(|s| s.0);
+    // Refused before a slot is taken when it cannot run.
+    if body.policy == PolicyChoice::Compact {
+        agent.compact_policy()?;
+    }
+    agent.check_environment()?;
+    let evaluation = state
+        .cancellable(move |cancelled| agent.evaluate(episodes, seed, body.policy, cancelled))
+        .await??;
+    Ok(Json(
+        serde_json::to_value(&evaluation).expect("evaluations serialize"),
+    ))
 }
 
 /// Body of `POST …/act`.
@@ -403,32 +356,7 @@ pub(super) struct ActRequest {
     #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     explain_top: Option<Whole>,
     #[serde(default)]
-    policy: Which,
-}
-
-/// Checks an observation against an environment and converts it to float32.
-fn observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, ApiError> {
-    if values.len() != spec.obs_dim() {
-        return Err(ApiError::env_mismatch(format!(
-            "observation must have {} values for {} ({}), got {}",
-            spec.obs_dim(),
-            spec.name,
-            spec.observations
-                .iter()
-                .map(|f| f.name)
-                .collect::<Vec<_>>()
-                .join(", "),
-            values.len()
-        )));
-    }
-    let obs: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-    if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
-        return Err(ApiError::invalid(format!(
-            "observation value {i} ({}) is not a finite float32",
-            spec.observations[i].name
-        )));
-    }
-    Ok(obs)
+    policy: PolicyChoice,
 }
 
 /// Largest inference (clauses × outputs, or network weights) answered on the async runtime itself; a
@@ -441,48 +369,44 @@ pub(super) async fn act(
     ApiJson(body): ApiJson<ActRequest>,
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
-    let spec = agent.spec();
-    let obs = observation(spec, &body.observation)?;
-    if body.policy == Which::Compact {
-        let policy = compact_of(&agent)?;
-        let mut value = serde_json::to_value(policy.decide(&obs)).expect("decisions serialize");
-        value["agent"] = json!(id);
-        value["policy"] = json!("compact");
-        value["built_at_episode"] = json!(policy.built_at_episode);
-        return Ok(Json(value));
-    }
     let top = match body.explain_top {
         None => DEFAULT_TOP,
-        Some(Whole(k)) if (1..=1000).contains(&k) => k as usize,
-        Some(Whole(k)) => {
-            return Err(ApiError::invalid(format!(
-                "explain_top must be in 1..=1000, got {k}"
-            )));
-        }
+        Some(Whole(k)) => count_1_to_1000("explain_top", k)?,
     };
     let explain = body.explain.then_some(top);
-    let snapshot = agent.snapshot();
-    let decision =
-        if explain.is_some() || snapshot.approximator.inference_cost() > INLINE_INFERENCE {
-            state
-                .blocking(move || {
-                    decide(&snapshot.approximator, spec, &obs, explain)
-                        .map(|d| (d, snapshot.episodes))
-                })
-                .await?
-        } else {
-            decide(&snapshot.approximator, spec, &obs, None).map(|d| (d, snapshot.episodes))
+    let inline = body.policy == PolicyChoice::Compact
+        || (explain.is_none() && agent.inference_cost() <= INLINE_INFERENCE);
+    let decision = if inline {
+        agent.act(&body.observation, explain, body.policy)?
+    } else {
+        state
+            .blocking(move || agent.act(&body.observation, explain, body.policy))
+            .await??
+    };
+    Ok(Json(match decision {
+        AgentDecision::Compact {
+            decision,
+            built_at_episode,
+        } => {
+            let mut value = serde_json::to_value(decision).expect("decisions serialize");
+            value["agent"] = json!(id);
+            value["policy"] = json!("compact");
+            value["built_at_episode"] = json!(built_at_episode);
+            value
         }
-        .map_err(|e| ApiError::invalid(e.to_string()))?;
-    Ok(from_snapshot(&decision.0, &id, decision.1))
+        AgentDecision::Full {
+            decision,
+            snapshot_episode,
+        } => from_snapshot(&decision, &id, snapshot_episode),
+    }))
 }
 
 /// A result computed on a policy snapshot, tagged with the agent and the snapshot's episode.
-fn from_snapshot(result: &impl Serialize, id: &str, episode: u64) -> Json<Value> {
+fn from_snapshot(result: &impl Serialize, id: &str, episode: u64) -> Value {
     let mut value = serde_json::to_value(result).expect("results serialize");
     value["agent"] = json!(id);
     value["snapshot_episode"] = json!(episode);
-    Json(value)
+    value
 }
 
 /// Query of `GET …/clauses`.
@@ -490,20 +414,8 @@ fn from_snapshot(result: &impl Serialize, id: &str, episode: u64) -> Json<Value>
 #[serde(deny_unknown_fields)]
 pub(super) struct ClauseQuery {
     action: Option<String>,
-    limit: Option<usize>,
+    limit: Option<u64>,
     sort: Option<ClauseOrder>,
-}
-
-fn not_interpretable(agent: &Agent) -> ApiError {
-    ApiError::new(
-        StatusCode::CONFLICT,
-        "not_interpretable",
-        format!(
-            "agent {} uses an {} approximator, which has no clauses",
-            agent.id(),
-            agent.config().approximator.kind()
-        ),
-    )
 }
 
 pub(super) async fn clauses(
@@ -512,46 +424,17 @@ pub(super) async fn clauses(
     ApiQuery(query): ApiQuery<ClauseQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
-    let spec = agent.spec();
-    let action = match &query.action {
-        None => None,
-        Some(a) => Some(
-            a.parse::<usize>()
-                .ok()
-                .filter(|&i| i < spec.n_actions())
-                .or_else(|| spec.actions.iter().position(|n| n == a))
-                .ok_or_else(|| {
-                    ApiError::env_mismatch(format!(
-                        "action {a:?} is not one of this agent's: an index below {} or one of {:?}",
-                        spec.n_actions(),
-                        spec.actions
-                    ))
-                })?,
-        ),
-    };
-    let limit = query.limit.unwrap_or(20);
-    if !(1..=1000).contains(&limit) {
-        return Err(ApiError::invalid(format!(
-            "limit must be in 1..=1000, got {limit}"
-        )));
-    }
-    let snapshot = agent.snapshot();
+    let action = query
+        .action
+        .as_deref()
+        .map(|a| agent.parse_action(a))
+        .transpose()?;
+    let limit = count_1_to_1000("limit", query.limit.unwrap_or(20))?;
     let order = query.sort.unwrap_or_default();
-    let report = state
-        .blocking(move || {
-            clause_report(
-                &snapshot.approximator,
-                spec,
-                action,
-                limit,
-                order,
-                &snapshot.recent,
-            )
-            .map(|r| (r, snapshot.episodes))
-        })
-        .await?
-        .ok_or_else(|| not_interpretable(&agent))?;
-    Ok(from_snapshot(&report.0, &id, report.1))
+    let (report, episode) = state
+        .blocking(move || agent.clauses(action, limit, order))
+        .await??;
+    Ok(Json(from_snapshot(&report, &id, episode)))
 }
 
 /// Query of `GET …/rollout`.
@@ -567,23 +450,13 @@ pub(super) async fn rollout(
     ApiQuery(query): ApiQuery<RolloutQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let agent = state.hub.get(&id)?;
-    let snapshot = agent.snapshot();
-    let spec = agent.spec();
-    let seed = query.seed.unwrap_or(agent.config().eval_seed);
-    let compact = agent.policy();
-    let rollout = state
-        .cancellable(move |cancelled| {
-            greedy_rollout(
-                &snapshot.approximator,
-                compact.as_deref(),
-                spec,
-                seed,
-                cancelled,
-            )
-        })
-        .await?;
+    agent.check_environment()?;
+    let env = agent.spec().name;
+    let (rollout, seed) = state
+        .cancellable(move |cancelled| agent.rollout(query.seed, cancelled))
+        .await??;
     Ok(Json(
-        json!({"agent": id, "env": spec.name, "seed": seed, "frames": rollout.frames, "return": rollout.total,
+        json!({"agent": id, "env": env, "seed": seed, "frames": rollout.frames, "return": rollout.total,
                "votes_lower_q": rollout.votes_lower_q}),
     ))
 }

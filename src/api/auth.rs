@@ -1,5 +1,5 @@
 //! Optional bearer-token authentication: with a token set, every `/v1` route but `/v1/health` needs
-//! `Authorization: Bearer <token>`, compared in constant time. The WebSocket streams (whose browser
+//! `Authorization: Bearer <token>`, compared in constant time. The WebSocket routes (whose browser
 //! clients cannot set headers) also take it as a percent-encoded `token` query parameter; no other
 //! route does, so a token never has to appear in the URLs of ordinary requests and their logs.
 
@@ -16,9 +16,11 @@ fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
 }
 
-/// Whether `path` is a WebSocket stream route.
+/// Whether `path` is a WebSocket route (an event stream or a remote environment's).
 fn is_stream(path: &str) -> bool {
-    path == "/v1/stream" || (path.starts_with("/v1/agents/") && path.ends_with("/stream"))
+    path == "/v1/stream"
+        || (path.starts_with("/v1/agents/")
+            && (path.ends_with("/stream") || path.ends_with("/env")))
 }
 
 /// The percent-decoded `token` parameter of a query string.

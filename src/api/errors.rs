@@ -95,6 +95,19 @@ impl From<HubError> for ApiError {
             HubError::Storage(_) => {
                 Self::new(StatusCode::SERVICE_UNAVAILABLE, "storage_failed", message)
             }
+            HubError::NoPolicy(_) => Self::new(StatusCode::CONFLICT, "no_policy", message),
+            HubError::NoEnvironment(_) => {
+                Self::new(StatusCode::CONFLICT, "no_environment", message)
+            }
+            HubError::Environment(_) => {
+                tracing::error!(error = %message, "an environment refused the engine's call");
+                Self::internal()
+            }
+            HubError::EnvMismatch(_) => Self::env_mismatch(message),
+            HubError::InvalidInput(_) => Self::invalid(message),
+            HubError::NotInterpretable { .. } => {
+                Self::new(StatusCode::CONFLICT, "not_interpretable", message)
+            }
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod dashboard;
 pub mod errors;
 mod metrics;
 mod policy;
+mod remote_env;
 mod stream;
 mod sweeps;
 mod transfer;
@@ -191,6 +192,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
             post(policy::build).get(policy::get),
         ),
         ("/v1/agents/{id}/stream", get(stream::agent_stream)),
+        ("/v1/agents/{id}/env", get(remote_env::env_socket)),
         ("/v1/agents/{id}/export", get(transfer::export)),
         (
             IMPORT_PATH,

@@ -41,7 +41,7 @@ fn handshake_problem(headers: &HeaderMap) -> Option<&'static str> {
 }
 
 /// A request that is not a WebSocket handshake gets the API's error shape.
-fn handshake(
+pub(super) fn handshake(
     headers: &HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<WebSocketUpgrade, ApiError> {

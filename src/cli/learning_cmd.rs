@@ -10,8 +10,8 @@ use std::num::NonZeroU64;
 use std::time::Instant;
 
 use clap::Args;
+use clausal::hub::serving::PolicyChoice;
 use clausal::hub::{Budget, Hub, HubOptions, TrainRequest};
-use clausal::rl::trainer::evaluate;
 use clausal::rl::{AgentConfig, ValidConfig, presets};
 use serde_json::{Value, json};
 
@@ -125,15 +125,14 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
     let threshold = spec.solved_threshold;
     let started = Instant::now();
     let served_return = |agent: &clausal::hub::Agent| {
-        let snapshot = agent.snapshot();
-        evaluate(
-            &snapshot.approximator,
-            spec,
-            args.final_episodes,
-            args.eval_seed,
-        )
-        .report(snapshot.episodes, snapshot.steps)
-        .mean_return
+        agent
+            .evaluate(
+                args.final_episodes,
+                Some(args.eval_seed),
+                PolicyChoice::Full,
+                &|| false,
+            )
+            .map(|e| e.report.mean_return)
     };
     let mut firsts = Vec::new();
     for (_, agent) in &agents {
@@ -141,7 +140,7 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         if state.status != clausal::hub::Status::Finished {
             return Err(format!("agent {} ended {}", agent.id(), state.status.name()).into());
         }
-        firsts.push((served_return(agent), state.train_s));
+        firsts.push((served_return(agent)?, state.train_s));
         if let Some(again) = again {
             hub.train(agent.id(), again)?;
         }
@@ -151,7 +150,7 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         let (after_again, wall_s) = match again {
             Some(_) => {
                 let state = agent.wait_for_job_end();
-                (Some(served_return(agent)), first_s + state.train_s)
+                (Some(served_return(agent)?), first_s + state.train_s)
             }
             None => (None, first_s),
         };

@@ -12,7 +12,7 @@ mod ranges;
 mod thermometer;
 mod thesis;
 
-pub use ranges::{RangeSpec, default_ranges, thesis_ranges};
+pub use ranges::{RangeSpec, default_ranges, quantile_bounds, thesis_ranges};
 
 use serde::{Deserialize, Serialize};
 
@@ -318,7 +318,7 @@ impl Encoder {
         let bins = config.bins();
         let rules: Vec<FeatureRule> = match config {
             EncoderConfig::QuantileThermometer { .. } => {
-                let bounds = default_ranges(spec);
+                let bounds = quantile_bounds(spec, warmup)?;
                 (0..spec.obs_dim())
                     .map(|f| {
                         let values: Vec<f64> = warmup.iter().map(|o| f64::from(o[f])).collect();

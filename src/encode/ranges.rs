@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::EncodeError;
-use crate::env::EnvSpec;
+use crate::env::{EnvKind, EnvSpec};
 
 /// Where an encoder's per-feature ranges come from.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -23,8 +23,8 @@ impl RangeSpec {
     /// The ranges for an environment, checked.
     pub fn resolve(&self, spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
         let ranges = match self {
-            RangeSpec::Default => default_ranges(spec),
-            RangeSpec::Thesis => thesis_ranges(spec),
+            RangeSpec::Default => default_ranges(spec)?,
+            RangeSpec::Thesis => thesis_ranges(spec)?,
             RangeSpec::Explicit(r) => r.clone(),
         };
         if ranges.len() != spec.obs_dim() {
@@ -48,19 +48,68 @@ impl RangeSpec {
 }
 
 /// Clausal's default ranges: CartPole's termination bounds for position and angle and the speeds a
-/// balancing run reaches; MountainCar's full observation space.
-pub fn default_ranges(spec: &EnvSpec) -> Vec<[f64; 2]> {
-    match spec.family {
-        "cartpole" => vec![[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]],
-        _ => vec![[-1.2, 0.6], [-0.07, 0.07]],
+/// balancing run reaches; MountainCar's full observation space; a remote environment's declared
+/// bounds (every feature must have both).
+pub fn default_ranges(spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
+    Ok(match spec.kind {
+        EnvKind::CartPole => vec![[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]],
+        EnvKind::MountainCar => vec![[-1.2, 0.6], [-0.07, 0.07]],
+        EnvKind::Remote => spec
+            .observations
+            .iter()
+            .map(|f| match (f.low, f.high) {
+                (Some(lo), Some(hi)) => Ok([lo, hi]),
+                _ => Err(EncodeError::InvalidConfig(format!(
+                    "feature {} of {} is unbounded: declare its low and high, give explicit \
+                     ranges, or use a quantile thermometer (which learns ranges from warm-up)",
+                    f.name, spec.name
+                ))),
+            })
+            .collect::<Result<_, _>>()?,
+    })
+}
+
+/// The ranges a quantile thermometer clips to: the default ranges of an embedded environment; for a
+/// remote one each feature's declared bounds, or the extent of the warm-up observations where it
+/// declares none.
+pub fn quantile_bounds(spec: &EnvSpec, warmup: &[Vec<f32>]) -> Result<Vec<[f64; 2]>, EncodeError> {
+    if spec.kind != EnvKind::Remote {
+        return default_ranges(spec);
     }
+    Ok(spec
+        .observations
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let seen = warmup.iter().map(|o| f64::from(o[i]));
+            let lo = f
+                .low
+                .unwrap_or_else(|| seen.clone().fold(f64::INFINITY, f64::min));
+            let hi = f
+                .high
+                .unwrap_or_else(|| seen.fold(f64::NEG_INFINITY, f64::max));
+            if lo.is_finite() && hi.is_finite() && lo < hi {
+                [lo, hi]
+            } else {
+                // No spread seen: a unit-wide range around the one value (or 0).
+                let mid = if lo.is_finite() { lo } else { 0.0 };
+                [mid - 0.5, mid + 0.5]
+            }
+        })
+        .collect())
 }
 
 /// Tables 5.1 and 5.2 of the thesis, as written (the angle range is in the units the code applied it
 /// to, radians, although the table says degrees).
-pub fn thesis_ranges(spec: &EnvSpec) -> Vec<[f64; 2]> {
-    match spec.family {
-        "cartpole" => vec![[-1.5, 1.5], [-100.0, 100.0], [-15.0, 15.0], [-100.0, 100.0]],
-        _ => vec![[-1.2, 1.2], [-0.1, 0.1]],
-    }
+pub fn thesis_ranges(spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
+    Ok(match spec.kind {
+        EnvKind::CartPole => vec![[-1.5, 1.5], [-100.0, 100.0], [-15.0, 15.0], [-100.0, 100.0]],
+        EnvKind::MountainCar => vec![[-1.2, 1.2], [-0.1, 0.1]],
+        EnvKind::Remote => {
+            return Err(EncodeError::InvalidConfig(format!(
+                "the thesis's ranges are for CartPole and MountainCar, not {}",
+                spec.name
+            )));
+        }
+    })
 }

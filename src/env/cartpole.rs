@@ -5,8 +5,8 @@
 //! Reward is 1 for every step, including the one that terminates.
 
 use super::{
-    EnvError, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule,
-    check_state,
+    EnvError, EnvKind, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome,
+    WinRule, check_state,
 };
 
 const GRAVITY: f64 = 9.8;
@@ -57,6 +57,7 @@ const ACTIONS: &[&str] = &["push_left", "push_right"];
 pub(super) static CARTPOLE_V1: EnvSpec = EnvSpec {
     name: "CartPole-v1",
     family: "cartpole",
+    kind: EnvKind::CartPole,
     observations: FEATURES,
     actions: ACTIONS,
     max_episode_steps: 500,
@@ -167,5 +168,9 @@ impl Environment for CartPole {
         let state = self.clock.restore(self.spec, snapshot)?;
         self.set_state([state[0], state[1], state[2], state[3]]);
         Ok(())
+    }
+
+    fn is_running(&self) -> bool {
+        self.clock.running
     }
 }

@@ -9,12 +9,16 @@
 
 mod cartpole;
 mod mountain_car;
+pub mod remote;
 pub mod seeding;
+mod source;
 
 pub use cartpole::CartPole;
 pub use mountain_car::MountainCar;
+pub use remote::{RemoteDecl, RemoteLink};
+pub use source::{EnvSource, Slot};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Why an environment call was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -51,26 +55,45 @@ pub enum EnvError {
         /// The environment's name.
         env: &'static str,
     },
+    /// A remote environment has no client connected, or its client left or stopped answering.
+    #[error("{0}")]
+    Remote(#[from] remote::RemoteFault),
 }
 
 /// How an episode counts as a success for win-rate reporting.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum WinRule {
     /// Surviving until the time limit truncates the episode (CartPole).
     ReachTimeLimit,
     /// Terminating by reaching the goal (MountainCar's flag).
     ReachGoal,
+    /// Returning at least the solved threshold (a remote environment that declares no other rule).
+    ReachThreshold,
 }
 
 impl WinRule {
-    /// Whether an episode that ended with these flags is a win.
-    pub fn is_win(self, terminated: bool, truncated: bool) -> bool {
+    /// Whether an episode of `spec` that ended with these flags and this return is a win.
+    pub fn is_win(self, spec: &EnvSpec, terminated: bool, truncated: bool, total: f64) -> bool {
         match self {
             WinRule::ReachTimeLimit => truncated && !terminated,
             WinRule::ReachGoal => terminated,
+            WinRule::ReachThreshold => total >= spec.solved_threshold,
         }
     }
+}
+
+/// Which simulator runs an environment: every place that depends on it matches on this, so a new
+/// environment is a compile error wherever it is not handled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvKind {
+    /// Gymnasium's `CartPole` (v0 and v1 differ only in limits).
+    CartPole,
+    /// Gymnasium's `MountainCar-v0`.
+    MountainCar,
+    /// The user's own environment, stepped by a client over the agent's WebSocket.
+    Remote,
 }
 
 /// One observation feature: its name, unit and the bounds of Gymnasium's observation space.
@@ -93,6 +116,8 @@ pub struct EnvSpec {
     pub name: &'static str,
     /// Family shared by versions, e.g. `cartpole`.
     pub family: &'static str,
+    /// The simulator behind it.
+    pub kind: EnvKind,
     /// Observation features, in observation order.
     pub observations: &'static [FeatureSpec],
     /// Action names, indexed by action.
@@ -103,15 +128,18 @@ pub struct EnvSpec {
     pub solved_threshold: f64,
     /// What counts as a win.
     pub win: WinRule,
-    /// Reward per step, for documentation and Q-value ranges.
+    /// Reward per step, for documentation and Q-value ranges (NaN when a remote environment does not
+    /// declare one).
     pub reward_per_step: f64,
 }
 
 impl EnvSpec {
     /// The most an episode can return: every step rewarded until the time limit when rewards are
-    /// positive, a single step when they are costs.
+    /// positive, a single step when they are costs; unbounded when the reward is not known.
     pub fn best_episode_return(&self) -> f64 {
-        if self.reward_per_step > 0.0 {
+        if !self.reward_per_step.is_finite() {
+            f64::INFINITY
+        } else if self.reward_per_step > 0.0 {
             self.reward_per_step * f64::from(self.max_episode_steps)
         } else {
             self.reward_per_step
@@ -156,6 +184,12 @@ pub trait Environment: Send {
     /// Starts an episode. `Some(seed)` reseeds exactly as Gymnasium's `reset(seed=seed)`; `None`
     /// continues the current random stream.
     fn reset(&mut self, seed: Option<u64>);
+    /// [`Environment::reset`] that reports why it could not start an episode (only a remote
+    /// environment can fail to).
+    fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
+        self.reset(seed);
+        Ok(())
+    }
     /// Starts an episode from an explicit float64 state.
     fn reset_to(&mut self, state: &[f64]) -> Result<(), EnvError>;
     /// Applies an action.
@@ -170,6 +204,8 @@ pub trait Environment: Send {
     fn snapshot(&self) -> EnvSnapshot;
     /// Continues from a snapshot taken of the same environment.
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError>;
+    /// Whether an episode is under way (reset done, not over yet).
+    fn is_running(&self) -> bool;
 }
 
 /// An environment's complete state: its float64 state, the `TimeLimit` clock and the random stream.
@@ -207,13 +243,9 @@ pub fn spec(name: &str) -> Result<&'static EnvSpec, EnvError> {
         })
 }
 
-/// Creates an environment by its Gymnasium id. It must be reset before the first step.
+/// Creates an embedded environment by its Gymnasium id. It must be reset before the first step.
 pub fn make(name: &str) -> Result<Box<dyn Environment>, EnvError> {
-    let spec = spec(name)?;
-    Ok(match spec.family {
-        "cartpole" => Box::new(CartPole::new(spec)),
-        _ => Box::new(MountainCar::new()),
-    })
+    EnvSource::Embedded(spec(name)?).make(Slot::Training)
 }
 
 /// The bookkeeping every environment shares: its random stream, the `TimeLimit` step counter and

@@ -5,8 +5,8 @@
 //! at position 0.5, truncated after 200 steps.
 
 use super::{
-    EnvError, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome, WinRule,
-    check_state,
+    EnvError, EnvKind, EnvSnapshot, EnvSpec, Environment, EpisodeClock, FeatureSpec, StepOutcome,
+    WinRule, check_state,
 };
 
 const MIN_POSITION: f64 = -1.2;
@@ -39,6 +39,7 @@ const FEATURES: &[FeatureSpec] = &[
 pub(super) static MOUNTAIN_CAR_V0: EnvSpec = EnvSpec {
     name: "MountainCar-v0",
     family: "mountaincar",
+    kind: EnvKind::MountainCar,
     observations: FEATURES,
     actions: &["accelerate_left", "none", "accelerate_right"],
     max_episode_steps: 200,
@@ -132,6 +133,10 @@ impl Environment for MountainCar {
         let state = self.clock.restore(&MOUNTAIN_CAR_V0, snapshot)?;
         self.set_state([state[0], state[1]]);
         Ok(())
+    }
+
+    fn is_running(&self) -> bool {
+        self.clock.running
     }
 }
 

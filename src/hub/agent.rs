@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::sweep::SweepTag;
-use crate::env::EnvSpec;
+use crate::env::{EnvSource, EnvSpec, RemoteLink};
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
 use crate::timestamp::Timestamp;
@@ -160,6 +160,8 @@ pub struct Agent {
     preset: Option<String>,
     sweep: Option<SweepTag>,
     config: ValidConfig,
+    /// Where its episodes run (the same source its trainer holds).
+    source: EnvSource,
     created_at: Timestamp,
     state: Mutex<AgentState>,
     /// Notified on every status change, for [`Agent::wait_until`].
@@ -197,6 +199,7 @@ impl Agent {
             preset,
             sweep,
             config: trainer.config().clone(),
+            source: trainer.source().clone(),
             created_at,
             state: Mutex::new(AgentState {
                 status,
@@ -247,6 +250,19 @@ impl Agent {
     /// Its environment.
     pub fn spec(&self) -> &'static EnvSpec {
         self.config.spec()
+    }
+
+    /// Where its episodes run.
+    pub fn source(&self) -> &EnvSource {
+        &self.source
+    }
+
+    /// The link a remote environment's client attaches to (`None` for an embedded environment).
+    pub fn remote_link(&self) -> Option<&std::sync::Arc<RemoteLink>> {
+        match &self.source {
+            EnvSource::Remote(link) => Some(link),
+            EnvSource::Embedded(_) => None,
+        }
     }
 
     /// When the agent was created.

@@ -31,9 +31,10 @@ impl Hub {
         if snapshot.steps == 0 || snapshot.steps < learning_starts {
             return Err(HubError::NothingLearned(id.to_string()));
         }
+        agent.check_environment()?;
         let mut policy = distill(
             &snapshot.approximator,
-            agent.spec(),
+            agent.source(),
             limits,
             seed,
             POLICY_EVAL_EPISODES,
@@ -42,7 +43,7 @@ impl Hub {
                 .eval_seed
                 .wrapping_add(POLICY_EVAL_SEED_OFFSET),
             cancelled,
-        )
+        )?
         .ok_or(HubError::Cancelled)?;
         policy.built_at_episode = snapshot.episodes;
         let policy = Arc::new(policy);

@@ -14,6 +14,7 @@ pub mod events;
 pub mod job;
 pub mod lifecycle;
 pub mod repository;
+pub mod serving;
 mod slots;
 pub mod sweep;
 pub mod transfer;
@@ -75,6 +76,30 @@ pub enum HubError {
     /// What was asked could not be stored, so it was not done.
     #[error("{0}; nothing was changed")]
     Storage(#[from] StorageError),
+    /// The agent has no compact policy.
+    #[error("agent {0} has no compact policy; POST /v1/agents/{0}/policy builds one")]
+    NoPolicy(String),
+    /// The agent's remote environment has no client (or lost it) and episodes were asked for.
+    #[error("{0}")]
+    NoEnvironment(String),
+    /// The environment refused a call (a bug if it ever happens: actions and resets are the
+    /// engine's own).
+    #[error("environment: {0}")]
+    Environment(crate::env::EnvError),
+    /// A well-formed value that does not fit the agent's environment.
+    #[error("{0}")]
+    EnvMismatch(String),
+    /// A value out of its allowed range.
+    #[error("{0}")]
+    InvalidInput(String),
+    /// The agent's approximator has no clauses.
+    #[error("agent {id} uses an {kind} approximator, which has no clauses")]
+    NotInterpretable {
+        /// The agent.
+        id: String,
+        /// Its approximator's kind.
+        kind: String,
+    },
 }
 
 /// Why a stored agent could not be hosted again.
@@ -326,7 +351,8 @@ impl Hub {
         // Refuse early, before the (possibly large) machines are built; `host` checks again under
         // the lock.
         self.check_room()?;
-        let trainer = Trainer::build(config)?;
+        let source = config.new_env_source();
+        let trainer = Trainer::build(config, source)?;
         self.host(Arrival {
             name,
             preset,
@@ -472,7 +498,8 @@ impl Hub {
         let (trainer, job, saved) = match checkpoint {
             Some(checkpoint) => {
                 let state = crate::rl::trainer::Checkpoint::from_bytes(&checkpoint.data)?;
-                let trainer = Trainer::from_checkpoint(state)?;
+                let source = state.config.new_env_source();
+                let trainer = Trainer::from_checkpoint(state, source)?;
                 // Export serves the stored checkpoint until the next one is taken.
                 let saved = agent::SavedCheckpoint {
                     episodes: checkpoint.episodes,
@@ -480,7 +507,11 @@ impl Hub {
                 };
                 (trainer, checkpoint.job, Some(saved))
             }
-            None => (Trainer::build(ValidConfig::parse(config)?)?, None, None),
+            None => {
+                let config = ValidConfig::parse(config)?;
+                let source = config.new_env_source();
+                (Trainer::build(config, source)?, None, None)
+            }
         };
         let at = trainer.episodes();
         episodes.retain(|e| e.episode <= at);

@@ -176,7 +176,8 @@ pub fn parse_import(bytes: &[u8]) -> Result<Imported, ImportError> {
         .map(AgentName::parse)
         .transpose()
         .map_err(ImportError::Name)?;
-    let trainer = Trainer::from_checkpoint(file.checkpoint)?;
+    let source = file.checkpoint.config.new_env_source();
+    let trainer = Trainer::from_checkpoint(file.checkpoint, source)?;
     if let Some(policy) = &file.policy {
         policy.check(trainer.spec()).map_err(ImportError::Policy)?;
     }

@@ -84,6 +84,8 @@ enum Ending {
     Stopped,
     Paused,
     Interrupted,
+    /// The environment failed (a remote client left or stopped answering): paused, with why.
+    EnvironmentLost(String),
 }
 
 /// Runs the job of a queued agent on the calling thread.
@@ -129,7 +131,10 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
     }));
     match outcome {
         Ok((ending, trainer)) => {
-            let continues = matches!(ending, Ending::Paused | Ending::Interrupted);
+            let continues = matches!(
+                ending,
+                Ending::Paused | Ending::Interrupted | Ending::EnvironmentLost(_)
+            );
             save_checkpoint(&hub, &agent, &trainer, continues.then_some(&job));
             agent.publish_snapshot(Snapshot::of(&trainer));
             agent.park_trainer(trainer, clock.seconds());
@@ -147,6 +152,13 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
                 Ending::Interrupted => (
                     Trigger::Interrupted,
                     Some("server shut down during training".to_string()),
+                ),
+                Ending::EnvironmentLost(why) => (
+                    Trigger::Parked,
+                    Some(format!(
+                        "environment lost: {why}; the unfinished episode was dropped; connect a \
+                         client and resume to continue"
+                    )),
                 ),
             };
             report(&hub, &agent, trigger, reason);
@@ -202,12 +214,15 @@ fn train(
             Command::Run => {}
         }
         if job.spent(trainer.episodes(), trainer.steps()) {
-            let evaluation = trainer.evaluate(job.request.eval_episodes);
-            after_evaluation(hub, agent, trainer, &evaluation);
-            return Ending::Finished;
+            return match evaluate(hub, agent, trainer, job) {
+                Ok(_) => Ending::Finished,
+                Err(lost) => lost,
+            };
         }
-        let Some(report) = trainer.step() else {
-            continue;
+        let report = match trainer.step() {
+            Ok(Some(report)) => report,
+            Ok(None) => continue,
+            Err(e) => return Ending::EnvironmentLost(e.to_string()),
         };
         hub.count_steps(u64::from(report.steps));
         let rate =
@@ -227,9 +242,10 @@ fn train(
             publish_clauses(hub, agent, report.episode);
         }
         if job.evaluation_due(report.episode) && !job.spent(trainer.episodes(), trainer.steps()) {
-            let evaluation = trainer.evaluate(job.request.eval_episodes);
-            if after_evaluation(hub, agent, trainer, &evaluation) {
-                return Ending::Solved;
+            match evaluate(hub, agent, trainer, job) {
+                Ok(true) => return Ending::Solved,
+                Ok(false) => {}
+                Err(lost) => return lost,
             }
         }
         let periodic = report
@@ -241,6 +257,19 @@ fn train(
             last_checkpoint = Instant::now();
         }
     }
+}
+
+/// Evaluates the trainer's policy and acts on it (see [`after_evaluation`]); returns whether the job
+/// should end as solved, or the ending when the environment failed.
+fn evaluate(
+    hub: &HubInner,
+    agent: &Agent,
+    trainer: &mut Trainer,
+    job: &Job,
+) -> Result<bool, Ending> {
+    let lost = |e: crate::env::EnvError| Ending::EnvironmentLost(e.to_string());
+    let evaluation = trainer.evaluate(job.request.eval_episodes).map_err(lost)?;
+    after_evaluation(hub, agent, trainer, &evaluation).map_err(lost)
 }
 
 /// Publishes the top clauses of the agent's latest snapshot.
@@ -287,7 +316,7 @@ fn after_evaluation(
     agent: &Agent,
     trainer: &mut Trainer,
     evaluation: &EvaluationReport,
-) -> bool {
+) -> Result<bool, crate::env::EnvError> {
     let threshold = trainer.solved_threshold();
     let solved = evaluation.mean_return >= threshold;
     let solved_before =
@@ -295,7 +324,7 @@ fn after_evaluation(
     hub.bus.publish(agent.id(), "evaluation", evaluation);
     hub.recorder.evaluation(agent.id(), evaluation);
     agent.record_evaluation(evaluation);
-    if trainer.consider(evaluation) {
+    if trainer.consider(evaluation)? {
         agent.record_best(evaluation);
         agent.publish_snapshot(Snapshot::of(trainer));
     }
@@ -311,5 +340,5 @@ fn after_evaluation(
             },
         );
     }
-    solved && trainer.config().selection.stop_when_solved
+    Ok(solved && trainer.config().selection.stop_when_solved)
 }

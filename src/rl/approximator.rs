@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::config::{ApproximatorConfig, ConfigError, InputScaling, TmParams, ValidConfig};
 use super::mlp::Mlp;
 use crate::encode::{EncodeError, Encoder, default_ranges};
-use crate::env::{EnvSpec, Environment};
+use crate::env::EnvSpec;
 use crate::tm::{Explanation, Literals, MultiOutputRegressor, Regressor};
 
 /// A Q-function: Q-values for an observation, trainable toward targets.
@@ -95,6 +95,7 @@ impl Approximator {
             let scale = match input_scaling {
                 InputScaling::None => vec![1.0; spec.obs_dim()],
                 InputScaling::Ranges => default_ranges(spec)
+                    .map_err(|e| err("approximator.input_scaling", &e))?
                     .iter()
                     .map(|[_, hi]| hi.abs() as f32)
                     .collect(),
@@ -470,26 +471,4 @@ pub fn greedy(q: &[f64]) -> usize {
         }
     }
     best
-}
-
-/// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
-/// resets seeded `seed`, `seed + 1`, ….
-pub fn warmup_observations(env: &mut dyn Environment, steps: usize, seed: u64) -> Vec<Vec<f32>> {
-    use rand::{Rng, SeedableRng};
-    let mut rng = crate::tm::random::TmRng::seed_from_u64(seed ^ 0x5eed);
-    let n_actions = env.spec().n_actions();
-    let mut out = Vec::with_capacity(steps);
-    let mut episode = 0;
-    env.reset(Some(seed));
-    while out.len() < steps {
-        out.push(env.observation().to_vec());
-        let outcome = env
-            .step(rng.random_range(0..n_actions))
-            .expect("a valid action");
-        if outcome.done() {
-            episode += 1;
-            env.reset(Some(seed.wrapping_add(episode)));
-        }
-    }
-    out
 }

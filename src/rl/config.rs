@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::replay::ReplayConfig;
 use super::schedule::Schedule;
 use crate::encode::EncoderConfig;
-use crate::env::{self, EnvSpec};
+use crate::env::{self, EnvSource, EnvSpec, RemoteDecl, RemoteLink};
 use crate::tm::{FeedbackRule, TmConfig};
 
 /// A configuration error: the field (as a JSON path) and what is wrong.
@@ -328,8 +328,12 @@ impl Default for TrainingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AgentConfig {
-    /// Gymnasium environment id.
+    /// Gymnasium environment id of an embedded environment, or the name of a remote one.
     pub env: String,
+    /// A remote environment's declaration: the agent's episodes are stepped by a client over its
+    /// WebSocket instead of an embedded simulator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<RemoteDecl>,
     /// Seed of everything random: environment resets, exploration, sampling, machines.
     #[serde(default = "default_seed")]
     pub seed: u64,
@@ -429,16 +433,46 @@ fn default_eval_seed() -> u64 {
 pub const MAX_CLAUSES_TIMES_ACTIONS: usize = 200_000;
 
 impl AgentConfig {
-    /// The environment's description (the name has been validated).
+    /// The environment's description: the embedded environment of that name, or the declared remote
+    /// one.
     pub fn spec(&self) -> Result<&'static EnvSpec, ConfigError> {
-        env::spec(&self.env).map_err(|e| error("env", e.to_string()))
+        match &self.remote {
+            Some(decl) => {
+                decl.validate(&self.env).map_err(|e| {
+                    let field = if e.field == "env" {
+                        "env".to_string()
+                    } else {
+                        format!("remote.{}", e.field)
+                    };
+                    error(&field, e.message)
+                })?;
+                Ok(decl.spec(&self.env))
+            }
+            None => env::spec(&self.env).map_err(|e| error("env", e.to_string())),
+        }
     }
 
     /// The Q range an RTM maps its votes onto: the explicit one, else eq. 4.1.
     pub fn q_range(&self) -> Result<[f64; 2], ConfigError> {
         let spec = self.spec()?;
-        if let Some((_, _, Some(range))) = self.approximator.tm_parts() {
+        let parts = self.approximator.tm_parts();
+        if let Some((_, _, Some(range))) = parts {
             return Ok(range);
+        }
+        let undeclared = !spec.reward_per_step.is_finite() || spec.max_episode_steps == u32::MAX;
+        if undeclared && parts.is_none() {
+            // An MLP maps its outputs onto no range.
+            return Ok([0.0, 0.0]);
+        }
+        if undeclared {
+            return Err(error(
+                "approximator.q_range",
+                format!(
+                    "{} declares no reward_per_step and max_episode_steps to derive a Q range from: \
+                     give the approximator a q_range",
+                    spec.name
+                ),
+            ));
         }
         Ok(q_range_eq_4_1(spec, self.gamma))
     }
@@ -615,6 +649,18 @@ impl ValidConfig {
     /// The environment's description.
     pub fn spec(&self) -> &'static EnvSpec {
         self.spec
+    }
+
+    /// A new source of this agent's environments: the embedded simulator, or a new link for a
+    /// remote environment's client to attach to.
+    pub fn new_env_source(&self) -> EnvSource {
+        match &self.config.remote {
+            Some(decl) => EnvSource::Remote(RemoteLink::new(
+                self.spec,
+                std::time::Duration::from_millis(decl.timeout_ms),
+            )),
+            None => EnvSource::Embedded(self.spec),
+        }
     }
 
     /// The Q range an RTM maps its votes onto (the explicit one, else eq. 4.1).

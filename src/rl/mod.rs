@@ -9,11 +9,13 @@
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
 //! * [`policy`]: compact interval-rule policies distilled from a trained agent.
 //! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
-//! * [`trainer`]: the training loop, checkpoints and greedy evaluation.
+//! * [`trainer`]: the training loop and its checkpoints.
+//! * [`eval`]: the episode runner behind every greedy episode: evaluations, confirmations, warm-up.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
 
 pub mod approximator;
 pub mod config;
+pub mod eval;
 pub mod interpret;
 pub mod mlp;
 pub mod policy;
@@ -26,6 +28,5 @@ pub mod trainer;
 
 pub use approximator::Approximator;
 pub use config::{AgentConfig, ConfigError, ValidConfig};
-pub use trainer::{
-    BestPolicy, Checkpoint, CheckpointError, EpisodeReport, EvaluationReport, Trainer,
-};
+pub use eval::{Evaluation, EvaluationReport};
+pub use trainer::{BestPolicy, Checkpoint, CheckpointError, EpisodeReport, Trainer};

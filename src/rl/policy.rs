@@ -20,10 +20,10 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::approximator::{Approximator, greedy};
-use super::trainer::{EvaluationReport, run_episodes};
+use super::approximator::Approximator;
+use super::eval::{Actor, ByObservation, EvaluationReport, Greedy, run_episode, run_episodes};
 use crate::encode::fmt;
-use crate::env::{self, EnvSpec};
+use crate::env::{EnvError, EnvSource, EnvSpec, Environment, Slot};
 use crate::tm::random::TmRng;
 
 /// Largest limit a caller may ask for.
@@ -587,30 +587,39 @@ fn to_policy(
 /// Rollouts for distillation and fidelity: states visited by `act` from seeded resets, each with the
 /// full agent's greedy action.
 fn visit(
-    spec: &'static EnvSpec,
+    source: &EnvSource,
     full: &Approximator,
     episodes: u32,
     first_seed: u64,
-    mut act: impl FnMut(&[f32], usize) -> usize,
+    act: impl FnMut(&[f32], usize) -> usize,
     out: &mut Vec<Labelled>,
-) {
-    let mut environment = env::make(spec.name).expect("a known environment");
-    let mut scratch = full.scratch();
-    let mut q = vec![0.0; spec.n_actions()];
-    for i in 0..episodes {
-        environment.reset(Some(first_seed.wrapping_add(u64::from(i))));
-        loop {
-            let obs = environment.observation().to_vec();
-            full.q_values_with(&obs, &mut scratch, &mut q)
-                .expect("environment observations are valid");
-            let label = greedy(&q);
-            let action = act(&obs, label);
-            out.push(Labelled { obs, label });
-            if environment.step(action).expect("a valid action").done() {
-                break;
-            }
+) -> Result<(), EnvError> {
+    /// Labels every state with the full agent's greedy action, then lets `act` choose.
+    struct Labeller<'a, F> {
+        full: Greedy<'a>,
+        act: F,
+        out: &'a mut Vec<Labelled>,
+    }
+    impl<F: FnMut(&[f32], usize) -> usize> Actor for Labeller<'_, F> {
+        fn act(&mut self, env: &dyn Environment) -> usize {
+            let obs = env.observation().to_vec();
+            let label = self.full.action(&obs);
+            let action = (self.act)(&obs, label);
+            self.out.push(Labelled { obs, label });
+            action
         }
     }
+    let mut environment = source.make(Slot::Greedy)?;
+    let mut labeller = Labeller {
+        full: Greedy::new(full),
+        act,
+        out,
+    };
+    for i in 0..episodes {
+        let seed = first_seed.wrapping_add(u64::from(i));
+        run_episode(environment.as_mut(), Some(seed), &mut labeller, &|| false)?;
+    }
+    Ok(())
 }
 
 /// Seeds of the distillation's rollouts, apart from evaluation seeds: each build seed has a window of
@@ -632,19 +641,21 @@ const MAX_STATES: usize = 60_000;
 /// then `None`).
 pub fn distill(
     full: &Approximator,
-    spec: &'static EnvSpec,
+    source: &EnvSource,
     limits: Limits,
     seed: u64,
     eval_episodes: u32,
     eval_seed: u64,
     cancelled: &dyn Fn() -> bool,
-) -> Option<CompactPolicy> {
+) -> Result<Option<CompactPolicy>, EnvError> {
+    let spec = source.spec();
+    let never = || false;
     let mut rng = TmRng::seed_from_u64(seed ^ 0xd15_711);
     let base = DISTILL_SEEDS.wrapping_add(seed.wrapping_mul(10_000));
     let n_actions = spec.n_actions();
     let mut data = Vec::new();
     visit(
-        spec,
+        source,
         full,
         EPISODES,
         base,
@@ -656,14 +667,14 @@ pub fn distill(
             }
         },
         &mut data,
-    );
+    )?;
     let all: Vec<usize> = (0..data.len()).collect();
     let default = majority(&all, &data, n_actions).0;
     let validation_seed = base.wrapping_add(9_500);
     let mut best: Option<(f64, CompactPolicy)> = None;
     for round in 0..=ROUNDS {
         if cancelled() {
-            return None;
+            return Ok(None);
         }
         if data.len() > MAX_STATES {
             // Keep a random subset: every round's states stay represented.
@@ -673,76 +684,95 @@ pub fn distill(
             data.truncate(MAX_STATES);
         }
         // A tree by each criterion; the better on validation episodes goes on.
-        let (score, policy) = [Criterion::Errors, Criterion::Gini]
-            .map(|criterion| {
-                let leaves = grow(&data, n_actions, limits, default, criterion);
-                let policy = to_policy(&leaves, &data, spec, default, limits);
-                let score = run_episodes(spec, VALIDATION_EPISODES, validation_seed, |obs| {
-                    policy.act(obs)
-                })
-                .mean();
-                (score, policy)
-            })
-            .into_iter()
-            .reduce(|a, b| if b.0 > a.0 { b } else { a })
-            .expect("two trees");
+        let mut round_best: Option<(f64, CompactPolicy)> = None;
+        for criterion in [Criterion::Errors, Criterion::Gini] {
+            let leaves = grow(&data, n_actions, limits, default, criterion);
+            let policy = to_policy(&leaves, &data, spec, default, limits);
+            let score = compact_episodes(
+                source,
+                &policy,
+                VALIDATION_EPISODES,
+                validation_seed,
+                &never,
+            )?
+            .mean();
+            if round_best.as_ref().is_none_or(|(s, _)| score > *s) {
+                round_best = Some((score, policy));
+            }
+        }
+        let (score, policy) = round_best.expect("two trees");
         if best.as_ref().is_none_or(|(s, _)| score > *s) {
             best = Some((score, policy.clone()));
         }
         if round < ROUNDS {
             let from = base.wrapping_add(1000 * (round + 1));
             visit(
-                spec,
+                source,
                 full,
                 EPISODES,
                 from,
                 |obs, _| policy.act(obs),
                 &mut data,
-            );
+            )?;
         }
     }
-    let (_, mut policy) = best?;
+    let Some((_, mut policy)) = best else {
+        return Ok(None);
+    };
     if cancelled() {
-        return None;
+        return Ok(None);
     }
     // Fidelity on fresh rollouts of both policies.
     let mut states = Vec::new();
     let fidelity_seed = base.wrapping_add(9_000);
     visit(
-        spec,
+        source,
         full,
         EPISODES,
         fidelity_seed,
         |_, label| label,
         &mut states,
-    );
+    )?;
     visit(
-        spec,
+        source,
         full,
         EPISODES,
         fidelity_seed,
         |obs, _| policy.act(obs),
         &mut states,
-    );
+    )?;
     let agree = states
         .iter()
         .filter(|s| policy.act(&s.obs) == s.label)
         .count();
     policy.fidelity = agree as f64 / states.len().max(1) as f64;
-    let mut scratch = full.scratch();
-    let mut q = vec![0.0; n_actions];
     policy.evaluation = PolicyEvaluation {
-        compact: run_episodes(spec, eval_episodes, eval_seed, |obs| policy.act(obs)).report(0, 0),
-        full: run_episodes(spec, eval_episodes, eval_seed, |obs| {
-            full.q_values_with(obs, &mut scratch, &mut q)
-                .expect("environment observations are valid");
-            greedy(&q)
-        })
+        compact: compact_episodes(source, &policy, eval_episodes, eval_seed, &never)?.report(0, 0),
+        full: run_episodes(
+            source,
+            eval_episodes,
+            eval_seed,
+            &mut Greedy::new(full),
+            &never,
+        )?
         .report(0, 0),
         seed: eval_seed,
     };
     policy.seed = seed;
-    Some(policy)
+    Ok(Some(policy))
+}
+
+/// Runs `episodes` episodes of a compact policy, episode i reset with `first_seed + i`.
+/// Stops early (with the episodes so far) once `cancelled` turns true.
+pub fn compact_episodes(
+    source: &EnvSource,
+    policy: &CompactPolicy,
+    episodes: u32,
+    first_seed: u64,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<super::eval::Evaluation, EnvError> {
+    let mut actor = ByObservation(|obs: &[f32]| policy.act(obs));
+    run_episodes(source, episodes, first_seed, &mut actor, cancelled)
 }
 
 #[cfg(test)]

@@ -58,6 +58,7 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
     let capacity = 10_000;
     AgentConfig {
         env: env.to_string(),
+        remote: None,
         seed: 1,
         gamma: 0.99,
         approximator,
@@ -104,6 +105,7 @@ fn thesis(env: &str, weighted: bool, prioritized: bool) -> AgentConfig {
 fn cartpole_dqn() -> AgentConfig {
     AgentConfig {
         env: "CartPole-v1".into(),
+        remote: None,
         seed: 1,
         gamma: 0.99,
         approximator: ApproximatorConfig::Mlp {
@@ -145,6 +147,7 @@ fn cartpole_dqn() -> AgentConfig {
 fn mountaincar_dqn() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
+        remote: None,
         gamma: 0.98,
         approximator: ApproximatorConfig::Mlp {
             hidden: vec![256, 256],
@@ -194,6 +197,7 @@ fn cartpole_tm() -> AgentConfig {
     };
     AgentConfig {
         env: "CartPole-v1".into(),
+        remote: None,
         seed: 1,
         gamma: 0.99,
         approximator: ApproximatorConfig::Dueling {
@@ -242,6 +246,7 @@ fn cartpole_tm() -> AgentConfig {
 fn mountaincar_tm() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
+        remote: None,
         seed: 1,
         gamma: 0.995,
         approximator: ApproximatorConfig::IwRtm {

@@ -438,6 +438,12 @@ impl NStep {
         }
     }
 
+    /// Drops the pending steps of an episode that ended without an outcome (a lost remote client).
+    pub fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
     fn emit_oldest(&mut self, terminated: bool, emit: &mut impl FnMut(NStepTransition<'_>)) {
         let mut ret = 0.0;
         let mut discount = 1.0;

@@ -4,9 +4,10 @@
 use serde::Serialize;
 
 use super::approximator::Approximator;
+use super::eval::{Actor, run_episode};
 use super::interpret::decide;
 use super::policy::{CompactDecision, CompactPolicy};
-use crate::env::{self, EnvSpec};
+use crate::env::{EnvError, EnvSource, Environment, Slot, StepOutcome};
 
 /// Clauses listed per frame for the chosen action.
 const FIRED_PER_FRAME: usize = 5;
@@ -64,24 +65,19 @@ pub struct Rollout {
     pub votes_lower_q: bool,
 }
 
-/// Runs one greedy episode of `approximator` from `reset(seed)`, noting at every frame what `compact`
-/// (the agent's compact policy, if any) would do; `cancelled` is checked every step and ends the
-/// episode early when it returns true.
-pub fn greedy_rollout(
-    approximator: &Approximator,
-    compact: Option<&CompactPolicy>,
-    spec: &'static EnvSpec,
-    seed: u64,
-    cancelled: &dyn Fn() -> bool,
-) -> Rollout {
-    let mut environment = env::make(spec.name).expect("a known environment");
-    environment.reset(Some(seed));
-    let mut frames = Vec::new();
-    let mut total = 0.0;
-    loop {
-        let observation = environment.observation().to_vec();
-        let decision = decide(approximator, spec, &observation, Some(FIRED_PER_FRAME))
-            .expect("environment observations are valid");
+/// Records every frame of a greedy episode.
+struct Recorder<'a> {
+    approximator: &'a Approximator,
+    compact: Option<&'a CompactPolicy>,
+    frames: Vec<Frame>,
+}
+
+impl Actor for Recorder<'_> {
+    fn act(&mut self, env: &dyn Environment) -> usize {
+        let spec = env.spec();
+        let observation = env.observation().to_vec();
+        let decision = decide(self.approximator, spec, &observation, Some(FIRED_PER_FRAME))
+            .expect("environment observations have the environment's length");
         let fired = decision
             .explanation
             .as_ref()
@@ -99,29 +95,52 @@ pub fn greedy_rollout(
                     .collect()
             })
             .unwrap_or_default();
-        let state = environment.state().to_vec();
-        let compact = compact.map(|p| p.decide(&observation));
-        let outcome = environment.step(decision.action).expect("a valid action");
-        total += outcome.reward;
-        frames.push(Frame {
-            t: frames.len(),
-            state,
+        let compact = self.compact.map(|p| p.decide(&observation));
+        self.frames.push(Frame {
+            t: self.frames.len(),
+            state: env.state().to_vec(),
             observation,
             q_values: decision.q_values,
             action: decision.action,
             action_name: decision.action_name,
             fired,
-            reward: outcome.reward,
-            terminated: outcome.terminated,
-            truncated: outcome.truncated,
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
             compact,
         });
-        if outcome.done() || cancelled() {
-            return Rollout {
-                frames,
-                total,
-                votes_lower_q: approximator.votes_lower_q(),
-            };
-        }
+        decision.action
     }
+
+    fn observe(&mut self, _action: usize, outcome: &StepOutcome) {
+        let frame = self.frames.last_mut().expect("a frame per action");
+        frame.reward = outcome.reward;
+        frame.terminated = outcome.terminated;
+        frame.truncated = outcome.truncated;
+    }
+}
+
+/// Runs one greedy episode of `approximator` from `reset(seed)`, noting at every frame what `compact`
+/// (the agent's compact policy, if any) would do; `cancelled` is checked every step and ends the
+/// episode early (with the frames so far) when it returns true.
+pub fn greedy_rollout(
+    approximator: &Approximator,
+    compact: Option<&CompactPolicy>,
+    source: &EnvSource,
+    seed: u64,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Rollout, EnvError> {
+    let mut environment = source.make(Slot::Greedy)?;
+    let mut recorder = Recorder {
+        approximator,
+        compact,
+        frames: Vec::new(),
+    };
+    run_episode(environment.as_mut(), Some(seed), &mut recorder, cancelled)?;
+    let total = recorder.frames.iter().map(|f| f.reward).sum();
+    Ok(Rollout {
+        frames: recorder.frames,
+        total,
+        votes_lower_q: approximator.votes_lower_q(),
+    })
 }

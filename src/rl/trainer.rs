@@ -14,11 +14,12 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::approximator::{Approximator, IntegrityError, greedy, warmup_observations};
+use super::approximator::{Approximator, IntegrityError, greedy};
 use super::config::{AgentConfig, CONFIRM_SEED_OFFSET, ConfigError, ValidConfig};
+use super::eval::{self, EvaluationReport, confirm, warmup_observations};
 use super::replay::{NStep, Replay, ReplayError, Sampled};
 use crate::encode::EncoderConfig;
-use crate::env::{self, EnvSnapshot, EnvSpec, Environment};
+use crate::env::{EnvError, EnvKind, EnvSnapshot, EnvSource, EnvSpec, Environment, Slot};
 use crate::timestamp::Timestamp;
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
@@ -44,195 +45,6 @@ pub struct EpisodeReport {
     /// When the episode ended (absent in records from before timestamps were kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<Timestamp>,
-}
-
-/// Greedy evaluation results.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvaluationReport {
-    /// Training episodes completed before the evaluation.
-    pub after_episode: u64,
-    /// Environment steps completed before the evaluation.
-    pub total_steps: u64,
-    /// Mean return.
-    pub mean_return: f64,
-    /// Population standard deviation of the returns.
-    pub std_return: f64,
-    /// Fraction of episodes won.
-    pub win_rate: f64,
-    /// Episodes run.
-    pub episodes: u32,
-    /// When the evaluation finished (absent in records from before timestamps were kept).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time: Option<Timestamp>,
-}
-
-/// The outcome of greedy episodes, before it is tied to a point in training.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Evaluation {
-    /// Return of each episode.
-    pub returns: Vec<f64>,
-    /// Wins.
-    pub wins: u32,
-}
-
-impl EvaluationReport {
-    /// A report of no episodes (a placeholder until one is run).
-    pub fn empty() -> Self {
-        Self {
-            after_episode: 0,
-            total_steps: 0,
-            mean_return: 0.0,
-            std_return: 0.0,
-            win_rate: 0.0,
-            episodes: 0,
-            time: None,
-        }
-    }
-}
-
-impl Evaluation {
-    /// The mean return (0 for no episodes).
-    pub fn mean(&self) -> f64 {
-        self.returns.iter().sum::<f64>() / self.returns.len().max(1) as f64
-    }
-
-    /// The report at a point in training.
-    pub fn report(&self, after_episode: u64, total_steps: u64) -> EvaluationReport {
-        let n = self.returns.len().max(1) as f64;
-        let mean = self.returns.iter().sum::<f64>() / n;
-        let var = self
-            .returns
-            .iter()
-            .map(|r| (r - mean) * (r - mean))
-            .sum::<f64>()
-            / n;
-        EvaluationReport {
-            after_episode,
-            total_steps,
-            mean_return: mean,
-            std_return: var.sqrt(),
-            win_rate: f64::from(self.wins) / n,
-            episodes: self.returns.len() as u32,
-            time: Some(Timestamp::now()),
-        }
-    }
-}
-
-/// Runs `episodes` greedy episodes of `approximator` on `env_name`, episode i reset with
-/// `first_seed + i`.
-pub fn evaluate(
-    approximator: &Approximator,
-    spec: &'static EnvSpec,
-    episodes: u32,
-    first_seed: u64,
-) -> Evaluation {
-    evaluate_until(approximator, spec, episodes, first_seed, &|| false)
-}
-
-/// [`evaluate`] that stops early (with fewer episodes) once `cancelled` returns true.
-pub fn evaluate_until(
-    approximator: &Approximator,
-    spec: &'static EnvSpec,
-    episodes: u32,
-    first_seed: u64,
-    cancelled: &dyn Fn() -> bool,
-) -> Evaluation {
-    let mut scratch = approximator.scratch();
-    let mut q = vec![0.0; spec.n_actions()];
-    run_episodes_until(
-        spec,
-        episodes,
-        first_seed,
-        |obs| {
-            approximator
-                .q_values_with(obs, &mut scratch, &mut q)
-                .expect("environment observations are valid");
-            greedy(&q)
-        },
-        cancelled,
-    )
-}
-
-/// A keep-best confirmation: the mean return of `episodes` greedy episodes from `first_seed` when it
-/// is above `bar`, `None` when it is not. Stops as soon as the episodes left cannot lift the mean above
-/// `bar` even at the environment's best possible return, so a policy that fails early costs few
-/// episodes; the decision is the one the full run would make.
-pub fn confirm(
-    approximator: &Approximator,
-    spec: &'static EnvSpec,
-    episodes: u32,
-    first_seed: u64,
-    bar: Option<f64>,
-) -> Option<f64> {
-    confirm_by(episodes, spec.best_episode_return(), bar, |i| {
-        let seed = first_seed.wrapping_add(u64::from(i));
-        evaluate(approximator, spec, 1, seed).mean()
-    })
-}
-
-/// [`confirm`] over the returns `episode(i)`, i in `0..episodes`, none above `best_episode`.
-fn confirm_by(
-    episodes: u32,
-    best_episode: f64,
-    bar: Option<f64>,
-    mut episode: impl FnMut(u32) -> f64,
-) -> Option<f64> {
-    let mut total = 0.0;
-    for i in 0..episodes {
-        total += episode(i);
-        let left = f64::from(episodes - i - 1);
-        let best_mean = (total + left * best_episode) / f64::from(episodes);
-        if bar.is_some_and(|bar| bar >= best_mean) {
-            return None;
-        }
-    }
-    Some(total / f64::from(episodes))
-}
-
-/// Runs `episodes` episodes of the policy `act` on `spec`'s environment, episode i reset with
-/// `first_seed + i`.
-pub fn run_episodes(
-    spec: &'static EnvSpec,
-    episodes: u32,
-    first_seed: u64,
-    act: impl FnMut(&[f32]) -> usize,
-) -> Evaluation {
-    run_episodes_until(spec, episodes, first_seed, act, &|| false)
-}
-
-/// [`run_episodes`] that stops early (checked every step; the episode under way is dropped) once
-/// `cancelled` returns true.
-pub fn run_episodes_until(
-    spec: &'static EnvSpec,
-    episodes: u32,
-    first_seed: u64,
-    mut act: impl FnMut(&[f32]) -> usize,
-    cancelled: &dyn Fn() -> bool,
-) -> Evaluation {
-    let mut environment = env::make(spec.name).expect("a known environment");
-    let mut evaluation = Evaluation {
-        returns: Vec::with_capacity(episodes as usize),
-        wins: 0,
-    };
-    for i in 0..episodes {
-        environment.reset(Some(first_seed.wrapping_add(u64::from(i))));
-        let mut total = 0.0;
-        loop {
-            if cancelled() {
-                return evaluation;
-            }
-            let action = act(environment.observation());
-            let outcome = environment.step(action).expect("a valid action");
-            total += outcome.reward;
-            if outcome.done() {
-                evaluation.wins +=
-                    u32::from(spec.win.is_win(outcome.terminated, outcome.truncated));
-                break;
-            }
-        }
-        evaluation.returns.push(total);
-    }
-    evaluation
 }
 
 /// Why a checkpoint cannot be resumed: a part that does not fit its configuration or itself.
@@ -342,7 +154,15 @@ impl Checkpoint {
 pub struct Trainer {
     config: ValidConfig,
     spec: &'static EnvSpec,
+    /// Where the training and evaluation episodes run.
+    source: EnvSource,
     env: Box<dyn Environment>,
+    /// The seed of the next reset, when the episode under way has ended (`None` continues the
+    /// environment's random stream).
+    next_reset: Option<Option<u64>>,
+    /// The machines still wait for the warm-up observations their encoder is fitted on (a remote
+    /// environment's, drawn at the first step, when a client is there to give them).
+    needs_warmup: bool,
     online: Approximator,
     target: Option<Approximator>,
     best: Option<BestPolicy>,
@@ -371,25 +191,33 @@ pub struct Trainer {
 }
 
 impl Trainer {
-    /// A trainer for a configuration (validated here), with the first episode reset.
+    /// A trainer for a configuration (validated here) of an embedded environment.
     pub fn new(config: AgentConfig) -> Result<Self, ConfigError> {
-        Self::build(ValidConfig::parse(config)?)
+        let config = ValidConfig::parse(config)?;
+        let source = EnvSource::Embedded(config.spec());
+        Self::build(config, source)
     }
 
-    /// A trainer for a validated configuration, with the first episode reset.
-    pub fn build(config: ValidConfig) -> Result<Self, ConfigError> {
+    /// A trainer for a validated configuration whose episodes run on `source`. An encoder fitted on
+    /// warm-up observations is fitted now for an embedded environment, and at the first step for a
+    /// remote one (its client may not be connected yet).
+    pub fn build(config: ValidConfig, source: EnvSource) -> Result<Self, ConfigError> {
         let spec = config.spec();
-        let warmup = match config.approximator.tm_parts() {
-            Some((EncoderConfig::QuantileThermometer { warmup_steps, .. }, _, _)) => {
-                let mut env = env::make(spec.name).expect("a known environment");
-                warmup_observations(env.as_mut(), *warmup_steps, config.seed.wrapping_add(7_777))
-            }
-            _ => Vec::new(),
+        let remote = spec.kind == EnvKind::Remote;
+        let warmup = if remote {
+            Vec::new()
+        } else {
+            Self::warmup(&config, &source).map_err(|e| ConfigError {
+                field: "env".into(),
+                message: e.to_string(),
+            })?
         };
         let online = Approximator::build(&config, &warmup)?;
         let target = config.training.has_target().then(|| online.clone());
-        let mut env = env::make(spec.name).expect("a known environment");
-        env.reset(Some(config.seed));
+        let env = source.make(Slot::Training).map_err(|e| ConfigError {
+            field: "env".into(),
+            message: e.to_string(),
+        })?;
         let dim = spec.obs_dim();
         let fresh = Checkpoint {
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
@@ -399,7 +227,7 @@ impl Trainer {
             updates: 0,
             episode_return: 0.0,
             episode_steps: 0,
-            obs: env.observation().to_vec(),
+            obs: vec![0.0; dim],
             env: env.snapshot(),
             best: None,
             replay: None,
@@ -408,7 +236,27 @@ impl Trainer {
             config,
         };
         let replay = Replay::new(fresh.config.replay.clone(), dim);
-        Ok(Self::assemble(spec, fresh, replay, env))
+        let mut trainer = Self::assemble(spec, fresh, replay, env, source);
+        trainer.needs_warmup = remote && trainer.fits_on_warmup();
+        Ok(trainer)
+    }
+
+    /// Whether the configured encoder is fitted on warm-up observations.
+    fn fits_on_warmup(&self) -> bool {
+        matches!(
+            self.config.approximator.tm_parts(),
+            Some((EncoderConfig::QuantileThermometer { .. }, _, _))
+        )
+    }
+
+    /// The warm-up observations the configured encoder is fitted on (none for other encoders).
+    fn warmup(config: &ValidConfig, source: &EnvSource) -> Result<Vec<Vec<f32>>, EnvError> {
+        match config.approximator.tm_parts() {
+            Some((EncoderConfig::QuantileThermometer { warmup_steps, .. }, _, _)) => {
+                warmup_observations(source, *warmup_steps, config.seed.wrapping_add(7_777))
+            }
+            _ => Ok(Vec::new()),
+        }
     }
 
     /// A checkpoint of the whole trainer, with or without the replay memory.
@@ -433,9 +281,18 @@ impl Trainer {
 
     /// A trainer that continues from a checkpoint, after checking that every part fits the
     /// configuration (a corrupt checkpoint is an error, never a panic later).
-    pub fn from_checkpoint(mut checkpoint: Checkpoint) -> Result<Self, CheckpointError> {
+    pub fn from_checkpoint(
+        mut checkpoint: Checkpoint,
+        source: EnvSource,
+    ) -> Result<Self, CheckpointError> {
         let config = &checkpoint.config;
         let spec = config.spec();
+        if source.spec() != spec {
+            return Err(CheckpointError::Environment(EnvError::InvalidState {
+                env: spec.name,
+                reason: format!("the checkpoint is of {}", source.spec().name),
+            }));
+        }
         checkpoint
             .online
             .check_integrity(spec)
@@ -472,9 +329,16 @@ impl Trainer {
         if checkpoint.obs.len() != dim || checkpoint.obs.iter().any(|x| !x.is_finite()) {
             return Err(CheckpointError::Observation);
         }
-        let mut env = env::make(spec.name).expect("a known environment");
+        let mut env = source.make(Slot::Training)?;
         env.restore(&checkpoint.env)?;
-        Ok(Self::assemble(spec, checkpoint, replay, env))
+        let mut trainer = Self::assemble(spec, checkpoint, replay, env, source);
+        if !trainer.env.is_running() && trainer.episode_steps > 0 {
+            // A remote episode cannot be continued: it ends here, unrecorded.
+            trainer.abandon_episode();
+        }
+        trainer.needs_warmup =
+            spec.kind == EnvKind::Remote && trainer.steps == 0 && trainer.fits_on_warmup();
+        Ok(trainer)
     }
 
     /// A trainer from a checked state (its replay memory given apart, its environment restored).
@@ -483,9 +347,15 @@ impl Trainer {
         state: Checkpoint,
         replay: Replay,
         env: Box<dyn Environment>,
+        source: EnvSource,
     ) -> Self {
         let dim = spec.obs_dim();
+        let first = state.steps == 0 && state.episodes == 0;
+        let next_reset = (!env.is_running()).then_some(first.then_some(state.config.seed));
         Self {
+            source,
+            next_reset,
+            needs_warmup: false,
             replay,
             nstep: state.nstep,
             rng: state.rng,
@@ -558,24 +428,25 @@ impl Trainer {
     /// becomes the served policy; with `selection.confirm_episodes`, better is judged by confirmations
     /// (the best's confirmed return is the bar the evaluation must pass before it is confirmed).
     /// Returns whether the served policy changed.
-    pub fn consider(&mut self, evaluation: &EvaluationReport) -> bool {
+    pub fn consider(&mut self, evaluation: &EvaluationReport) -> Result<bool, EnvError> {
         let selection = &self.config.selection;
         if !selection.keep_best {
-            return false;
+            return Ok(false);
         }
         let bar = self
             .best
             .as_ref()
             .map(|b| b.confirmed_return.unwrap_or(b.evaluation.mean_return));
         if bar.is_some_and(|bar| bar >= evaluation.mean_return) {
-            return false;
+            return Ok(false);
         }
         let confirmed_return = match selection.confirm_episodes {
             0 => None,
             episodes => {
                 let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
-                let Some(confirmed) = confirm(&self.online, self.spec, episodes, seed, bar) else {
-                    return false;
+                let Some(confirmed) = confirm(&self.online, &self.source, episodes, seed, bar)?
+                else {
+                    return Ok(false);
                 };
                 Some(confirmed)
             }
@@ -585,7 +456,7 @@ impl Trainer {
             evaluation: evaluation.clone(),
             confirmed_return,
         });
-        true
+        Ok(true)
     }
 
     /// The replay memory.
@@ -609,14 +480,54 @@ impl Trainer {
     }
 
     /// Greedy evaluation of the current approximator on the configured evaluation seeds.
-    pub fn evaluate(&self, episodes: u32) -> EvaluationReport {
-        evaluate(&self.online, self.spec, episodes, self.config.eval_seed)
-            .report(self.episodes, self.steps)
+    pub fn evaluate(&self, episodes: u32) -> Result<EvaluationReport, EnvError> {
+        let seed = self.config.eval_seed;
+        let evaluation = eval::evaluate(&self.online, &self.source, episodes, seed, &|| false)?;
+        Ok(evaluation.report(self.episodes, self.steps))
+    }
+
+    /// Where this trainer's episodes run.
+    pub fn source(&self) -> &EnvSource {
+        &self.source
+    }
+
+    /// Ends the episode under way without a report: its return and pending n-step transitions are
+    /// dropped (the transitions already in replay stay: they happened), and the next step resets.
+    fn abandon_episode(&mut self) {
+        self.episode_return = 0.0;
+        self.episode_steps = 0;
+        self.nstep.clear();
+        self.next_reset = Some(None);
+    }
+
+    /// Starts the next episode if the last one ended, and fits a remote encoder first if it waits
+    /// for its warm-up.
+    fn ensure_episode(&mut self) -> Result<(), EnvError> {
+        if self.needs_warmup {
+            let warmup = Self::warmup(&self.config, &self.source)?;
+            let online = Approximator::build(&self.config, &warmup)
+                .expect("the configuration was built once");
+            self.target = self.config.training.has_target().then(|| online.clone());
+            self.scratch = online.scratch();
+            self.online = online;
+            self.needs_warmup = false;
+        }
+        if let Some(seed) = self.next_reset {
+            self.env.try_reset(seed)?;
+            self.obs.copy_from_slice(self.env.observation());
+            self.next_reset = None;
+        }
+        Ok(())
     }
 
     /// Takes one environment step (and trains when the cadence says so); returns the episode's report
-    /// when this step ended it.
-    pub fn step(&mut self) -> Option<EpisodeReport> {
+    /// when this step ended it. An environment that fails (a remote client that left or stopped
+    /// answering) ends the episode under way unrecorded; the next step starts a new one.
+    pub fn step(&mut self) -> Result<Option<EpisodeReport>, EnvError> {
+        if let Err(e) = self.ensure_episode() {
+            self.next_reset = Some(None);
+            return Err(e);
+        }
         let training = &self.config.training;
         let epsilon =
             if training.random_until_learning_starts && self.steps < training.learning_starts {
@@ -633,10 +544,13 @@ impl Trainer {
                 .expect("environment observations are valid");
             greedy(&self.q)
         };
-        let outcome = self
-            .env
-            .step(action)
-            .expect("a valid action on a running episode");
+        let outcome = match self.env.step(action) {
+            Ok(outcome) => outcome,
+            Err(e) => {
+                self.abandon_episode();
+                return Err(e);
+            }
+        };
         self.next_obs.copy_from_slice(self.env.observation());
         let Self {
             nstep,
@@ -670,7 +584,7 @@ impl Trainer {
         }
         std::mem::swap(&mut self.obs, &mut self.next_obs);
         if !outcome.done() {
-            return None;
+            return Ok(None);
         }
         self.episodes += 1;
         let report = EpisodeReport {
@@ -679,7 +593,12 @@ impl Trainer {
             steps: self.episode_steps,
             total_steps: self.steps,
             epsilon,
-            win: self.spec.win.is_win(outcome.terminated, outcome.truncated),
+            win: self.spec.win.is_win(
+                self.spec,
+                outcome.terminated,
+                outcome.truncated,
+                self.episode_return,
+            ),
             wall_s: self.started.elapsed().as_secs_f64(),
             time: Some(Timestamp::now()),
         };
@@ -688,16 +607,15 @@ impl Trainer {
         }
         self.episode_return = 0.0;
         self.episode_steps = 0;
-        self.env.reset(None);
-        self.obs.copy_from_slice(self.env.observation());
-        Some(report)
+        self.next_reset = Some(None);
+        Ok(Some(report))
     }
 
     /// Runs steps until the current episode ends.
-    pub fn run_episode(&mut self) -> EpisodeReport {
+    pub fn run_episode(&mut self) -> Result<EpisodeReport, EnvError> {
         loop {
-            if let Some(report) = self.step() {
-                return report;
+            if let Some(report) = self.step()? {
+                return Ok(report);
             }
         }
     }
@@ -779,28 +697,5 @@ impl Trainer {
         if sync > 0 && self.updates.is_multiple_of(sync) {
             self.target = Some(self.online.clone());
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_confirmation_stops_at_the_first_episode_after_which_the_bar_is_out_of_reach() {
-        // 100 episodes of at most 500 against a bar of 490: a shortfall of 1000 in all is allowed, so
-        // two episodes returning 0 settle it, and a policy returning 500 runs all 100.
-        let mut run = 0;
-        let failing = confirm_by(100, 500.0, Some(490.0), |_| {
-            run += 1;
-            0.0
-        });
-        assert_eq!((failing, run), (None, 2));
-        let mut run = 0;
-        let passing = confirm_by(100, 500.0, Some(490.0), |_| {
-            run += 1;
-            500.0
-        });
-        assert_eq!((passing, run), (Some(500.0), 100));
     }
 }

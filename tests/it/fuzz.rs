@@ -199,7 +199,7 @@ fn valid_documents() -> &'static (Vec<u8>, Value) {
         let config = serde_json::from_value(small_config("cartpole-tm")).unwrap();
         let mut trainer = Trainer::new(config).unwrap();
         for _ in 0..5 {
-            trainer.run_episode();
+            trainer.run_episode().unwrap();
         }
         let checkpoint = serde_json::to_value(trainer.checkpoint(true)).unwrap();
         let hub = Hub::new(HubOptions::default());
@@ -280,7 +280,8 @@ proptest! {
         for doc in [doc, other] {
             if let Ok(config) = presets::resolve(None, Some(&doc)) {
                 // What parses and validates must also build.
-                prop_assert!(Trainer::build(config).is_ok());
+                let source = config.new_env_source();
+                prop_assert!(Trainer::build(config, source).is_ok());
             }
         }
     }
@@ -293,9 +294,12 @@ proptest! {
     #[test]
     fn a_mutated_checkpoint_resumes_or_is_refused(doc in mutated(valid_documents().1.clone())) {
         if let Ok(checkpoint) = serde_json::from_value::<Checkpoint>(doc)
-            && let Ok(mut trainer) = Trainer::from_checkpoint(checkpoint)
+            && let Ok(mut trainer) = {
+                let source = checkpoint.config.new_env_source();
+                Trainer::from_checkpoint(checkpoint, source)
+            }
         {
-            trainer.run_episode();
+            let _ = trainer.run_episode();
         }
     }
 }

@@ -145,7 +145,7 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     let mut uninterrupted = Trainer::new(config).unwrap();
     let expected: Vec<(u64, f64, u64)> = (0..episodes.len())
         .map(|_| {
-            let r = uninterrupted.run_episode();
+            let r = uninterrupted.run_episode().unwrap();
             (r.episode, r.episode_return, r.total_steps)
         })
         .collect();

@@ -21,6 +21,11 @@ fn ones(bits: &[bool]) -> Vec<usize> {
         .collect()
 }
 
+/// The embedded CartPole-v1, where the checkpoints of these tests run.
+fn source() -> clausal::env::EnvSource {
+    clausal::env::EnvSource::Embedded(env::spec("CartPole-v1").unwrap())
+}
+
 #[test]
 fn thesis_unsigned_binning_is_algorithm_3() {
     // MountainCar with explicit ranges [0, 1] and [-0.1, 0.1], 4 bins: δ = 0.25 and 0.05.
@@ -152,7 +157,7 @@ fn the_same_config_and_seed_give_identical_episodes() {
         config.seed = seed;
         let mut trainer = Trainer::new(config).unwrap();
         (0..15)
-            .map(|_| trainer.run_episode().episode_return)
+            .map(|_| trainer.run_episode().unwrap().episode_return)
             .collect()
     };
     let a = run(3);
@@ -165,7 +170,7 @@ fn the_same_config_and_seed_give_identical_episodes() {
     let dqn_run = || {
         let mut trainer = Trainer::new(dqn.clone()).unwrap();
         (0..15)
-            .map(|_| trainer.run_episode().episode_return)
+            .map(|_| trainer.run_episode().unwrap().episode_return)
             .collect::<Vec<_>>()
     };
     assert_eq!(dqn_run(), dqn_run());
@@ -231,7 +236,7 @@ fn terminal_steps_do_not_bootstrap_but_truncated_ones_do() {
     let mut config = small_config();
     config.training.learning_starts = u64::MAX;
     let mut cart = Trainer::new(config.clone()).unwrap();
-    let report = cart.run_episode();
+    let report = cart.run_episode().unwrap();
     assert!(!report.win, "a random CartPole episode falls");
     let replay = cart.replay();
     let n = replay.len();
@@ -246,14 +251,14 @@ fn terminal_steps_do_not_bootstrap_but_truncated_ones_do() {
     // MountainCar under a random policy runs into the 200-step limit: every step bootstraps.
     config.env = "MountainCar-v0".into();
     let mut car = Trainer::new(config.clone()).unwrap();
-    let report = car.run_episode();
+    let report = car.run_episode().unwrap();
     assert_eq!(report.steps, 200);
     assert!(!report.win);
     assert!((0..200).all(|i| car.replay().discount(i) == config.gamma));
     // With 3-step returns, the last steps before a truncation bootstrap with γ² and γ.
     config.training.n_step = 3;
     let mut car = Trainer::new(config.clone()).unwrap();
-    car.run_episode();
+    car.run_episode().unwrap();
     let g = config.gamma;
     assert_eq!(car.replay().discount(0), g * g * g);
     assert_eq!(car.replay().discount(198), g * g);
@@ -342,17 +347,17 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
         config.training.updates_per_train = config.training.updates_per_train.min(2);
         let mut straight = Trainer::new(config.clone()).unwrap();
         let all: Vec<f64> = (0..24)
-            .map(|_| straight.run_episode().episode_return)
+            .map(|_| straight.run_episode().unwrap().episode_return)
             .collect();
 
         let mut first = Trainer::new(config).unwrap();
         let mut resumed: Vec<f64> = (0..12)
-            .map(|_| first.run_episode().episode_return)
+            .map(|_| first.run_episode().unwrap().episode_return)
             .collect();
         // Stop mid-episode too: a few steps into episode 13.
         let mut partial = None;
         for _ in 0..5 {
-            partial = partial.or(first.step());
+            partial = partial.or(first.step().unwrap());
         }
         assert!(partial.is_none(), "episode 13 lasts more than 5 steps");
         // Stored as binary; as JSON (export files, and checkpoints stored by earlier versions) it
@@ -369,8 +374,8 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
         );
         let checkpoint = Checkpoint::from_bytes(&bytes).unwrap();
         assert_eq!(checkpoint, saved);
-        let mut second = Trainer::from_checkpoint(checkpoint).unwrap();
-        resumed.extend((0..12).map(|_| second.run_episode().episode_return));
+        let mut second = Trainer::from_checkpoint(checkpoint, source()).unwrap();
+        resumed.extend((0..12).map(|_| second.run_episode().unwrap().episode_return));
         assert_eq!(
             resumed, all,
             "{preset}: resuming from a checkpoint changes nothing"
@@ -402,7 +407,7 @@ fn corrupt_checkpoints_are_errors() {
         let result = serde_json::from_value::<Checkpoint>(v)
             .map_err(|e| e.to_string())
             .and_then(|c| {
-                Trainer::from_checkpoint(c)
+                Trainer::from_checkpoint(c, source())
                     .map(|_| ())
                     .map_err(|e| e.to_string())
             });
@@ -445,23 +450,20 @@ fn rules_merge_thermometer_bits_into_intervals() {
 
 #[test]
 fn a_confirmation_that_stops_early_decides_as_the_full_run_would() {
-    use clausal::rl::trainer::{confirm, evaluate};
+    use clausal::rl::eval::evaluate;
     let trainer = Trainer::new(small_config()).unwrap();
-    let (online, spec) = (trainer.online(), trainer.spec());
-    let full = evaluate(online, spec, 20, 7);
+    let (online, env) = (trainer.online(), trainer.source());
+    let confirm = |bar| clausal::rl::eval::confirm(online, env, 20, 7, bar).unwrap();
+    let full = evaluate(online, env, 20, 7, &|| false).unwrap();
     let mean = full.mean();
-    assert_eq!(confirm(online, spec, 20, 7, None), Some(mean));
-    assert_eq!(confirm(online, spec, 20, 7, Some(mean - 1.0)), Some(mean));
-    assert_eq!(
-        confirm(online, spec, 20, 7, Some(mean)),
-        None,
-        "equal is not better"
-    );
+    assert_eq!(confirm(None), Some(mean));
+    assert_eq!(confirm(Some(mean - 1.0)), Some(mean));
+    assert_eq!(confirm(Some(mean)), None, "equal is not better");
     // A bar that only a perfect run could pass: the first episode short of the best possible return
     // decides it, and so would the full run.
-    let best = spec.best_episode_return();
+    let best = trainer.spec().best_episode_return();
     assert!(full.returns.iter().any(|r| *r < best));
-    assert_eq!(confirm(online, spec, 20, 7, Some(best - 1e-9)), None);
+    assert_eq!(confirm(Some(best - 1e-9)), None);
 }
 
 #[test]
@@ -470,33 +472,35 @@ fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation(
     config.selection.keep_best = true;
     config.selection.confirm_episodes = 20;
     let mut trainer = Trainer::new(config.clone()).unwrap();
-    let lucky = clausal::rl::trainer::EvaluationReport {
+    let lucky = clausal::rl::EvaluationReport {
         mean_return: 1e9,
-        ..clausal::rl::trainer::EvaluationReport::empty()
+        ..clausal::rl::EvaluationReport::empty()
     };
     assert!(
-        trainer.consider(&lucky),
+        trainer.consider(&lucky).unwrap(),
         "the first evaluation becomes the best"
     );
-    let confirmed = clausal::rl::trainer::evaluate(
+    let confirmed = clausal::rl::eval::evaluate(
         trainer.online(),
-        trainer.spec(),
+        trainer.source(),
         20,
         config.eval_seed + clausal::rl::config::CONFIRM_SEED_OFFSET,
+        &|| false,
     )
+    .unwrap()
     .mean();
     let best = trainer.checkpoint(false).best.unwrap();
     assert_eq!(best.confirmed_return, Some(confirmed));
     assert!(confirmed < 1e9);
     // An even luckier evaluation of the same policy is confirmed again, and the same policy does not
     // beat its own confirmation; without confirmation it would replace the best.
-    let luckier = clausal::rl::trainer::EvaluationReport {
+    let luckier = clausal::rl::EvaluationReport {
         mean_return: 2e9,
         ..lucky.clone()
     };
-    assert!(!trainer.consider(&luckier));
+    assert!(!trainer.consider(&luckier).unwrap());
     config.selection.confirm_episodes = 0;
     let mut unconfirmed = Trainer::new(config).unwrap();
-    assert!(unconfirmed.consider(&lucky));
-    assert!(unconfirmed.consider(&luckier));
+    assert!(unconfirmed.consider(&lucky).unwrap());
+    assert!(unconfirmed.consider(&luckier).unwrap());
 }

@@ -1,0 +1,253 @@
+//! `GET /v1/agents/{id}/env`: the WebSocket a remote environment's client attaches to.
+//!
+//! The handler only translates: it takes the agent's link (refusing a second client), forwards each
+//! [`Request`] the engine makes as a JSON frame, checks the client's answer into a [`Reply`] and hands
+//! it back; it never runs the engine. Frames (documented in `openapi.yaml` and
+//! `docs/remote-environments.md`):
+//!
+//! * server → client: `hello`, `reset {id, env, seed}`, `step {id, env, action}`, `status` (the
+//!   agent's status events) and `error {code, message, id}`;
+//! * client → server: `reset_result {id, env, observation}` and `step_result {id, env, observation,
+//!   reward, terminated, truncated}`.
+//!
+//! A frame that is not JSON, of an unknown type, malformed, not the answer the pending call waits for,
+//! or with an observation that does not fit, gets an `error` frame and changes nothing: the call still
+//! waits for a valid answer until its timeout. A client that times out is disconnected with an `error`
+//! frame of code `timeout`.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
+use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::Response;
+use serde::Deserialize;
+use serde_json::{Value, json};
+use tokio::sync::broadcast::error::RecvError;
+
+use super::stream::handshake;
+use super::{ApiError, AppState};
+use crate::env::RemoteLink;
+use crate::env::remote::{Attachment, Call, Request};
+
+const PING_EVERY: Duration = Duration::from_secs(20);
+
+pub(super) async fn env_socket(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    headers: HeaderMap,
+    upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<Response, ApiError> {
+    let agent = state.hub.get(&id)?;
+    let link = agent.remote_link().cloned().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "not_remote",
+            format!(
+                "agent {id} steps the embedded {}; only agents whose configuration declares a \
+                 remote environment take a client",
+                agent.spec().name
+            ),
+        )
+    })?;
+    let upgrade = handshake(&headers, upgrade)?;
+    let attachment = link.attach().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            "environment_connected",
+            format!("agent {id} already has an environment client; one may be connected at a time"),
+        )
+    })?;
+    let hello = json!({
+        "type": "hello",
+        "agent": id,
+        "spec": agent.config().remote,
+        "timeout_ms": link.timeout().as_millis() as u64,
+    });
+    let limit = state.options.max_ws_message_bytes;
+    Ok(upgrade
+        .max_message_size(limit)
+        .max_frame_size(limit)
+        .on_upgrade(move |socket| serve(socket, state, id, link, attachment, hello)))
+}
+
+/// The frame the engine's call becomes.
+fn request_frame(request: &Request) -> Value {
+    let env = request.slot.number();
+    match request.call {
+        Call::Reset { seed } => {
+            json!({"type": "reset", "id": request.id, "env": env, "seed": seed})
+        }
+        Call::Step { action } => {
+            json!({"type": "step", "id": request.id, "env": env, "action": action})
+        }
+    }
+}
+
+/// A client's answer, as it arrives (other fields, such as Gymnasium's `info`, are ignored).
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+enum ClientFrame {
+    /// The observation after a reset.
+    ResetResult {
+        id: u64,
+        #[serde(default)]
+        env: Option<u32>,
+        observation: Vec<f64>,
+    },
+    /// The outcome of a step.
+    StepResult {
+        id: u64,
+        #[serde(default)]
+        env: Option<u32>,
+        observation: Vec<f64>,
+        reward: f64,
+        terminated: bool,
+        truncated: bool,
+    },
+}
+
+/// Why a client frame was refused: its code and message.
+type Refusal = (&'static str, String);
+
+/// Answers the pending call with `text` if it is its valid answer.
+fn take_answer(
+    link: &RemoteLink,
+    pending: &mut Option<Request>,
+    text: &str,
+) -> Result<(), Refusal> {
+    let value: Value =
+        serde_json::from_str(text).map_err(|e| ("invalid_json", format!("not JSON: {e}")))?;
+    let kind = value.get("type").and_then(Value::as_str).unwrap_or("");
+    if !matches!(kind, "reset_result" | "step_result") {
+        return Err((
+            "unknown_message",
+            format!("unknown message type {kind:?}; a client sends reset_result or step_result"),
+        ));
+    }
+    let frame: ClientFrame =
+        serde_json::from_value(value).map_err(|e| ("invalid_frame", e.to_string()))?;
+    let Some(request) = pending.as_ref() else {
+        return Err((
+            "unexpected_reply",
+            "no call is waiting for an answer".into(),
+        ));
+    };
+    let (id, env, call, reply) = match frame {
+        ClientFrame::ResetResult {
+            id,
+            env,
+            observation,
+            ..
+        } => (
+            id,
+            env,
+            "reset",
+            link.check_reply(request.call, &observation, 0.0, false, false),
+        ),
+        ClientFrame::StepResult {
+            id,
+            env,
+            observation,
+            reward,
+            terminated,
+            truncated,
+            ..
+        } => (
+            id,
+            env,
+            "step",
+            link.check_reply(request.call, &observation, reward, terminated, truncated),
+        ),
+    };
+    let waiting = match request.call {
+        Call::Reset { .. } => "reset",
+        Call::Step { .. } => "step",
+    };
+    if id != request.id || env.is_some_and(|e| e != request.slot.number()) || call != waiting {
+        return Err((
+            "unexpected_reply",
+            format!(
+                "the pending call is {waiting} id {} on env {}; got a {call}_result for id {id}",
+                request.id,
+                request.slot.number()
+            ),
+        ));
+    }
+    let reply = reply.map_err(|e| ("invalid_observation", e.0))?;
+    pending.take().expect("checked above").answer(reply);
+    Ok(())
+}
+
+async fn send_json(socket: &mut WebSocket, value: &Value) -> bool {
+    socket
+        .send(Message::Text(value.to_string().into()))
+        .await
+        .is_ok()
+}
+
+async fn serve(
+    mut socket: WebSocket,
+    state: AppState,
+    agent: String,
+    link: Arc<RemoteLink>,
+    mut attachment: Attachment,
+    hello: Value,
+) {
+    let mut events = state.hub.bus().subscribe();
+    if !send_json(&mut socket, &hello).await {
+        return;
+    }
+    let mut ping = tokio::time::interval(PING_EVERY);
+    ping.tick().await;
+    let mut pending: Option<Request> = None;
+    let dropped = attachment.dropped();
+    loop {
+        let message = tokio::select! {
+            _ = state.shutdown.cancelled() => {
+                let close = CloseFrame { code: 1001, reason: Utf8Bytes::from_static("server shutting down") };
+                let _ = socket.send(Message::Close(Some(close))).await;
+                return;
+            }
+            _ = ping.tick() => Message::Ping(Default::default()),
+            _ = dropped.notified() => {
+                // The link dropped this client: it did not answer in time.
+                let id = pending.as_ref().map(|r| r.id);
+                let error = json!({"type": "error", "code": "timeout", "id": id, "message": format!(
+                    "no answer within {} ms; the agent was paused and this connection is closed",
+                    link.timeout().as_millis())});
+                let _ = send_json(&mut socket, &error).await;
+                let _ = socket.send(Message::Close(None)).await;
+                return;
+            }
+            Some(request) = attachment.requests.recv(), if pending.is_none() => {
+                let frame = request_frame(&request);
+                pending = Some(request);
+                Message::Text(frame.to_string().into())
+            }
+            incoming = socket.recv() => match incoming {
+                Some(Ok(Message::Text(text))) => match take_answer(&link, &mut pending, text.as_str()) {
+                    Ok(()) => continue,
+                    Err((code, message)) => {
+                        let id = pending.as_ref().map(|r| r.id);
+                        Message::Text(json!({"type": "error", "code": code, "message": message, "id": id}).to_string().into())
+                    }
+                },
+                Some(Ok(Message::Binary(_))) => Message::Text(json!({"type": "error", "code": "invalid_frame",
+                    "message": "frames are JSON text, not binary", "id": pending.as_ref().map(|r| r.id)}).to_string().into()),
+                Some(Ok(Message::Close(_))) | None | Some(Err(_)) => return,
+                Some(Ok(_)) => continue,
+            },
+            event = events.recv() => match event {
+                Ok(event) if event.agent == agent && event.kind == "status" => Message::Text(event.json.as_ref().into()),
+                Ok(_) | Err(RecvError::Lagged(_)) => continue,
+                Err(RecvError::Closed) => return,
+            },
+        };
+        if socket.send(message).await.is_err() {
+            return;
+        }
+    }
+}

@@ -1,0 +1,644 @@
+//! The user's own environment, stepped by a client over the agent's WebSocket.
+//!
+//! A [`RemoteDecl`] is what an agent's configuration says of the environment (features, actions,
+//! limits). A [`RemoteLink`] is the agent's end of the connection: at most one client is attached at a
+//! time, and every `reset`/`step` of a [`RemoteEnv`] becomes a [`Request`] on the link's channel, which
+//! the API's WebSocket handler forwards to the client, and blocks the calling (worker) thread until the
+//! checked reply comes back or the timeout passes. The server, never the client, decides resets and
+//! their seeds, so a remote Gymnasium environment reproduces the embedded one step for step.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{RecvTimeoutError, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use tokio::sync::Notify;
+use tokio::sync::mpsc::{UnboundedReceiver, UnboundedSender, unbounded_channel};
+
+use super::{
+    EnvError, EnvKind, EnvSnapshot, EnvSpec, Environment, FeatureSpec, Slot, StepOutcome, WinRule,
+    seeding,
+};
+
+/// Most observation features a remote environment may declare.
+pub const MAX_FEATURES: usize = 1024;
+/// Most actions a remote environment may declare.
+pub const MAX_ACTIONS: usize = 256;
+/// Longest a name (of the environment, a feature or an action) may be.
+pub const MAX_NAME: usize = 64;
+/// The reply timeout when the declaration sets none.
+pub const DEFAULT_TIMEOUT_MS: u64 = 30_000;
+/// The longest reply timeout a declaration may set.
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+/// First seed of the resets a remote environment seeds itself (see [`RemoteEnv`]).
+const FALLBACK_SEED: u64 = 3_000_000_000;
+
+/// One observation feature of a remote environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RemoteFeature {
+    /// The name rules print, e.g. `joint_velocity`.
+    pub name: String,
+    /// Physical unit, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unit: Option<String>,
+    /// Lower bound of the observation space, absent when unbounded.
+    #[serde(default)]
+    pub low: Option<f64>,
+    /// Upper bound of the observation space, absent when unbounded.
+    #[serde(default)]
+    pub high: Option<f64>,
+}
+
+/// What an agent's configuration declares of a remote environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RemoteDecl {
+    /// Observation features, in observation order.
+    pub observations: Vec<RemoteFeature>,
+    /// Action names, indexed by action (a `Discrete(n)` space).
+    pub actions: Vec<String>,
+    /// Steps after which the server truncates an episode, if the environment has a limit.
+    #[serde(default)]
+    pub max_episode_steps: Option<u32>,
+    /// Mean return that counts as solving the task, if known.
+    #[serde(default)]
+    pub solved_threshold: Option<f64>,
+    /// What counts as a win; by default an episode returning at least the solved threshold.
+    #[serde(default)]
+    pub win: Option<WinRule>,
+    /// Reward of every step, if constant (lets presets derive a Q range, as for embedded ones).
+    #[serde(default)]
+    pub reward_per_step: Option<f64>,
+    /// How long the server waits for each reply before it pauses the agent, in milliseconds.
+    #[serde(default = "default_timeout")]
+    pub timeout_ms: u64,
+}
+
+fn default_timeout() -> u64 {
+    DEFAULT_TIMEOUT_MS
+}
+
+/// A field of a declaration that is wrong, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct DeclError {
+    /// The field's path below `remote`, e.g. `observations[2].low`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+fn decl_error(field: impl Into<String>, message: impl Into<String>) -> DeclError {
+    DeclError {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Checks a name: non-empty, at most [`MAX_NAME`] characters, letters, digits and `_-.` only.
+fn check_name(field: &str, name: &str) -> Result<(), DeclError> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || "_-.".contains(c);
+    if name.is_empty() || name.len() > MAX_NAME || !name.chars().all(allowed) {
+        return Err(decl_error(
+            field,
+            format!("must be 1..={MAX_NAME} letters, digits or _-. characters, got {name:?}"),
+        ));
+    }
+    Ok(())
+}
+
+impl RemoteDecl {
+    /// Checks every field, naming the first that is wrong; `name` is the environment's name.
+    pub fn validate(&self, name: &str) -> Result<(), DeclError> {
+        check_name("env", name).map_err(|e| decl_error("env", e.message))?;
+        let n = self.observations.len();
+        if !(1..=MAX_FEATURES).contains(&n) {
+            return Err(decl_error(
+                "observations",
+                format!("must list 1..={MAX_FEATURES} features, got {n}"),
+            ));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (i, f) in self.observations.iter().enumerate() {
+            let field = |part: &str| format!("observations[{i}]{part}");
+            check_name(&field(".name"), &f.name)?;
+            if !seen.insert(f.name.as_str()) {
+                return Err(decl_error(
+                    field(".name"),
+                    format!("{:?} is named twice", f.name),
+                ));
+            }
+            if f.unit.as_ref().is_some_and(|u| u.len() > MAX_NAME) {
+                return Err(decl_error(
+                    field(".unit"),
+                    format!("must be at most {MAX_NAME} bytes"),
+                ));
+            }
+            for (part, bound) in [(".low", f.low), (".high", f.high)] {
+                if bound.is_some_and(|b| !b.is_finite()) {
+                    return Err(decl_error(
+                        field(part),
+                        "must be finite (omit it when unbounded)",
+                    ));
+                }
+            }
+            if let (Some(low), Some(high)) = (f.low, f.high)
+                && low >= high
+            {
+                return Err(decl_error(
+                    field(".high"),
+                    format!("must exceed low ({low}), got {high}"),
+                ));
+            }
+        }
+        let k = self.actions.len();
+        if !(2..=MAX_ACTIONS).contains(&k) {
+            return Err(decl_error(
+                "actions",
+                format!("must list 2..={MAX_ACTIONS} action names, got {k}"),
+            ));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (i, a) in self.actions.iter().enumerate() {
+            check_name(&format!("actions[{i}]"), a)?;
+            if !seen.insert(a.as_str()) {
+                return Err(decl_error(
+                    format!("actions[{i}]"),
+                    format!("{a:?} is named twice"),
+                ));
+            }
+        }
+        if self.max_episode_steps == Some(0) {
+            return Err(decl_error("max_episode_steps", "must be at least 1"));
+        }
+        for (field, value) in [
+            ("solved_threshold", self.solved_threshold),
+            ("reward_per_step", self.reward_per_step),
+        ] {
+            if value.is_some_and(|v| !v.is_finite()) {
+                return Err(decl_error(field, "must be a finite number"));
+            }
+        }
+        if self.win == Some(WinRule::ReachThreshold) && self.solved_threshold.is_none() {
+            return Err(decl_error(
+                "win",
+                "reach_threshold needs a solved_threshold",
+            ));
+        }
+        if !(1..=MAX_TIMEOUT_MS).contains(&self.timeout_ms) {
+            return Err(decl_error(
+                "timeout_ms",
+                format!("must be in 1..={MAX_TIMEOUT_MS}, got {}", self.timeout_ms),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The description of the declared environment named `name` (validated). Descriptions are
+    /// interned: the process keeps one copy of each distinct declaration, a few hundred bytes, so the
+    /// engine can treat remote environments as it treats embedded ones.
+    pub fn spec(&self, name: &str) -> &'static EnvSpec {
+        static INTERNED: OnceLock<Mutex<HashMap<String, &'static EnvSpec>>> = OnceLock::new();
+        let key = format!(
+            "{name}\u{0}{}",
+            serde_json::to_string(self).expect("declarations serialize")
+        );
+        let mut interned = INTERNED
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        interned
+            .entry(key)
+            .or_insert_with(|| Box::leak(Box::new(self.build_spec(name))))
+    }
+
+    fn build_spec(&self, name: &str) -> EnvSpec {
+        let leak = |s: &str| -> &'static str { Box::leak(s.to_owned().into_boxed_str()) };
+        let observations: Vec<FeatureSpec> = self
+            .observations
+            .iter()
+            .map(|f| FeatureSpec {
+                name: leak(&f.name),
+                unit: leak(f.unit.as_deref().unwrap_or("")),
+                low: f.low,
+                high: f.high,
+            })
+            .collect();
+        let actions: Vec<&'static str> = self.actions.iter().map(|a| leak(a)).collect();
+        EnvSpec {
+            name: leak(name),
+            family: "remote",
+            kind: EnvKind::Remote,
+            observations: Box::leak(observations.into_boxed_slice()),
+            actions: Box::leak(actions.into_boxed_slice()),
+            max_episode_steps: self.max_episode_steps.unwrap_or(u32::MAX),
+            solved_threshold: self.solved_threshold.unwrap_or(f64::INFINITY),
+            win: self.win.unwrap_or(WinRule::ReachThreshold),
+            reward_per_step: self.reward_per_step.unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// Why a remote environment could not take a step.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RemoteFault {
+    /// No client is attached.
+    #[error("no environment client is connected")]
+    NotConnected,
+    /// The client left (or was replaced) before it answered.
+    #[error("the environment client disconnected")]
+    Disconnected,
+    /// The client did not answer in time and was disconnected.
+    #[error("the environment client did not answer within {ms} ms and was disconnected")]
+    Timeout {
+        /// The timeout.
+        ms: u64,
+    },
+}
+
+/// What the server asks of the client.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Call {
+    /// Start an episode, seeded or continuing the environment's own random stream.
+    Reset {
+        /// The seed, or `None` to continue the stream.
+        seed: Option<u64>,
+    },
+    /// Apply an action.
+    Step {
+        /// The action index.
+        action: usize,
+    },
+}
+
+/// A checked answer of the client.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reply {
+    /// The observation after the call.
+    pub observation: Vec<f32>,
+    /// Reward of a step (0 after a reset).
+    pub reward: f64,
+    /// The step ended the episode in a terminal state.
+    pub terminated: bool,
+    /// The step was cut by the environment's own time limit.
+    pub truncated: bool,
+}
+
+/// One call waiting for its answer.
+#[derive(Debug)]
+pub struct Request {
+    /// Increasing per link; the client echoes it.
+    pub id: u64,
+    /// The client-side environment the call is for.
+    pub slot: Slot,
+    /// The call.
+    pub call: Call,
+    reply: SyncSender<Reply>,
+}
+
+impl Request {
+    /// Hands the checked reply to the waiting environment (which may have given up already).
+    pub fn answer(self, reply: Reply) {
+        let _ = self.reply.try_send(reply);
+    }
+}
+
+/// A reply that does not fit the environment.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ReplyError(pub String);
+
+/// The attached client, from the link's side.
+#[derive(Debug)]
+struct Attached {
+    connection: u64,
+    requests: UnboundedSender<Request>,
+    dropped: Arc<Notify>,
+}
+
+/// The link's mutable part.
+#[derive(Debug, Default)]
+struct LinkState {
+    attached: Option<Attached>,
+    connections: u64,
+}
+
+/// An agent's end of its remote environment.
+#[derive(Debug)]
+pub struct RemoteLink {
+    spec: &'static EnvSpec,
+    timeout: Duration,
+    state: Mutex<LinkState>,
+    requests: AtomicU64,
+}
+
+/// A client's attachment: the requests to forward. Dropping it detaches the client.
+#[derive(Debug)]
+pub struct Attachment {
+    link: Arc<RemoteLink>,
+    connection: u64,
+    dropped: Arc<Notify>,
+    /// Calls to forward to the client, in order.
+    pub requests: UnboundedReceiver<Request>,
+}
+
+impl Attachment {
+    /// Notified once the link has dropped this client (it did not answer in time).
+    pub fn dropped(&self) -> Arc<Notify> {
+        self.dropped.clone()
+    }
+}
+
+impl Drop for Attachment {
+    fn drop(&mut self) {
+        self.link.detach(self.connection);
+    }
+}
+
+impl RemoteLink {
+    /// A link for a declared environment, with its reply timeout.
+    pub fn new(spec: &'static EnvSpec, timeout: Duration) -> Arc<Self> {
+        Arc::new(Self {
+            spec,
+            timeout,
+            state: Mutex::default(),
+            requests: AtomicU64::new(0),
+        })
+    }
+
+    /// The environment's description.
+    pub fn spec(&self) -> &'static EnvSpec {
+        self.spec
+    }
+
+    /// How long each reply may take.
+    pub fn timeout(&self) -> Duration {
+        self.timeout
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, LinkState> {
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Whether a client is attached.
+    pub fn connected(&self) -> bool {
+        self.lock().attached.is_some()
+    }
+
+    /// Attaches a client, or `None` when one is attached already.
+    pub fn attach(self: &Arc<Self>) -> Option<Attachment> {
+        let mut state = self.lock();
+        if state.attached.is_some() {
+            return None;
+        }
+        state.connections += 1;
+        let connection = state.connections;
+        let (requests, receiver) = unbounded_channel();
+        let dropped = Arc::new(Notify::new());
+        state.attached = Some(Attached {
+            connection,
+            requests,
+            dropped: dropped.clone(),
+        });
+        Some(Attachment {
+            link: self.clone(),
+            connection,
+            dropped,
+            requests: receiver,
+        })
+    }
+
+    /// Drops the client of `connection` if it is still the attached one.
+    fn detach(&self, connection: u64) {
+        let mut state = self.lock();
+        if state
+            .attached
+            .as_ref()
+            .is_some_and(|a| a.connection == connection)
+            && let Some(attached) = state.attached.take()
+        {
+            attached.dropped.notify_one();
+        }
+    }
+
+    /// Sends `call` to the attached client and waits for its reply; returns it with the connection
+    /// that answered.
+    fn call(&self, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
+        let (reply, answer) = sync_channel(1);
+        let connection = {
+            let state = self.lock();
+            let attached = state.attached.as_ref().ok_or(RemoteFault::NotConnected)?;
+            let request = Request {
+                id: self.requests.fetch_add(1, Ordering::Relaxed) + 1,
+                slot,
+                call,
+                reply,
+            };
+            attached
+                .requests
+                .send(request)
+                .map_err(|_| RemoteFault::Disconnected)?;
+            attached.connection
+        };
+        match answer.recv_timeout(self.timeout) {
+            Ok(reply) => Ok((reply, connection)),
+            Err(RecvTimeoutError::Disconnected) => Err(RemoteFault::Disconnected),
+            Err(RecvTimeoutError::Timeout) => {
+                self.detach(connection);
+                Err(RemoteFault::Timeout {
+                    ms: self.timeout.as_millis() as u64,
+                })
+            }
+        }
+    }
+
+    /// Checks a client's answer to `call`: an observation of the declared length with every value a
+    /// finite float32, and a finite reward. Values are converted to float32 as Gymnasium's are.
+    pub fn check_reply(
+        &self,
+        call: Call,
+        observation: &[f64],
+        reward: f64,
+        terminated: bool,
+        truncated: bool,
+    ) -> Result<Reply, ReplyError> {
+        let spec = self.spec;
+        if observation.len() != spec.obs_dim() {
+            return Err(ReplyError(format!(
+                "observation must have {} values, got {}",
+                spec.obs_dim(),
+                observation.len()
+            )));
+        }
+        let obs: Vec<f32> = observation.iter().map(|&v| v as f32).collect();
+        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+            return Err(ReplyError(format!(
+                "observation value {i} ({}) is not a finite float32: {}",
+                spec.observations[i].name, observation[i]
+            )));
+        }
+        let step = matches!(call, Call::Step { .. });
+        if step && !reward.is_finite() {
+            return Err(ReplyError(format!("reward must be finite, got {reward}")));
+        }
+        Ok(Reply {
+            observation: obs,
+            reward: if step { reward } else { 0.0 },
+            terminated: step && terminated,
+            truncated: step && truncated,
+        })
+    }
+}
+
+/// One client-side environment (a slot) seen as an [`Environment`]. A reset without a seed on a
+/// connection other than the one of its previous reset (the client reconnected, so its environment's
+/// random stream is not the one it was) is seeded from a counter of its own, so it stays reproducible.
+pub struct RemoteEnv {
+    link: Arc<RemoteLink>,
+    slot: Slot,
+    obs: Vec<f32>,
+    state: Vec<f64>,
+    elapsed: u32,
+    running: bool,
+    connection: Option<u64>,
+    resets: u64,
+}
+
+impl RemoteEnv {
+    /// The environment of `slot` behind `link`.
+    pub fn new(link: Arc<RemoteLink>, slot: Slot) -> Self {
+        let dim = link.spec.obs_dim();
+        Self {
+            link,
+            slot,
+            obs: vec![0.0; dim],
+            state: vec![0.0; dim],
+            elapsed: 0,
+            running: false,
+            connection: None,
+            resets: 0,
+        }
+    }
+
+    fn take(&mut self, reply: &Reply) {
+        self.obs.copy_from_slice(&reply.observation);
+        for (s, &o) in self.state.iter_mut().zip(&reply.observation) {
+            *s = f64::from(o);
+        }
+    }
+}
+
+impl Environment for RemoteEnv {
+    fn spec(&self) -> &'static EnvSpec {
+        self.link.spec
+    }
+
+    fn reset(&mut self, seed: Option<u64>) {
+        // The trait's reset cannot fail; a fault leaves the episode not running and the next step
+        // reports it.
+        let _ = self.try_reset(seed);
+    }
+
+    fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
+        self.running = false;
+        let current = self.link.lock().attached.as_ref().map(|a| a.connection);
+        let seed = match seed {
+            None if self.connection.is_none() || self.connection != current => {
+                Some(FALLBACK_SEED.wrapping_add(self.resets))
+            }
+            seed => seed,
+        };
+        self.resets += 1;
+        let (reply, connection) = self.link.call(self.slot, Call::Reset { seed })?;
+        self.connection = Some(connection);
+        self.take(&reply);
+        self.elapsed = 0;
+        self.running = true;
+        Ok(())
+    }
+
+    fn reset_to(&mut self, _state: &[f64]) -> Result<(), EnvError> {
+        Err(EnvError::InvalidState {
+            env: self.link.spec.name,
+            reason: "a remote environment cannot be reset to a given state".into(),
+        })
+    }
+
+    fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError> {
+        let spec = self.link.spec;
+        if action >= spec.n_actions() {
+            return Err(EnvError::InvalidAction {
+                env: spec.name,
+                action,
+                n_actions: spec.n_actions(),
+            });
+        }
+        if !self.running {
+            return Err(EnvError::NeedsReset { env: spec.name });
+        }
+        let result = self.link.call(self.slot, Call::Step { action });
+        let (reply, connection) = match result {
+            Ok(answered) if Some(answered.1) == self.connection => answered,
+            Ok(_) => {
+                self.running = false;
+                return Err(RemoteFault::Disconnected.into());
+            }
+            Err(fault) => {
+                self.running = false;
+                return Err(fault.into());
+            }
+        };
+        debug_assert_eq!(Some(connection), self.connection);
+        self.take(&reply);
+        self.elapsed = self.elapsed.saturating_add(1);
+        let truncated = reply.truncated || self.elapsed >= spec.max_episode_steps;
+        self.running = !(reply.terminated || truncated);
+        Ok(StepOutcome {
+            reward: reply.reward,
+            terminated: reply.terminated,
+            truncated,
+        })
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.state
+    }
+
+    fn observation(&self) -> &[f32] {
+        &self.obs
+    }
+
+    fn elapsed_steps(&self) -> u32 {
+        self.elapsed
+    }
+
+    fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            env: self.link.spec.name.to_string(),
+            state: Vec::new(),
+            elapsed: 0,
+            running: false,
+            rng: seeding::NumpyRng::from_seed(0),
+        }
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        if snapshot.env != self.link.spec.name {
+            return Err(EnvError::InvalidState {
+                env: self.link.spec.name,
+                reason: format!("snapshot is of {}", snapshot.env),
+            });
+        }
+        // The client's environment cannot be restored: the episode under way is over.
+        self.running = false;
+        self.connection = None;
+        Ok(())
+    }
+
+    fn is_running(&self) -> bool {
+        self.running
+    }
+}

@@ -1,0 +1,246 @@
+//! What an agent answers between and during training: greedy evaluations, decisions (with their
+//! clauses), clause summaries and rollouts, of its served policy or its compact one. Each reads the
+//! latest policy snapshot, so it never waits for training; episodes run on the agent's environment
+//! source, so a remote agent's run through its client. The API only parses and renders.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::HubError;
+use super::agent::Agent;
+use crate::env::{EnvError, EnvSpec};
+use crate::rl::eval::{Evaluation, EvaluationReport, evaluate};
+use crate::rl::interpret::{ClauseOrder, ClauseReport, Decision, clause_report, decide};
+use crate::rl::policy::{CompactDecision, CompactPolicy, compact_episodes};
+use crate::rl::rollout::{Rollout, greedy_rollout};
+
+/// Which of an agent's policies to use.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyChoice {
+    /// The agent's served policy (its approximator).
+    #[default]
+    Full,
+    /// Its compact rule policy.
+    Compact,
+}
+
+/// Greedy episodes of one of an agent's policies.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AgentEvaluation {
+    /// The report, at the episode of the policy evaluated.
+    #[serde(flatten)]
+    pub report: EvaluationReport,
+    /// Every episode's return.
+    pub returns: Vec<f64>,
+    /// The first episode's seed.
+    pub seed: u64,
+    /// The policy evaluated.
+    pub policy: PolicyChoice,
+}
+
+/// A decision for one observation.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentDecision {
+    /// The served policy's decision, with the snapshot's training episode.
+    Full {
+        /// The decision.
+        decision: Decision,
+        /// Training episodes of the snapshot that decided.
+        snapshot_episode: u64,
+    },
+    /// The compact policy's decision.
+    Compact {
+        /// The decision.
+        decision: CompactDecision,
+        /// The training episode the policy was built at.
+        built_at_episode: u64,
+    },
+}
+
+impl From<EnvError> for HubError {
+    fn from(e: EnvError) -> Self {
+        match e {
+            EnvError::Remote(fault) => HubError::NoEnvironment(fault.to_string()),
+            other => HubError::Environment(other),
+        }
+    }
+}
+
+/// Checks an observation against an environment and converts it to float32.
+pub fn parse_observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, HubError> {
+    if values.len() != spec.obs_dim() {
+        let names: Vec<&str> = spec.observations.iter().map(|f| f.name).collect();
+        return Err(HubError::EnvMismatch(format!(
+            "observation must have {} values for {} ({}), got {}",
+            spec.obs_dim(),
+            spec.name,
+            names.join(", "),
+            values.len()
+        )));
+    }
+    let obs: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+    if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+        return Err(HubError::InvalidInput(format!(
+            "observation value {i} ({}) is not a finite float32",
+            spec.observations[i].name
+        )));
+    }
+    Ok(obs)
+}
+
+impl Agent {
+    /// Its compact policy, or [`HubError::NoPolicy`].
+    pub fn compact_policy(&self) -> Result<Arc<CompactPolicy>, HubError> {
+        self.policy()
+            .ok_or_else(|| HubError::NoPolicy(self.id().to_string()))
+    }
+
+    /// Refuses episodes while a remote environment has no client.
+    pub fn check_environment(&self) -> Result<(), HubError> {
+        if self.source().available() {
+            Ok(())
+        } else {
+            Err(HubError::NoEnvironment(format!(
+                "agent {} steps a remote environment and no client is connected to \
+                 /v1/agents/{}/env",
+                self.id(),
+                self.id()
+            )))
+        }
+    }
+
+    /// An action index or name of its environment.
+    pub fn parse_action(&self, action: &str) -> Result<usize, HubError> {
+        let spec = self.spec();
+        action
+            .parse::<usize>()
+            .ok()
+            .filter(|&i| i < spec.n_actions())
+            .or_else(|| spec.actions.iter().position(|n| *n == action))
+            .ok_or_else(|| {
+                HubError::EnvMismatch(format!(
+                    "action {action:?} is not one of this agent's: an index below {} or one of {:?}",
+                    spec.n_actions(),
+                    spec.actions
+                ))
+            })
+    }
+
+    /// `episodes` greedy episodes of a policy from `seed` (default: its evaluation seeds). CPU work:
+    /// call it off the async runtime; `cancelled` ends it early with the episodes so far.
+    pub fn evaluate(
+        &self,
+        episodes: u32,
+        seed: Option<u64>,
+        policy: PolicyChoice,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<AgentEvaluation, HubError> {
+        let seed = seed.unwrap_or(self.config().eval_seed);
+        let compact = match policy {
+            PolicyChoice::Full => None,
+            PolicyChoice::Compact => Some(self.compact_policy()?),
+        };
+        self.check_environment()?;
+        let snapshot = self.snapshot();
+        let (evaluation, at): (Evaluation, u64) = match &compact {
+            Some(compact) => (
+                compact_episodes(self.source(), compact, episodes, seed, cancelled)?,
+                compact.built_at_episode,
+            ),
+            None => (
+                evaluate(
+                    &snapshot.approximator,
+                    self.source(),
+                    episodes,
+                    seed,
+                    cancelled,
+                )?,
+                snapshot.episodes,
+            ),
+        };
+        Ok(AgentEvaluation {
+            report: evaluation.report(at, snapshot.steps),
+            returns: evaluation.returns,
+            seed,
+            policy,
+        })
+    }
+
+    /// Cost of one decision of the served policy (clauses × outputs, or network weights).
+    pub fn inference_cost(&self) -> usize {
+        self.snapshot().approximator.inference_cost()
+    }
+
+    /// The decision of a policy for an observation, with the top `explain` clauses per action when
+    /// asked (the served policy only). Needs no environment.
+    pub fn act(
+        &self,
+        observation: &[f64],
+        explain: Option<usize>,
+        policy: PolicyChoice,
+    ) -> Result<AgentDecision, HubError> {
+        let spec = self.spec();
+        let obs = parse_observation(spec, observation)?;
+        if policy == PolicyChoice::Compact {
+            let compact = self.compact_policy()?;
+            return Ok(AgentDecision::Compact {
+                decision: compact.decide(&obs),
+                built_at_episode: compact.built_at_episode,
+            });
+        }
+        let snapshot = self.snapshot();
+        let decision = decide(&snapshot.approximator, spec, &obs, explain)
+            .map_err(|e| HubError::InvalidInput(e.to_string()))?;
+        Ok(AgentDecision::Full {
+            decision,
+            snapshot_episode: snapshot.episodes,
+        })
+    }
+
+    /// The top `limit` clauses of one action (or all), with the snapshot's training episode; CPU work
+    /// for large machines.
+    pub fn clauses(
+        &self,
+        action: Option<usize>,
+        limit: usize,
+        order: ClauseOrder,
+    ) -> Result<(ClauseReport, u64), HubError> {
+        let snapshot = self.snapshot();
+        let report = clause_report(
+            &snapshot.approximator,
+            self.spec(),
+            action,
+            limit,
+            order,
+            &snapshot.recent,
+        )
+        .ok_or_else(|| HubError::NotInterpretable {
+            id: self.id().to_string(),
+            kind: self.config().approximator.kind().to_string(),
+        })?;
+        Ok((report, snapshot.episodes))
+    }
+
+    /// One greedy episode of the served policy from `seed` (default: its first evaluation seed), frame
+    /// by frame, beside what its compact policy would do. CPU work: call it off the async runtime.
+    pub fn rollout(
+        &self,
+        seed: Option<u64>,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<(Rollout, u64), HubError> {
+        self.check_environment()?;
+        let seed = seed.unwrap_or(self.config().eval_seed);
+        let snapshot = self.snapshot();
+        let compact = self.policy();
+        let rollout = greedy_rollout(
+            &snapshot.approximator,
+            compact.as_deref(),
+            self.source(),
+            seed,
+            cancelled,
+        )?;
+        Ok((rollout, seed))
+    }
+}

@@ -1,0 +1,462 @@
+//! Remote environments over the agent's WebSocket: a client stepping Clausal's own CartPole produces
+//! exactly the embedded agent's episodes; lost, silent and malformed clients, a second client, and
+//! requests without a client are all answered without losing or changing anything stored.
+
+use std::collections::HashMap;
+use std::time::Duration;
+
+use clausal::env::{self, Environment};
+use futures_util::{SinkExt, StreamExt};
+use serde_json::{Value, json};
+use tokio_tungstenite::tungstenite::Message;
+
+use crate::support::{TestApp, spawn_app};
+
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+
+/// The thermometer ranges cartpole-tm uses by default, given explicitly so that a remote CartPole
+/// (whose velocities are declared unbounded, as Gymnasium's are) encodes the same way.
+fn cartpole_config(seed: u64) -> Value {
+    json!({
+        "seed": seed,
+        "approximator": {
+            "encoder": {"kind": "thermometer", "bins": 32,
+                        "ranges": {"explicit": [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]}},
+            "tm": {"clauses": 40, "T": 80}, "value": {"clauses": 40, "T": 80}},
+        "training": {"learning_starts": 100}
+    })
+}
+
+/// CartPole-v1's description as `GET /v1/environments` gives it, as a remote declaration.
+async fn cartpole_decl(app: &TestApp, timeout_ms: u64) -> Value {
+    let (_, page) = app.get("/v1/environments").await;
+    let spec = page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "CartPole-v1")
+        .unwrap()
+        .clone();
+    json!({
+        "observations": spec["observations"],
+        "actions": spec["actions"],
+        "max_episode_steps": spec["max_episode_steps"],
+        "solved_threshold": spec["solved_threshold"],
+        "win": spec["win"],
+        "reward_per_step": spec["reward_per_step"],
+        "timeout_ms": timeout_ms,
+    })
+}
+
+async fn create_remote(app: &TestApp, seed: u64, timeout_ms: u64) -> String {
+    let mut config = cartpole_config(seed);
+    config["env"] = json!("CartPole-v1");
+    config["remote"] = cartpole_decl(app, timeout_ms).await;
+    app.create(json!({"preset": "cartpole-tm", "config": config}))
+        .await
+}
+
+async fn connect(app: &TestApp, id: &str) -> Ws {
+    let (mut ws, _) =
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/env", app.ws_base))
+            .await
+            .expect("the environment socket connects");
+    let hello = next_json(&mut ws).await;
+    assert_eq!(hello["type"], "hello", "{hello}");
+    assert_eq!(hello["agent"], id);
+    ws
+}
+
+async fn next_json(ws: &mut Ws) -> Value {
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
+    loop {
+        let frame = tokio::time::timeout_at(deadline, ws.next())
+            .await
+            .expect("a frame in time")
+            .expect("socket open")
+            .expect("a frame");
+        if let Message::Text(text) = frame {
+            return serde_json::from_str(&text).expect("frames are JSON");
+        }
+    }
+}
+
+async fn send(ws: &mut Ws, value: Value) {
+    ws.send(Message::Text(value.to_string().into()))
+        .await
+        .unwrap();
+}
+
+/// A client whose environments are Clausal's own CartPole-v1, one per slot, as a Gymnasium client
+/// keeps one `gymnasium.make("CartPole-v1")` per slot.
+#[derive(Default)]
+struct CartPoleClient {
+    envs: HashMap<u64, Box<dyn Environment>>,
+    steps: u64,
+    actions: Vec<u64>,
+}
+
+impl CartPoleClient {
+    /// The answer to a request frame.
+    fn answer(&mut self, request: &Value) -> Value {
+        let slot = request["env"].as_u64().unwrap();
+        let env = self
+            .envs
+            .entry(slot)
+            .or_insert_with(|| env::make("CartPole-v1").unwrap());
+        let id = request["id"].clone();
+        match request["type"].as_str().unwrap() {
+            "reset" => {
+                env.reset(request["seed"].as_u64());
+                json!({"type": "reset_result", "id": id, "env": slot, "observation": env.observation()})
+            }
+            "step" => {
+                let action = request["action"].as_u64().unwrap();
+                if slot == 0 {
+                    self.actions.push(action);
+                }
+                self.steps += 1;
+                let outcome = env.step(action as usize).unwrap();
+                json!({"type": "step_result", "id": id, "env": slot, "observation": env.observation(),
+                       "reward": outcome.reward, "terminated": outcome.terminated,
+                       "truncated": outcome.truncated, "info": {}})
+            }
+            other => panic!("unexpected request {other}"),
+        }
+    }
+
+    /// Answers requests until a status frame says `until`, or `stop_after` steps were answered.
+    async fn serve(&mut self, ws: &mut Ws, until: &str, stop_after: Option<u64>) -> Vec<Value> {
+        let mut statuses = Vec::new();
+        loop {
+            let frame = next_json(ws).await;
+            match frame["type"].as_str().unwrap() {
+                "reset" | "step" => {
+                    if stop_after.is_some_and(|n| self.steps >= n) {
+                        return statuses;
+                    }
+                    let answer = self.answer(&frame);
+                    send(ws, answer).await;
+                }
+                "status" => {
+                    let done = frame["status"] == until;
+                    statuses.push(frame);
+                    if done {
+                        return statuses;
+                    }
+                }
+                _ => panic!("unexpected frame {frame}"),
+            }
+        }
+    }
+}
+
+async fn all_pages(app: &TestApp, path: &str) -> Vec<Value> {
+    let mut items = Vec::new();
+    let mut cursor: Option<String> = None;
+    loop {
+        let url = match &cursor {
+            Some(c) => format!("{path}?cursor={c}"),
+            None => path.to_string(),
+        };
+        let (status, page) = app.get(&url).await;
+        assert_eq!(status, 200, "{page}");
+        items.extend(page["items"].as_array().unwrap().iter().cloned());
+        match page["next_cursor"].as_str() {
+            Some(c) => cursor = Some(c.to_string()),
+            None => return items,
+        }
+    }
+}
+
+/// The fields of an episode or evaluation that do not depend on the clock.
+fn without_time(mut items: Vec<Value>) -> Vec<Value> {
+    for item in &mut items {
+        let object = item.as_object_mut().unwrap();
+        object.remove("time");
+        object.remove("wall_s");
+    }
+    items
+}
+
+async fn wait_status(app: &TestApp, id: &str, status: &str) -> Value {
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
+    let mut events =
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/stream", app.ws_base))
+            .await
+            .unwrap()
+            .0;
+    loop {
+        let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+        if agent["status"] == status {
+            return agent;
+        }
+        // Wait for the next event rather than polling on a timer.
+        tokio::time::timeout_at(deadline, events.next())
+            .await
+            .unwrap_or_else(|_| panic!("agent {id} never became {status}: {agent}"));
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_remote_cartpole_trains_evaluates_and_rolls_out_exactly_as_the_embedded_one() {
+    let app = spawn_app().await;
+    let embedded = app
+        .create(json!({"preset": "cartpole-tm", "config": cartpole_config(11)}))
+        .await;
+    let remote = create_remote(&app, 11, 30_000).await;
+    let job = json!({"steps": 3000, "eval_every": 10, "eval_episodes": 3});
+    let (status, body) = app
+        .post(&format!("/v1/agents/{embedded}/train"), job.clone())
+        .await;
+    assert_eq!(status, 202, "{body}");
+    let mut ws = connect(&app, &remote).await;
+    let (status, body) = app.post(&format!("/v1/agents/{remote}/train"), job).await;
+    assert_eq!(status, 202, "{body}");
+    let mut client = CartPoleClient::default();
+    let statuses = client.serve(&mut ws, "finished", None).await;
+    assert!(statuses.iter().any(|s| s["status"] == "training"));
+    wait_status(&app, &embedded, "finished").await;
+
+    let episodes = |id: String| {
+        let app = &app;
+        async move { without_time(all_pages(app, &format!("/v1/agents/{id}/episodes")).await) }
+    };
+    let (embedded_episodes, remote_episodes) = (
+        episodes(embedded.clone()).await,
+        episodes(remote.clone()).await,
+    );
+    assert!(embedded_episodes.len() > 20, "{}", embedded_episodes.len());
+    assert_eq!(embedded_episodes, remote_episodes);
+    let recorded_steps: u64 = remote_episodes
+        .iter()
+        .map(|e| e["steps"].as_u64().unwrap())
+        .sum();
+    assert_eq!(
+        client.actions.len(),
+        3000,
+        "every training step went through the client"
+    );
+    assert!(recorded_steps <= 3000);
+    let evaluations = |id: String| {
+        let app = &app;
+        async move { without_time(all_pages(app, &format!("/v1/agents/{id}/evaluations")).await) }
+    };
+    let embedded_evaluations = evaluations(embedded.clone()).await;
+    assert!(embedded_evaluations.len() >= 2);
+    assert_eq!(embedded_evaluations, evaluations(remote.clone()).await);
+
+    // Greedy work runs through the connected client while it serves in the background.
+    let server = tokio::spawn(async move {
+        client.serve(&mut ws, "never", None).await;
+    });
+    for path in ["rollout?seed=77", "rollout?seed=78"] {
+        let (a, one) = app.get(&format!("/v1/agents/{embedded}/{path}")).await;
+        let (b, other) = app.get(&format!("/v1/agents/{remote}/{path}")).await;
+        assert_eq!((a, b), (200, 200), "{one} {other}");
+        let actions = |r: &Value| -> Vec<Value> {
+            r["frames"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|f| f["action"].clone())
+                .collect()
+        };
+        assert!(!actions(&one).is_empty());
+        assert_eq!(actions(&one), actions(&other));
+        assert_eq!(one["return"], other["return"]);
+    }
+    let body = json!({"episodes": 5, "seed": 4242});
+    let (_, one) = app
+        .post(&format!("/v1/agents/{embedded}/evaluate"), body.clone())
+        .await;
+    let (status, other) = app
+        .post(&format!("/v1/agents/{remote}/evaluate"), body)
+        .await;
+    assert_eq!(status, 200, "{other}");
+    assert_eq!(one["returns"], other["returns"]);
+    let observation = json!({"observation": [0.01, -0.2, 0.03, 0.4]});
+    let (_, one) = app
+        .post(&format!("/v1/agents/{embedded}/act"), observation.clone())
+        .await;
+    let (_, other) = app
+        .post(&format!("/v1/agents/{remote}/act"), observation)
+        .await;
+    assert_eq!(one["q_values"], other["q_values"]);
+    server.abort();
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn without_a_client_episodes_are_refused_and_a_second_client_is_refused() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 3, 30_000).await;
+    for (method, path) in [("POST", "evaluate"), ("GET", "rollout")] {
+        let url = format!("/v1/agents/{remote}/{path}");
+        let (status, body) = if method == "POST" {
+            app.post(&url, json!({"episodes": 2})).await
+        } else {
+            app.get(&url).await
+        };
+        assert_eq!(status, 409, "{body}");
+        assert_eq!(body["error"]["code"], "no_environment", "{body}");
+    }
+    // act needs no environment.
+    let (status, body) = app
+        .post(
+            &format!("/v1/agents/{remote}/act"),
+            json!({"observation": [0.0, 0.0, 0.0, 0.0]}),
+        )
+        .await;
+    assert_eq!(status, 200, "{body}");
+    let _first = connect(&app, &remote).await;
+    let second =
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{remote}/env", app.ws_base)).await;
+    match second {
+        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+            assert_eq!(response.status(), 409);
+            let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
+            assert_eq!(body["error"]["code"], "environment_connected", "{body}");
+        }
+        other => panic!("a second client must be refused with 409, got {other:?}"),
+    }
+    let embedded = app
+        .create(json!({"preset": "cartpole-tm", "config": cartpole_config(3)}))
+        .await;
+    match tokio_tungstenite::connect_async(format!("{}/v1/agents/{embedded}/env", app.ws_base))
+        .await
+    {
+        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+            assert_eq!(response.status(), 409);
+            let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
+            assert_eq!(body["error"]["code"], "not_remote", "{body}");
+        }
+        other => panic!("an embedded agent takes no client, got {other:?}"),
+    }
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lost_client_pauses_the_agent_without_recording_its_episode_and_a_new_one_resumes() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 5, 30_000).await;
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 600}))
+        .await;
+    let mut client = CartPoleClient::default();
+    // 150 steps in, mid-episode (or at a reset), the client goes away.
+    client.serve(&mut ws, "never", Some(150)).await;
+    drop(ws);
+    let agent = wait_status(&app, &remote, "paused").await;
+    let reason = agent["reason"].as_str().unwrap();
+    assert!(reason.contains("environment lost"), "{reason}");
+    let episodes = all_pages(&app, &format!("/v1/agents/{remote}/episodes")).await;
+    let recorded: u64 = episodes.iter().map(|e| e["steps"].as_u64().unwrap()).sum();
+    assert!(
+        recorded < 150,
+        "only finished episodes are recorded: {recorded} of 150 steps"
+    );
+    assert_eq!(
+        agent["progress"]["episodes"].as_u64().unwrap(),
+        episodes.len() as u64
+    );
+
+    let mut ws = connect(&app, &remote).await;
+    let (status, body) = app
+        .post(&format!("/v1/agents/{remote}/resume"), json!({}))
+        .await;
+    assert_eq!(status, 202, "{body}");
+    let mut client = CartPoleClient::default();
+    client.serve(&mut ws, "finished", None).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["status"], "finished", "{agent}");
+    assert!(agent["progress"]["steps"].as_u64().unwrap() >= 600);
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_client_times_out_and_pauses_the_agent() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 6, 300).await;
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 100}))
+        .await;
+    // Never answer: the first request times out and the server says so.
+    loop {
+        let frame = next_json(&mut ws).await;
+        if frame["type"] == "error" {
+            assert_eq!(frame["code"], "timeout", "{frame}");
+            break;
+        }
+    }
+    let agent = wait_status(&app, &remote, "paused").await;
+    assert!(
+        agent["reason"].as_str().unwrap().contains("did not answer"),
+        "{agent}"
+    );
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn malformed_frames_get_error_frames_and_a_valid_answer_still_counts() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 8, 30_000).await;
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 50}))
+        .await;
+    let mut request = next_json(&mut ws).await;
+    while request["type"] != "reset" {
+        request = next_json(&mut ws).await;
+    }
+    let id = request["id"].clone();
+    let wrong = [
+        (Value::String("not json".into()), "invalid_json"),
+        (json!({"type": "teleport"}), "unknown_message"),
+        (
+            json!({"type": "reset_result", "observation": [0.0]}),
+            "invalid_frame",
+        ),
+        (
+            json!({"type": "reset_result", "id": id, "env": 0, "observation": [0.0, 0.0]}),
+            "invalid_observation",
+        ),
+        (
+            json!({"type": "reset_result", "id": id, "env": 0, "observation": [0.0, 1e39, 0.0, 0.0]}),
+            "invalid_observation",
+        ),
+        (
+            json!({"type": "step_result", "id": id, "env": 0, "observation": [0.0, 0.0, 0.0, 0.0],
+                "reward": 1.0, "terminated": false, "truncated": false}),
+            "unexpected_reply",
+        ),
+        (
+            json!({"type": "reset_result", "id": 999_999, "env": 0, "observation": [0.0, 0.0, 0.0, 0.0]}),
+            "unexpected_reply",
+        ),
+    ];
+    for (frame, code) in wrong {
+        let text = match &frame {
+            Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        ws.send(Message::Text(text.into())).await.unwrap();
+        let error = loop {
+            let reply = next_json(&mut ws).await;
+            if reply["type"] == "error" {
+                break reply;
+            }
+        };
+        assert_eq!(error["code"], code, "{frame} -> {error}");
+        assert_eq!(error["id"], id, "the reset still waits: {error}");
+    }
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["progress"]["steps"], 0, "nothing was taken: {agent}");
+    let mut client = CartPoleClient::default();
+    let answer = client.answer(&request);
+    send(&mut ws, answer).await;
+    client.serve(&mut ws, "finished", None).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["progress"]["steps"], 50, "{agent}");
+    app.stop().await;
+}
