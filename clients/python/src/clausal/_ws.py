@@ -1,0 +1,40 @@
+"""Opening WebSockets to the server, with its refusals as ClausalError."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import ClientConnection, connect
+
+from .errors import ClausalError
+
+if TYPE_CHECKING:
+    from .client import Client
+
+
+def open_socket(client: Client, path: str,
+                open_timeout: float | None = 10.0) -> ClientConnection:
+    """A WebSocket to ``path`` on the client's server.
+
+    The token goes in the handshake's ``Authorization`` header. A refused
+    handshake (401, 404, 409, ...) raises :class:`ClausalError` built from
+    the server's error body.
+    """
+    try:
+        connection = connect(
+            client.ws_url(path),
+            additional_headers=client.auth_headers(),
+            open_timeout=open_timeout,
+            compression=None,
+        )
+    except InvalidStatus as e:
+        response = e.response
+        raise ClausalError.from_body(
+            response.status_code, bytes(response.body or b""),
+            response.reason_phrase
+        ) from None
+    # The connection is closed by its owner (EventStream, EnvServer), not by a
+    # with block; entering it says so (websockets 17 warns otherwise).
+    connection.__enter__()
+    return connection

@@ -1,0 +1,370 @@
+"""One agent on a Clausal server."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from .envserver import EnvServer
+from .errors import ClausalError
+from .events import EventStream
+from .spec import float32_list
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
+
+    from .client import Client
+    from .spec import EnvLike
+
+#: Statuses of an agent whose training request is under way.
+ACTIVE = frozenset({"queued", "training"})
+
+#: Longest time between two looks at the agent while a job runs.
+POLL_S = 5.0
+
+T = TypeVar("T")
+
+
+class Agent:
+    """An agent: its JSON (:attr:`info`) and everything it can be asked.
+
+    Get one from :meth:`Client.create_agent`, :meth:`Client.agent` or
+    :meth:`Client.agents`. Methods that take an ``env`` serve it (an
+    :class:`EnvServer` on a background thread) for the length of the call;
+    a remote agent needs that to train, evaluate, roll out or build a
+    policy. ``env`` is a ``gymnasium.Env``, a zero-argument factory or a
+    registered id.
+    """
+
+    def __init__(self, client: Client, info: dict[str, Any]) -> None:
+        self.client = client
+        self.id: str = info["id"]
+        self._info = info
+
+    def __repr__(self) -> str:
+        return f"Agent({self.id!r}, status={self.status!r})"
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """The agent's JSON as last received (see :meth:`refresh`)."""
+        return self._info
+
+    @property
+    def status(self) -> str | None:
+        """The status as last received."""
+        status = self._info.get("status")
+        return status if isinstance(status, str) else None
+
+    def _path(self, tail: str = "") -> str:
+        return f"/v1/agents/{self.id}{tail}"
+
+    def _update(self, body: Any) -> Any:
+        if isinstance(body, dict) and body.get("id") == self.id:
+            self._info = body
+        return body
+
+    def refresh(self) -> dict[str, Any]:
+        """``GET /v1/agents/{id}``: configuration, status and progress."""
+        body: dict[str, Any] = self._update(
+            self.client.request("GET", self._path()))
+        return body
+
+    def wait(self, timeout: float | None = None,
+             interval: float = 0.25) -> dict[str, Any]:
+        """Polls until the agent is neither queued nor training.
+
+        Returns its JSON; raises :class:`TimeoutError` after ``timeout``
+        seconds. Useful after :meth:`train` without an env (an embedded
+        environment trains on the server on its own).
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            info = self.refresh()
+            if info.get("status") not in ACTIVE:
+                return info
+            if deadline is not None and time.monotonic() >= deadline:
+                raise TimeoutError(
+                    f"agent {self.id} still {info.get('status')} "
+                    f"after {timeout} s")
+            time.sleep(interval)
+
+    # -- serving an environment --------------------------------------------
+
+    def connect(self, env: EnvLike, **options: Any) -> EnvServer:
+        """An :class:`EnvServer` for this agent, connected and serving.
+
+        Use it as a context manager. ``options`` go to :class:`EnvServer`.
+        """
+        server = EnvServer(self.client, self.id, env, **options)
+        server.start()
+        return server
+
+    def _with_env(self, env: EnvLike | None, call: Callable[[], T]) -> T:
+        if env is None:
+            return call()
+        server = self.connect(env)
+        try:
+            try:
+                result = call()
+            except ClausalError as e:
+                # The server's refusal may stem from the environment's failure.
+                failure = server.failure
+                if failure is not None:
+                    raise failure from e
+                raise
+        finally:
+            server.close()
+        server.raise_if_failed()
+        return result
+
+    def _serve_job(self, env: EnvLike, start: Callable[[], Any],
+                   total: int | None, unit: str,
+                   progress: bool | None) -> dict[str, Any]:
+        """Serves ``env`` while ``start()`` launches a job, until it ends."""
+        bar = _bar(progress, total, unit, self.id)
+        returns = {"episodes": 0, "return": 0.0}
+
+        def on_step(slot: int, reward: float, terminated: bool,
+                    truncated: bool) -> None:
+            if slot != 0 or bar is None:
+                return
+            returns["return"] += reward
+            if unit == "step":
+                bar.update(1)
+            if terminated or truncated:
+                returns["episodes"] += 1
+                bar.set_postfix(episodes=int(returns["episodes"]),
+                                last_return=f"{returns['return']:g}",
+                                refresh=False)
+                returns["return"] = 0.0
+                if unit == "episode":
+                    bar.update(1)
+
+        server = self.connect(env, on_step=on_step)
+        try:
+            seen = len(server.statuses)
+            try:
+                self._update(start())
+            except ClausalError as e:
+                failure = server.failure
+                if failure is not None:
+                    raise failure from e
+                raise
+            self._until_job_ends(server, seen)
+        finally:
+            server.close()
+            if bar is not None:
+                bar.close()
+        server.raise_if_failed()
+        return self.refresh()
+
+    def _until_job_ends(self, server: EnvServer, seen: int) -> None:
+        """Waits for a status frame (confirmed by the agent's JSON) that says
+        the job has ended, or for the connection to end."""
+        last_look = time.monotonic()
+        while True:
+            server.wait(lambda: len(server.statuses) > seen, timeout=POLL_S)
+            server.raise_if_failed()
+            statuses = server.statuses
+            ended = any(s.get("status") not in ACTIVE for s in statuses[seen:])
+            seen = len(statuses)
+            stale = time.monotonic() - last_look >= POLL_S
+            if ended or server.finished or stale:
+                # A status frame can predate the request; the agent's JSON,
+                # read after the request was accepted, cannot.
+                last_look = time.monotonic()
+                info = self.refresh()
+                if info.get("status") not in ACTIVE:
+                    return
+                if server.finished:
+                    server.raise_if_failed()
+                    raise ClausalError(
+                        0, "environment_disconnected",
+                        "the environment connection ended "
+                        f"({server.close_reason}) while agent {self.id} "
+                        f"was {info.get('status')}")
+
+    # -- training ------------------------------------------------------------
+
+    def train(
+        self,
+        env: EnvLike | None = None,
+        steps: int | None = None,
+        episodes: int | None = None,
+        eval_every: int | None = None,
+        eval_episodes: int | None = None,
+        progress: bool | None = None,
+    ) -> dict[str, Any]:
+        """``POST …/train``: this many more steps or episodes (exactly one).
+
+        With ``env``, serves it until the job ends (a status frame whose
+        status is neither queued nor training, e.g. finished, paused,
+        stopped or failed) and returns the agent's JSON; a progress bar is
+        drawn on stderr when it is a terminal (``progress=None``) or when
+        ``progress`` is true. Without ``env``, returns the accepted agent at
+        once (see :meth:`wait`). ``eval_every`` is in episodes.
+        """
+        if (steps is None) == (episodes is None):
+            raise ValueError("give steps or episodes, not both or neither")
+        body: dict[str, Any] = (
+            {"steps": steps} if steps is not None else {"episodes": episodes})
+        if eval_every is not None:
+            body["eval_every"] = eval_every
+        if eval_episodes is not None:
+            body["eval_episodes"] = eval_episodes
+
+        def start() -> Any:
+            return self.client.request("POST", self._path("/train"), json=body)
+
+        if env is None:
+            accepted: dict[str, Any] = self._update(start())
+            return accepted
+        return self._serve_job(
+            env, start, steps if steps is not None else episodes,
+            "step" if steps is not None else "episode", progress)
+
+    def pause(self) -> dict[str, Any]:
+        """``POST …/pause``: pause at the next step boundary."""
+        body: dict[str, Any] = self._update(
+            self.client.request("POST", self._path("/pause")))
+        return body
+
+    def resume(self, env: EnvLike | None = None,
+               progress: bool | None = None) -> dict[str, Any]:
+        """``POST …/resume``: resume a paused agent.
+
+        With ``env``, serves it until the job ends, as :meth:`train` does,
+        and returns the agent's JSON.
+        """
+        def start() -> Any:
+            return self.client.request("POST", self._path("/resume"))
+
+        if env is None:
+            accepted: dict[str, Any] = self._update(start())
+            return accepted
+        return self._serve_job(env, start, None, "step", progress)
+
+    def stop(self) -> dict[str, Any]:
+        """``POST …/stop``: stop a queued, training or paused agent."""
+        body: dict[str, Any] = self._update(
+            self.client.request("POST", self._path("/stop")))
+        return body
+
+    def delete(self) -> None:
+        """``DELETE /v1/agents/{id}``: stop it if training and remove it."""
+        self.client.request("DELETE", self._path())
+
+    # -- history -------------------------------------------------------------
+
+    def episodes(self) -> list[dict[str, Any]]:
+        """Every training episode, oldest first (all pages)."""
+        return list(self.client.pages(self._path("/episodes")))
+
+    def evaluations(self) -> list[dict[str, Any]]:
+        """Every evaluation made during training, oldest first (all pages)."""
+        return list(self.client.pages(self._path("/evaluations")))
+
+    def events(self, timeout: float | None = None) -> EventStream:
+        """This agent's events (WebSocket ``…/stream``), as dicts.
+
+        The connection opens at once; iterate in a ``with`` block or call
+        ``close()``. See :class:`EventStream`.
+        """
+        return EventStream(self.client, self._path("/stream"), timeout)
+
+    # -- using the policy ----------------------------------------------------
+
+    def evaluate(
+        self,
+        env: EnvLike | None = None,
+        episodes: int = 100,
+        seed: int | None = None,
+        policy: str = "full",
+    ) -> dict[str, Any]:
+        """``POST …/evaluate``: greedy episodes of the ``full`` or ``compact``
+        policy, with every episode's return."""
+        body: dict[str, Any] = {"episodes": episodes, "policy": policy}
+        if seed is not None:
+            body["seed"] = seed
+        result: dict[str, Any] = self._with_env(
+            env, lambda: self.client.request(
+                "POST", self._path("/evaluate"), json=body))
+        return result
+
+    def act(
+        self,
+        observation: Sequence[float] | Any,
+        explain: bool = False,
+        explain_top: int | None = None,
+        policy: str | None = None,
+    ) -> dict[str, Any]:
+        """``POST …/act``: the greedy action, every Q-value and, with
+        ``explain``, the clauses behind them. ``policy="compact"`` asks the
+        compact rule policy."""
+        body: dict[str, Any] = {"observation": float32_list(observation),
+                                "explain": explain}
+        if explain_top is not None:
+            body["explain_top"] = explain_top
+        if policy is not None:
+            body["policy"] = policy
+        decision: dict[str, Any] = self.client.request(
+            "POST", self._path("/act"), json=body)
+        return decision
+
+    def rollout(self, env: EnvLike | None = None,
+                seed: int | None = None) -> dict[str, Any]:
+        """``GET …/rollout``: one greedy episode's frames (the agent's eval
+        seed unless ``seed`` is given)."""
+        result: dict[str, Any] = self._with_env(
+            env, lambda: self.client.request(
+                "GET", self._path("/rollout"), params={"seed": seed}))
+        return result
+
+    def clauses(self, action: int | str | None = None,
+                limit: int | None = None,
+                sort: str | None = None) -> dict[str, Any]:
+        """``GET …/clauses``: clause summaries per action, and literal
+        importance."""
+        report: dict[str, Any] = self.client.request(
+            "GET", self._path("/clauses"),
+            params={"action": action, "limit": limit, "sort": sort})
+        return report
+
+    def build_policy(self, env: EnvLike | None = None,
+                     **options: Any) -> dict[str, Any]:
+        """``POST …/policy``: distil a compact rule policy.
+
+        ``options``: ``max_rules_per_action``, ``max_conditions``, ``seed``.
+        """
+        result: dict[str, Any] = self._with_env(
+            env, lambda: self.client.request(
+                "POST", self._path("/policy"), json=options))
+        return result
+
+    def policy(self, format: str = "json") -> Any:
+        """``GET …/policy``: the compact policy as JSON (a dict), or as
+        source code (a string) with ``format="python"`` or ``"rust"``."""
+        return self.client.request("GET", self._path("/policy"),
+                                   params={"format": format})
+
+    def export(self) -> dict[str, Any]:
+        """``GET …/export``: the self-contained export file, parsed."""
+        body = self.client.request("GET", self._path("/export"))
+        if isinstance(body, str):  # served as an attachment, whatever its type
+            body = json.loads(body)
+        export: dict[str, Any] = body
+        return export
+
+
+def _bar(progress: bool | None, total: int | None, unit: str,
+         agent_id: str) -> tqdm[Any] | None:
+    show = sys.stderr.isatty() if progress is None else progress
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, desc=f"agent {agent_id}",
+                dynamic_ncols=True)

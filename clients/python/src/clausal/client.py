@@ -1,0 +1,212 @@
+"""The HTTP client of a Clausal server."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterator, Mapping, Sequence
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+import httpx
+
+from .agent import Agent
+from .errors import ClausalError
+from .events import EventStream
+from .spec import env_name, remote_spec, resolve_env
+
+if TYPE_CHECKING:
+    from .spec import EnvLike
+
+#: Items asked for per page when a list is followed to its end.
+PAGE_SIZE = 1000
+
+
+class Client:
+    """A connection to the Clausal server at ``url``.
+
+    ``url`` is the server's address, e.g. ``http://127.0.0.1:8080``.
+
+    With a ``token``, every request (and every WebSocket handshake) sends
+    ``Authorization: Bearer <token>``. ``timeout`` bounds each HTTP request
+    in seconds (evaluations and policy builds can take a while; the server
+    has its own limit, 60 s by default). ``transport`` replaces httpx's
+    (for tests). Every refusal raises :class:`ClausalError`.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        token: str | None = None,
+        *,
+        timeout: float | None = 120.0,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        self.url = url.rstrip("/")
+        self.token = token or None
+        self._http = httpx.Client(
+            base_url=self.url,
+            headers=self.auth_headers(),
+            timeout=timeout,
+            transport=transport,
+        )
+
+    # -- plumbing ----------------------------------------------------------
+
+    def auth_headers(self) -> dict[str, str]:
+        """The headers that carry the token (none without one)."""
+        if self.token is None:
+            return {}
+        return {"Authorization": f"Bearer {self.token}"}
+
+    def ws_url(self, path: str) -> str:
+        """The ``ws://`` (or ``wss://``) URL of a route."""
+        base = httpx.URL(self.url)
+        scheme = "wss" if base.scheme == "https" else "ws"
+        return str(base.copy_with(scheme=scheme,
+                                  path=base.path.rstrip("/") + path))
+
+    def request(
+        self,
+        method: str,
+        path: str,
+        *,
+        json: Any = None,
+        params: Mapping[str, Any] | None = None,
+    ) -> Any:
+        """Sends a request and returns its parsed JSON body.
+
+        A text body (``GET …/policy?format=python``) is returned as a string,
+        an empty one as ``None``. A response of status 400 or more raises
+        :class:`ClausalError`. Useful for routes without a method here.
+        """
+        query = {k: v for k, v in (params or {}).items() if v is not None}
+        response = self._http.request(
+            method, path, json=json, params=_query(query) or None)
+        if response.is_error:
+            raise ClausalError.from_body(
+                response.status_code, response.content, response.reason_phrase)
+        if not response.content:
+            return None
+        if "json" in response.headers.get("content-type", ""):
+            return response.json()
+        return response.text
+
+    def pages(self, path: str,
+              params: Mapping[str, Any] | None = None) -> Iterator[Any]:
+        """Every item of a list route, following ``next_cursor`` to the end."""
+        query: dict[str, Any] = {"limit": PAGE_SIZE, **(params or {})}
+        while True:
+            page = self.request("GET", path, params=query)
+            yield from page["items"]
+            cursor = page.get("next_cursor")
+            if cursor is None:
+                return
+            query["cursor"] = cursor
+
+    def close(self) -> None:
+        """Closes the HTTP connection pool."""
+        self._http.close()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # -- the server --------------------------------------------------------
+
+    def health(self) -> dict[str, Any]:
+        """``GET /v1/health``: status, version and the number of agents."""
+        body: dict[str, Any] = self.request("GET", "/v1/health")
+        return body
+
+    def environments(self) -> list[dict[str, Any]]:
+        """The embedded environments, each with its features and actions."""
+        return list(self.pages("/v1/environments"))
+
+    def presets(self) -> list[dict[str, Any]]:
+        """The named configurations, each with its whole config."""
+        return list(self.pages("/v1/presets"))
+
+    def events(self, timeout: float | None = None) -> EventStream:
+        """Every agent's events (WebSocket ``/v1/stream``), as an iterator."""
+        return EventStream(self, "/v1/stream", timeout)
+
+    # -- agents ------------------------------------------------------------
+
+    def agents(self, sweep: str | None = None) -> list[Agent]:
+        """Every agent in creation order (only a sweep's, with ``sweep``).
+
+        The listed agents' ``info`` has no ``config``; ``refresh()`` adds it.
+        """
+        return [Agent(self, info)
+                for info in self.pages("/v1/agents", {"sweep": sweep})]
+
+    def agent(self, agent_id: str) -> Agent:
+        """The agent with this id (404 raises :class:`ClausalError`)."""
+        return Agent(self, self.request("GET", f"/v1/agents/{agent_id}"))
+
+    def create_agent(
+        self,
+        preset: str | None = None,
+        config: Mapping[str, Any] | None = None,
+        env: EnvLike | None = None,
+        name: str | None = None,
+        feature_names: Sequence[str] | None = None,
+        action_names: Sequence[str] | None = None,
+    ) -> Agent:
+        """Creates an agent from a preset, a config, or a preset with a
+        config merged into it (a JSON merge patch).
+
+        With ``env`` (a ``gymnasium.Env``, a factory or a registered id) the
+        agent is a remote one: the env's spaces are declared at
+        ``config["remote"]`` (see :func:`clausal.remote_spec`, with
+        ``feature_names`` and ``action_names``), and ``config["env"]``
+        defaults to the env's spec id, or its class name. Fields already in
+        ``config["remote"]`` (such as ``timeout_ms``) override the derived
+        ones, and an ``env`` already in ``config`` is kept.
+        """
+        body: dict[str, Any] = {}
+        if name is not None:
+            body["name"] = name
+        if preset is not None:
+            body["preset"] = preset
+        merged: dict[str, Any] = copy.deepcopy(dict(config or {}))
+        if env is not None:
+            instance, _, owned = resolve_env(env)
+            try:
+                merged.setdefault("env", env_name(instance))
+                declared = remote_spec(instance, feature_names, action_names)
+                extra = merged.get("remote")
+                if isinstance(extra, Mapping):
+                    declared.update(extra)
+                merged["remote"] = declared
+            finally:
+                if owned:
+                    instance.close()
+        elif feature_names is not None or action_names is not None:
+            raise ValueError("feature_names and action_names need an env")
+        if merged or preset is None:
+            body["config"] = merged
+        return Agent(self, self.request("POST", "/v1/agents", json=body))
+
+    def import_agent(self, export: Mapping[str, Any]) -> Agent:
+        """A new agent from an export file (see :meth:`Agent.export`)."""
+        return Agent(self, self.request("POST", "/v1/agents/import",
+                                        json=dict(export)))
+
+
+def _query(params: Mapping[str, Any]) -> dict[str, str]:
+    """Query values as the server reads them (booleans in lower case)."""
+    out = {}
+    for key, value in params.items():
+        if isinstance(value, bool):
+            out[key] = "true" if value else "false"
+        else:
+            out[key] = str(value)
+    return out

@@ -1,0 +1,416 @@
+"""Serving a Gymnasium environment to a remote agent.
+
+The server drives: over the WebSocket ``GET /v1/agents/{id}/env`` it asks for
+resets and steps, and an :class:`EnvServer` answers them from a background
+thread, so that the caller's thread stays free for blocking HTTP calls
+(evaluate, rollout, build_policy) that the server answers by stepping the
+same connection. See docs/remote-environments.md for the protocol.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import logging
+import threading
+import time
+from collections.abc import Callable
+from types import TracebackType
+from typing import TYPE_CHECKING, Any, TypeGuard
+
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import ClientConnection
+
+from ._ws import open_socket
+from .errors import ClausalError
+from .spec import float32_list, resolve_env
+
+if TYPE_CHECKING:
+    import gymnasium
+
+    from .client import Client
+    from .spec import EnvLike
+
+log = logging.getLogger("clausal.env")
+
+#: Called after every step the server asks for: (slot, reward, terminated,
+#: truncated). It runs on the EnvServer's thread.
+StepCallback = Callable[[int, float, bool, bool], None]
+
+
+class _ProtocolError(Exception):
+    """A server request this client cannot read (logged and skipped)."""
+
+
+class EnvServer:
+    """Answers a remote agent's environment requests on a background thread.
+
+    ``env`` is a ``gymnasium.Env``, a zero-argument factory returning one,
+    or a registered environment id. Slot 0 is that environment; every other
+    slot the server uses (evaluations, rollouts, policy builds) gets a fresh
+    copy, made by the factory, else ``gymnasium.make(env.spec)``, else
+    ``copy.deepcopy(env)``.
+
+    Use it as a context manager, or call :meth:`start` and :meth:`close`.
+    An exception raised by the environment stops the server (the socket is
+    closed, so the server pauses the agent) and is re-raised in the
+    caller's thread by :meth:`raise_if_failed`, and on leaving the
+    ``with`` block.
+    """
+
+    def __init__(
+        self,
+        client: Client,
+        agent_id: str,
+        env: EnvLike,
+        *,
+        on_step: StepCallback | None = None,
+        open_timeout: float = 10.0,
+    ) -> None:
+        self._client = client
+        self.agent_id = agent_id
+        self._env, self._factory, self._owns_env = resolve_env(env)
+        self._on_step = on_step
+        self._open_timeout = open_timeout
+        self._envs: dict[int, gymnasium.Env[Any, Any]] = {}
+        self._owned: list[gymnasium.Env[Any, Any]] = []
+        self._conn: ClientConnection | None = None
+        self._thread: threading.Thread | None = None
+        self._first: str | bytes | None = None
+        self._cond = threading.Condition()
+        self._statuses: list[dict[str, Any]] = []
+        self._errors: list[dict[str, Any]] = []
+        self._failure: BaseException | None = None
+        self._finished = False
+        self._close_reason: str | None = None
+        #: The server's hello frame (its ``spec`` and ``timeout_ms``).
+        self.hello: dict[str, Any] | None = None
+
+    # -- lifecycle ---------------------------------------------------------
+
+    def start(self) -> dict[str, Any]:
+        """Connects, waits for the server's hello and starts answering.
+
+        Returns the hello frame. A refused connection (404 unknown agent,
+        409 ``not_remote`` or ``environment_connected``, 401) raises
+        :class:`ClausalError`.
+        """
+        if self._conn is not None:
+            raise RuntimeError("this EnvServer was already started")
+        try:
+            conn = open_socket(self._client,
+                               f"/v1/agents/{self.agent_id}/env",
+                               self._open_timeout)
+        except BaseException:
+            self._close_envs()
+            raise
+        self._conn = conn
+        try:
+            first = conn.recv(timeout=self._open_timeout)
+        except TimeoutError:
+            conn.close()
+            self._close_envs()
+            raise ClausalError(
+                0, "no_hello",
+                f"the server sent nothing within {self._open_timeout} s of "
+                "connecting the environment") from None
+        except ConnectionClosed as e:
+            self._close_envs()
+            raise ClausalError(
+                0, "environment_disconnected",
+                f"the server closed the environment connection at once ({e})"
+            ) from None
+        message = _parse(first)
+        if message is not None and message.get("type") == "hello":
+            self.hello = message
+        else:
+            self._first = first
+        self._thread = threading.Thread(
+            target=self._run, name=f"clausal-env-{self.agent_id}", daemon=True)
+        self._thread.start()
+        return self.hello or {}
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Closes the connection and waits for the thread to end.
+
+        Environments this server made are closed; the one the caller passed
+        is not. Never raises the environment's exception: see
+        :meth:`raise_if_failed`.
+        """
+        if self._conn is not None:
+            self._conn.close()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
+        if self._thread is None:
+            self._close_envs()
+
+    def __enter__(self) -> EnvServer:
+        if self._conn is None:
+            self.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+        if exc is None:
+            self.raise_if_failed()
+
+    # -- state -------------------------------------------------------------
+
+    @property
+    def spec(self) -> dict[str, Any] | None:
+        """The declaration the server holds for this agent (from hello)."""
+        if self.hello is None:
+            return None
+        spec = self.hello.get("spec")
+        return spec if isinstance(spec, dict) else None
+
+    @property
+    def running(self) -> bool:
+        """Whether the connection is still being served."""
+        with self._cond:
+            return self._thread is not None and not self._finished
+
+    @property
+    def finished(self) -> bool:
+        """Whether the connection has ended (closed by either side)."""
+        with self._cond:
+            return self._finished
+
+    @property
+    def close_reason(self) -> str | None:
+        """How the connection ended, once it has."""
+        with self._cond:
+            return self._close_reason
+
+    @property
+    def failure(self) -> BaseException | None:
+        """The exception the environment raised, if it did."""
+        with self._cond:
+            return self._failure
+
+    @property
+    def statuses(self) -> list[dict[str, Any]]:
+        """Every status frame received so far, oldest first."""
+        with self._cond:
+            return list(self._statuses)
+
+    @property
+    def errors(self) -> list[dict[str, Any]]:
+        """Every error frame received so far (frames the server refused)."""
+        with self._cond:
+            return list(self._errors)
+
+    def raise_if_failed(self) -> None:
+        """Re-raises the environment's exception, if it raised one."""
+        failure = self.failure
+        if failure is not None:
+            raise failure
+
+    def wait(self, predicate: Callable[[], bool],
+             timeout: float | None = None) -> bool:
+        """Waits until ``predicate()`` holds or the connection has ended.
+
+        ``predicate`` is checked whenever a frame changes this server's
+        state (and at least every half second). Returns its last value.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._cond:
+            while True:
+                if predicate():
+                    return True
+                if self._finished:
+                    return predicate()
+                left = 0.5 if deadline is None else min(
+                    0.5, deadline - time.monotonic())
+                if left <= 0:
+                    return predicate()
+                self._cond.wait(left)
+
+    # -- the serving thread ------------------------------------------------
+
+    def _run(self) -> None:
+        conn = self._conn
+        assert conn is not None
+        reason = "closed"
+        try:
+            if self._first is not None:
+                first, self._first = self._first, None
+                self._handle(conn, first)
+            while True:
+                raw = conn.recv()
+                self._handle(conn, raw)
+        except ConnectionClosed as e:
+            reason = _describe(e)
+        except BaseException as e:  # noqa: BLE001 - re-raised by the caller
+            reason = f"the environment raised {type(e).__name__}: {e}"
+            log.error("stopping the environment connection of agent %s: %s",
+                      self.agent_id, reason)
+            with self._cond:
+                self._failure = e
+            try:
+                # A close reason has at most 123 bytes.
+                short = reason.encode()[:120].decode(errors="ignore")
+                conn.close(code=1011, reason=short)
+            except Exception:  # noqa: BLE001 - closing as best we can
+                pass
+        finally:
+            self._close_envs()
+            with self._cond:
+                self._finished = True
+                self._close_reason = reason
+                self._cond.notify_all()
+
+    def _handle(self, conn: ClientConnection, raw: str | bytes) -> None:
+        message = _parse(raw)
+        if message is None:
+            log.warning("ignoring a server frame that is not a JSON "
+                        "object: %.200r", raw)
+            return
+        kind = message.get("type")
+        try:
+            if kind == "reset":
+                self._reset(conn, message)
+            elif kind == "step":
+                self._step(conn, message)
+            elif kind == "status":
+                with self._cond:
+                    self._statuses.append(message)
+                    self._cond.notify_all()
+                log.debug("agent %s is %s", self.agent_id,
+                          message.get("status"))
+            elif kind == "error":
+                log.warning(
+                    "the server refused a frame for request %s of agent %s: "
+                    "%s (%s)", message.get("id"), self.agent_id,
+                    message.get("message"), message.get("code"))
+                with self._cond:
+                    self._errors.append(message)
+                    self._cond.notify_all()
+            elif kind == "hello":
+                self.hello = message
+            else:
+                log.debug("ignoring a server frame of type %r", kind)
+        except _ProtocolError as e:
+            log.warning("ignoring a server request: %s", e)
+
+    def _slot(
+        self, message: dict[str, Any]
+    ) -> tuple[int, gymnasium.Env[Any, Any]]:
+        slot = message.get("env")
+        if not _whole(slot):
+            raise _ProtocolError(f"bad env slot {slot!r} in {message!r}")
+        env = self._envs.get(slot)
+        if env is None:
+            env = self._env if slot == 0 else self._fresh()
+            self._envs[slot] = env
+        return slot, env
+
+    def _fresh(self) -> gymnasium.Env[Any, Any]:
+        env: gymnasium.Env[Any, Any] | None = None
+        if self._factory is not None:
+            env = self._factory()
+        elif self._env.spec is not None:
+            import gymnasium
+
+            spec = self._env.spec
+            try:
+                env = gymnasium.make(spec)
+            except Exception as e:  # noqa: BLE001 - fall back to a copy
+                # A wrapper that keeps no record of its arguments cannot
+                # be remade from the spec.
+                log.debug("cannot make %s from its spec (%s); copying it",
+                          spec.id, e)
+        if env is None:
+            env = copy.deepcopy(self._env)
+        self._owned.append(env)
+        return env
+
+    def _reset(self, conn: ClientConnection, message: dict[str, Any]) -> None:
+        request = _request_id(message)
+        slot, env = self._slot(message)
+        seed = message.get("seed")
+        if seed is not None and not _whole(seed):
+            raise _ProtocolError(f"bad seed {seed!r} in {message!r}")
+        observation, _info = env.reset(seed=seed)
+        self._send(conn, {
+            "type": "reset_result", "id": request, "env": slot,
+            "observation": float32_list(observation),
+        })
+
+    def _step(self, conn: ClientConnection, message: dict[str, Any]) -> None:
+        request = _request_id(message)
+        slot, env = self._slot(message)
+        action = message.get("action")
+        if not _whole(action):
+            raise _ProtocolError(f"bad action {action!r} in {message!r}")
+        # The server numbers actions from 0; a Discrete space may start
+        # elsewhere.
+        start = getattr(env.action_space, "start", 0)
+        observation, reward, terminated, truncated, _info = env.step(
+            int(start) + action)
+        reward = float(reward)
+        terminated = bool(terminated)
+        truncated = bool(truncated)
+        self._send(conn, {
+            "type": "step_result", "id": request, "env": slot,
+            "observation": float32_list(observation), "reward": reward,
+            "terminated": terminated, "truncated": truncated,
+        })
+        if self._on_step is not None:
+            self._on_step(slot, reward, terminated, truncated)
+
+    @staticmethod
+    def _send(conn: ClientConnection, frame: dict[str, Any]) -> None:
+        try:
+            text = json.dumps(frame, allow_nan=False)
+        except ValueError:
+            raise ValueError(
+                f"the environment returned a non-finite value in {frame!r}"
+            ) from None
+        conn.send(text)
+
+    def _close_envs(self) -> None:
+        owned, self._owned = self._owned, []
+        if self._owns_env:
+            owned.append(self._env)
+            self._owns_env = False
+        for env in owned:
+            try:
+                env.close()
+            except Exception as e:  # noqa: BLE001 - closing as best we can
+                log.debug("closing an environment failed: %s", e)
+
+
+def _parse(raw: str | bytes) -> dict[str, Any] | None:
+    try:
+        message = json.loads(raw)
+    except ValueError:
+        return None
+    return message if isinstance(message, dict) else None
+
+
+def _request_id(message: dict[str, Any]) -> Any:
+    if "id" not in message:
+        raise _ProtocolError(f"no id in {message!r}")
+    return message["id"]
+
+
+def _whole(value: Any) -> TypeGuard[int]:
+    """Whether a JSON value is a non-negative integer."""
+    return (isinstance(value, int) and not isinstance(value, bool)
+            and value >= 0)
+
+
+def _describe(e: ConnectionClosed) -> str:
+    frame = e.rcvd or e.sent
+    if frame is None:
+        return "the connection was lost"
+    side = "server" if e.rcvd is not None else "client"
+    text = f"closed by the {side} with code {frame.code}"
+    return f"{text}: {frame.reason}" if frame.reason else text

@@ -1,0 +1,359 @@
+"""EnvServer and Agent.train against a scripted fake (no Clausal server).
+
+The fake speaks the environment protocol over a real WebSocket; the HTTP
+side is an httpx mock transport. They check the client's half of the
+protocol: replies, slots, seeds, ignored frames, failures and refusals.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from collections.abc import Callable, Iterator
+from http import HTTPStatus
+from typing import Any
+
+import gymnasium
+import httpx
+import numpy as np
+import pytest
+from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Request, Response
+from websockets.sync.server import Server, ServerConnection, serve
+
+import clausal
+
+Script = Callable[[ServerConnection], None]
+
+
+class Fake:
+    """A WebSocket server running ``script`` on each connection."""
+
+    def __init__(
+        self, script: Script, refuse: tuple[int, str] | None = None
+    ) -> None:
+        self.script = script
+        self.refuse = refuse
+        self.paths: list[str] = []
+        self.headers: list[dict[str, str]] = []
+        self.errors: list[BaseException] = []
+        self.done = threading.Event()
+        self.server: Server = serve(
+            self._handle, "127.0.0.1", 0, process_request=self._process
+        )
+        self.thread = threading.Thread(
+            target=self.server.serve_forever, daemon=True
+        )
+        self.thread.start()
+        self.url = f"http://127.0.0.1:{self.server.socket.getsockname()[1]}"
+
+    def _process(
+        self, connection: ServerConnection, request: Request
+    ) -> Response | None:
+        self.paths.append(request.path)
+        self.headers.append(dict(request.headers.raw_items()))
+        if self.refuse is not None:
+            status, code = self.refuse
+            body = json.dumps(
+                {"error": {"code": code, "message": f"refused: {code}"}}
+            )
+            return connection.respond(HTTPStatus(status), body)
+        return None
+
+    def _handle(self, connection: ServerConnection) -> None:
+        try:
+            self.script(connection)
+        except BaseException as e:  # noqa: BLE001 - reported by the test
+            self.errors.append(e)
+        finally:
+            self.done.set()
+
+    def close(self) -> None:
+        self.server.shutdown()
+        self.thread.join(5)
+
+
+@pytest.fixture
+def fakes() -> Iterator[list[Fake]]:
+    made: list[Fake] = []
+    yield made
+    for fake in made:
+        fake.close()
+
+
+def hello(connection: ServerConnection) -> None:
+    connection.send(
+        json.dumps(
+            {
+                "type": "hello",
+                "agent": "a1",
+                "spec": {"actions": ["0", "1"]},
+                "timeout_ms": 30000,
+            }
+        )
+    )
+
+
+def ask(connection: ServerConnection, frame: dict[str, Any]) -> dict[str, Any]:
+    connection.send(json.dumps(frame))
+    answer: dict[str, Any] = json.loads(connection.recv(timeout=10))
+    return answer
+
+
+def until_closed(connection: ServerConnection) -> None:
+    """Waits (at most 10 s) for the client to close the connection."""
+    try:
+        connection.recv(timeout=10)
+    except ConnectionClosed:
+        pass
+
+
+def floats(observation: Any) -> list[float]:
+    values: list[float] = np.asarray(observation, dtype=np.float32).tolist()
+    return values
+
+
+def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
+    seen: dict[str, Any] = {}
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        seen["reset0"] = ask(
+            c, {"type": "reset", "id": 1, "env": 0, "seed": 5}
+        )
+        seen["step0"] = ask(
+            c, {"type": "step", "id": 2, "env": 0, "action": 1}
+        )
+        c.send(json.dumps({"type": "something_new", "id": 99}))
+        c.send("not json")
+        c.send(
+            json.dumps(
+                {
+                    "type": "error",
+                    "code": "bad_reply",
+                    "message": "nope",
+                    "id": 2,
+                }
+            )
+        )
+        seen["reset1"] = ask(
+            c, {"type": "reset", "id": 3, "env": 1, "seed": 5}
+        )
+        seen["reset0b"] = ask(
+            c, {"type": "reset", "id": 4, "env": 0, "seed": None}
+        )
+        c.send(
+            json.dumps(
+                {
+                    "type": "status",
+                    "status": "finished",
+                    "reason": None,
+                    "episodes": 1,
+                    "steps": 1,
+                }
+            )
+        )
+        until_closed(c)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    env = gymnasium.make("CartPole-v1")
+    client = clausal.Client(fake.url, "tok")
+    with caplog.at_level(logging.WARNING, logger="clausal.env"):
+        with clausal.EnvServer(client, "a1", env) as server:
+            assert server.hello is not None and server.spec == {
+                "actions": ["0", "1"]
+            }
+            assert server.wait(lambda: bool(server.statuses), timeout=10)
+    fake.done.wait(10)
+    assert not fake.errors, fake.errors
+    assert fake.paths == ["/v1/agents/a1/env"]
+    assert fake.headers[0]["Authorization"] == "Bearer tok"
+
+    reference = gymnasium.make("CartPole-v1")
+    first, _ = reference.reset(seed=5)
+    after, reward, terminated, truncated, _ = reference.step(1)
+    second, _ = reference.reset()
+    assert seen["reset0"] == {
+        "type": "reset_result",
+        "id": 1,
+        "env": 0,
+        "observation": floats(first),
+    }
+    assert seen["step0"] == {
+        "type": "step_result",
+        "id": 2,
+        "env": 0,
+        "observation": floats(after),
+        "reward": 1.0,
+        "terminated": False,
+        "truncated": False,
+    }
+    # Slot 1 is a fresh environment; slot 0 without a seed continues its
+    # random stream.
+    assert seen["reset1"]["observation"] == floats(first)
+    assert seen["reset0b"]["observation"] == floats(second)
+    assert server.errors[0]["code"] == "bad_reply"
+    assert any("bad_reply" in r.getMessage() for r in caplog.records)
+    assert server.statuses[0]["status"] == "finished"
+
+
+def test_factory_makes_the_slots(fakes: list[Fake]) -> None:
+    made: list[Any] = []
+
+    def factory() -> Any:
+        env = gymnasium.make("MountainCar-v0")
+        made.append(env)
+        return env
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        for slot in (0, 1, 2, 1):
+            ask(c, {"type": "reset", "id": slot + 10, "env": slot, "seed": 1})
+        until_closed(c)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    server = clausal.EnvServer(clausal.Client(fake.url), "a1", factory)
+    server.start()
+    assert server.wait(lambda: len(made) == 3, timeout=10)
+    server.close()
+    assert not server.running and server.failure is None
+
+
+def test_environment_failure_is_raised_in_the_caller(
+    fakes: list[Fake],
+) -> None:
+    closed: dict[str, Any] = {}
+
+    class Broken(gymnasium.Wrapper[Any, Any, Any, Any]):
+        def step(self, action: Any) -> Any:
+            raise RuntimeError("simulator crashed")
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 1})
+        c.send(json.dumps({"type": "step", "id": 2, "env": 0, "action": 0}))
+        try:
+            c.recv(timeout=10)
+        except Exception as e:  # noqa: BLE001 - the close is what we expect
+            closed["code"] = getattr(getattr(e, "rcvd", None), "code", None)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    with pytest.raises(RuntimeError, match="simulator crashed"):
+        with clausal.EnvServer(
+            clausal.Client(fake.url),
+            "a1",
+            Broken(gymnasium.make("CartPole-v1")),
+        ) as server:
+            server.wait(lambda: False, timeout=10)
+    fake.done.wait(10)
+    assert closed["code"] == 1011
+
+
+def test_refusal_raises_clausal_error(fakes: list[Fake]) -> None:
+    fake = Fake(hello, refuse=(409, "environment_connected"))
+    fakes.append(fake)
+    with pytest.raises(clausal.ClausalError) as raised:
+        clausal.EnvServer(
+            clausal.Client(fake.url), "a1", "CartPole-v1"
+        ).start()
+    assert (raised.value.status, raised.value.code) == (
+        409,
+        "environment_connected",
+    )
+
+
+def test_train_serves_until_the_job_ends(fakes: list[Fake]) -> None:
+    started = threading.Event()
+    agent_json = {"id": "a1", "status": "created"}
+    steps = 30
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        # A status from before the request: it must not end train().
+        c.send(
+            json.dumps(
+                {
+                    "type": "status",
+                    "status": "created",
+                    "reason": None,
+                    "episodes": 0,
+                    "steps": 0,
+                }
+            )
+        )
+        assert started.wait(10)
+        c.send(
+            json.dumps(
+                {
+                    "type": "status",
+                    "status": "training",
+                    "reason": None,
+                    "episodes": 0,
+                    "steps": 0,
+                }
+            )
+        )
+        ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 0})
+        for i in range(steps):
+            answer = ask(
+                c, {"type": "step", "id": i + 2, "env": 0, "action": i % 2}
+            )
+            if answer["terminated"] or answer["truncated"]:
+                ask(
+                    c,
+                    {"type": "reset", "id": 1000 + i, "env": 0, "seed": None},
+                )
+        agent_json["status"] = "finished"
+        c.send(
+            json.dumps(
+                {
+                    "type": "status",
+                    "status": "finished",
+                    "reason": None,
+                    "episodes": 1,
+                    "steps": steps,
+                }
+            )
+        )
+        until_closed(c)
+
+    def http(request: httpx.Request) -> httpx.Response:
+        if (
+            request.method == "POST"
+            and request.url.path == "/v1/agents/a1/train"
+        ):
+            assert json.loads(request.content) == {"steps": steps}
+            agent_json["status"] = "queued"
+            started.set()
+            return httpx.Response(202, json=dict(agent_json))
+        return httpx.Response(200, json=dict(agent_json))
+
+    fake = Fake(script)
+    fakes.append(fake)
+    client = clausal.Client(fake.url, transport=httpx.MockTransport(http))
+    agent = clausal.Agent(client, {"id": "a1", "status": "created"})
+    summary = agent.train("CartPole-v1", steps=steps, progress=True)
+    assert summary["status"] == "finished"
+    fake.done.wait(10)
+    assert not fake.errors, fake.errors
+
+
+def test_lost_connection_ends_train_with_an_error(fakes: list[Fake]) -> None:
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        c.close()
+
+    def http(request: httpx.Request) -> httpx.Response:
+        return httpx.Response(200, json={"id": "a1", "status": "training"})
+
+    fake = Fake(script)
+    fakes.append(fake)
+    client = clausal.Client(fake.url, transport=httpx.MockTransport(http))
+    agent = clausal.Agent(client, {"id": "a1", "status": "created"})
+    with pytest.raises(clausal.ClausalError) as raised:
+        agent.train("CartPole-v1", steps=5, progress=False)
+    assert raised.value.code == "environment_disconnected"
