@@ -706,7 +706,7 @@ components:
           description: An embedded environment's Gymnasium id, or (with remote) the remote environment's name.
           anyOf:
             - {$ref: "#/components/schemas/EnvName"}
-            - {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}
+            - {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}(/[A-Za-z0-9_.-]{1,64})*$"}
         remote: {$ref: "#/components/schemas/RemoteDecl"}
         seed: {type: integer, minimum: 0}
         gamma: {type: number}

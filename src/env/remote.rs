@@ -113,7 +113,18 @@ fn check_name(field: &str, name: &str) -> Result<(), DeclError> {
 impl RemoteDecl {
     /// Checks every field, naming the first that is wrong; `name` is the environment's name.
     pub fn validate(&self, name: &str) -> Result<(), DeclError> {
-        check_name("env", name).map_err(|e| decl_error("env", e.message))?;
+        // Gymnasium ids may have a namespace (`ALE/Pong-v5`).
+        for part in name.split('/') {
+            check_name("env", part).map_err(|_| {
+                decl_error(
+                    "env",
+                    format!(
+                        "must be a name of 1..={MAX_NAME} letters, digits or _-. characters, \
+                         optionally namespaced with /, got {name:?}"
+                    ),
+                )
+            })?;
+        }
         let n = self.observations.len();
         if !(1..=MAX_FEATURES).contains(&n) {
             return Err(decl_error(

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Training speed through the remote-environment protocol: a Python client steps Gymnasium's own
+# CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback, beside the same
+# configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (environment
+# steps per second of training, as the agent reports them) and their ratio.
+#   benches/remote_env.sh [--steps N] [--preset P]
+# Installs the Python client and Gymnasium into a venv outside the repo on first use.
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+steps=20000
+preset=cartpole-tm
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --steps) steps="$2"; shift 2 ;;
+    --preset) preset="$2"; shift 2 ;;
+    *) echo "unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+venv="${CLAUSAL_PYTHON_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/clausal-python-venv}"
+if [ ! -x "$venv/bin/python" ]; then
+  python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install --quiet "$repo/clients/python[gymnasium]"
+cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
+port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+data="$(mktemp -d)"
+log="$(mktemp)"
+"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$data" >"$log" 2>&1 &
+server=$!
+trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$data" "$log"' EXIT
+"$venv/bin/python" - "http://127.0.0.1:$port" "$steps" "$preset" <<'PY'
+import sys
+import time
+
+import gymnasium as gym
+
+import clausal
+
+url, steps, preset = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+client = clausal.Client(url)
+for _ in range(200):
+    try:
+        client.health()
+        break
+    except Exception:
+        time.sleep(0.05)
+# Gymnasium declares CartPole's velocities unbounded; the thermometer gets cartpole-tm's own ranges.
+ranges = [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]
+config = {"seed": 1, "approximator": {"encoder": {"kind": "thermometer", "bins": 32,
+                                                  "ranges": {"explicit": ranges}}}}
+embedded = client.create_agent(preset=preset, config=config)
+embedded.train(steps=steps)
+while embedded.refresh()["status"] in ("queued", "training"):
+    time.sleep(0.2)
+embedded_rate = embedded.refresh()["progress"]["steps_per_s"]
+env = gym.make("CartPole-v1")
+remote = client.create_agent(preset=preset, config=config, env=env)
+started = time.perf_counter()
+remote.train(env=env, steps=steps, progress=False)
+wall = time.perf_counter() - started
+remote_rate = remote.refresh()["progress"]["steps_per_s"]
+print(f"preset {preset}, {steps} training steps each")
+print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
+print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
+      f"({steps / wall:.0f} steps/s over the client's whole call)")
+print(f"remote / embedded: {remote_rate / embedded_rate:.3f}")
+PY
