@@ -502,21 +502,7 @@ async function load() {
   });
 }
 
-// An evaluation may make its policy the served one (keep-best), which the server records after it
-// sends the evaluation; so the agent's next event (the next episode, or its status) fetches its
-// served evaluation afresh.
-const bestStale = new Set();
-function refreshBest(id) {
-  call("GET", `/v1/agents/${id}`).then((fresh) => {
-    const a = state.agents.get(id);
-    if (!a) return;
-    a.progress = { ...a.progress, best_evaluation: fresh.progress.best_evaluation };
-    scheduleRender();
-  }).catch(() => {});
-}
-
 onEvent((event) => {
-  if (event.agent && event.type !== "evaluation" && bestStale.delete(event.agent)) refreshBest(event.agent);
   if (event.type === "status") {
     const a = state.agents.get(event.agent);
     if (a) {
@@ -531,7 +517,6 @@ onEvent((event) => {
     const a = state.agents.get(event.agent);
     if (a) {
       a.progress = { ...a.progress, last_evaluation: event };
-      bestStale.add(event.agent);
       scheduleRender();
     }
   } else if (event.type === "lagged") {
