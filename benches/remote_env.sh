@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Training speed through the remote-environment protocol: a Python client steps Gymnasium's own
 # CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback, beside the same
-# configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (environment
-# steps per second of training, as the agent reports them) and their ratio.
+# configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (training
+# steps per second, as the agent reports them; the one evaluation at the end of each job counts in the
+# time, not the steps) and their ratio.
 #   benches/remote_env.sh [--steps N] [--preset P]
 # Installs the Python client and Gymnasium into a venv outside the repo on first use.
 set -euo pipefail
@@ -45,9 +46,13 @@ for _ in range(200):
     except Exception:
         time.sleep(0.05)
 # Gymnasium declares CartPole's velocities unbounded; the thermometer gets cartpole-tm's own ranges.
+# Keep-best evaluations and their confirmations (tens of thousands of greedy steps, which run through
+# the client too) are switched off, so both rates are of training steps.
 ranges = [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]
-config = {"seed": 1, "approximator": {"encoder": {"kind": "thermometer", "bins": 32,
-                                                  "ranges": {"explicit": ranges}}}}
+config = {"seed": 1,
+          "approximator": {"encoder": {"kind": "thermometer", "bins": 32,
+                                       "ranges": {"explicit": ranges}}},
+          "selection": {"keep_best": False, "stop_when_solved": False}}
 embedded = client.create_agent(preset=preset, config=config)
 embedded.train(steps=steps)
 while embedded.refresh()["status"] in ("queued", "training"):
@@ -59,9 +64,15 @@ started = time.perf_counter()
 remote.train(env=env, steps=steps, progress=False)
 wall = time.perf_counter() - started
 remote_rate = remote.refresh()["progress"]["steps_per_s"]
+# The protocol alone: the same agent with learning never starting (acting, replay, no updates).
+idle = dict(config, training={"learning_starts": 10**9})
+protocol = client.create_agent(preset=preset, config=idle, env=env)
+protocol.train(env=env, steps=steps, progress=False)
+protocol_rate = protocol.refresh()["progress"]["steps_per_s"]
 print(f"preset {preset}, {steps} training steps each")
 print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
 print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
       f"({steps / wall:.0f} steps/s over the client's whole call)")
 print(f"remote / embedded: {remote_rate / embedded_rate:.3f}")
+print(f"remote, no learning updates (the protocol and acting alone): {protocol_rate:.0f} steps/s")
 PY

@@ -330,8 +330,14 @@ async fn deadline(
 /// Serves `state`'s API on `listener` until `shutdown` is cancelled, then stops accepting, closes
 /// WebSockets and waits for in-flight requests.
 pub async fn serve(listener: TcpListener, state: AppState) -> std::io::Result<()> {
+    use axum::serve::ListenerExt;
     let shutdown = state.shutdown.clone();
     let app = router(state).into_make_service_with_connect_info::<SocketAddr>();
+    // Small frames go out at once: a remote environment's request-and-reply steps would otherwise
+    // wait on Nagle's algorithm and the peer's delayed acknowledgement.
+    let listener = listener.tap_io(|tcp| {
+        let _ = tcp.set_nodelay(true);
+    });
     axum::serve(listener, app)
         .with_graceful_shutdown(async move { shutdown.cancelled().await })
         .await
