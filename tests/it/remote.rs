@@ -460,3 +460,132 @@ async fn malformed_frames_get_error_frames_and_a_valid_answer_still_counts() {
     assert_eq!(agent["progress"]["steps"], 50, "{agent}");
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn after_a_restart_a_remote_agent_is_paused_and_a_reconnected_client_resumes_it() {
+    let dir = crate::support::TempDir::new("remote-restart");
+    let options = clausal::hub::HubOptions {
+        checkpoint_every: 1,
+        checkpoint_interval: Duration::ZERO,
+        ..Default::default()
+    };
+    let (app, store) = crate::support::spawn_persistent_app(&dir.0, options.clone()).await;
+    let remote = create_remote(&app, 9, 30_000).await;
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 800}))
+        .await;
+    let mut client = CartPoleClient::default();
+    // Mid-job the server shuts down: the client's connection closes with it.
+    client.serve(&mut ws, "never", Some(300)).await;
+    app.stop().await;
+    store.close();
+    drop(store);
+    let (app, _store) = crate::support::spawn_persistent_app(&dir.0, options).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["status"], "paused", "{agent}");
+    assert_eq!(
+        agent["config"]["remote"]["actions"],
+        json!(["push_left", "push_right"])
+    );
+    let before = all_pages(&app, &format!("/v1/agents/{remote}/episodes"))
+        .await
+        .len();
+    let (status, body) = app
+        .post(&format!("/v1/agents/{remote}/resume"), json!({}))
+        .await;
+    // Without a client the job cannot take a step: it pauses again, saying why.
+    assert_eq!(status, 202, "{body}");
+    let agent = wait_status(&app, &remote, "paused").await;
+    assert!(
+        agent["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no environment client"),
+        "{agent}"
+    );
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/resume"), json!({}))
+        .await;
+    let mut client = CartPoleClient::default();
+    client.serve(&mut ws, "finished", None).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert!(
+        agent["progress"]["steps"].as_u64().unwrap() >= 800,
+        "{agent}"
+    );
+    let after = all_pages(&app, &format!("/v1/agents/{remote}/episodes"))
+        .await
+        .len();
+    assert!(
+        after > before,
+        "training went on: {before} -> {after} episodes"
+    );
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through_the_client() {
+    let app = spawn_app().await;
+    let mut decl = cartpole_decl(&app, 30_000).await;
+    for feature in decl["observations"].as_array_mut().unwrap() {
+        feature["low"] = Value::Null;
+        feature["high"] = Value::Null;
+    }
+    let mut config = cartpole_config(9);
+    config["approximator"]["encoder"] =
+        json!({"kind": "quantile_thermometer", "bins": 16, "warmup_steps": 300});
+    config["env"] = json!("my-cartpole");
+    config["remote"] = decl.clone();
+    // With the default ranges the unbounded features are refused, naming one.
+    let mut bounded = config.clone();
+    bounded["approximator"]["encoder"] = json!({"kind": "thermometer", "bins": 16});
+    let (status, body) = app
+        .post(
+            "/v1/agents",
+            json!({"preset": "cartpole-tm", "config": bounded}),
+        )
+        .await;
+    assert_eq!(status, 422, "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("cart_position"),
+        "{body}"
+    );
+    let id = app
+        .create(json!({"preset": "cartpole-tm", "config": config}))
+        .await;
+    let mut ws = connect(&app, &id).await;
+    app.post(&format!("/v1/agents/{id}/train"), json!({"steps": 400}))
+        .await;
+    // The first requests are the warm-up's: greedy slot 1, from seed + 7777.
+    let first = next_json(&mut ws).await;
+    let first = if first["type"] == "status" {
+        let mut next = next_json(&mut ws).await;
+        while next["type"] == "status" {
+            next = next_json(&mut ws).await;
+        }
+        next
+    } else {
+        first
+    };
+    assert_eq!(
+        (
+            first["type"].as_str(),
+            first["env"].as_u64(),
+            first["seed"].as_u64()
+        ),
+        (Some("reset"), Some(1), Some(9 + 7777)),
+        "{first}"
+    );
+    let mut client = CartPoleClient::default();
+    let answer = client.answer(&first);
+    send(&mut ws, answer).await;
+    client.serve(&mut ws, "finished", None).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(agent["progress"]["steps"], 400, "{agent}");
+    let (status, clauses) = app.get(&format!("/v1/agents/{id}/clauses?limit=3")).await;
+    assert_eq!(status, 200, "{clauses}");
+    app.stop().await;
+}
