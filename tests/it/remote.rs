@@ -533,7 +533,7 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     }
     let mut config = cartpole_config(9);
     config["approximator"]["encoder"] =
-        json!({"kind": "quantile_thermometer", "bins": 16, "warmup_steps": 300});
+        json!({"kind": "quantile_thermometer", "bins": 16, "warmup_steps": 300, "ranges": null});
     config["env"] = json!("my-cartpole");
     config["remote"] = decl.clone();
     // With the default ranges the unbounded features are refused, naming one.
