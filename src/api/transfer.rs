@@ -7,7 +7,7 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use super::{ApiError, AppState};
-use crate::hub::transfer::{ImportError, export as export_file, parse_import};
+use crate::hub::transfer::{ExportError, ImportError, export as export_file, parse_import};
 
 pub(super) async fn export(
     State(state): State<AppState>,
@@ -17,12 +17,18 @@ pub(super) async fn export(
     let body = state
         .blocking(move || export_file(&agent))
         .await?
-        .ok_or_else(|| {
-            ApiError::new(
-                StatusCode::CONFLICT,
-                "invalid_state",
-                "the agent has no checkpoint yet",
-            )
+        .map_err(|e| match e {
+            ExportError::NoCheckpoint => {
+                ApiError::new(StatusCode::CONFLICT, "invalid_state", e.to_string())
+            }
+            ExportError::Corrupt(_) => {
+                tracing::error!(agent = %id, error = %e, "export failed");
+                ApiError::new(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    "corrupt_checkpoint",
+                    e.to_string(),
+                )
+            }
         })?;
     let mut response = ([(header::CONTENT_TYPE, "application/json")], body).into_response();
     if let Ok(value) =

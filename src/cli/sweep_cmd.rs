@@ -346,7 +346,7 @@ fn trial(args: TrialArgs) -> Result<(), CliError> {
     hub.shutdown();
     let result = clausal::hub::sweep::result_of(&agent, trial).ok_or("the trial did not end")?;
     if result.outcome == TrialOutcome::Finished
-        && let Some(file) = transfer::export(&agent)
+        && let Ok(file) = transfer::export(&agent)
     {
         write_atomic(
             &args.dir.join("agents").join(format!("{index}.json")),

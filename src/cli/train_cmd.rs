@@ -5,7 +5,7 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 use clap::{ArgGroup, Args};
@@ -196,7 +196,10 @@ impl Recorder for Printer {
     fn episode(&self, id: &str, report: &EpisodeReport) {
         match &self.output {
             Output::Json => Self::line("episode", report),
-            Output::Progress(progress) => progress.lock().expect("progress lock").update(report),
+            Output::Progress(progress) => progress
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .update(report),
             Output::Quiet => {}
         }
         self.store().episode(id, report);

@@ -3,7 +3,7 @@
 //! methods say what they do.
 
 use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::{Arc, Condvar, Mutex, MutexGuard, RwLock};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError, RwLock};
 
 use serde::{Deserialize, Serialize};
 
@@ -276,7 +276,7 @@ impl Agent {
     }
 
     fn lock_state(&self) -> MutexGuard<'_, AgentState> {
-        self.state.lock().expect("agent state lock")
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Applies a lifecycle trigger under the state lock: sets the new status (and `reason`), or
@@ -344,7 +344,7 @@ impl Agent {
         let (guard, _) = self
             .changed
             .wait_timeout_while(guard, timeout, |s| !done(s))
-            .expect("agent state lock");
+            .unwrap_or_else(PoisonError::into_inner);
         guard.clone()
     }
 
@@ -371,7 +371,7 @@ impl Agent {
         }
         self.history
             .lock()
-            .expect("history lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .episodes
             .push(report.clone());
     }
@@ -381,19 +381,22 @@ impl Agent {
         self.lock_state().last_evaluation = Some(report.clone());
         self.history
             .lock()
-            .expect("history lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .evaluations
             .push(report.clone());
     }
 
     /// Calls `read` with the history (held locked: keep it short).
     pub fn read_history<R>(&self, read: impl FnOnce(&History) -> R) -> R {
-        read(&self.history.lock().expect("history lock"))
+        read(&self.history.lock().unwrap_or_else(PoisonError::into_inner))
     }
 
     /// The latest published policy.
     pub fn snapshot(&self) -> Arc<Snapshot> {
-        self.snapshot.read().expect("snapshot lock").clone()
+        self.snapshot
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// Notes the evaluation of a newly kept best policy.
@@ -403,12 +406,18 @@ impl Agent {
 
     /// Publishes a new policy.
     pub(super) fn publish_snapshot(&self, snapshot: Snapshot) {
-        *self.snapshot.write().expect("snapshot lock") = Arc::new(snapshot);
+        *self
+            .snapshot
+            .write()
+            .unwrap_or_else(PoisonError::into_inner) = Arc::new(snapshot);
     }
 
     /// Takes the parked trainer (a worker starting).
     pub(super) fn take_trainer(&self) -> Option<Trainer> {
-        self.trainer.lock().expect("trainer lock").take()
+        self.trainer
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
     }
 
     /// Parks the trainer (a worker ending), with the counters brought up to it (an episode may be
@@ -420,43 +429,96 @@ impl Agent {
             state.steps = trainer.steps();
             state.train_s = train_s;
         }
-        *self.trainer.lock().expect("trainer lock") = Some(trainer);
+        *self.trainer.lock().unwrap_or_else(PoisonError::into_inner) = Some(trainer);
     }
 
     /// Calls `read` with the parked trainer, if no worker holds it.
     pub(super) fn with_parked_trainer<R>(&self, read: impl FnOnce(&Trainer) -> R) -> Option<R> {
         self.trainer
             .lock()
-            .expect("trainer lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .as_ref()
             .map(read)
     }
 
     /// Whether the trainer is parked (no worker holds it).
     pub fn has_parked_trainer(&self) -> bool {
-        self.trainer.lock().expect("trainer lock").is_some()
+        self.trainer
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .is_some()
     }
 
     /// Keeps `checkpoint` as the one export serves.
     pub(super) fn keep_checkpoint(&self, checkpoint: SavedCheckpoint) {
-        *self.last_checkpoint.lock().expect("checkpoint lock") = Some(checkpoint);
+        *self
+            .last_checkpoint
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner) = Some(checkpoint);
     }
 
     /// The compact policy, if one was built.
     pub fn policy(&self) -> Option<Arc<CompactPolicy>> {
-        self.policy.read().expect("policy lock").clone()
+        self.policy
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// Keeps a newly built compact policy.
     pub(super) fn keep_policy(&self, policy: Arc<CompactPolicy>) {
-        *self.policy.write().expect("policy lock") = Some(policy);
+        *self.policy.write().unwrap_or_else(PoisonError::into_inner) = Some(policy);
     }
 
     /// The latest serialized checkpoint, if one was taken.
     pub fn last_checkpoint(&self) -> Option<SavedCheckpoint> {
         self.last_checkpoint
             .lock()
-            .expect("checkpoint lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_while_a_lock_is_held_leaves_the_agent_usable() {
+        let config = crate::rl::presets::resolve(Some("cartpole-dqn"), None).unwrap();
+        let source = config.new_env_source();
+        let agent = Arc::new(Agent::from_parts(AgentParts {
+            id: "a1".into(),
+            name: None,
+            preset: None,
+            sweep: None,
+            created_at: Timestamp::now(),
+            trainer: Trainer::build(config, source).unwrap(),
+            status: Status::Created,
+            reason: None,
+            job: None,
+            history: History::default(),
+            policy: None,
+        }));
+        let poisoner = agent.clone();
+        let panicked = std::thread::spawn(move || {
+            let _state = poisoner.lock_state();
+            let _history = poisoner.history.lock();
+            let _snapshot = poisoner.snapshot.write();
+            let _trainer = poisoner.trainer.lock();
+            panic!("a request fails while it holds the agent's locks");
+        })
+        .join();
+        assert!(panicked.is_err());
+        assert!(agent.state.is_poisoned() && agent.snapshot.is_poisoned());
+        // Every later request still reads and changes the agent.
+        assert_eq!(agent.state().status, Status::Created);
+        assert_eq!(agent.snapshot().episodes, 0);
+        assert!(agent.has_parked_trainer());
+        agent.read_history(|h| assert!(h.episodes.is_empty()));
+        let budget = super::super::job::Budget::Steps(std::num::NonZeroU64::new(100).unwrap());
+        let job = Job::start(TrainRequest::new(budget, 0, 1).unwrap(), 0, 0);
+        let (_, state) = agent.apply(Trigger::Train, None, Some(job)).unwrap();
+        assert_eq!(state.status, Status::Queued);
     }
 }

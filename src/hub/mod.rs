@@ -22,7 +22,7 @@ mod worker;
 
 use std::collections::HashSet;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Condvar, Mutex, RwLock};
+use std::sync::{Arc, Condvar, Mutex, PoisonError, RwLock};
 use std::thread::JoinHandle;
 
 use rand::{Rng, SeedableRng};
@@ -196,22 +196,22 @@ impl HubInner {
 
     /// The count of status changes so far.
     fn changes(&self) -> u64 {
-        *self.changes.lock().expect("changes lock")
+        *self.changes.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Counts a status change and wakes whoever waits for one.
     fn notify_changes(&self) {
-        *self.changes.lock().expect("changes lock") += 1;
+        *self.changes.lock().unwrap_or_else(PoisonError::into_inner) += 1;
         self.changed.notify_all();
     }
 
     /// Waits until the count of changes passes `seen` (or `timeout`); returns the count.
     fn wait_for_changes(&self, seen: u64, timeout: std::time::Duration) -> u64 {
-        let guard = self.changes.lock().expect("changes lock");
+        let guard = self.changes.lock().unwrap_or_else(PoisonError::into_inner);
         let (guard, _) = self
             .changed
             .wait_timeout_while(guard, timeout, |n| *n == seen && !self.shutting_down())
-            .expect("changes lock");
+            .unwrap_or_else(PoisonError::into_inner);
         *guard
     }
 
@@ -260,7 +260,7 @@ impl Hub {
                 hub.inner
                     .reserved_ids
                     .lock()
-                    .expect("ids lock")
+                    .unwrap_or_else(PoisonError::into_inner)
                     .insert(id.clone());
                 failures.push(RestoreFailure { id, error });
             }
@@ -406,7 +406,11 @@ impl Hub {
         if self.inner.shutting_down() {
             return Err(HubError::ShuttingDown);
         }
-        let mut agents = self.inner.agents.write().expect("agents lock");
+        let mut agents = self
+            .inner
+            .agents
+            .write()
+            .unwrap_or_else(PoisonError::into_inner);
         if agents.len() >= self.inner.options.max_agents {
             return Err(HubError::TooManyAgents(self.inner.options.max_agents));
         }
@@ -455,7 +459,7 @@ impl Hub {
             self.inner
                 .agents
                 .write()
-                .expect("agents lock")
+                .unwrap_or_else(PoisonError::into_inner)
                 .retain(|a| a.id() != agent.id());
             recorder.deleted(agent.id());
             return Err(e.into());
@@ -466,9 +470,18 @@ impl Hub {
 
     /// A random 8-hex-digit id no hosted or stored agent has.
     fn fresh_id(&self, agents: &[Arc<Agent>]) -> String {
-        let reserved = self.inner.reserved_ids.lock().expect("ids lock");
+        let reserved = self
+            .inner
+            .reserved_ids
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
         loop {
-            let n: u32 = self.inner.ids.lock().expect("ids lock").random();
+            let n: u32 = self
+                .inner
+                .ids
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .random();
             let id = format!("{n:08x}");
             if !agents.iter().any(|a| a.id() == id) && !reserved.contains(&id) {
                 return id;
@@ -552,7 +565,7 @@ impl Hub {
         self.inner
             .agents
             .write()
-            .expect("agents lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .push(agent.clone());
         let state = agent.state();
         self.inner.recorder.status(
@@ -568,7 +581,11 @@ impl Hub {
 
     /// Number of agents.
     pub fn len(&self) -> usize {
-        self.inner.agents.read().expect("agents lock").len()
+        self.inner
+            .agents
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
     }
 
     /// Whether no agent is hosted.
@@ -578,7 +595,11 @@ impl Hub {
 
     /// Every agent, in creation order.
     pub fn list(&self) -> Vec<Arc<Agent>> {
-        self.inner.agents.read().expect("agents lock").clone()
+        self.inner
+            .agents
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// One agent.
@@ -586,7 +607,7 @@ impl Hub {
         self.inner
             .agents
             .read()
-            .expect("agents lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .iter()
             .find(|a| a.id() == id)
             .cloned()
@@ -601,7 +622,7 @@ impl Hub {
         self.inner
             .agents
             .write()
-            .expect("agents lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .retain(|a| a.id() != id);
         self.inner.recorder.deleted(id);
         self.inner.notify_changes();
@@ -679,7 +700,11 @@ impl Hub {
             });
         match spawned {
             Ok(handle) => {
-                let mut workers = self.inner.workers.lock().expect("workers lock");
+                let mut workers = self
+                    .inner
+                    .workers
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner);
                 workers.retain(|h| !h.is_finished());
                 workers.push(handle);
                 Ok(())
@@ -703,8 +728,13 @@ impl Hub {
         self.inner.shutdown.store(true, Ordering::Release);
         self.inner.slots.wake();
         self.inner.notify_changes();
-        let handles: Vec<JoinHandle<()>> =
-            std::mem::take(&mut *self.inner.workers.lock().expect("workers lock"));
+        let handles: Vec<JoinHandle<()>> = std::mem::take(
+            &mut *self
+                .inner
+                .workers
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner),
+        );
         for handle in handles {
             let _ = handle.join();
         }

@@ -111,10 +111,21 @@ pub struct Imported {
     pub policy: Option<CompactPolicy>,
 }
 
-/// The export file of `agent` from its latest checkpoint, or `None` when it has none yet. The history
-/// lock is held only to copy the episodes up to the checkpoint.
-pub fn export(agent: &Agent) -> Option<Vec<u8>> {
-    let checkpoint = agent.last_checkpoint()?;
+/// Why an agent cannot be exported.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// It has no checkpoint yet.
+    #[error("the agent has no checkpoint yet")]
+    NoCheckpoint,
+    /// Its kept checkpoint does not decode (it was damaged in memory or in the store).
+    #[error("the agent's checkpoint does not decode: {0}")]
+    Corrupt(#[from] crate::rl::trainer::CheckpointDecodeError),
+}
+
+/// The export file of `agent` from its latest checkpoint. The history lock is held only to copy the
+/// episodes up to the checkpoint.
+pub fn export(agent: &Agent) -> Result<Vec<u8>, ExportError> {
+    let checkpoint = agent.last_checkpoint().ok_or(ExportError::NoCheckpoint)?;
     let at = checkpoint.episodes;
     let (episodes, evaluations) = agent.read_history(|h| {
         (
@@ -130,25 +141,23 @@ pub fn export(agent: &Agent) -> Option<Vec<u8>> {
                 .collect::<Vec<_>>(),
         )
     });
-    let state = Checkpoint::from_bytes(&checkpoint.data).expect("kept checkpoints decode");
+    let state = Checkpoint::from_bytes(&checkpoint.data)?;
     let policy = agent.policy();
-    Some(
-        serde_json::to_vec(&ExportOut {
-            format: FORMAT,
-            version: VERSION,
-            source_id: agent.id(),
-            name: agent.name(),
-            preset: agent.preset(),
-            exported_at: Timestamp::now(),
-            checkpoint: &state,
-            history: HistoryOut {
-                episodes: &episodes,
-                evaluations: &evaluations,
-            },
-            policy: policy.as_deref(),
-        })
-        .expect("exports serialize"),
-    )
+    Ok(serde_json::to_vec(&ExportOut {
+        format: FORMAT,
+        version: VERSION,
+        source_id: agent.id(),
+        name: agent.name(),
+        preset: agent.preset(),
+        exported_at: Timestamp::now(),
+        checkpoint: &state,
+        history: HistoryOut {
+            episodes: &episodes,
+            evaluations: &evaluations,
+        },
+        policy: policy.as_deref(),
+    })
+    .expect("exports serialize"))
 }
 
 /// Parses and checks an export file completely; the checkpoint moves into the trainer, uncopied.

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -174,7 +174,7 @@ impl Failures {
         let message = format!("{}: {error}", write.describe());
         tracing::error!(error = %message, "store: a write failed");
         self.count.fetch_add(1, Ordering::AcqRel);
-        let mut detail = self.detail.lock().expect("failures lock");
+        let mut detail = self.detail.lock().unwrap_or_else(PoisonError::into_inner);
         if let Write::Checkpoint { id, .. } = write {
             detail
                 .unsaved_checkpoints
@@ -187,7 +187,7 @@ impl Failures {
     /// Notes writes that were stored: a stored checkpoint (or a deletion) clears its agent's failure;
     /// `whole_batch` says the store is writing again.
     fn stored<'a>(&self, writes: impl IntoIterator<Item = &'a Write>, whole_batch: bool) {
-        let mut detail = self.detail.lock().expect("failures lock");
+        let mut detail = self.detail.lock().unwrap_or_else(PoisonError::into_inner);
         for write in writes {
             if let Write::Checkpoint { id, .. } | Write::Delete { id } = write {
                 detail.unsaved_checkpoints.remove(id);
@@ -276,7 +276,11 @@ impl Store {
     /// Queues a write, waiting while the queue is full; false when the writer is gone.
     fn send(&self, write: Write) -> bool {
         // Clone the sender so that a full queue does not hold the lock (and block `close`).
-        let sender = self.sender.lock().expect("store lock").clone();
+        let sender = self
+            .sender
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
         self.failures.queued.fetch_add(1, Ordering::AcqRel);
         let unsent = match sender {
             Some(sender) => sender.send(write).err().map(|e| e.0),
@@ -482,8 +486,16 @@ impl Store {
         if let Err(e) = self.flush() {
             tracing::error!(error = %e, "store: not everything was stored before closing");
         }
-        self.sender.lock().expect("store lock").take();
-        if let Some(writer) = self.writer.lock().expect("store lock").take() {
+        self.sender
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some(writer) = self
+            .writer
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+        {
             let _ = writer.join();
         }
     }
@@ -653,7 +665,11 @@ impl Recorder for Store {
     }
 
     fn health(&self) -> StorageHealth {
-        let detail = self.failures.detail.lock().expect("failures lock");
+        let detail = self
+            .failures
+            .detail
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
         StorageHealth {
             failed_writes: self.failures.count.load(Ordering::Acquire),
             last_error: detail.last_error.clone(),

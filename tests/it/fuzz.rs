@@ -192,9 +192,10 @@ fn small_config(preset: &str) -> Value {
     serde_json::to_value(config.into_inner()).unwrap()
 }
 
-/// A trained small agent's export file and checkpoint, made once.
-fn valid_documents() -> &'static (Vec<u8>, Value) {
-    static DOCS: OnceLock<(Vec<u8>, Value)> = OnceLock::new();
+/// A trained small agent's export file, its checkpoint as JSON, and the checkpoint in its stored
+/// (CBOR) form, made once.
+fn valid_documents() -> &'static (Vec<u8>, Value, Vec<u8>) {
+    static DOCS: OnceLock<(Vec<u8>, Value, Vec<u8>)> = OnceLock::new();
     DOCS.get_or_init(|| {
         let config = serde_json::from_value(small_config("cartpole-tm")).unwrap();
         let mut trainer = Trainer::new(config).unwrap();
@@ -202,12 +203,34 @@ fn valid_documents() -> &'static (Vec<u8>, Value) {
             trainer.run_episode().unwrap();
         }
         let checkpoint = serde_json::to_value(trainer.checkpoint(true)).unwrap();
+        let stored = trainer.checkpoint(true).to_bytes();
         let hub = Hub::new(HubOptions::default());
         let config = presets::resolve(None, Some(&small_config("cartpole-tm"))).unwrap();
         let agent = hub.create(None, None, config).unwrap();
+        let request: TrainRequest = serde_json::from_value(json!({"episodes": 5})).unwrap();
+        hub.train(agent.id(), request).unwrap();
+        let state = agent.wait_for_job_end();
+        assert_eq!(state.episodes, 5, "the exported agent has trained");
         let export = clausal::hub::transfer::export(&agent).unwrap();
-        (export, checkpoint)
+        (export, checkpoint, stored)
     })
+}
+
+/// `bytes` with up to five bytes replaced and perhaps cut short.
+fn mutate_bytes(
+    mut bytes: Vec<u8>,
+    flips: Vec<(prop::sample::Index, u8)>,
+    cut: prop::sample::Index,
+    truncate: bool,
+) -> Vec<u8> {
+    for (at, byte) in flips {
+        let i = at.index(bytes.len());
+        bytes[i] = byte;
+    }
+    if truncate {
+        bytes.truncate(cut.index(bytes.len()));
+    }
+    bytes
 }
 
 /// An in-process server with one small trained agent per environment family; its ids.
@@ -313,15 +336,25 @@ proptest! {
         cut in any::<prop::sample::Index>(),
         truncate in any::<bool>(),
     ) {
-        let mut bytes = valid_documents().0.clone();
-        for (at, byte) in flips {
-            let i = at.index(bytes.len());
-            bytes[i] = byte;
-        }
-        if truncate {
-            bytes.truncate(cut.index(bytes.len()));
-        }
+        let bytes = mutate_bytes(valid_documents().0.clone(), flips, cut, truncate);
         let _ = clausal::hub::transfer::parse_import(&bytes);
+    }
+
+    #[test]
+    fn a_byte_mutated_stored_checkpoint_resumes_or_is_refused(
+        flips in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+        cut in any::<prop::sample::Index>(),
+        truncate in any::<bool>(),
+    ) {
+        let bytes = mutate_bytes(valid_documents().2.clone(), flips, cut, truncate);
+        if let Ok(checkpoint) = Checkpoint::from_bytes(&bytes)
+            && let Ok(mut trainer) = {
+                let source = checkpoint.config.new_env_source();
+                Trainer::from_checkpoint(checkpoint, source)
+            }
+        {
+            let _ = trainer.run_episode();
+        }
     }
 
     #[test]

@@ -9,7 +9,7 @@ pub mod plan;
 pub mod spec;
 pub mod table;
 
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
@@ -128,7 +128,7 @@ impl Sweep {
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, SweepState> {
-        self.state.lock().expect("sweep lock")
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// Every trial's state, by index.
@@ -171,7 +171,7 @@ impl Sweep {
             .wait_timeout_while(guard, timeout, |s| {
                 s.status == SweepStatus::Running && progress_of(&s.trials).done <= done
             })
-            .expect("sweep lock");
+            .unwrap_or_else(PoisonError::into_inner);
         progress_of(&guard.trials)
     }
 }
@@ -235,8 +235,16 @@ impl Hub {
         }
         let expansion = spec.expand()?;
         let id = {
-            let sweeps = self.inner.sweeps.read().expect("sweeps lock");
-            let agents = self.inner.agents.read().expect("agents lock");
+            let sweeps = self
+                .inner
+                .sweeps
+                .read()
+                .unwrap_or_else(PoisonError::into_inner);
+            let agents = self
+                .inner
+                .agents
+                .read()
+                .unwrap_or_else(PoisonError::into_inner);
             loop {
                 let id = format!("s{}", self.fresh_id(&agents));
                 if !sweeps.iter().any(|s| s.id == id) {
@@ -268,7 +276,7 @@ impl Hub {
         self.inner
             .sweeps
             .write()
-            .expect("sweeps lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .push(sweep.clone());
         if sweep.status() == SweepStatus::Running {
             let hub = self.clone();
@@ -280,7 +288,7 @@ impl Hub {
                     .inner
                     .workers
                     .lock()
-                    .expect("workers lock")
+                    .unwrap_or_else(PoisonError::into_inner)
                     .push(handle),
                 Err(e) => tracing::error!(error = %e, "cannot start a sweep scheduler"),
             }
@@ -314,7 +322,11 @@ impl Hub {
 
     /// Every sweep, in creation order.
     pub fn sweeps(&self) -> Vec<Arc<Sweep>> {
-        self.inner.sweeps.read().expect("sweeps lock").clone()
+        self.inner
+            .sweeps
+            .read()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// One sweep.
@@ -322,7 +334,7 @@ impl Hub {
         self.inner
             .sweeps
             .read()
-            .expect("sweeps lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .iter()
             .find(|s| s.id == id)
             .cloned()
@@ -352,7 +364,7 @@ impl Hub {
         self.inner
             .sweeps
             .write()
-            .expect("sweeps lock")
+            .unwrap_or_else(PoisonError::into_inner)
             .retain(|s| s.id != id);
         for agent in self.list() {
             if agent.sweep().is_some_and(|t| t.sweep == sweep.id) {
