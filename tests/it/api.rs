@@ -79,7 +79,8 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
     assert!(
         episodes
             .iter()
-            .all(|e| e["agent"] == id.as_str() && e["return"].as_f64().unwrap() >= 1.0)
+            .all(|e| e["agent"] == id.as_str() && e["return"].as_f64() == e["steps"].as_f64()),
+        "CartPole pays 1 per step: {episodes:?}"
     );
     assert_eq!(episodes[39]["episode"], 40);
     let evaluations: Vec<&Value> = events
@@ -121,7 +122,11 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
         .await;
     assert_eq!(status, 200, "{clauses}");
     assert_eq!(clauses["actions"].as_array().unwrap().len(), 1);
-    assert!(clauses["actions"][0]["clauses"].as_array().unwrap().len() <= 3);
+    assert_eq!(
+        clauses["actions"][0]["clauses"].as_array().unwrap().len(),
+        3,
+        "the limit, from machines of 40 clauses: {clauses}"
+    );
     assert_eq!(clauses["literal_importance"].as_array().unwrap().len(), 4);
     assert_eq!(clauses["literal_importance"][2]["feature"], "pole_angle");
 
@@ -241,20 +246,37 @@ async fn several_agents_train_at_once_while_act_is_served() {
     let mut requests = Vec::new();
     for i in 0..150 {
         let app_http = app.http.clone();
-        let url = format!("{}/v1/agents/{}/act", app.base, ids[i % 3]);
+        let id = ids[i % 3].clone();
+        let url = format!("{}/v1/agents/{id}/act", app.base);
         requests.push(tokio::spawn(async move {
-            app_http
+            let response = app_http
                 .post(url)
                 .json(&json!({"observation": [0.01, -0.2, 0.03, 0.1]}))
                 .send()
                 .await
-                .unwrap()
-                .status()
-                .as_u16()
+                .unwrap();
+            let status = response.status().as_u16();
+            (id, status, response.json::<Value>().await.unwrap())
         }));
     }
     for r in requests {
-        assert_eq!(r.await.unwrap(), 200);
+        let (id, status, body) = r.await.unwrap();
+        assert_eq!(status, 200, "{body}");
+        // Each answer is a whole decision of the agent asked, from a consistent snapshot.
+        assert_eq!(body["agent"], id.as_str(), "{body}");
+        let q: Vec<f64> = body["q_values"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(q.len(), 2, "{body}");
+        let best = if q[1] > q[0] { 1 } else { 0 };
+        assert_eq!(
+            body["action"], best,
+            "the greedy action of its own Q-values: {body}"
+        );
+        assert!(body["snapshot_episode"].is_u64(), "{body}");
     }
     let (_, list) = app.get("/v1/agents?limit=2").await;
     assert_eq!(list["items"].as_array().unwrap().len(), 2);

@@ -517,7 +517,6 @@ async fn bad_requests_get_the_right_status_and_code_and_change_nothing() {
             )
         },
     ];
-    assert!(cases.len() >= 25);
     let before = snapshot(&app).await;
     for c in &cases {
         let (status, body) = send(&app, c).await;
@@ -620,11 +619,17 @@ async fn the_query_token_is_decoded_and_accepted_only_on_websocket_streams() {
         ws(format!("?token={encoded}")).await.is_ok(),
         "decoded token"
     );
-    assert!(
-        ws(format!("?token={ODD}")).await.is_err(),
-        "an unencoded + is a space"
-    );
-    assert!(ws(String::new()).await.is_err(), "no token");
+    for (query, why) in [
+        (format!("?token={ODD}"), "an unencoded + is a space"),
+        (String::new(), "no token"),
+    ] {
+        match ws(query).await {
+            Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+                assert_eq!(response.status(), 401, "{why}");
+            }
+            other => panic!("{why}: expected a 401 refusal, got {other:?}"),
+        }
+    }
     // Header auth works on the stream too (what `clausal watch` sends).
     let mut request =
         tokio_tungstenite::tungstenite::client::IntoClientRequest::into_client_request(format!(

@@ -47,7 +47,7 @@ async fn a_server_started_anywhere_serves_the_embedded_dashboard() {
             "text/css; charset=utf-8",
             ".uplot",
         ),
-        ("/style.css", "text/css; charset=utf-8", "{"),
+        ("/style.css", "text/css; charset=utf-8", ":root {"),
     ] {
         let response = http.get(format!("{base}{path}")).send().await.unwrap();
         assert_eq!(response.status().as_u16(), 200, "{path}");

@@ -491,7 +491,6 @@ fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation(
     .mean();
     let best = trainer.checkpoint(false).best.unwrap();
     assert_eq!(best.confirmed_return, Some(confirmed));
-    assert!(confirmed < 1e9);
     // An even luckier evaluation of the same policy is confirmed again, and the same policy does not
     // beat its own confirmation; without confirmation it would replace the best.
     let luckier = clausal::rl::EvaluationReport {
