@@ -503,3 +503,31 @@ fn a_keep_best_confirmation_judges_by_its_own_episodes_not_the_lucky_evaluation(
     assert!(unconfirmed.consider(&lucky).unwrap());
     assert!(unconfirmed.consider(&luckier).unwrap());
 }
+
+#[test]
+fn a_small_tsetlin_agent_learns_cartpole_within_10_000_steps() {
+    // Deterministic (fixed seed), so it depends on no machine's speed: 40-clause machines, cartpole-tm
+    // otherwise, its best evaluated policy served as the preset does. A random policy returns about 22.
+    let patch = json!({"seed": 3, "selection": {"keep_best": true, "confirm_episodes": 0},
+                       "approximator": {"tm": {"clauses": 40, "T": 80}, "value": {"clauses": 40, "T": 80}}});
+    let config = presets::resolve(Some("cartpole-tm"), Some(&patch))
+        .unwrap()
+        .into_inner();
+    let mut trainer = Trainer::new(config).unwrap();
+    while trainer.steps() < 10_000 {
+        trainer.step().unwrap();
+        if trainer.steps() % 2_500 == 0 {
+            let evaluation = trainer.evaluate(10).unwrap();
+            trainer.consider(&evaluation).unwrap();
+        }
+    }
+    let served =
+        clausal::rl::eval::evaluate(trainer.served(), trainer.source(), 20, 5_000_000, &|| false)
+            .unwrap();
+    eprintln!("served policy on 20 fresh episodes: {:.1}", served.mean());
+    assert!(
+        served.mean() >= 100.0,
+        "the served policy returns {:.1} on fresh episodes",
+        served.mean()
+    );
+}
