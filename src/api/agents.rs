@@ -246,7 +246,7 @@ pub(super) async fn delete(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state.hub.delete(&id)?;
+    state.off_runtime(move |hub| hub.delete(&id)).await??;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -255,11 +255,10 @@ pub(super) async fn train(
     Path(id): Path<String>,
     ApiJson(job): ApiJson<TrainRequest>,
 ) -> Result<(StatusCode, Json<AgentView>), ApiError> {
-    state.hub.train(&id, job)?;
-    Ok((
-        StatusCode::ACCEPTED,
-        agent_json(&state.hub, &*state.hub.get(&id)?, false),
-    ))
+    let agent = state
+        .off_runtime(move |hub| hub.train(&id, job).and_then(|()| hub.get(&id)))
+        .await??;
+    Ok((StatusCode::ACCEPTED, agent_json(&state.hub, &agent, false)))
 }
 
 /// A `POST` route that sends one lifecycle command (pause, resume, stop) and answers 202 with the agent.
@@ -268,8 +267,9 @@ pub(super) fn control(
 ) -> axum::routing::MethodRouter<AppState> {
     axum::routing::post(
         move |State(state): State<AppState>, Path(id): Path<String>| async move {
-            command(&state.hub, &id)?;
-            let agent = state.hub.get(&id)?;
+            let agent = state
+                .off_runtime(move |hub| command(hub, &id).and_then(|()| hub.get(&id)))
+                .await??;
             Ok::<_, ApiError>((StatusCode::ACCEPTED, agent_json(&state.hub, &agent, false)))
         },
     )

@@ -120,6 +120,21 @@ impl AppState {
         }
     }
 
+    /// Runs a hub call that can wait on storage (the store's bounded queue, when SQLite stalls) on the
+    /// blocking pool without taking a CPU slot, so that no runtime thread ever waits with it.
+    pub async fn off_runtime<T: Send + 'static>(
+        &self,
+        work: impl FnOnce(&Hub) -> T + Send + 'static,
+    ) -> Result<T, ApiError> {
+        let hub = self.hub.clone();
+        tokio::task::spawn_blocking(move || work(&hub))
+            .await
+            .map_err(|e| {
+                tracing::error!(error = %e, "a hub call failed");
+                ApiError::internal()
+            })
+    }
+
     /// Runs CPU-heavy `work` on the blocking pool, or answers 503 when no slot frees in time.
     pub async fn blocking<T: Send + 'static>(
         &self,

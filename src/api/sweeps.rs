@@ -118,7 +118,9 @@ pub(super) async fn cancel(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<(StatusCode, Json<Value>), ApiError> {
-    let sweep = state.hub.cancel_sweep(&id)?;
+    let sweep = state
+        .off_runtime(move |hub| hub.cancel_sweep(&id))
+        .await??;
     Ok((StatusCode::ACCEPTED, Json(detail(&sweep, false))))
 }
 
@@ -126,6 +128,8 @@ pub(super) async fn delete(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state.hub.delete_sweep(&id)?;
+    state
+        .off_runtime(move |hub| hub.delete_sweep(&id))
+        .await??;
     Ok(StatusCode::NO_CONTENT)
 }

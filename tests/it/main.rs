@@ -12,6 +12,7 @@ mod policy;
 mod remote;
 mod rl;
 mod selection;
+mod stalled_store;
 mod support;
 mod sweeps;
 mod tm;
