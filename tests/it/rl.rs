@@ -516,7 +516,7 @@ fn a_small_tsetlin_agent_learns_cartpole_within_10_000_steps() {
     let mut trainer = Trainer::new(config).unwrap();
     while trainer.steps() < 10_000 {
         trainer.step().unwrap();
-        if trainer.steps() % 2_500 == 0 {
+        if trainer.steps().is_multiple_of(2_500) {
             let evaluation = trainer.evaluate(10).unwrap();
             trainer.consider(&evaluation).unwrap();
         }
