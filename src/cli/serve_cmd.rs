@@ -125,6 +125,9 @@ async fn serve(args: ServeArgs, blocking_slots: usize) -> Result<(), CliError> {
     tracing::info!(database = %args.data_dir.join("clausal.db").display(), "opening the store");
     let addr = listener.local_addr()?;
     tracing::info!(%addr, "clausal listening; dashboard at http://{addr}/");
+    // The one line on stdout: the bound address (with --addr …:0, the port the system chose), for
+    // scripts and tests. Connections made now wait in the backlog until the store is open.
+    println!("listening on http://{addr}");
     clausal::serve(listener, config, wait_for_signal()).await?;
     tracing::info!("shut down cleanly");
     Ok(())

@@ -2,37 +2,14 @@
 //! `--static-dir`, serves it with the right content types and cache validators, and keeps its data
 //! under that directory.
 
-use std::process::{Command, Stdio};
-use std::time::Duration;
-
 use crate::support::TempDir;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_server_started_anywhere_serves_the_embedded_dashboard() {
     let dir = TempDir::new("anywhere");
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_clausal"))
-        .args(["serve", "--addr", &format!("127.0.0.1:{port}")])
-        .current_dir(&dir.0)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let base = format!("http://127.0.0.1:{port}");
+    let server = crate::support::ServerProcess::start(&dir.0, &[]);
+    let base = server.base.clone();
     let http = reqwest::Client::new();
-    let mut up = false;
-    for _ in 0..3000 {
-        if http.get(format!("{base}/v1/health")).send().await.is_ok() {
-            up = true;
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
-    assert!(up, "server started");
     for (path, content_type, needle) in [
         ("/", "text/html; charset=utf-8", "<title>Clausal</title>"),
         ("/js/app.js", "text/javascript; charset=utf-8", "import"),
@@ -67,8 +44,7 @@ async fn a_server_started_anywhere_serves_the_embedded_dashboard() {
     }
     let missing = http.get(format!("{base}/nope.js")).send().await.unwrap();
     assert_eq!(missing.status().as_u16(), 404);
-    let _ = child.kill();
-    let _ = child.wait();
+    drop(server);
     assert!(
         dir.0.join("data").join("clausal.db").is_file(),
         "the data dir is created under the current directory"

@@ -1,6 +1,6 @@
 //! Nothing is lost: restarts, crashes, export and import, and unusable data directories.
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command};
 use std::time::Duration;
 
 use clausal::hub::HubOptions;
@@ -207,46 +207,21 @@ async fn a_request_still_queued_at_a_restart_is_kept_and_runs_after_it() {
     store.close();
 }
 
-/// Starts `clausal serve` on a free port with a data directory; returns the child and base URL.
-async fn start_server(data_dir: &std::path::Path, extra: &[&str]) -> (Child, String) {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_clausal"))
-        .args([
-            "serve",
-            "--addr",
-            &format!("127.0.0.1:{port}"),
-            "--workers",
-            "1",
-        ])
-        .arg("--data-dir")
-        .arg(data_dir)
-        .args(extra)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let base = format!("http://127.0.0.1:{port}");
-    let client = reqwest::Client::new();
-    for _ in 0..3000 {
-        if client.get(format!("{base}/v1/health")).send().await.is_ok() {
-            return (child, base);
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    panic!("server did not start");
+/// Starts `clausal serve` with one worker and a data directory.
+fn start_server(data_dir: &std::path::Path, extra: &[&str]) -> crate::support::ServerProcess {
+    let mut args: Vec<&std::ffi::OsStr> = vec!["--workers".as_ref(), "1".as_ref()];
+    args.push("--data-dir".as_ref());
+    args.push(data_dir.as_os_str());
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    crate::support::ServerProcess::start(data_dir, &args)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_checkpoint() {
     let dir = TempDir::new("crash");
     let flags = ["--checkpoint-every", "5", "--checkpoint-interval-s", "0"];
-    let (mut child, base) = start_server(&dir.0, &flags).await;
+    let mut server = start_server(&dir.0, &flags);
+    let base = server.base.clone();
     let http = reqwest::Client::new();
     let agent: Value = http
         .post(format!("{base}/v1/agents"))
@@ -264,10 +239,11 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
         .await
         .unwrap();
     wait_for_count(&http, &base, &id, 40).await;
-    child.kill().unwrap(); // SIGKILL: no shutdown, no final checkpoint
-    child.wait().unwrap();
+    server.child().kill().unwrap(); // SIGKILL: no shutdown, no final checkpoint
+    server.wait();
 
-    let (mut child, base) = start_server(&dir.0, &flags).await;
+    let mut server = start_server(&dir.0, &flags);
+    let base = server.base.clone();
     let a = get_json(&http, format!("{base}/v1/agents/{id}")).await;
     assert_eq!(a["status"], "paused");
     let at = a["progress"]["episodes"].as_u64().unwrap();
@@ -299,8 +275,8 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
         "resumed episodes continue the count"
     );
     // SIGTERM: a graceful shutdown exits 0.
-    send_sigterm(&child);
-    assert!(child.wait().unwrap().success());
+    send_sigterm(server.child());
+    assert!(server.wait().success());
 }
 
 /// `GET url` as JSON.

@@ -226,3 +226,64 @@ pub async fn spawn_persistent_app(
     let (app, store) = spawn_server(config).await;
     (app, store.expect("a server with a data dir has a store"))
 }
+
+/// A `clausal serve` child process on a port the system chose; killed when dropped, so a failed
+/// assertion leaves no server running.
+pub struct ServerProcess {
+    /// The process (`None` once waited for).
+    pub child: Option<std::process::Child>,
+    /// `http://127.0.0.1:PORT`.
+    pub base: String,
+}
+
+impl ServerProcess {
+    /// Starts `clausal serve --addr 127.0.0.1:0` with `args`, in `dir`, and reads the address it
+    /// printed (its listener is bound then: requests wait in its backlog until it serves).
+    pub fn start(dir: &std::path::Path, args: &[&std::ffi::OsStr]) -> Self {
+        use std::io::BufRead;
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_clausal"))
+            .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(args)
+            .current_dir(dir)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("clausal serve starts");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let mut line = String::new();
+        let mut process = Self {
+            child: Some(child),
+            base: String::new(),
+        };
+        std::io::BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("the server prints its address");
+        process.base = line
+            .trim()
+            .strip_prefix("listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_string();
+        process
+    }
+
+    /// The child process.
+    pub fn child(&mut self) -> &mut std::process::Child {
+        self.child.as_mut().expect("the server is running")
+    }
+
+    /// Waits for the process to exit; its status.
+    pub fn wait(&mut self) -> std::process::ExitStatus {
+        let status = self.child().wait().expect("wait");
+        self.child = None;
+        status
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
