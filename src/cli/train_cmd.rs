@@ -366,7 +366,11 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         "total_steps": state.steps,
         "training_win_rate": wins as f64 / episodes.max(1) as f64,
         "wall_s": started.elapsed().as_secs_f64(),
+        // The learner's last evaluation and, with keep-best, the evaluation of the policy the agent
+        // serves (what a server would act with): they differ when the learner has since slipped.
         "final_evaluation": state.last_evaluation,
+        "served_evaluation": state.best_evaluation.as_ref().or(state.last_evaluation.as_ref()),
+        "serves_best": state.best_evaluation.is_some(),
         "agent": recorded.then(|| agent.id().to_string()),
     });
     if terminal {

@@ -316,6 +316,18 @@ fn train_cli_prints_json_lines_and_a_final_evaluation() {
         assert!(lines[3].get(field).is_some(), "evaluation line has {field}");
     }
     assert_eq!(lines[3]["episodes"], 2);
+    // cartpole-tm keeps its best policy: the summary names the served policy's evaluation beside the
+    // learner's last one.
+    let summary = &lines[4];
+    assert_eq!(summary["serves_best"], true, "{summary}");
+    assert!(
+        summary["served_evaluation"]["mean_return"].is_f64(),
+        "{summary}"
+    );
+    assert!(
+        summary["final_evaluation"]["mean_return"].is_f64(),
+        "{summary}"
+    );
     let list = clausal(&["train", "--list-presets"], None);
     let text = String::from_utf8_lossy(&list.stdout);
     assert!(text.lines().all(|l| l.split('\t').count() == 2));
