@@ -779,6 +779,7 @@ components:
           properties:
             type: {type: string, const: status}
             status: {$ref: "#/components/schemas/Status"}
+            allowed: {type: array, items: {type: string, enum: [train, pause, resume, stop]}}
             reason: {type: [string, "null"]}
             episodes: {type: integer}
             steps: {type: integer}
@@ -861,7 +862,7 @@ components:
       enum: [cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
-      required: [id, name, preset, env, approximator, status, reason, created_at, progress]
+      required: [id, name, preset, env, approximator, status, allowed, reason, created_at, progress]
       properties:
         id: {type: string}
         name: {type: [string, "null"]}
@@ -869,6 +870,16 @@ components:
         env: {type: string}
         approximator: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}
         status: {$ref: "#/components/schemas/Status"}
+        allowed:
+          type: array
+          description: The lifecycle commands (POST …/train, …/pause, …/resume, …/stop) its status allows now.
+          items: {type: string, enum: [train, pause, resume, stop]}
+        remote:
+          type: object
+          description: Present for an agent of a remote environment.
+          required: [connected]
+          properties:
+            connected: {type: boolean, description: Whether a client is attached to GET /v1/agents/{id}/env now.}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
         policy:
@@ -1314,11 +1325,12 @@ components:
             - {$ref: "#/components/schemas/Evaluation"}
             - {type: object, required: [type, agent], properties: {type: {const: evaluation}, agent: {type: string}}}
         - type: object
-          required: [type, agent, status, reason, episodes, steps]
+          required: [type, agent, status, allowed, reason, episodes, steps]
           properties:
             type: {const: status}
             agent: {type: string}
             status: {$ref: "#/components/schemas/Status"}
+            allowed: {type: array, items: {type: string, enum: [train, pause, resume, stop]}, description: The lifecycle commands the new status allows.}
             reason: {type: [string, "null"]}
             episodes: {type: integer}
             steps: {type: integer}

@@ -149,6 +149,11 @@ pub(super) struct AgentView {
     env: String,
     approximator: &'static str,
     status: crate::hub::Status,
+    /// The lifecycle commands its status allows now.
+    allowed: Vec<&'static str>,
+    /// For a remote environment, whether a client is connected to its WebSocket now.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    remote: Option<Value>,
     reason: Option<String>,
     created_at: crate::timestamp::Timestamp,
     sweep: Option<crate::hub::sweep::SweepTag>,
@@ -176,6 +181,10 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         env: agent.config().env.clone(),
         approximator: agent.config().approximator.kind(),
         status: state.status,
+        allowed: state.status.allowed_commands(),
+        remote: agent
+            .remote_link()
+            .map(|link| json!({"connected": link.connected()})),
         reason,
         created_at: agent.created_at(),
         sweep: agent.sweep().cloned(),

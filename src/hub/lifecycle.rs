@@ -17,9 +17,10 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Where an agent is in its lifecycle.
+/// Where an agent is in its lifecycle. Its JSON and stored form is [`Status::name`], the one place the
+/// names are written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(into = "&'static str", try_from = "String")]
 pub enum Status {
     /// Built, never trained.
     Created,
@@ -62,6 +63,21 @@ impl Status {
         Status::Failed,
     ];
 
+    /// The user commands this status allows now, as the lifecycle table says (for clients, so no
+    /// client keeps a copy of the table).
+    pub fn allowed_commands(self) -> Vec<&'static str> {
+        [
+            (Trigger::Train, "train"),
+            (Trigger::Pause, "pause"),
+            (Trigger::Resume, "resume"),
+            (Trigger::Stop, "stop"),
+        ]
+        .into_iter()
+        .filter(|(trigger, _)| transition(self, *trigger).is_ok())
+        .map(|(_, name)| name)
+        .collect()
+    }
+
     /// Whether a worker thread holds (or waits to hold) the agent's trainer.
     pub fn has_worker(self) -> bool {
         matches!(self, Status::Queued | Status::Training)
@@ -70,6 +86,23 @@ impl Status {
     /// Whether the agent still has a training job to continue.
     pub fn has_job(self) -> bool {
         matches!(self, Status::Queued | Status::Training | Status::Paused)
+    }
+}
+
+impl From<Status> for &'static str {
+    fn from(status: Status) -> Self {
+        status.name()
+    }
+}
+
+impl TryFrom<String> for Status {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        Status::ALL
+            .into_iter()
+            .find(|s| s.name() == name)
+            .ok_or_else(|| format!("unknown status {name:?}"))
     }
 }
 

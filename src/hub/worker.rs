@@ -27,6 +27,8 @@ const CLAUSES_IN_EVENT: usize = 5;
 #[derive(Serialize)]
 struct StatusEvent<'a> {
     status: super::Status,
+    /// The lifecycle commands the status allows.
+    allowed: Vec<&'static str>,
     reason: Option<&'a str>,
     episodes: u64,
     steps: u64,
@@ -48,6 +50,7 @@ pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
         "status",
         &StatusEvent {
             status: state.status,
+            allowed: state.status.allowed_commands(),
             reason: state.reason.as_deref(),
             episodes: state.episodes,
             steps: state.steps,

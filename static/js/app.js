@@ -14,18 +14,19 @@ import { connect, onConnection, onEvent, opened, reconnect } from "./stream.js";
 const view = document.getElementById("view");
 const state = { agents: new Map(), presets: [], envs: new Map(), cleanup: [] };
 
-/** Which lifecycle buttons a status allows. */
-function allowed(status) {
+/** Which lifecycle buttons the agent's status allows, as the server says (`allowed`). */
+function allowed(agent) {
+  const commands = new Set(agent.allowed || []);
   return {
-    train: ["created", "finished", "stopped"].includes(status),
-    pause: ["training", "queued"].includes(status),
-    resume: status === "paused",
-    stop: ["queued", "training", "paused"].includes(status),
+    train: commands.has("train"),
+    pause: commands.has("pause"),
+    resume: commands.has("resume"),
+    stop: commands.has("stop"),
   };
 }
 
 function lifecycleButtons(agent, episodesInput) {
-  const can = allowed(agent.status);
+  const can = allowed(agent);
   const act = (verb, body) => () =>
     attempt(async () => {
       await call("POST", `/v1/agents/${agent.id}/${verb}`, body);
@@ -507,6 +508,7 @@ onEvent((event) => {
     const a = state.agents.get(event.agent);
     if (a) {
       a.status = event.status;
+      a.allowed = event.allowed;
       a.reason = event.reason;
       a.progress = { ...a.progress, episodes: event.episodes, steps: event.steps };
       scheduleRender();

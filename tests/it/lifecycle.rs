@@ -82,6 +82,21 @@ async fn prepare(app: &TestApp, status: &str, blocker: &str) -> String {
 /// Sends `verb` to an agent in `status` and checks the answer and where the agent ends up; then
 /// stops whatever still trains so the slot is free for the next case.
 async fn check(app: &TestApp, id: &str, status: &str, verb: &str, blocker: &str, label: &str) {
+    // The agent view says which commands its status allows, as the table here does.
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    if agent["status"] == status {
+        let allowed: Vec<&str> = agent["allowed"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        assert_eq!(
+            allowed.contains(&verb),
+            outcome(status, verb).is_some(),
+            "{label}: a {status} agent allows {allowed:?}; {verb}?"
+        );
+    }
     let code = command(app, id, verb).await;
     match outcome(status, verb) {
         None => {
