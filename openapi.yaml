@@ -727,7 +727,7 @@ components:
             confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (default 0, none)."}
     RemoteDecl:
       type: object
-      description: A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator.
+      description: "A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator."
       additionalProperties: false
       required: [observations, actions]
       properties:
@@ -879,7 +879,7 @@ components:
           description: Present for an agent of a remote environment.
           required: [connected]
           properties:
-            connected: {type: boolean, description: Whether a client is attached to GET /v1/agents/{id}/env now.}
+            connected: {type: boolean, description: "Whether a client is attached to GET /v1/agents/{id}/env now."}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
         policy:

@@ -41,6 +41,7 @@ pub(super) async fn env_socket(
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let agent = state.hub.get(&id)?;
+    let upgrade = handshake(&headers, upgrade)?;
     let link = agent.remote_link().cloned().ok_or_else(|| {
         ApiError::new(
             StatusCode::CONFLICT,
@@ -52,7 +53,6 @@ pub(super) async fn env_socket(
             ),
         )
     })?;
-    let upgrade = handshake(&headers, upgrade)?;
     let attachment = link.attach().ok_or_else(|| {
         ApiError::new(
             StatusCode::CONFLICT,

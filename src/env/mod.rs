@@ -343,6 +343,12 @@ impl EpisodeClock {
     }
 }
 
+/// Whether `v` is a finite float32: finite and within float32's range (a larger double would round
+/// to the largest float32 rather than fail, so it is refused as out of range).
+pub fn fits_f32(v: f64) -> bool {
+    v.is_finite() && v.abs() <= f64::from(f32::MAX)
+}
+
 /// Validates an explicit state: the right length and every component finite.
 pub(crate) fn check_state(spec: &'static EnvSpec, state: &[f64]) -> Result<(), EnvError> {
     if state.len() != spec.obs_dim() {

@@ -485,7 +485,7 @@ impl RemoteLink {
             )));
         }
         let obs: Vec<f32> = observation.iter().map(|&v| v as f32).collect();
-        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+        if let Some(i) = observation.iter().position(|v| !super::fits_f32(*v)) {
             return Err(ReplyError(format!(
                 "observation value {i} ({}) is not a finite float32: {}",
                 spec.observations[i].name, observation[i]

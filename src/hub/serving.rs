@@ -80,14 +80,13 @@ pub fn parse_observation(spec: &EnvSpec, values: &[f64]) -> Result<Vec<f32>, Hub
             values.len()
         )));
     }
-    let obs: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-    if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+    if let Some(i) = values.iter().position(|v| !crate::env::fits_f32(*v)) {
         return Err(HubError::InvalidInput(format!(
             "observation value {i} ({}) is not a finite float32",
             spec.observations[i].name
         )));
     }
-    Ok(obs)
+    Ok(values.iter().map(|&v| v as f32).collect())
 }
 
 impl Agent {
