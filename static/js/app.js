@@ -225,6 +225,8 @@ async function agentView(id, current) {
   };
   const fetchHistory = () => Promise.all([all(`/v1/agents/${id}/episodes`), all(`/v1/agents/${id}/evaluations`)]);
   const [agent, [firstEpisodes, firstEvaluations]] = await Promise.all([call("GET", `/v1/agents/${id}`), fetchHistory()]);
+  // A remote environment's declared feature names label its replay.
+  const featureNames = (agent.config?.remote?.observations || []).map((f) => f.name);
   if (!current()) return; // the user has moved on: paint nothing
   mergeAgent(agent);
   const spec = state.envs.get(agent.env);
@@ -270,7 +272,7 @@ async function agentView(id, current) {
     if (!rollout) return;
     const f = rollout.frames[i];
     frameSlider.value = String(i);
-    drawFrame(canvas, rollout.env, f.state);
+    drawFrame(canvas, rollout.env, f.state, featureNames);
     document.querySelectorAll("#policy-panel li.fired").forEach((li) => li.classList.remove("fired"));
     const compact = compactFrameText(f.compact);
     if (f.compact) {

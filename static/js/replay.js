@@ -1,8 +1,9 @@
 // Draws one frame of a greedy rollout on a canvas: the cart and its pole, or the car on the hill with
 // the flag. Physical constants follow the environments (CartPole track ±2.4 m, half-pole 0.5 m;
-// MountainCar hill y = sin(3x)·0.45 + 0.55 over x ∈ [−1.2, 0.6], flag at 0.5).
+// MountainCar hill y = sin(3x)·0.45 + 0.55 over x ∈ [−1.2, 0.6], flag at 0.5). Any other environment
+// (a remote one) is drawn as one bar per observation feature, labelled with the names it declared.
 
-export function drawFrame(canvas, env, state) {
+export function drawFrame(canvas, env, state, names = []) {
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 640;
   const height = width / 2;
@@ -11,8 +12,25 @@ export function drawFrame(canvas, env, state) {
   const g = canvas.getContext("2d");
   g.setTransform(ratio, 0, 0, ratio, 0, 0);
   g.clearRect(0, 0, width, height);
-  if (env.startsWith("CartPole")) drawCartPole(g, width, height, state);
-  else drawMountainCar(g, width, height, state);
+  if (env.startsWith("CartPole") && state.length === 4) drawCartPole(g, width, height, state);
+  else if (env.startsWith("MountainCar") && state.length === 2) drawMountainCar(g, width, height, state);
+  else drawFeatures(g, width, height, state, names);
+}
+
+function drawFeatures(g, width, height, values, names) {
+  const scale = Math.max(1e-9, ...values.map((v) => Math.abs(v)));
+  const row = height / Math.max(1, values.length);
+  const middle = width * 0.6;
+  g.font = `${Math.min(14, row * 0.6)}px sans-serif`;
+  g.textBaseline = "middle";
+  values.forEach((v, i) => {
+    const y = i * row + row / 2;
+    g.fillStyle = "#1f2937";
+    g.fillText(`${names[i] || `x${i}`} = ${v.toPrecision(4)}`, 8, y);
+    g.fillStyle = v >= 0 ? "#2563eb" : "#dc2626";
+    const length = (Math.abs(v) / scale) * (width - middle - 8) * 0.5;
+    g.fillRect(v >= 0 ? middle + (width - middle) / 2 : middle + (width - middle) / 2 - length, y - row * 0.3, length, row * 0.6);
+  });
 }
 
 function drawCartPole(g, width, height, [x, , theta]) {
