@@ -936,6 +936,10 @@ components:
         win: {type: boolean}
         wall_s: {type: number, description: Seconds since the trainer was created (a duration).}
         time: {type: string, format: date-time, description: "When the episode ended, RFC 3339 in UTC (absent in records from before timestamps were kept)."}
+        td_error: {type: number, description: "Mean |TD error| (target minus Q, in return units) of the samples of the episode's updates; absent without updates."}
+        mean_max_q: {type: number, description: "Mean of max_a Q(s, a) at the states where the agent acted greedily; absent when it never did."}
+        literals_per_clause: {type: number, description: "Tsetlin machines: mean literals a clause includes at the episode's end."}
+        firing_share: {type: number, minimum: 0, maximum: 1, description: "Tsetlin machines: share of clauses firing on the last 32 observations at the episode's end."}
     Evaluation:
       type: object
       required: [after_episode, total_steps, mean_return, std_return, win_rate, episodes]

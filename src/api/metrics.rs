@@ -230,6 +230,46 @@ impl Collector for ScrapeCollector {
                 .filter(|(_, s)| s.status == Status::Training)
                 .map(|(id, s)| ([("agent", id.as_str())], ConstGauge::new(s.steps_per_s))),
         )?;
+        type Scalar = fn(&(f64, crate::rl::LearningStats)) -> Option<f64>;
+        let learning: [(&str, &str, Scalar); 5] = [
+            (
+                "clausal_agent_epsilon",
+                "Exploration rate of each agent's latest training episode",
+                |(e, _)| Some(*e),
+            ),
+            (
+                "clausal_agent_td_error",
+                "Mean |TD error| of the updates of each agent's latest training episode",
+                |(_, l)| l.td_error,
+            ),
+            (
+                "clausal_agent_mean_max_q",
+                "Mean max-Q at the states where each agent acted greedily in its latest episode",
+                |(_, l)| l.mean_max_q,
+            ),
+            (
+                "clausal_agent_literals_per_clause",
+                "Mean literals per clause of each Tsetlin agent after its latest episode",
+                |(_, l)| l.literals_per_clause,
+            ),
+            (
+                "clausal_agent_clause_firing_share",
+                "Share of each Tsetlin agent's clauses firing on its latest observations",
+                |(_, l)| l.firing_share,
+            ),
+        ];
+        for (name, help, scalar) in learning {
+            per_label(
+                &mut encoder,
+                name,
+                help,
+                MetricType::Gauge,
+                agents.iter().filter_map(|(id, s)| {
+                    let value = scalar(s.last_episode.as_ref()?)?;
+                    Some(([("agent", id.as_str())], ConstGauge::new(value)))
+                }),
+            )?;
+        }
         let storage = hub.storage_health();
         single(
             &mut encoder,

@@ -12,7 +12,9 @@ use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::sweep::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
 use crate::rl::policy::CompactPolicy;
-use crate::rl::{Approximator, EpisodeReport, EvaluationReport, Trainer, ValidConfig};
+use crate::rl::{
+    Approximator, EpisodeReport, EvaluationReport, LearningStats, Trainer, ValidConfig,
+};
 use crate::timestamp::Timestamp;
 
 /// Observations a snapshot keeps for clause firing counts.
@@ -110,6 +112,8 @@ pub struct AgentState {
     pub job: Option<Job>,
     /// Seconds spent training in the current or last job (pauses not counted).
     pub train_s: f64,
+    /// The latest training episode's ε and learning statistics.
+    pub last_episode: Option<(f64, LearningStats)>,
 }
 
 impl AgentState {
@@ -211,6 +215,7 @@ impl Agent {
                 best_evaluation: trainer.best().cloned(),
                 job,
                 train_s: 0.0,
+                last_episode: history.episodes.last().map(|e| (e.epsilon, e.learning)),
             }),
             changed: Condvar::new(),
             control: AtomicU8::new(Command::Run as u8),
@@ -368,6 +373,7 @@ impl Agent {
             state.steps = report.total_steps;
             state.steps_per_s = steps_per_s;
             state.train_s = train_s;
+            state.last_episode = Some((report.epsilon, report.learning));
         }
         self.history
             .lock()

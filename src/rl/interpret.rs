@@ -309,6 +309,55 @@ fn banks(approximator: &Approximator) -> Vec<ActionBank<'_>> {
     }
 }
 
+/// How a Tsetlin machine's clauses look: what people watch to see one learn or go wrong (clauses that
+/// grow empty or never fire).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClauseStats {
+    /// Mean number of literals a clause includes.
+    pub literals_per_clause: f64,
+    /// Share of (clause, observation) pairs in which the clause fires (as when predicting).
+    pub firing_share: f64,
+}
+
+/// [`ClauseStats`] of every clause bank of a Tsetlin-machine approximator over `observations`; `None`
+/// for an MLP or without observations.
+pub fn clause_stats<'a>(
+    approximator: &Approximator,
+    observations: impl Iterator<Item = &'a [f32]>,
+) -> Option<ClauseStats> {
+    let encoder = approximator.encoder()?;
+    let literals: Vec<Literals> = observations
+        .filter_map(|o| encoder.literals(o).ok())
+        .collect();
+    if literals.is_empty() {
+        return None;
+    }
+    let banks: Vec<&ClauseBank> = match approximator {
+        Approximator::PerAction { machines, .. } => machines.iter().map(|m| m.bank()).collect(),
+        Approximator::Shared { machine, .. } => vec![machine.bank()],
+        Approximator::Dueling {
+            value, advantage, ..
+        } => vec![value.bank(), advantage.bank()],
+        Approximator::Mlp(_) => return None,
+    };
+    let (mut clauses, mut included, mut fired) = (0usize, 0u64, 0usize);
+    for bank in banks {
+        for j in 0..bank.n_clauses() {
+            clauses += 1;
+            included += u64::from(bank.included_count(j));
+            fired += literals
+                .iter()
+                .filter(|x| bank.fires_predicting(j, x.words()))
+                .count();
+        }
+    }
+    let clauses = clauses.max(1) as f64;
+    Some(ClauseStats {
+        literals_per_clause: included as f64 / clauses,
+        firing_share: fired as f64 / (clauses * literals.len() as f64),
+    })
+}
+
 /// Summarises the clauses of every action (or just `action`), the top `limit` per action in `order`,
 /// with firing counts over `recent` observations. `None` for an MLP.
 pub fn clause_report(

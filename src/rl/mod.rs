@@ -29,4 +29,4 @@ pub mod trainer;
 pub use approximator::Approximator;
 pub use config::{AgentConfig, ConfigError, ValidConfig};
 pub use eval::{Evaluation, EvaluationReport};
-pub use trainer::{BestPolicy, Checkpoint, CheckpointError, EpisodeReport, Trainer};
+pub use trainer::{BestPolicy, Checkpoint, CheckpointError, EpisodeReport, LearningStats, Trainer};

@@ -45,7 +45,39 @@ pub struct EpisodeReport {
     /// When the episode ended (absent in records from before timestamps were kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<Timestamp>,
+    /// What the learner did during the episode (absent in records from before they were kept).
+    #[serde(default, flatten)]
+    pub learning: LearningStats,
 }
+
+/// The scalars people debug learning with (CleanRL's and TensorBoard's habit), per episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct LearningStats {
+    /// Mean |TD error| (target − Q, in return units) of the samples of the episode's updates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub td_error: Option<f64>,
+    /// Mean of max_a Q(s, a) at the states where the agent acted greedily.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_max_q: Option<f64>,
+    /// Tsetlin machines: mean literals a clause includes, at the episode's end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub literals_per_clause: Option<f64>,
+    /// Tsetlin machines: share of clauses firing on the last observations, at the episode's end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub firing_share: Option<f64>,
+}
+
+/// Sums behind an episode's [`LearningStats`].
+#[derive(Debug, Clone, Copy, Default)]
+struct LearningSums {
+    td: f64,
+    td_samples: u64,
+    max_q: f64,
+    greedy_steps: u64,
+}
+
+/// Observations the clause statistics of an episode are measured on (the last ones in replay).
+const CLAUSE_STATS_OBSERVATIONS: usize = 32;
 
 /// Why a checkpoint cannot be resumed: a part that does not fit its configuration or itself.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -188,6 +220,8 @@ pub struct Trainer {
     sampled: Vec<Sampled>,
     targets: Vec<f64>,
     td: Vec<f64>,
+    /// What the learner did in the episode under way.
+    learning: LearningSums,
 }
 
 impl Trainer {
@@ -375,6 +409,7 @@ impl Trainer {
             sampled: Vec::new(),
             targets: Vec::new(),
             td: Vec::new(),
+            learning: LearningSums::default(),
             env,
             online: state.online,
             target: state.target,
@@ -542,7 +577,10 @@ impl Trainer {
             self.online
                 .q_values_with(&self.obs, &mut self.scratch, &mut self.q)
                 .expect("environment observations are valid");
-            greedy(&self.q)
+            let action = greedy(&self.q);
+            self.learning.max_q += self.q[action];
+            self.learning.greedy_steps += 1;
+            action
         };
         let outcome = match self.env.step(action) {
             Ok(outcome) => outcome,
@@ -587,7 +625,7 @@ impl Trainer {
             return Ok(None);
         }
         self.episodes += 1;
-        let report = EpisodeReport {
+        let mut report = EpisodeReport {
             episode: self.episodes,
             episode_return: self.episode_return,
             steps: self.episode_steps,
@@ -601,10 +639,12 @@ impl Trainer {
             ),
             wall_s: self.started.elapsed().as_secs_f64(),
             time: Some(Timestamp::now()),
+            learning: LearningStats::default(),
         };
         if self.config.training.per_episode && warm {
             self.train_round();
         }
+        report.learning = self.learning_stats();
         self.episode_return = 0.0;
         self.episode_steps = 0;
         self.next_reset = Some(None);
@@ -617,6 +657,22 @@ impl Trainer {
             if let Some(report) = self.step()? {
                 return Ok(report);
             }
+        }
+    }
+
+    /// The episode's [`LearningStats`], starting the sums afresh.
+    fn learning_stats(&mut self) -> LearningStats {
+        let sums = std::mem::take(&mut self.learning);
+        let mean = |sum: f64, n: u64| (n > 0).then(|| sum / n as f64);
+        let clauses = super::interpret::clause_stats(
+            &self.online,
+            self.replay.recent_obs(CLAUSE_STATS_OBSERVATIONS),
+        );
+        LearningStats {
+            td_error: mean(sums.td, sums.td_samples),
+            mean_max_q: mean(sums.max_q, sums.greedy_steps),
+            literals_per_clause: clauses.map(|c| c.literals_per_clause),
+            firing_share: clauses.map(|c| c.firing_share),
         }
     }
 
@@ -692,6 +748,8 @@ impl Trainer {
         for (s, &error) in sampled.iter().zip(td.iter()) {
             replay.update_priority(s.index, error);
         }
+        self.learning.td += td.iter().map(|e| e.abs()).sum::<f64>();
+        self.learning.td_samples += td.len() as u64;
         self.updates += 1;
         let sync = self.config.training.target_sync_every;
         if sync > 0 && self.updates.is_multiple_of(sync) {

@@ -250,6 +250,12 @@ async function agentView(id, current) {
   const smoothingValue = el("output", { for: "smoothing" }, "0.90");
   const epsBox = el("div", { class: "chart" });
   const rateBox = el("div", { class: "chart", id: "rate-chart" });
+  // What people debug learning with: TD error and mean max-Q of the updates and greedy steps, and for
+  // Tsetlin machines how many literals a clause holds and how many clauses fire.
+  const tdBox = el("div", { class: "chart", id: "td-chart" });
+  const qBox = el("div", { class: "chart", id: "maxq-chart" });
+  const literalsBox = el("div", { class: "chart", id: "literals-chart" });
+  const firingBox = el("div", { class: "chart", id: "firing-chart" });
   const learningStarts = agent.config && agent.config.training ? agent.config.training.learning_starts ?? 0 : 0;
   const rateNote = el("p", { class: "muted" }, `Over ${RATE_WINDOW_S} s of wall time; the warm-up before learning starts (${learningStarts} steps of random actions, nothing trained) is left out.`);
   let mode = localStorage.getItem("clausal.xaxis") || "steps";
@@ -317,14 +323,20 @@ async function agentView(id, current) {
     el("div", { class: "grid two" },
       el("section", { class: "panel" }, el("h2", {}, "Exploration ε"), epsBox),
       el("section", { class: "panel" }, el("h2", {}, "Training speed (steps/s)"), rateBox, rateNote)),
+    el("div", { class: "grid two" },
+      el("section", { class: "panel" }, el("h2", {}, "Mean |TD error| of the updates"), tdBox),
+      el("section", { class: "panel" }, el("h2", {}, "Mean max-Q at greedy steps"), qBox)),
+    el("div", { class: "grid two" },
+      el("section", { class: "panel" }, el("h2", {}, "Literals per clause"), literalsBox),
+      el("section", { class: "panel" }, el("h2", {}, "Share of clauses firing"), firingBox)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
     policyPanel(id, Boolean(agent.policy), () => { rollout = null; }));
 
-  let chart, epsChart, rateChart;
+  let chart, epsChart, rateChart, learningCharts;
   let rates = [];
   const destroyCharts = () => {
-    if (chart) [chart, epsChart, rateChart].forEach((c) => c.destroy());
-    chart = epsChart = rateChart = null;
+    if (chart) [chart, epsChart, rateChart, ...learningCharts.map(([c]) => c)].forEach((c) => c.destroy());
+    chart = epsChart = rateChart = learningCharts = null;
   };
   cleanup.push(destroyCharts);
   const rebuildCharts = () => {
@@ -333,6 +345,12 @@ async function agentView(id, current) {
     chart.smoothing = Number(smoothing.value);
     epsChart = lineChart(epsBox, "ε", "#9a6700", xLabel(mode));
     rateChart = lineChart(rateBox, "steps/s", "#1a7f37", xLabel(mode));
+    learningCharts = [
+      [lineChart(tdBox, "|TD error|", "#cf222e", xLabel(mode)), "td_error"],
+      [lineChart(qBox, "max Q", "#0969da", xLabel(mode)), "mean_max_q"],
+      [lineChart(literalsBox, "literals", "#8250df", xLabel(mode)), "literals_per_clause"],
+      [lineChart(firingBox, "share", "#bf8700", xLabel(mode)), "firing_share"],
+    ];
     redrawSeries();
   };
   const redrawSeries = () => {
@@ -343,6 +361,7 @@ async function agentView(id, current) {
     rates = trainingRates(episodes, learningStarts);
     rateChart.setData([x, rates]);
     rateBox.dataset.points = String(rates.filter((r) => r !== null).length);
+    for (const [c, field] of learningCharts) c.setData([x, episodes.map((e) => e[field] ?? null)]);
   };
   smoothing.addEventListener("input", () => {
     chart.smoothing = Number(smoothing.value);

@@ -83,6 +83,52 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
         "CartPole pays 1 per step: {episodes:?}"
     );
     assert_eq!(episodes[39]["episode"], 40);
+    // The learning diagnostics of every episode after learning started (100 steps in).
+    let learning: Vec<&&Value> = episodes
+        .iter()
+        .filter(|e| e["total_steps"].as_u64().unwrap() - e["steps"].as_u64().unwrap() > 200)
+        .collect();
+    assert!(!learning.is_empty());
+    for e in &learning {
+        let td = e["td_error"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("td_error in {e}"));
+        assert!(td.is_finite() && td >= 0.0, "{e}");
+        let literals = e["literals_per_clause"].as_f64().unwrap();
+        assert!((0.0..=32.0 * 4.0 * 2.0).contains(&literals), "{e}");
+        let share = e["firing_share"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share), "{e}");
+    }
+    assert!(
+        learning.iter().any(|e| e["mean_max_q"].is_f64()),
+        "some greedy steps: {learning:?}"
+    );
+    assert!(
+        learning
+            .iter()
+            .any(|e| e["literals_per_clause"].as_f64().unwrap() > 0.0),
+        "clauses pick up literals as they learn"
+    );
+    let metrics = app
+        .http
+        .get(format!("{}/metrics", app.base))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    for name in [
+        "clausal_agent_epsilon",
+        "clausal_agent_td_error",
+        "clausal_agent_literals_per_clause",
+        "clausal_agent_clause_firing_share",
+    ] {
+        assert!(
+            metrics.contains(&format!("{name}{{agent=\"{id}\"}}")),
+            "{name} for {id} in /metrics"
+        );
+    }
     let evaluations: Vec<&Value> = events
         .iter()
         .filter(|e| e["type"] == "evaluation")
