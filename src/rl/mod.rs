@@ -9,11 +9,13 @@
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
 //! * [`policy`]: compact interval-rule policies distilled from a trained agent.
 //! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
-//! * [`trainer`]: the training loop and its checkpoints.
+//! * [`trainer`]: the training loop.
+//! * [`checkpoint`]: a trainer's checkpoint and its stored form.
 //! * [`eval`]: the episode runner behind every greedy episode: evaluations, confirmations, warm-up.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
 
 pub mod approximator;
+pub mod checkpoint;
 pub mod config;
 pub mod eval;
 pub mod interpret;

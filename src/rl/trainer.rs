@@ -1,5 +1,6 @@
 //! The Q-learning loop: ε-greedy steps in the environment, n-step transitions into replay, batches of
-//! targets from the target approximator, and greedy evaluation on separate seeds.
+//! targets from the target approximator, and the learning statistics of each episode. Greedy
+//! evaluation runs through [`super::eval`]; checkpoints are [`super::checkpoint`]'s.
 //!
 //! Targets: y = R + d · max_a Q_target(s′, a), where R is the (n-step) return and d the stored
 //! discount (0 after termination, γᵏ otherwise, so truncated episodes still bootstrap). With double Q
@@ -14,12 +15,13 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::approximator::{Approximator, IntegrityError, greedy};
+use super::approximator::{Approximator, greedy};
+pub use super::checkpoint::{BestPolicy, Checkpoint, CheckpointDecodeError, CheckpointError};
 use super::config::{AgentConfig, CONFIRM_SEED_OFFSET, ConfigError, ValidConfig};
 use super::eval::{self, EvaluationReport, confirm, warmup_observations};
-use super::replay::{NStep, Replay, ReplayError, Sampled};
+use super::replay::{NStep, Replay, Sampled};
 use crate::encode::EncoderConfig;
-use crate::env::{EnvError, EnvKind, EnvSnapshot, EnvSource, EnvSpec, Environment, Slot};
+use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, Slot};
 use crate::timestamp::Timestamp;
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
@@ -78,109 +80,6 @@ struct LearningSums {
 
 /// Observations the clause statistics of an episode are measured on (the last ones in replay).
 const CLAUSE_STATS_OBSERVATIONS: usize = 32;
-
-/// Why a checkpoint cannot be resumed: a part that does not fit its configuration or itself.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CheckpointError {
-    /// The approximator being trained is inconsistent.
-    #[error("online approximator: {0}")]
-    Online(IntegrityError),
-    /// The target copy is inconsistent.
-    #[error("target approximator: {0}")]
-    Target(IntegrityError),
-    /// The best kept policy is inconsistent.
-    #[error("best policy: {0}")]
-    Best(IntegrityError),
-    /// The approximator is of another kind than the configuration names.
-    #[error("the approximator is not of the configured kind")]
-    Kind,
-    /// The machines were built with other hyperparameters than the configuration's.
-    #[error("the machines do not have the configured hyperparameters")]
-    Hyperparameters,
-    /// A target copy is present without a configured target, or missing with one.
-    #[error("target approximator does not match the configuration")]
-    TargetPresence,
-    /// The replay memory or n-step buffer is inconsistent.
-    #[error("{0}")]
-    Replay(#[from] ReplayError),
-    /// The current observation does not fit the environment.
-    #[error("observation does not fit the environment")]
-    Observation,
-    /// The environment state cannot be restored.
-    #[error("environment: {0}")]
-    Environment(#[from] crate::env::EnvError),
-}
-
-/// The policy of the best evaluation so far, which an agent with `selection.keep_best` serves.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BestPolicy {
-    /// The approximator as it was evaluated.
-    pub approximator: Approximator,
-    /// Its evaluation.
-    pub evaluation: EvaluationReport,
-    /// Mean return of its confirmation (with `selection.confirm_episodes`).
-    #[serde(default)]
-    pub confirmed_return: Option<f64>,
-}
-
-/// Everything a trainer needs to continue exactly where it was: approximators, replay (optional),
-/// random streams, counters, the episode under way and the environment's state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Checkpoint {
-    /// The agent's configuration (validated when a checkpoint is read).
-    pub config: ValidConfig,
-    /// The approximator being trained.
-    pub online: Approximator,
-    /// The target copy, when the configuration uses one.
-    pub target: Option<Approximator>,
-    /// The replay memory; without it a resumed run refills replay and diverges from an uninterrupted one.
-    pub replay: Option<Replay>,
-    /// Pending n-step transitions of the episode under way.
-    pub nstep: NStep,
-    /// Exploration and sampling stream.
-    pub rng: TmRng,
-    /// Completed episodes.
-    pub episodes: u64,
-    /// Environment steps.
-    pub steps: u64,
-    /// Training batches.
-    pub updates: u64,
-    /// Return so far of the episode under way.
-    pub episode_return: f64,
-    /// Steps so far of the episode under way.
-    pub episode_steps: u32,
-    /// The current observation.
-    pub obs: Vec<f32>,
-    /// The environment.
-    pub env: EnvSnapshot,
-    /// The best evaluated policy so far (kept with `selection.keep_best`).
-    #[serde(default)]
-    pub best: Option<BestPolicy>,
-}
-
-/// Why stored checkpoint bytes are not a checkpoint.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct CheckpointDecodeError(String);
-
-impl Checkpoint {
-    /// The stored form: CBOR, with packed arrays as raw bytes (a quarter smaller than their base64 in
-    /// JSON, and no text to parse).
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut bytes = Vec::new();
-        ciborium::into_writer(self, &mut bytes).expect("checkpoints serialize");
-        bytes
-    }
-
-    /// Reads the stored form; a checkpoint stored as JSON (by earlier versions) reads too.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointDecodeError> {
-        if bytes.first() == Some(&b'{') {
-            serde_json::from_slice(bytes).map_err(|e| CheckpointDecodeError(e.to_string()))
-        } else {
-            ciborium::from_reader(bytes).map_err(|e| CheckpointDecodeError(e.to_string()))
-        }
-    }
-}
 
 /// An agent in training: environment, approximators, replay and counters.
 pub struct Trainer {
