@@ -285,17 +285,7 @@ impl EpisodeClock {
 
     /// Checks that a step may be taken with this action.
     pub fn check_step(&self, spec: &'static EnvSpec, action: usize) -> Result<(), EnvError> {
-        if action >= spec.n_actions() {
-            return Err(EnvError::InvalidAction {
-                env: spec.name,
-                action,
-                n_actions: spec.n_actions(),
-            });
-        }
-        if !self.running {
-            return Err(EnvError::NeedsReset { env: spec.name });
-        }
-        Ok(())
+        check_step(spec, self.running, action)
     }
 
     /// Counts a step and turns the physics' termination into a full outcome with truncation.
@@ -341,6 +331,25 @@ impl EpisodeClock {
         self.rng = snapshot.rng.clone();
         Ok(&snapshot.state)
     }
+}
+
+/// Checks that an environment of `spec` may take `action` now (`running`: an episode is under way).
+pub(crate) fn check_step(
+    spec: &'static EnvSpec,
+    running: bool,
+    action: usize,
+) -> Result<(), EnvError> {
+    if action >= spec.n_actions() {
+        return Err(EnvError::InvalidAction {
+            env: spec.name,
+            action,
+            n_actions: spec.n_actions(),
+        });
+    }
+    if !running {
+        return Err(EnvError::NeedsReset { env: spec.name });
+    }
+    Ok(())
 }
 
 /// Whether `v` is a finite float32: finite and within float32's range (a larger double would round

@@ -580,16 +580,7 @@ impl Environment for RemoteEnv {
 
     fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError> {
         let spec = self.link.spec;
-        if action >= spec.n_actions() {
-            return Err(EnvError::InvalidAction {
-                env: spec.name,
-                action,
-                n_actions: spec.n_actions(),
-            });
-        }
-        if !self.running {
-            return Err(EnvError::NeedsReset { env: spec.name });
-        }
+        super::check_step(spec, self.running, action)?;
         let result = self.link.call(self.slot, Call::Step { action });
         let (reply, connection) = match result {
             Ok(answered) if Some(answered.1) == self.connection => answered,

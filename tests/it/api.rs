@@ -109,15 +109,7 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
             .any(|e| e["literals_per_clause"].as_f64().unwrap() > 0.0),
         "clauses pick up literals as they learn"
     );
-    let metrics = app
-        .http
-        .get(format!("{}/metrics", app.base))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = app.metrics().await;
     for name in [
         "clausal_agent_epsilon",
         "clausal_agent_td_error",

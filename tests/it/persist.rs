@@ -553,15 +553,7 @@ async fn storage_failures_are_reported_and_nothing_unstored_is_acknowledged() {
         health["reason"].as_str().unwrap().contains("checkpoint of"),
         "{health}"
     );
-    let metrics = app
-        .http
-        .get(format!("{}/metrics", app.base))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = app.metrics().await;
     let failed: u64 = metrics
         .lines()
         .find_map(|l| l.strip_prefix("clausal_store_failed_writes_total "))

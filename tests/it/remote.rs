@@ -57,6 +57,17 @@ async fn create_remote(app: &TestApp, seed: u64, timeout_ms: u64) -> String {
         .await
 }
 
+/// The HTTP refusal of a WebSocket handshake to `path`: its status and error code.
+async fn refusal(app: &TestApp, path: &str) -> (u16, Value) {
+    match tokio_tungstenite::connect_async(format!("{}{path}", app.ws_base)).await {
+        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+            let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
+            (response.status().as_u16(), body["error"]["code"].clone())
+        }
+        other => panic!("{path} must be refused, got {other:?}"),
+    }
+}
+
 async fn connect(app: &TestApp, id: &str) -> Ws {
     let (mut ws, _) =
         tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/env", app.ws_base))
@@ -311,29 +322,21 @@ async fn without_a_client_episodes_are_refused_and_a_second_client_is_refused() 
         .await;
     assert_eq!(status, 200, "{body}");
     let _first = connect(&app, &remote).await;
-    let second =
-        tokio_tungstenite::connect_async(format!("{}/v1/agents/{remote}/env", app.ws_base)).await;
-    match second {
-        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
-            assert_eq!(response.status(), 409);
-            let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
-            assert_eq!(body["error"]["code"], "environment_connected", "{body}");
-        }
-        other => panic!("a second client must be refused with 409, got {other:?}"),
-    }
+    let path = format!("/v1/agents/{remote}/env");
+    assert_eq!(
+        refusal(&app, &path).await,
+        (409, json!("environment_connected")),
+        "a second client"
+    );
     let embedded = app
         .create(json!({"preset": "cartpole-tm", "config": cartpole_config(3)}))
         .await;
-    match tokio_tungstenite::connect_async(format!("{}/v1/agents/{embedded}/env", app.ws_base))
-        .await
-    {
-        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
-            assert_eq!(response.status(), 409);
-            let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
-            assert_eq!(body["error"]["code"], "not_remote", "{body}");
-        }
-        other => panic!("an embedded agent takes no client, got {other:?}"),
-    }
+    let path = format!("/v1/agents/{embedded}/env");
+    assert_eq!(
+        refusal(&app, &path).await,
+        (409, json!("not_remote")),
+        "an embedded agent takes no client"
+    );
     app.stop().await;
 }
 

@@ -142,6 +142,12 @@ impl TestApp {
         Self::parse(request.send().await.expect("request")).await
     }
 
+    /// The `/metrics` page as text.
+    pub async fn metrics(&self) -> String {
+        let response = self.http.get(format!("{}/metrics", self.base)).send().await;
+        response.unwrap().text().await.unwrap()
+    }
+
     /// `GET path`.
     pub async fn get(&self, path: &str) -> (u16, serde_json::Value) {
         self.request(reqwest::Method::GET, path, None).await
