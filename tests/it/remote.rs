@@ -592,3 +592,63 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     assert_eq!(status, 200, "{clauses}");
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_remote_agent_exports_and_imports_like_any_other_and_takes_a_client_again() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 12, 30_000).await;
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 300}))
+        .await;
+    CartPoleClient::default()
+        .serve(&mut ws, "finished", None)
+        .await;
+    drop(ws);
+    let export = app
+        .http
+        .get(format!("{}/v1/agents/{remote}/export", app.base))
+        .send()
+        .await
+        .unwrap()
+        .bytes()
+        .await
+        .unwrap();
+    let imported = app
+        .http
+        .post(format!("{}/v1/agents/import", app.base))
+        .header("content-type", "application/json")
+        .body(export)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(imported.status().as_u16(), 201);
+    let imported: Value = imported.json().await.unwrap();
+    let id = imported["id"].as_str().unwrap().to_string();
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(agent["remote"]["connected"], false, "{agent}");
+    assert_eq!(
+        agent["config"]["remote"]["observations"][0]["name"],
+        "cart_position"
+    );
+    let (status, body) = app
+        .post(&format!("/v1/agents/{id}/evaluate"), json!({"episodes": 2}))
+        .await;
+    assert_eq!(
+        (status, body["error"]["code"].clone()),
+        (409, json!("no_environment"))
+    );
+    let mut ws = connect(&app, &id).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert_eq!(agent["remote"]["connected"], true, "{agent}");
+    app.post(&format!("/v1/agents/{id}/train"), json!({"steps": 100}))
+        .await;
+    CartPoleClient::default()
+        .serve(&mut ws, "finished", None)
+        .await;
+    let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+    assert!(
+        agent["progress"]["steps"].as_u64().unwrap() >= 400,
+        "{agent}"
+    );
+    app.stop().await;
+}
