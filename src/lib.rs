@@ -6,15 +6,16 @@
 //! Each layer only uses the ones below it; nothing below `hub` knows about async, HTTP or storage.
 //!
 //! * [`server`]: the server wired together (store, hub, API): `serve(listener, config, shutdown)`.
-//! * [`api`]: the axum HTTP API and WebSocket streams over the hub (thin: parse, call, render).
+//! * [`api`]: the axum HTTP API, the WebSocket streams and the remote environment's WebSocket over
+//!   the hub (thin: parse, call, render).
 //! * [`store`]: SQLite persistence of agents, history and checkpoints, implementing the hub's
 //!   [`hub::Repository`] port.
 //! * [`hub`]: the agent registry: lifecycle, the one worker loop, event bus, policy snapshots, the
 //!   export format, and the repository port persistence plugs into.
-//! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer,
-//!   readable explanations.
+//! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer, the
+//!   one episode runner, readable explanations, compact policies.
 //! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
-//!   Gymnasium-compatible seeding.
+//!   Gymnasium-compatible seeding, and the remote environment a client steps over an agent's link.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
 //! * [`timestamp`]: RFC 3339 points in time, as every API and stream field writes them.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
