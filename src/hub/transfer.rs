@@ -94,7 +94,7 @@ pub enum ImportError {
     Checkpoint(#[from] CheckpointError),
     /// The compact policy does not fit the agent's environment.
     #[error("policy: {0}")]
-    Policy(String),
+    Policy(crate::rl::policy::PolicyMismatch),
 }
 
 /// An export file, checked and turned into the parts of a new agent.

@@ -486,7 +486,7 @@ impl AgentConfig {
                 format!("must be in (0, 1], got {}", self.gamma),
             ));
         }
-        self.replay.validate().map_err(|m| error("replay", m))?;
+        self.replay.validate()?;
         if let Some(threshold) = self.selection.threshold
             && !threshold.is_finite()
         {
@@ -501,9 +501,7 @@ impl AgentConfig {
                 format!("must be at most {MAX_CONFIRM_EPISODES}"),
             ));
         }
-        self.exploration
-            .validate()
-            .map_err(|m| error("exploration", m))?;
+        self.exploration.validate()?;
         let t = &self.training;
         if !(1..=4096).contains(&t.batch_size) {
             return Err(error(

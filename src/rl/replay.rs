@@ -14,14 +14,15 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::config::ConfigError;
 use crate::tm::random::TmRng;
 
 /// Why a deserialized replay memory or n-step buffer does not fit its configuration.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ReplayError {
     /// The stored replay configuration is invalid.
     #[error("replay configuration: {0}")]
-    Config(String),
+    Config(ConfigError),
     /// The memory's arrays do not match its capacity or observation size.
     #[error("replay memory arrays do not match its capacity")]
     Arrays,
@@ -84,12 +85,17 @@ impl ReplayConfig {
         }
     }
 
-    /// Checks every parameter.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks every parameter, naming the field (`replay.…`) that is wrong.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let invalid = |name: &str, message: String| ConfigError {
+            field: format!("replay.{name}"),
+            message,
+        };
         let capacity = self.capacity();
         if !(1..=MAX_CAPACITY).contains(&capacity) {
-            return Err(format!(
-                "capacity must be in 1..={MAX_CAPACITY}, got {capacity}"
+            return Err(invalid(
+                "capacity",
+                format!("must be in 1..={MAX_CAPACITY}, got {capacity}"),
             ));
         }
         if let ReplayConfig::Prioritized {
@@ -100,13 +106,16 @@ impl ReplayConfig {
         } = self
         {
             if !(0.0..=1.0).contains(alpha) {
-                return Err(format!("alpha must be in [0, 1], got {alpha}"));
+                return Err(invalid("alpha", format!("must be in [0, 1], got {alpha}")));
             }
             if !(0.0..=1.0).contains(beta0) {
-                return Err(format!("beta0 must be in [0, 1], got {beta0}"));
+                return Err(invalid("beta0", format!("must be in [0, 1], got {beta0}")));
             }
             if !(epsilon.is_finite() && *epsilon > 0.0) {
-                return Err(format!("epsilon must be positive, got {epsilon}"));
+                return Err(invalid(
+                    "epsilon",
+                    format!("must be positive, got {epsilon}"),
+                ));
             }
         }
         Ok(())

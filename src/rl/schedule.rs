@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::config::ConfigError;
+
 /// What the schedule counts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -71,11 +73,19 @@ pub enum Schedule {
     },
 }
 
-fn check_probability(name: &str, v: f64) -> Result<(), String> {
+/// The error for exploration field `name`.
+fn invalid(name: &str, message: String) -> ConfigError {
+    ConfigError {
+        field: format!("exploration.{name}"),
+        message,
+    }
+}
+
+fn check_probability(name: &str, v: f64) -> Result<(), ConfigError> {
     if (0.0..=1.0).contains(&v) {
         Ok(())
     } else {
-        Err(format!("{name} must be in [0, 1], got {v}"))
+        Err(invalid(name, format!("must be in [0, 1], got {v}")))
     }
 }
 
@@ -125,8 +135,8 @@ impl Schedule {
         }
     }
 
-    /// Checks every parameter.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks every parameter, naming the field (`exploration.…`) that is wrong.
+    pub fn validate(&self) -> Result<(), ConfigError> {
         match self {
             Schedule::Constant { epsilon } => check_probability("epsilon", *epsilon),
             Schedule::Exponential {
@@ -153,10 +163,10 @@ impl Schedule {
                 check_probability("eps_min", *eps_min)?;
                 check_probability("eps_max", *eps_max)?;
                 if !(*beta > 0.0 && *beta <= 1.0) {
-                    return Err(format!("beta must be in (0, 1], got {beta}"));
+                    return Err(invalid("beta", format!("must be in (0, 1], got {beta}")));
                 }
                 if *horizon == 0 {
-                    return Err("horizon must be at least 1".into());
+                    return Err(invalid("horizon", "must be at least 1".into()));
                 }
                 Ok(())
             }

@@ -195,8 +195,8 @@ fn configuration_errors_name_the_field() {
         ("/training/batch_size", json!(0), "training.batch_size"),
         ("/training/n_step", json!(0), "training.n_step"),
         ("/env", json!("Pong-v5"), "env"),
-        ("/exploration/end", json!(2.0), "exploration"),
-        ("/replay/capacity", json!(0), "replay"),
+        ("/exploration/end", json!(2.0), "exploration.end"),
+        ("/replay/capacity", json!(0), "replay.capacity"),
         (
             "/approximator/tm/clauses",
             json!(100_001),

@@ -44,16 +44,32 @@ impl Plan {
     }
 
     /// Checks the header of a plan read from a file.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), PlanError> {
         if self.format != FORMAT || self.version != VERSION {
-            return Err(format!(
-                "not a {FORMAT} version {VERSION} file (format {:?}, version {})",
-                self.format, self.version
-            ));
+            return Err(PlanError::Format {
+                format: self.format.clone(),
+                version: self.version,
+            });
         }
         if self.trials.iter().enumerate().any(|(i, t)| t.index != i) {
-            return Err("trials are not numbered 0, 1, …".into());
+            return Err(PlanError::Numbering);
         }
         Ok(())
     }
+}
+
+/// Why a plan file cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// It is not a plan of this format and version.
+    #[error("not a {FORMAT} version {VERSION} file (format {format:?}, version {version})")]
+    Format {
+        /// The file's format.
+        format: String,
+        /// The file's version.
+        version: u32,
+    },
+    /// Its trials are not numbered 0, 1, … in order.
+    #[error("trials are not numbered 0, 1, …")]
+    Numbering,
 }

@@ -223,16 +223,33 @@ pub struct Expansion {
     pub request: TrainRequest,
 }
 
+/// Why a trial's configuration could not be made.
+#[derive(Debug, thiserror::Error)]
+enum TrialConfigError {
+    /// A path does not name a field of the configuration.
+    #[error("{0}")]
+    Path(String),
+    /// The values do not deserialize into a configuration.
+    #[error("{0}")]
+    Shape(#[from] serde_json::Error),
+    /// The configuration is invalid.
+    #[error("{0}")]
+    Invalid(#[from] crate::rl::ConfigError),
+}
+
 /// Sets the value at a dotted path in a configuration document; the parent object must exist.
-fn set_path(document: &mut Value, path: &str, value: Value) -> Result<(), String> {
+fn set_path(document: &mut Value, path: &str, value: Value) -> Result<(), TrialConfigError> {
     let mut parts = path.split('.').peekable();
     let mut node = document;
+    let refuse = |why: String| TrialConfigError::Path(why);
     while let Some(part) = parts.next() {
         if part.is_empty() {
-            return Err("empty path segment".into());
+            return Err(refuse("empty path segment".into()));
         }
         let Value::Object(map) = node else {
-            return Err(format!("{part:?} is inside a value that is not an object"));
+            return Err(refuse(format!(
+                "{part:?} is inside a value that is not an object"
+            )));
         };
         if parts.peek().is_none() {
             map.insert(part.to_string(), value);
@@ -240,24 +257,24 @@ fn set_path(document: &mut Value, path: &str, value: Value) -> Result<(), String
         }
         node = map
             .get_mut(part)
-            .ok_or_else(|| format!("unknown path: the configuration has no {part:?}"))?;
+            .ok_or_else(|| refuse(format!("unknown path: the configuration has no {part:?}")))?;
     }
-    Err("empty path".into())
+    Err(refuse("empty path".into()))
 }
 
 /// The configuration `base` with `values` applied, checked.
-fn configure(base: &Value, values: &Values, seed: u64) -> Result<ValidConfig, String> {
+fn configure(base: &Value, values: &Values, seed: u64) -> Result<ValidConfig, TrialConfigError> {
     let mut document = base.clone();
     for (path, value) in values {
         set_path(&mut document, path, value.clone())?;
     }
     set_path(&mut document, "seed", Value::from(seed))?;
-    let config: AgentConfig = serde_json::from_value(document).map_err(|e| e.to_string())?;
-    ValidConfig::parse(config).map_err(|e| e.to_string())
+    let config: AgentConfig = serde_json::from_value(document)?;
+    Ok(ValidConfig::parse(config)?)
 }
 
 /// Checks one path's value alone on the base configuration.
-fn check_one(base: &Value, path: &str, value: &Value, seed: u64) -> Result<(), String> {
+fn check_one(base: &Value, path: &str, value: &Value, seed: u64) -> Result<(), TrialConfigError> {
     configure(
         base,
         &Values::from([(path.to_string(), value.clone())]),
@@ -273,7 +290,7 @@ impl SweepSpec {
             self.budget.episodes.map(|w| w.0),
             self.budget.steps.map(|w| w.0),
         )
-        .map_err(|m| spec_error("budget", m))?;
+        .map_err(|m| spec_error("budget", m.to_string()))?;
         if !(1..=MAX_EVAL_EPISODES).contains(&self.eval_episodes) {
             return Err(spec_error(
                 "eval_episodes",
@@ -281,7 +298,7 @@ impl SweepSpec {
             ));
         }
         TrainRequest::new(budget, self.eval_every, self.eval_episodes)
-            .map_err(|m| spec_error("eval_episodes", m))
+            .map_err(|m| spec_error("eval_episodes", m.to_string()))
     }
 
     /// Checks everything and expands the spec into settings and trials.
@@ -314,10 +331,10 @@ impl SweepSpec {
             }
             for (path, value) in setting {
                 check_one(&base, path, value, first_seed)
-                    .map_err(|m| spec_error(format!("settings[{i}].{path}"), m))?;
+                    .map_err(|m| spec_error(format!("settings[{i}].{path}"), m.to_string()))?;
             }
             configure(&base, setting, first_seed)
-                .map_err(|m| spec_error(format!("settings[{i}]"), m))?;
+                .map_err(|m| spec_error(format!("settings[{i}]"), m.to_string()))?;
         }
         for (path, values) in &self.grid {
             if values.is_empty() {
@@ -328,7 +345,7 @@ impl SweepSpec {
             }
             for (i, value) in values.iter().enumerate() {
                 check_one(&base, path, value, first_seed)
-                    .map_err(|m| spec_error(format!("grid.{path}[{i}]"), m))?;
+                    .map_err(|m| spec_error(format!("grid.{path}[{i}]"), m.to_string()))?;
             }
         }
         if let Some(random) = &self.random {
@@ -342,7 +359,8 @@ impl SweepSpec {
                 let at = format!("random.params.{path}");
                 distribution.check(&at)?;
                 for value in distribution.extremes() {
-                    check_one(&base, path, &value, first_seed).map_err(|m| spec_error(&at, m))?;
+                    check_one(&base, path, &value, first_seed)
+                        .map_err(|m| spec_error(&at, m.to_string()))?;
                 }
             }
         }
@@ -370,7 +388,7 @@ impl SweepSpec {
             for &seed in &self.seeds {
                 let config = configure(&base, values, seed).map_err(|m| {
                     let paths: Vec<&str> = values.keys().map(String::as_str).collect();
-                    spec_error(format!("setting {s} ({})", paths.join(", ")), m)
+                    spec_error(format!("setting {s} ({})", paths.join(", ")), m.to_string())
                 })?;
                 trials.push(Trial {
                     index: trials.len(),

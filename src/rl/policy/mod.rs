@@ -242,27 +242,52 @@ impl CompactPolicy {
     }
 
     /// Checks a deserialized policy against an environment.
-    pub fn check(&self, spec: &EnvSpec) -> Result<(), String> {
+    pub fn check(&self, spec: &EnvSpec) -> Result<(), PolicyMismatch> {
         if self.env != spec.name {
-            return Err(format!("the policy is for {}, not {}", self.env, spec.name));
+            return Err(PolicyMismatch::Environment {
+                policy: self.env.clone(),
+                agent: spec.name,
+            });
         }
         if self.default_action >= spec.n_actions() {
-            return Err("default action out of range".into());
+            return Err(PolicyMismatch::DefaultAction);
         }
         for a in &self.actions {
             if a.action >= spec.n_actions() {
-                return Err("rule action out of range".into());
+                return Err(PolicyMismatch::RuleAction);
             }
             for rule in &a.rules {
                 if !rule.weight.is_finite()
                     || rule.conditions.iter().any(|c| c.index >= spec.obs_dim())
                 {
-                    return Err("a rule does not fit the environment".into());
+                    return Err(PolicyMismatch::Rule);
                 }
             }
         }
         Ok(())
     }
+}
+
+/// Why a (stored or imported) compact policy does not fit an agent's environment.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PolicyMismatch {
+    /// It was built for another environment.
+    #[error("the policy is for {policy}, not {agent}")]
+    Environment {
+        /// The policy's environment.
+        policy: String,
+        /// The agent's.
+        agent: &'static str,
+    },
+    /// Its default action is not one of the environment's.
+    #[error("default action out of range")]
+    DefaultAction,
+    /// A rule's action is not one of the environment's.
+    #[error("rule action out of range")]
+    RuleAction,
+    /// A rule's weight is not finite or a condition names a feature the environment lacks.
+    #[error("a rule does not fit the environment")]
+    Rule,
 }
 
 #[cfg(test)]
