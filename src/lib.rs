@@ -18,10 +18,12 @@
 //!   Gymnasium-compatible seeding, and the remote environment a client steps over an agent's link.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
 //! * [`timestamp`]: RFC 3339 points in time, as every API and stream field writes them.
+//! * [`count`]: the counts a request may ask for (1 to 1000), checked in one place.
 //! * [`tm`]: the Tsetlin-machine core: clause banks, feedback, plain, weighted and multi-output
 //!   regression machines, explanations.
 
 pub mod api;
+pub mod count;
 pub mod encode;
 pub mod env;
 pub mod hub;

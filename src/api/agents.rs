@@ -11,6 +11,7 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::errors::{ApiError, ApiJson};
+use crate::count::Count;
 use crate::env;
 use crate::hub::job::Whole;
 use crate::hub::serving::{AgentDecision, PolicyChoice};
@@ -56,7 +57,7 @@ pub(super) fn page<T: Serialize>(
     items: &[T],
     params: &PageParams,
 ) -> Result<Json<Value>, ApiError> {
-    let limit = count_1_to_1000("limit", params.limit.unwrap_or(100) as u64)?;
+    let limit = count("limit", params.limit.unwrap_or(100) as u64)?;
     let start = match &params.cursor {
         None => 0,
         Some(c) => c
@@ -322,15 +323,11 @@ pub(super) struct EvaluateRequest {
     policy: PolicyChoice,
 }
 
-/// A count in `1..=1000` (episodes, limits, clauses listed), or 422 naming `field`.
-pub(super) fn count_1_to_1000(field: &str, n: u64) -> Result<usize, ApiError> {
-    if (1..=1000).contains(&n) {
-        Ok(n as usize)
-    } else {
-        Err(ApiError::invalid(format!(
-            "{field} must be in 1..=1000, got {n}"
-        )))
-    }
+/// A [`Count`] of `field`, or 422 naming it.
+pub(super) fn count(field: &str, n: u64) -> Result<usize, ApiError> {
+    Count::parse(field, n)
+        .map(Count::get)
+        .map_err(|e| ApiError::invalid(e.to_string()))
 }
 
 pub(super) async fn evaluate(
@@ -338,7 +335,7 @@ pub(super) async fn evaluate(
     Path(id): Path<String>,
     ApiJson(body): ApiJson<EvaluateRequest>,
 ) -> Result<Json<Value>, ApiError> {
-    let episodes = count_1_to_1000("episodes", body.episodes.0)? as u32;
+    let episodes = count("episodes", body.episodes.0)? as u32;
     let agent = state.hub.get(&id)?;
     let seed = body.seed.map(|s| s.0);
     // Refused before a slot is taken when it cannot run.
@@ -380,7 +377,7 @@ pub(super) async fn act(
     let agent = state.hub.get(&id)?;
     let top = match body.explain_top {
         None => DEFAULT_TOP,
-        Some(Whole(k)) => count_1_to_1000("explain_top", k)?,
+        Some(Whole(k)) => count("explain_top", k)?,
     };
     let explain = body.explain.then_some(top);
     let inline = body.policy == PolicyChoice::Compact
@@ -438,7 +435,7 @@ pub(super) async fn clauses(
         .as_deref()
         .map(|a| agent.parse_action(a))
         .transpose()?;
-    let limit = count_1_to_1000("limit", query.limit.unwrap_or(20))?;
+    let limit = count("limit", query.limit.unwrap_or(20))?;
     let order = query.sort.unwrap_or_default();
     let (report, episode) = state
         .blocking(move || agent.clauses(action, limit, order))

@@ -13,7 +13,7 @@ use super::AppState;
 use super::agents::ApiQuery;
 use super::errors::{ApiError, json_or_default};
 use crate::hub::job::Whole;
-use crate::rl::policy::{Limits, MAX_LIMIT};
+use crate::rl::policy::Limits;
 use crate::rl::policy_code;
 
 /// Body of `POST …/policy` (every field optional).
@@ -29,13 +29,7 @@ pub(super) struct BuildRequest {
 }
 
 fn limit(value: Option<Whole>, default: usize, name: &str) -> Result<usize, ApiError> {
-    match value {
-        None => Ok(default),
-        Some(Whole(n)) if (1..=MAX_LIMIT as u64).contains(&n) => Ok(n as usize),
-        Some(Whole(n)) => Err(ApiError::invalid(format!(
-            "{name} must be in 1..={MAX_LIMIT}, got {n}"
-        ))),
-    }
+    value.map_or(Ok(default), |Whole(n)| super::agents::count(name, n))
 }
 
 pub(super) async fn build(

@@ -286,9 +286,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         println!("{}", serde_json::to_string_pretty(&*config)?);
         return Ok(());
     }
-    if args.eval_episodes == 0 || args.eval_episodes > 1000 {
-        return Err("--eval-episodes must be in 1..=1000".into());
-    }
+    clausal::count::Count::parse("--eval-episodes", args.eval_episodes.into())?;
     let budget = Budget::parse(
         args.episodes.or(args.steps.is_none().then_some(300)),
         args.steps,
@@ -396,13 +394,10 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Limits must be whole numbers in 1..=1000.
+/// Limits must be counts (whole numbers in 1..=1000).
 fn check_limits(limits: Limits) -> Result<(), CliError> {
-    let max = clausal::rl::policy::MAX_LIMIT;
-    if !(1..=max).contains(&limits.max_rules_per_action)
-        || !(1..=max).contains(&limits.max_conditions)
-    {
-        return Err(format!("--max-rules and --max-conditions must be in 1..={max}").into());
-    }
+    use clausal::count::Count;
+    Count::parse("--max-rules", limits.max_rules_per_action as u64)?;
+    Count::parse("--max-conditions", limits.max_conditions as u64)?;
     Ok(())
 }

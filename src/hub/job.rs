@@ -9,8 +9,6 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 /// Largest episode or step budget one request may ask for.
 pub const MAX_BUDGET: u64 = 100_000_000;
-/// Largest number of episodes in one evaluation.
-pub const MAX_EVAL_EPISODES: u32 = 1000;
 
 /// How much a request trains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -150,11 +148,8 @@ pub struct TrainRequest {
 impl TrainRequest {
     /// A request for `budget` with evaluations of `eval_episodes` every `eval_every` episodes.
     pub fn new(budget: Budget, eval_every: u64, eval_episodes: u32) -> Result<Self, String> {
-        if !(1..=MAX_EVAL_EPISODES).contains(&eval_episodes) {
-            return Err(format!(
-                "eval_episodes must be in 1..={MAX_EVAL_EPISODES}, got {eval_episodes}"
-            ));
-        }
+        crate::count::Count::parse("eval_episodes", eval_episodes.into())
+            .map_err(|e| e.to_string())?;
         Ok(Self {
             budget,
             eval_every,

@@ -19,7 +19,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::hub::job::{Budget, MAX_EVAL_EPISODES, TrainRequest, Whole};
+use crate::hub::job::{Budget, TrainRequest, Whole};
 use crate::rl::presets;
 use crate::rl::{AgentConfig, ValidConfig};
 use crate::tm::random::TmRng;
@@ -291,12 +291,6 @@ impl SweepSpec {
             self.budget.steps.map(|w| w.0),
         )
         .map_err(|m| spec_error("budget", m.to_string()))?;
-        if !(1..=MAX_EVAL_EPISODES).contains(&self.eval_episodes) {
-            return Err(spec_error(
-                "eval_episodes",
-                format!("must be in 1..={MAX_EVAL_EPISODES}"),
-            ));
-        }
         TrainRequest::new(budget, self.eval_every, self.eval_episodes)
             .map_err(|m| spec_error("eval_episodes", m.to_string()))
     }

@@ -34,9 +34,6 @@ use super::eval::EvaluationReport;
 use crate::encode::fmt;
 use crate::env::EnvSpec;
 
-/// Largest limit a caller may ask for.
-pub const MAX_LIMIT: usize = 1000;
-
 /// The size limits of a compact policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Limits {
