@@ -8,6 +8,7 @@ const statusListeners = new Set();
 let socket = null;
 let retry = 500;
 let timer = null; // a reconnect waiting for its backoff
+let dropped = false; // the last socket was lost: events may have been missed until the next opens
 
 export function onEvent(listener) {
   listeners.add(listener);
@@ -34,6 +35,13 @@ export function connect() {
   ws.onopen = () => {
     retry = 500;
     announce(true);
+    if (dropped) {
+      // Events sent while no socket was open are gone: tell listeners as the server tells a
+      // subscriber that fell behind, so they fetch afresh.
+      dropped = false;
+      const lost = { type: "lagged", skipped: null };
+      listeners.forEach((l) => l(lost));
+    }
   };
   ws.onmessage = (message) => {
     const event = JSON.parse(message.data);
@@ -42,6 +50,7 @@ export function connect() {
   ws.onclose = () => {
     if (socket !== ws) return; // closed on purpose: replaced by a newer socket
     socket = null;
+    dropped = true;
     announce(false);
     timer = setTimeout(connect, retry);
     retry = Math.min(retry * 2, 10000);

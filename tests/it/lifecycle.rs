@@ -30,13 +30,33 @@ async fn wait_for(app: &TestApp, id: &str, status: &str) {
     assert_eq!(state.status.name(), status, "agent {id}");
 }
 
+/// Sends a lifecycle command; its status, after checking the body says what the status does: the
+/// agent itself on 202, an `invalid_state` error naming the status and the verb on 409.
 async fn command(app: &TestApp, id: &str, verb: &str) -> u16 {
     let body = if verb == "train" {
         json!({"episodes": FOREVER})
     } else {
         json!({})
     };
-    app.post(&format!("/v1/agents/{id}/{verb}"), body).await.0
+    let (status, body) = app.post(&format!("/v1/agents/{id}/{verb}"), body).await;
+    match status {
+        202 => {
+            assert_eq!(body["id"], id, "{verb} answers with the agent: {body}");
+            assert!(
+                body["status"].is_string() && body["allowed"].is_array(),
+                "{body}"
+            );
+        }
+        409 => {
+            assert_eq!(body["error"]["code"], "invalid_state", "{verb}: {body}");
+            assert!(
+                body["error"]["message"].as_str().unwrap().contains(verb),
+                "the refusal names the command: {body}"
+            );
+        }
+        other => panic!("{verb} on {id}: unexpected {other} {body}"),
+    }
+    status
 }
 
 /// The status a 202 leads to, or None when the command must be refused.
