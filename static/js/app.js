@@ -355,7 +355,7 @@ async function agentView(id, current) {
   };
   const redrawSeries = () => {
     if (!chart) return;
-    chart.update(episodes, evaluations);
+    chart.update(episodes, evaluations, state.agents.get(id)?.progress?.best_evaluation ?? null);
     const x = episodes.map((e) => xOf(e, mode));
     epsChart.setData([x, episodes.map((e) => e.epsilon)]);
     rates = trainingRates(episodes, learningStarts);
@@ -424,7 +424,17 @@ async function agentView(id, current) {
     flush();
     scheduleRender();
   };
+  // An evaluation may make its policy the served one (keep-best), which the server records after it
+  // sends the evaluation: the agent's next episode reads the agent's record afresh.
+  let servedStale = false;
+  const refreshServed = () => {
+    call("GET", `/v1/agents/${id}`).then((fresh) => { if (current()) mergeAgent(fresh); }).catch(() => {});
+  };
   apply = (event) => {
+    if (servedStale && event.type === "episode" && current()) {
+      servedStale = false;
+      refreshServed();
+    }
     if (event.type === "lagged") {
       resync();
     } else if (event.type === "episode") {
@@ -438,9 +448,14 @@ async function agentView(id, current) {
       const last = evaluations[evaluations.length - 1];
       if (last && event.after_episode <= last.after_episode) return; // already in the history
       evaluations.push(event);
+      servedStale = true;
       scheduleRender();
     } else if (event.type === "clauses") {
       renderClauses(event);
+    } else if (event.type === "status" && current()) {
+      // A job's end can change the policy the agent serves (keep-best): read its record afresh.
+      servedStale = false;
+      refreshServed();
     }
   };
   flush();

@@ -66,18 +66,22 @@ export class ReturnChart {
           { label: "smoothed", stroke: "#2463eb", width: 2 },
           { label: "evaluation", stroke: "#c0362c", width: 0, points: { show: true, size: 7, fill: "#c0362c" } },
           { label: "solved", stroke: "#1a7f37", dash: [6, 4], width: 1, points: { show: false } },
+          { label: "served policy", stroke: "#1a7f37", width: 0, points: { show: true, size: 13, fill: "#ffffff", width: 3 } },
         ],
       },
-      [[], [], [], [], []],
+      [[], [], [], [], [], []],
     );
   }
 
-  update(episodes, evaluations) {
+  /** Redraws with the agent's episodes, evaluations and, with keep-best, the evaluation it serves. */
+  update(episodes, evaluations, served = null) {
     const x = episodes.map((e) => xOf(e, this.mode));
     const raw = episodes.map((e) => e.return);
     const evalAt = new Map(evaluations.map((e) => [e.after_episode, e.mean_return]));
     const evals = episodes.map((e) => (evalAt.has(e.episode) ? evalAt.get(e.episode) : null));
-    this.plot.setData([x, raw, ema(raw, this.smoothing), evals, x.map(() => this.solved)]);
+    const servedAt = episodes.map((e) => (served && e.episode === served.after_episode ? served.mean_return : null));
+    this.plot.setData([x, raw, ema(raw, this.smoothing), evals, x.map(() => this.solved), servedAt]);
+    this.element.dataset.served = served ? String(served.after_episode) : "";
     this.element.dataset.episodes = String(x.length);
     this.element.dataset.mode = this.mode;
   }
