@@ -146,12 +146,18 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
     assert_eq!(decision["action_name"], ["push_left", "push_right"][action]);
     let explanation = decision["explanation"].as_array().unwrap();
     assert_eq!(explanation.len(), 2);
+    let mut listed = 0;
     for e in explanation {
         for fired in e["fired"].as_array().unwrap() {
             assert!(!fired["rule"].as_str().unwrap().is_empty());
             assert!(fired["share"].as_f64().unwrap().abs() <= 1.0);
+            listed += 1;
         }
     }
+    assert!(
+        listed > 0,
+        "after 40 episodes some clause fires: {decision}"
+    );
 
     let (status, clauses) = app
         .get(&format!(
