@@ -8,7 +8,6 @@ is killed at the end of the session, whatever happened.
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import time
 from collections.abc import Iterator
@@ -67,14 +66,6 @@ def binary() -> Path:
     return Path(given) if given else REPO / "target" / "release" / "clausal"
 
 
-def free_port() -> int:
-    """A port that was free a moment ago (bound to port 0, then closed)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
 def start_server(tmp: Path, token: str | None = None) -> Server:
     """Starts a server and waits (at most 60 s) until its health answers."""
     path = binary()
@@ -83,15 +74,16 @@ def start_server(tmp: Path, token: str | None = None) -> Server:
             f"no server binary at {path}: build it (cargo build "
             "--release) or set CLAUSAL_BIN"
         )
-    port = free_port()
     data = tmp / "data"
     data.mkdir()
     log = tmp / "server.log"
     command = [
         str(path),
         "serve",
+        # Port 0: the server binds a free port itself and prints it, so no
+        # port is chosen here and raced for.
         "--addr",
-        f"127.0.0.1:{port}",
+        "127.0.0.1:0",
         "--data-dir",
         str(data),
         "--workers",
@@ -105,9 +97,20 @@ def start_server(tmp: Path, token: str | None = None) -> Server:
     env = {k: v for k, v in os.environ.items() if k != "CLAUSAL_TOKEN"}
     with open(log, "wb") as out:
         process = subprocess.Popen(
-            command, stdout=out, stderr=subprocess.STDOUT, env=env
+            command, stdout=subprocess.PIPE, stderr=out, env=env
         )
-    server = Server(f"http://127.0.0.1:{port}", token, process, log)
+    assert process.stdout is not None
+    # The one line the server writes to stdout: "listening on http://…".
+    line = process.stdout.readline().decode().strip()
+    prefix = "listening on "
+    if not line.startswith(prefix):
+        process.kill()
+        process.wait(10)
+        pytest.fail(
+            f"the server printed {line!r} instead of its address:\n"
+            + log.read_text(errors="replace")
+        )
+    server = Server(line[len(prefix):], token, process, log)
     deadline = time.monotonic() + 60
     try:
         while True:
