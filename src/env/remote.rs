@@ -582,8 +582,10 @@ impl Environment for RemoteEnv {
         let spec = self.link.spec;
         super::check_step(spec, self.running, action)?;
         let result = self.link.call(self.slot, Call::Step { action });
-        let (reply, connection) = match result {
-            Ok(answered) if Some(answered.1) == self.connection => answered,
+        // A reply from another connection than the episode's reset is from a client that never saw
+        // this episode.
+        let reply = match result {
+            Ok((reply, connection)) if Some(connection) == self.connection => reply,
             Ok(_) => {
                 self.running = false;
                 return Err(RemoteFault::Disconnected.into());
@@ -593,7 +595,6 @@ impl Environment for RemoteEnv {
                 return Err(fault.into());
             }
         };
-        debug_assert_eq!(Some(connection), self.connection);
         self.take(&reply);
         self.elapsed = self.elapsed.saturating_add(1);
         let truncated = reply.truncated || self.elapsed >= spec.max_episode_steps;

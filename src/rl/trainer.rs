@@ -458,10 +458,8 @@ impl Trainer {
     /// when this step ended it. An environment that fails (a remote client that left or stopped
     /// answering) ends the episode under way unrecorded; the next step starts a new one.
     pub fn step(&mut self) -> Result<Option<EpisodeReport>, EnvError> {
-        if let Err(e) = self.ensure_episode() {
-            self.next_reset = Some(None);
-            return Err(e);
-        }
+        // A reset that failed leaves the pending one as it was (the first episode keeps its seed).
+        self.ensure_episode()?;
         let training = &self.config.training;
         let epsilon =
             if training.random_until_learning_starts && self.steps < training.learning_starts {

@@ -652,3 +652,33 @@ async fn a_remote_agent_exports_and_imports_like_any_other_and_takes_a_client_ag
     );
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_started_before_any_client_still_resets_its_first_episode_with_the_agents_seed() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 13, 30_000).await;
+    app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 50}))
+        .await;
+    let agent = wait_status(&app, &remote, "paused").await;
+    assert!(
+        agent["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no environment client"),
+        "{agent}"
+    );
+    let mut ws = connect(&app, &remote).await;
+    app.post(&format!("/v1/agents/{remote}/resume"), json!({}))
+        .await;
+    let mut first = next_json(&mut ws).await;
+    while first["type"] != "reset" {
+        first = next_json(&mut ws).await;
+    }
+    // The failed start took no step: the first episode is the one an uninterrupted job starts.
+    assert_eq!(
+        (first["env"].as_u64(), first["seed"].as_u64()),
+        (Some(0), Some(13)),
+        "{first}"
+    );
+    app.stop().await;
+}
