@@ -135,32 +135,9 @@ fn take_answer(
             "no call is waiting for an answer".into(),
         ));
     };
-    let (id, env, call, reply) = match frame {
-        ClientFrame::ResetResult {
-            id,
-            env,
-            observation,
-            ..
-        } => (
-            id,
-            env,
-            "reset",
-            link.check_reply(request.call, &observation, 0.0, false, false),
-        ),
-        ClientFrame::StepResult {
-            id,
-            env,
-            observation,
-            reward,
-            terminated,
-            truncated,
-            ..
-        } => (
-            id,
-            env,
-            "step",
-            link.check_reply(request.call, &observation, reward, terminated, truncated),
-        ),
+    let (id, env, call) = match &frame {
+        ClientFrame::ResetResult { id, env, .. } => (*id, *env, "reset"),
+        ClientFrame::StepResult { id, env, .. } => (*id, *env, "step"),
     };
     let waiting = match request.call {
         Call::Reset { .. } => "reset",
@@ -176,6 +153,18 @@ fn take_answer(
             ),
         ));
     }
+    let reply = match frame {
+        ClientFrame::ResetResult { observation, .. } => {
+            link.check_reply(request.call, &observation, 0.0, false, false)
+        }
+        ClientFrame::StepResult {
+            observation,
+            reward,
+            terminated,
+            truncated,
+            ..
+        } => link.check_reply(request.call, &observation, reward, terminated, truncated),
+    };
     let reply = reply.map_err(|e| ("invalid_observation", e.0))?;
     pending.take().expect("checked above").answer(reply);
     Ok(())
