@@ -19,9 +19,8 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any, TypeGuard
 
 from websockets.exceptions import ConnectionClosed
-from websockets.sync.client import ClientConnection
 
-from ._ws import open_socket
+from ._rawws import BlockingSocket
 from .errors import ClausalError
 from .spec import float32_list, resolve_env
 
@@ -74,7 +73,7 @@ class EnvServer:
         self._open_timeout = open_timeout
         self._envs: dict[int, gymnasium.Env[Any, Any]] = {}
         self._owned: list[gymnasium.Env[Any, Any]] = []
-        self._conn: ClientConnection | None = None
+        self._conn: BlockingSocket | None = None
         self._thread: threading.Thread | None = None
         self._first: str | bytes | None = None
         self._cond = threading.Condition()
@@ -98,9 +97,9 @@ class EnvServer:
         if self._conn is not None:
             raise RuntimeError("this EnvServer was already started")
         try:
-            conn = open_socket(self._client,
-                               f"/v1/agents/{self.agent_id}/env",
-                               self._open_timeout)
+            conn = BlockingSocket.open(self._client,
+                                       f"/v1/agents/{self.agent_id}/env",
+                                       self._open_timeout)
         except BaseException:
             self._close_envs()
             raise
@@ -266,7 +265,7 @@ class EnvServer:
                 self._close_reason = reason
                 self._cond.notify_all()
 
-    def _handle(self, conn: ClientConnection, raw: str | bytes) -> None:
+    def _handle(self, conn: BlockingSocket, raw: str | bytes) -> None:
         message = _parse(raw)
         if message is None:
             log.warning("ignoring a server frame that is not a JSON "
@@ -331,7 +330,7 @@ class EnvServer:
         self._owned.append(env)
         return env
 
-    def _reset(self, conn: ClientConnection, message: dict[str, Any]) -> None:
+    def _reset(self, conn: BlockingSocket, message: dict[str, Any]) -> None:
         request = _request_id(message)
         slot, env = self._slot(message)
         seed = message.get("seed")
@@ -343,7 +342,7 @@ class EnvServer:
             "observation": float32_list(observation),
         })
 
-    def _step(self, conn: ClientConnection, message: dict[str, Any]) -> None:
+    def _step(self, conn: BlockingSocket, message: dict[str, Any]) -> None:
         request = _request_id(message)
         slot, env = self._slot(message)
         action = message.get("action")
@@ -366,7 +365,7 @@ class EnvServer:
             self._on_step(slot, reward, terminated, truncated)
 
     @staticmethod
-    def _send(conn: ClientConnection, frame: dict[str, Any]) -> None:
+    def _send(conn: BlockingSocket, frame: dict[str, Any]) -> None:
         try:
             text = json.dumps(frame, allow_nan=False)
         except ValueError:
