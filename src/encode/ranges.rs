@@ -48,13 +48,13 @@ impl RangeSpec {
 }
 
 /// Clausal's default ranges: CartPole's termination bounds for position and angle and the speeds a
-/// balancing run reaches; MountainCar's full observation space; a remote environment's declared
-/// bounds (every feature must have both).
+/// balancing run reaches; MountainCar's full observation space; Acrobot's observation space and a
+/// remote environment's declared bounds (every feature must have both).
 pub fn default_ranges(spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
     Ok(match spec.kind {
         EnvKind::CartPole => vec![[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]],
         EnvKind::MountainCar => vec![[-1.2, 0.6], [-0.07, 0.07]],
-        EnvKind::Remote => spec
+        EnvKind::Acrobot | EnvKind::Remote => spec
             .observations
             .iter()
             .map(|f| match (f.low, f.high) {
@@ -105,7 +105,7 @@ pub fn thesis_ranges(spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
     Ok(match spec.kind {
         EnvKind::CartPole => vec![[-1.5, 1.5], [-100.0, 100.0], [-15.0, 15.0], [-100.0, 100.0]],
         EnvKind::MountainCar => vec![[-1.2, 1.2], [-0.1, 0.1]],
-        EnvKind::Remote => {
+        EnvKind::Acrobot | EnvKind::Remote => {
             return Err(EncodeError::InvalidConfig(format!(
                 "the thesis's ranges are for CartPole and MountainCar, not {}",
                 spec.name

@@ -59,6 +59,12 @@ pub(super) static CARTPOLE_V1: EnvSpec = EnvSpec {
     family: "cartpole",
     kind: EnvKind::CartPole,
     observations: FEATURES,
+    state_names: &[
+        "cart_position",
+        "cart_velocity",
+        "pole_angle",
+        "pole_angular_velocity",
+    ],
     actions: ACTIONS,
     max_episode_steps: 500,
     solved_threshold: 475.0,

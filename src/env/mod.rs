@@ -1,20 +1,24 @@
 //! Embedded control environments, step-for-step identical to Gymnasium 1.x.
 //!
-//! `CartPole-v1`, `CartPole-v0` and `MountainCar-v0` keep a float64 state, hand out float32
+//! `CartPole-v1`, `CartPole-v0`, `MountainCar-v0` and `Acrobot-v1` keep a float64 state, hand out float32
 //! observations, and apply Gymnasium's termination rules, rewards and `TimeLimit` truncation. Resets are
 //! seeded exactly as Gymnasium seeds them (see [`seeding`]), so a trace recorded from Gymnasium replays
 //! here bit for bit. Each environment describes itself with an [`EnvSpec`] (feature names, units,
 //! bounds, action names, limits, what counts as a win) so encoders and explanations can speak its
 //! language.
 
+mod acrobot;
 mod cartpole;
 mod mountain_car;
+mod numpy_f32;
 pub mod remote;
 pub mod seeding;
 mod source;
 
+pub use acrobot::Acrobot;
 pub use cartpole::CartPole;
 pub use mountain_car::MountainCar;
+pub use numpy_f32::{cos as numpy_f32_cos, sin as numpy_f32_sin};
 pub use remote::{RemoteDecl, RemoteLink};
 pub use source::{EnvSource, Slot};
 
@@ -92,6 +96,8 @@ pub enum EnvKind {
     CartPole,
     /// Gymnasium's `MountainCar-v0`.
     MountainCar,
+    /// Gymnasium's `Acrobot-v1`.
+    Acrobot,
     /// The user's own environment, stepped by a client over the agent's WebSocket.
     Remote,
 }
@@ -120,6 +126,9 @@ pub struct EnvSpec {
     pub kind: EnvKind,
     /// Observation features, in observation order.
     pub observations: &'static [FeatureSpec],
+    /// The internal state's components, in order (what `reset_to` takes and rollouts record); the
+    /// observation's features where they are the state.
+    pub state_names: &'static [&'static str],
     /// Action names, indexed by action.
     pub actions: &'static [&'static str],
     /// Steps after which `TimeLimit` truncates an episode.
@@ -154,6 +163,11 @@ impl EnvSpec {
     /// Length of an observation.
     pub fn obs_dim(&self) -> usize {
         self.observations.len()
+    }
+
+    /// Length of the internal state.
+    pub fn state_dim(&self) -> usize {
+        self.state_names.len()
     }
 }
 
@@ -224,11 +238,12 @@ pub struct EnvSnapshot {
 }
 
 /// Every environment Clausal embeds.
-pub fn specs() -> [&'static EnvSpec; 3] {
+pub fn specs() -> [&'static EnvSpec; 4] {
     [
         &cartpole::CARTPOLE_V1,
         &cartpole::CARTPOLE_V0,
         &mountain_car::MOUNTAIN_CAR_V0,
+        &acrobot::ACROBOT_V1,
     ]
 }
 
@@ -360,16 +375,21 @@ pub fn fits_f32(v: f64) -> bool {
 
 /// Validates an explicit state: the right length and every component finite.
 pub(crate) fn check_state(spec: &'static EnvSpec, state: &[f64]) -> Result<(), EnvError> {
-    if state.len() != spec.obs_dim() {
+    if state.len() != spec.state_dim() {
         return Err(EnvError::InvalidState {
             env: spec.name,
-            reason: format!("expected {} values, got {}", spec.obs_dim(), state.len()),
+            reason: format!(
+                "expected {} values ({}), got {}",
+                spec.state_dim(),
+                spec.state_names.join(", "),
+                state.len()
+            ),
         });
     }
     if let Some(i) = state.iter().position(|v| !v.is_finite()) {
         return Err(EnvError::InvalidState {
             env: spec.name,
-            reason: format!("{} is not finite ({})", spec.observations[i].name, state[i]),
+            reason: format!("{} is not finite ({})", spec.state_names[i], state[i]),
         });
     }
     Ok(())

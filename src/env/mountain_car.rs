@@ -41,6 +41,7 @@ pub(super) static MOUNTAIN_CAR_V0: EnvSpec = EnvSpec {
     family: "mountaincar",
     kind: EnvKind::MountainCar,
     observations: FEATURES,
+    state_names: &["position", "velocity"],
     actions: &["accelerate_left", "none", "accelerate_right"],
     max_episode_steps: 200,
     solved_threshold: -110.0,

@@ -243,6 +243,13 @@ impl RemoteDecl {
             name: leak(name),
             family: "remote",
             kind: EnvKind::Remote,
+            state_names: Box::leak(
+                observations
+                    .iter()
+                    .map(|f| f.name)
+                    .collect::<Vec<_>>()
+                    .into_boxed_slice(),
+            ),
             observations: Box::leak(observations.into_boxed_slice()),
             actions: Box::leak(actions.into_boxed_slice()),
             max_episode_steps: self.max_episode_steps.unwrap_or(u32::MAX),

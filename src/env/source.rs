@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use super::acrobot::Acrobot;
 use super::cartpole::CartPole;
 use super::mountain_car::MountainCar;
 use super::remote::{RemoteEnv, RemoteLink};
@@ -54,6 +55,7 @@ impl EnvSource {
         Ok(match (spec.kind, self) {
             (EnvKind::CartPole, _) => Box::new(CartPole::new(spec)),
             (EnvKind::MountainCar, _) => Box::new(MountainCar::new()),
+            (EnvKind::Acrobot, _) => Box::new(Acrobot::new()),
             (EnvKind::Remote, EnvSource::Remote(link)) => {
                 Box::new(RemoteEnv::new(link.clone(), slot))
             }

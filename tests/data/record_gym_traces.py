@@ -1,6 +1,6 @@
 """Record Gymnasium reference traces used as test oracles by the Rust crate.
 
-The Rust ports of CartPole-v1, CartPole-v0 and MountainCar-v0 claim to be
+The Rust ports of CartPole-v1, CartPole-v0, MountainCar-v0 and Acrobot-v1 claim to be
 step-for-step identical to Gymnasium: the same seeds give the same reset
 states and the same actions give the same float64 states, float32
 observations, rewards and terminated/truncated flags. This script records
@@ -13,10 +13,16 @@ It writes, under tests/data/gym/:
 * <ENV>.jsonl       -- one episode per line: 20 random-action episodes
                        (reset seeds 0..=19, actions from
                        numpy.random.default_rng(1000 + seed).integers(n)),
-                       plus 5 deterministic episodes (seeds 100..=104): a
-                       linear balancing controller for CartPole that must hit
-                       the time limit, and an energy-pumping policy for
-                       MountainCar that should reach the flag.
+                       3 more with large seeds (2**32 + 5, 2**63 + 11,
+                       2**64 - 1), plus 5 deterministic episodes (seeds
+                       100..=104): a linear balancing controller for CartPole
+                       that must hit the time limit, an energy-pumping policy
+                       for MountainCar that should reach the flag, and for
+                       Acrobot a swing that torques along the second joint's
+                       velocity and must reach the bar.
+* numpy_f32_trig.json -- numpy's float32 cos and sin of float32 inputs
+                       (Acrobot's first observation after a reset is computed
+                       with them), to test the Rust reimplementation.
 * pcg64_vectors.json -- SeedSequence / PCG64 states and first raw outputs,
                        to test the Rust reimplementation of numpy's seeding.
 
@@ -35,7 +41,9 @@ import gymnasium as gym
 import numpy as np
 
 OUT = Path(__file__).resolve().parent / "gym"
-ENVS = ["CartPole-v1", "CartPole-v0", "MountainCar-v0"]
+ENVS = ["CartPole-v1", "CartPole-v0", "MountainCar-v0", "Acrobot-v1"]
+LARGE_SEEDS = [2**32 + 5, 2**63 + 11, 2**64 - 1]
+SPECIAL = {"CartPole": "balance", "MountainCar": "energy", "Acrobot": "swing"}
 
 # Linear state feedback on the CartPole observation (x, x_dot, theta, theta_dot):
 # push right when the weighted sum is positive. The small x terms keep the
@@ -59,6 +67,10 @@ def energy(obs):
     return 2 if obs[1] >= 0 else 0
 
 
+def swing(obs):
+    return 2 if obs[5] > 0 else 0
+
+
 def run_episode(env_id, seed, policy):
     env = gym.make(env_id)
     obs, _ = env.reset(seed=seed)
@@ -71,7 +83,8 @@ def run_episode(env_id, seed, policy):
         if policy == "random":
             action = int(rng.integers(n_actions))
         else:
-            action = {"balance": balance, "energy": energy}[policy](obs)
+            action = {"balance": balance, "energy": energy,
+                      "swing": swing}[policy](obs)
         obs, reward, terminated, truncated, _ = env.step(action)
         ep["actions"].append(action)
         ep["states"].append(state_of(env))
@@ -101,8 +114,9 @@ def record_resets():
 
 def record_episodes(env_id):
     limit = gym.spec(env_id).max_episode_steps
-    episodes = [run_episode(env_id, s, "random") for s in range(20)]
-    special = "energy" if env_id.startswith("MountainCar") else "balance"
+    seeds = list(range(20)) + LARGE_SEEDS
+    episodes = [run_episode(env_id, s, "random") for s in seeds]
+    special = SPECIAL[env_id.split("-")[0]]
     extra = [run_episode(env_id, s, special) for s in range(100, 105)]
     for ep in extra:
         steps, term = len(ep["actions"]), ep["terminated"][-1]
@@ -111,6 +125,8 @@ def record_episodes(env_id):
         if special == "balance":
             assert steps == limit and not term and ep["truncated"][-1], \
                 "balancing policy failed to reach the time limit"
+        if special == "swing":
+            assert term, "the swing failed to reach the bar"
     return episodes + extra
 
 
@@ -140,10 +156,23 @@ def check_uniform_formula():
         assert floats(got) == expect, seed
 
 
+def record_f32_trig():
+    """np.cos and np.sin of float32 inputs: Acrobot's reset range densely,
+    then wider arguments in every quadrant."""
+    rng = np.random.default_rng(7)
+    inputs = np.concatenate([
+        rng.uniform(-0.1, 0.1, 4000), rng.uniform(-10.0, 10.0, 2000),
+        rng.uniform(-1e5, 1e5, 500)]).astype(np.float32)
+    return {"numpy_version": np.__version__, "x": floats(inputs),
+            "cos": floats(np.cos(inputs)), "sin": floats(np.sin(inputs))}
+
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     check_uniform_formula()
     (OUT / "resets.json").write_text(json.dumps(record_resets()) + "\n")
+    (OUT / "numpy_f32_trig.json").write_text(
+        json.dumps(record_f32_trig()) + "\n")
     (OUT / "pcg64_vectors.json").write_text(
         json.dumps(record_pcg64_vectors(), indent=1) + "\n")
     for env_id in ENVS:

@@ -6,7 +6,7 @@ use serde_json::Value;
 
 use crate::support::{clausal, read_json, read_jsonl, stdout_json_lines};
 
-const ENVS: [&str; 3] = ["CartPole-v1", "CartPole-v0", "MountainCar-v0"];
+const ENVS: [&str; 4] = ["CartPole-v1", "CartPole-v0", "MountainCar-v0", "Acrobot-v1"];
 
 fn floats(v: &Value) -> Vec<f64> {
     v.as_array()
@@ -372,4 +372,74 @@ fn env_list_describes_every_environment() {
     assert_eq!(cart["win"], "reach_time_limit");
     assert_eq!(list[2]["observations"][1]["name"], "velocity");
     assert_eq!(list[2]["win"], "reach_goal");
+}
+
+#[test]
+fn acrobot_float32_trig_is_numpys() {
+    let data = read_json("gym/numpy_f32_trig.json");
+    let inputs = floats(&data["x"]);
+    for (name, function, expected) in [
+        (
+            "cos",
+            env::numpy_f32_cos as fn(f32) -> f32,
+            floats(&data["cos"]),
+        ),
+        ("sin", env::numpy_f32_sin, floats(&data["sin"])),
+    ] {
+        let wrong: Vec<_> = inputs
+            .iter()
+            .zip(&expected)
+            .filter(|(x, want)| f64::from(function(**x as f32)).to_bits() != want.to_bits())
+            .take(5)
+            .collect();
+        assert!(wrong.is_empty(), "{name} differs from numpy at {wrong:?}");
+    }
+}
+
+#[test]
+fn cli_rollout_of_acrobot_from_an_explicit_state() {
+    let out = clausal(
+        &[
+            "env",
+            "rollout",
+            "--env",
+            "Acrobot-v1",
+            "--state",
+            "0.05,-0.02,0.1,0",
+            "--actions",
+            "2,2,0",
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frames = stdout_json_lines(&out);
+    assert_eq!(frames.len(), 4);
+    // A start state is float32, as Gymnasium's reset leaves it; the observation is its sines and cosines.
+    let start = floats(&frames[0]["state"]);
+    assert_eq!(start[0], f64::from(0.05_f32));
+    assert_eq!(floats(&frames[0]["observation"]).len(), 6);
+    assert_eq!(frames[3]["action"], 0);
+    let wrong = clausal(
+        &[
+            "env",
+            "rollout",
+            "--env",
+            "Acrobot-v1",
+            "--state",
+            "0,0",
+            "--actions",
+            "1",
+        ],
+        None,
+    );
+    assert!(!wrong.status.success());
+    assert!(
+        String::from_utf8_lossy(&wrong.stderr).contains("theta1, theta2"),
+        "{}",
+        String::from_utf8_lossy(&wrong.stderr)
+    );
 }
