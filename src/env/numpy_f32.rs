@@ -31,9 +31,10 @@ const SIN_POLY: [f32; 4] = [
     f32::from_bits(0xb950_35dd),
     f32::from_bits(0x363e_9dde),
 ];
-/// Largest magnitudes the reduction handles (numpy's limits for cosine and sine).
-const COS_LIMIT: f32 = 71_476.0625;
-const SIN_LIMIT: f32 = 117_435.992;
+/// Largest magnitude the reduction handles for cosine (numpy's 71476.0625).
+const COS_LIMIT: f32 = f32::from_bits(0x478b_9a08);
+/// Largest magnitude the reduction handles for sine (numpy's 117435.992, as a float32).
+const SIN_LIMIT: f32 = f32::from_bits(0x47e5_5dff);
 
 /// NumPy's `np.cos` of a float32.
 pub fn cos(x: f32) -> f32 {
