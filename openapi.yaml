@@ -690,7 +690,7 @@ components:
         next_cursor: {type: [string, "null"]}
     EnvName:
       type: string
-      enum: [CartPole-v1, CartPole-v0, MountainCar-v0]
+      enum: [CartPole-v1, CartPole-v0, MountainCar-v0, Acrobot-v1]
     AgentConfig:
       type: object
       description: |
@@ -858,8 +858,8 @@ components:
             eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
     PresetName:
       type: string
-      description: A preset's name (GET /v1/presets lists them with their configurations).
-      enum: [cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
+      description: "A preset's name (GET /v1/presets lists them with their configurations). auto-tm is derived from the environment the request's config names (env, and remote for a remote one; CartPole-v1 when it names none)."
+      enum: [auto-tm, cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
       required: [id, name, preset, env, approximator, status, allowed, reason, created_at, progress]

@@ -85,16 +85,15 @@ struct SeedRow {
 
 pub fn run(args: LearningArgs) -> Result<(), CliError> {
     let seeds = parse_seeds(&args.seeds)?;
-    let mut config = serde_json::to_value(
-        presets::get(&args.preset)
-            .ok_or_else(|| format!("unknown preset {:?}", args.preset))?
-            .config,
-    )?;
-    if let Some(patch) = &args.patch {
-        let patch: Value = serde_json::from_str(patch).map_err(|e| format!("--patch: {e}"))?;
-        presets::merge_patch(&mut config, &patch);
-    }
-    let base: AgentConfig = serde_json::from_value(config)?;
+    let patch: Option<Value> = args
+        .patch
+        .as_deref()
+        .map(serde_json::from_str)
+        .transpose()
+        .map_err(|e| format!("--patch: {e}"))?;
+    let base: AgentConfig = presets::resolve(Some(&args.preset), patch.as_ref())
+        .map_err(|e| format!("{}: {e}", args.preset))?
+        .into_inner();
     let steps = NonZeroU64::new(args.steps).ok_or("--steps must be at least 1")?;
     let request = TrainRequest::new(Budget::Steps(steps), args.eval_every, args.eval_episodes)?;
     let again = NonZeroU64::new(args.again)

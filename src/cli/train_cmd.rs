@@ -82,9 +82,17 @@ pub struct TrainArgs {
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
 fn load_config(args: &TrainArgs) -> Result<ValidConfig, CliError> {
     let mut config: AgentConfig = if let Some(name) = &args.preset {
-        presets::get(name)
-            .ok_or_else(|| format!("unknown preset {name:?}; see clausal train --list-presets"))?
-            .config
+        // auto-tm is derived for the environment asked for; other presets are made for theirs.
+        let target = args
+            .env
+            .as_ref()
+            .map(|env| serde_json::json!({ "env": env }));
+        presets::preset_config(name, target.as_ref()).map_err(|e| match e {
+            presets::ResolveError::UnknownPreset(_) => {
+                format!("unknown preset {name:?}; see clausal train --list-presets")
+            }
+            other => other.to_string(),
+        })?
     } else {
         let path = args.config.as_ref().expect("clap requires a source");
         let text = std::fs::read_to_string(path)

@@ -432,24 +432,30 @@ fn default_eval_seed() -> u64 {
 /// Largest clauses × actions an agent may have (the server's limit too).
 pub const MAX_CLAUSES_TIMES_ACTIONS: usize = 200_000;
 
+/// The description of the environment named `env`: the embedded one, or the one `remote` declares
+/// (validated; errors name the configuration field).
+pub fn env_spec(env: &str, remote: Option<&RemoteDecl>) -> Result<&'static EnvSpec, ConfigError> {
+    match remote {
+        Some(decl) => {
+            decl.validate(env).map_err(|e| {
+                let field = if e.field == "env" {
+                    "env".to_string()
+                } else {
+                    format!("remote.{}", e.field)
+                };
+                error(&field, e.message)
+            })?;
+            Ok(decl.spec(env))
+        }
+        None => env::spec(env).map_err(|e| error("env", e.to_string())),
+    }
+}
+
 impl AgentConfig {
     /// The environment's description: the embedded environment of that name, or the declared remote
     /// one.
     pub fn spec(&self) -> Result<&'static EnvSpec, ConfigError> {
-        match &self.remote {
-            Some(decl) => {
-                decl.validate(&self.env).map_err(|e| {
-                    let field = if e.field == "env" {
-                        "env".to_string()
-                    } else {
-                        format!("remote.{}", e.field)
-                    };
-                    error(&field, e.message)
-                })?;
-                Ok(decl.spec(&self.env))
-            }
-            None => env::spec(&self.env).map_err(|e| error("env", e.to_string())),
-        }
+        env_spec(&self.env, self.remote.as_ref())
     }
 
     /// The Q range an RTM maps its votes onto: the explicit one, else eq. 4.1.

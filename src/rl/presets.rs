@@ -8,16 +8,22 @@
 //!   are not truncated, automata start on exclude).
 //! * `*-dqn`: an rl-zoo-like MLP DQN.
 //! * `*-tm`: Clausal's best Tsetlin-machine agent for the environment.
+//! * `auto-tm`: a Tsetlin-machine agent derived from an environment's description alone (see
+//!   [`auto_tm`]), for environments no preset was made for.
 
 use serde_json::Value;
 
 use super::config::{
     AgentConfig, ApproximatorConfig, ConfigError, InputScaling, Selection, TmParams,
-    TrainingConfig, ValidConfig,
+    TrainingConfig, ValidConfig, env_spec,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
 use crate::encode::{EncoderConfig, RangeSpec};
+use crate::env::{self, EnvSpec, RemoteDecl};
+
+/// The name of the preset derived from the environment's description.
+pub const AUTO_TM: &str = "auto-tm";
 
 /// A named configuration with a one-line description.
 #[derive(Debug, Clone)]
@@ -178,6 +184,43 @@ fn mountaincar_dqn() -> AgentConfig {
     }
 }
 
+/// rl-baselines3-zoo's DQN for Acrobot-v1 (`hyperparams/dqn.yml`): 256×256, Adam 6.3e-4, batch 128,
+/// a buffer of 50 000, learning from the first step (`learning_starts: 0`), γ 0.99, a gradient step
+/// per environment step four at a time (`train_freq: 4` with `gradient_steps: -1`, which SB3 reads as
+/// one gradient step per environment step collected), the target copied every 250 environment
+/// steps, ε from 1 to 0.1 over the first 12 % of 100 000 steps; the best evaluated policy served.
+fn acrobot_dqn() -> AgentConfig {
+    AgentConfig {
+        env: "Acrobot-v1".into(),
+        approximator: ApproximatorConfig::Mlp {
+            hidden: vec![256, 256],
+            learning_rate: 6.3e-4,
+            max_grad_norm: 10.0,
+            input_scaling: InputScaling::None,
+        },
+        replay: ReplayConfig::Uniform { capacity: 50_000 },
+        exploration: Schedule::Linear {
+            start: 1.0,
+            end: 0.1,
+            duration: 12_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 0,
+            train_every: 4,
+            batch_size: 128,
+            updates_per_train: 4,
+            target_sync_steps: 250,
+            ..cartpole_dqn().training
+        },
+        selection: Selection {
+            keep_best: true,
+            ..Selection::default()
+        },
+        ..cartpole_dqn()
+    }
+}
+
 /// Tuned on training seeds 1–10 and confirmed on 11–20 only (`clausal bench learning cartpole-tm
 /// --seeds 1-10 --patch …`, see the README's learning results): a dueling pair — a value machine on
 /// [0, 130] (T = 5000) and a bank of advantages in [−10, 10] (T = 3000), 500 clauses each, 32
@@ -290,6 +333,133 @@ fn mountaincar_tm() -> AgentConfig {
     }
 }
 
+/// The discount `auto-tm` uses.
+const AUTO_GAMMA: f64 = 0.99;
+
+/// The range of Q-values an environment's description allows: with a constant reward r per step,
+/// from 0 to r·(1 − γᴴ)/(1 − γ) for an episode limit H (1/(1 − γ) steps without one); for rewards
+/// the environment does not declare, the same span on both sides of 0, as for |r| = 1.
+pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
+    let horizon = f64::from(spec.max_episode_steps);
+    let discounted_steps = (1.0 - gamma.powf(horizon)) / (1.0 - gamma);
+    let r = spec.reward_per_step;
+    if r.is_finite() {
+        let sum = r * discounted_steps;
+        [sum.min(0.0), sum.max(0.0)]
+    } else {
+        [-discounted_steps, discounted_steps]
+    }
+}
+
+/// `auto-tm`: a configuration read off an environment's description and nothing else — no
+/// environment is named in it, so an environment nobody tuned for (a remote one) gets the same
+/// derivation as the embedded ones.
+///
+/// * Encoder: 24 thermometer bits per feature over the declared bounds when every feature has
+///   both; otherwise thresholds at the quantiles of 5000 warm-up observations.
+/// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (500 to
+///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
+///   (optimistic) and learning from the error of the value they predict — the two choices that
+///   made `mountaincar-tm` learn at all.
+/// * Q range: [`derived_q_range`] with γ = 0.99.
+/// * Learning: 10-step returns, replay of the last 20 000 transitions, batches of 16 every step, a
+///   target synced every 500 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
+///   explore the rest); the best evaluated policy served.
+pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec) -> AgentConfig {
+    let bounded = spec
+        .observations
+        .iter()
+        .all(|f| f.low.is_some() && f.high.is_some());
+    let bins = 24;
+    let encoder = if bounded {
+        EncoderConfig::Thermometer {
+            bins,
+            ranges: RangeSpec::Default,
+        }
+    } else {
+        EncoderConfig::QuantileThermometer {
+            bins,
+            warmup_steps: 5000,
+        }
+    };
+    let clauses = (250 * spec.obs_dim()).clamp(500, 2000);
+    AgentConfig {
+        env: env.to_string(),
+        remote,
+        seed: 1,
+        gamma: AUTO_GAMMA,
+        approximator: ApproximatorConfig::IwRtm {
+            encoder,
+            tm: TmParams {
+                clauses,
+                threshold: 5 * clauses as u32,
+                s: 3.0,
+                feedback: crate::tm::FeedbackRule::Linear,
+                optimistic: true,
+                predicted_error: true,
+                ..TmParams::default()
+            },
+            q_range: Some(derived_q_range(spec, AUTO_GAMMA)),
+        },
+        replay: ReplayConfig::Uniform { capacity: 20_000 },
+        exploration: Schedule::Linear {
+            start: 0.1,
+            end: 0.01,
+            duration: 20_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 1000,
+            train_every: 1,
+            batch_size: 16,
+            updates_per_train: 1,
+            n_step: 10,
+            target_sync_every: 500,
+            ..TrainingConfig::default()
+        },
+        eval_seed: 1_000_000,
+        selection: Selection {
+            keep_best: true,
+            confirm_episodes: 100,
+            ..Selection::default()
+        },
+    }
+}
+
+/// `auto-tm` for the environment a creation request's configuration names: its `env` and, for a
+/// remote environment, its `remote` declaration (`CartPole-v1` when it names none).
+fn auto_tm_for(target: Option<&Value>) -> Result<AgentConfig, ResolveError> {
+    let name = match target.and_then(|t| t.get("env")) {
+        None => "CartPole-v1".to_string(),
+        Some(Value::String(name)) => name.clone(),
+        Some(other) => {
+            return Err(ResolveError::Shape(format!(
+                "env must be a string, got {other}"
+            )));
+        }
+    };
+    let remote = match target.and_then(|t| t.get("remote")) {
+        None | Some(Value::Null) => None,
+        Some(decl) => Some(
+            serde_json::from_value::<RemoteDecl>(decl.clone())
+                .map_err(|e| ResolveError::Shape(format!("remote: {e}")))?,
+        ),
+    };
+    let spec = env_spec(&name, remote.as_ref())?;
+    Ok(auto_tm(&name, remote, spec))
+}
+
+/// The configuration of the preset `name`; `auto-tm` is derived for the environment `target` (a
+/// configuration patch) names.
+pub fn preset_config(name: &str, target: Option<&Value>) -> Result<AgentConfig, ResolveError> {
+    if name == AUTO_TM {
+        return auto_tm_for(target);
+    }
+    get(name)
+        .map(|p| p.config)
+        .ok_or_else(|| ResolveError::UnknownPreset(name.to_string()))
+}
+
 /// Every preset.
 pub fn all() -> Vec<Preset> {
     let mut presets = Vec::new();
@@ -332,6 +502,11 @@ pub fn all() -> Vec<Preset> {
         config: mountaincar_dqn(),
     });
     presets.push(Preset {
+        name: "acrobot-dqn".into(),
+        description: "MLP DQN baseline on Acrobot-v1 with the rl-baselines3-zoo settings (256x256 ReLU, Adam 6.3e-4, Huber, batch 128, buffer 50 000, 4 gradient steps every 4 env steps, target every 250 env steps, epsilon 1 to 0.1 over 12 000 steps)".into(),
+        config: acrobot_dqn(),
+    });
+    presets.push(Preset {
         name: "cartpole-tm".into(),
         description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: cartpole_tm(),
@@ -340,6 +515,11 @@ pub fn all() -> Vec<Preset> {
         name: "mountaincar-tm".into(),
         description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: mountaincar_tm(),
+    });
+    presets.push(Preset {
+        name: AUTO_TM.into(),
+        description: "A Tsetlin-machine agent derived from the environment's description alone (bounds or warm-up quantiles for the encoder, Q range from reward, discount and limit, clauses from the observation size): for any environment, embedded or remote; the configuration shown is the one derived for CartPole-v1".into(),
+        config: auto_tm("CartPole-v1", None, env::spec("CartPole-v1").expect("embedded")),
     });
     presets
 }
@@ -391,12 +571,12 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
     let value = match (preset, config) {
         (None, None) => return Err(ResolveError::Nothing),
         (Some(name), patch) => {
-            let preset = get(name).ok_or_else(|| ResolveError::UnknownPreset(name.to_string()))?;
-            let mut value = serde_json::to_value(preset.config).expect("presets serialize");
+            if patch.is_some_and(|p| !p.is_object()) {
+                return Err(ResolveError::NotAnObject);
+            }
+            let preset = preset_config(name, patch)?;
+            let mut value = serde_json::to_value(preset).expect("presets serialize");
             if let Some(patch) = patch {
-                if !patch.is_object() {
-                    return Err(ResolveError::NotAnObject);
-                }
                 merge_patch(&mut value, patch);
             }
             value
@@ -419,7 +599,11 @@ mod tests {
                 .validate()
                 .unwrap_or_else(|e| panic!("{}: {e}", p.name));
             let family = crate::env::spec(&p.config.env).unwrap().family;
-            assert!(p.name.starts_with(family), "{}", p.name);
+            assert!(
+                p.name.starts_with(family) || p.name == AUTO_TM,
+                "{}",
+                p.name
+            );
             assert!(
                 p.name
                     .chars()
@@ -431,5 +615,82 @@ mod tests {
             8
         );
         assert!(get("cartpole-dqn").is_some());
+    }
+
+    fn auto(patch: Value) -> ValidConfig {
+        resolve(Some(AUTO_TM), Some(&patch)).unwrap()
+    }
+
+    #[test]
+    fn auto_tm_reads_encoder_q_range_and_clauses_off_the_spec() {
+        let cartpole = auto(serde_json::json!({"env": "CartPole-v1"}));
+        let ApproximatorConfig::IwRtm {
+            encoder,
+            tm,
+            q_range,
+        } = &cartpole.approximator
+        else {
+            panic!("auto-tm is an IW-RTM");
+        };
+        // Two of CartPole's features are unbounded: thresholds come from warm-up quantiles.
+        assert!(matches!(encoder, EncoderConfig::QuantileThermometer { .. }));
+        let [lo, hi] = q_range.unwrap();
+        assert_eq!(lo, 0.0);
+        assert!((hi - (1.0 - 0.99_f64.powi(500)) / 0.01).abs() < 1e-9);
+        assert_eq!(tm.clauses, 1000);
+        let acrobot = auto(serde_json::json!({"env": "Acrobot-v1", "seed": 7}));
+        assert_eq!(acrobot.seed, 7);
+        let ApproximatorConfig::IwRtm {
+            encoder,
+            tm,
+            q_range,
+        } = &acrobot.approximator
+        else {
+            panic!("auto-tm is an IW-RTM");
+        };
+        assert!(matches!(encoder, EncoderConfig::Thermometer { .. }));
+        assert_eq!(q_range.unwrap()[1], 0.0);
+        assert!(q_range.unwrap()[0] < -99.0);
+        assert_eq!(tm.clauses, 1500);
+    }
+
+    #[test]
+    fn auto_tm_derives_for_a_declared_remote_environment() {
+        let config = auto(serde_json::json!({
+            "env": "Queue-v0",
+            "remote": {"observations": [{"name": "length", "low": 0.0}, {"name": "rate"}],
+                       "actions": ["wait", "serve", "drop"]}
+        }));
+        assert_eq!(config.spec().n_actions(), 3);
+        let ApproximatorConfig::IwRtm { q_range, tm, .. } = &config.approximator else {
+            panic!("auto-tm is an IW-RTM");
+        };
+        // No reward declared: the span of a unit reward on both sides of 0, over 1/(1 - γ) steps.
+        let [lo, hi] = q_range.unwrap();
+        assert!((hi - 100.0).abs() < 1e-6 && lo == -hi, "{lo} {hi}");
+        assert_eq!(tm.clauses, 500);
+    }
+
+    #[test]
+    fn auto_tm_refuses_what_names_no_environment_it_knows() {
+        let unknown = resolve(Some(AUTO_TM), Some(&serde_json::json!({"env": "Pong-v5"})));
+        assert!(
+            matches!(&unknown, Err(ResolveError::Invalid(e)) if e.field == "env"),
+            "{unknown:?}"
+        );
+        let bad_remote = resolve(
+            Some(AUTO_TM),
+            Some(
+                &serde_json::json!({"env": "Mine", "remote": {"observations": [], "actions": ["a", "b"]}}),
+            ),
+        );
+        assert!(
+            matches!(&bad_remote, Err(ResolveError::Invalid(e)) if e.field.starts_with("remote.")),
+            "{bad_remote:?}"
+        );
+        assert!(matches!(
+            resolve(Some(AUTO_TM), Some(&serde_json::json!({"env": 3}))),
+            Err(ResolveError::Shape(_))
+        ));
     }
 }

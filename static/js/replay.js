@@ -1,7 +1,9 @@
-// Draws one frame of a greedy rollout on a canvas: the cart and its pole, or the car on the hill with
-// the flag. Physical constants follow the environments (CartPole track ±2.4 m, half-pole 0.5 m;
-// MountainCar hill y = sin(3x)·0.45 + 0.55 over x ∈ [−1.2, 0.6], flag at 0.5). Any other environment
-// (a remote one) is drawn as one bar per observation feature, labelled with the names it declared.
+// Draws one frame of a greedy rollout on a canvas: the cart and its pole, the car on the hill with
+// the flag, or the acrobot's two links under the bar. Physical constants follow the environments
+// (CartPole track ±2.4 m, half-pole 0.5 m; MountainCar hill y = sin(3x)·0.45 + 0.55 over
+// x ∈ [−1.2, 0.6], flag at 0.5; Acrobot links of 1 m from a fixed pivot, θ1 from straight down and
+// θ2 relative to the first link, the bar 1 m above the pivot). Any other environment (a remote one)
+// is drawn as one bar per observation feature, labelled with the names it declared.
 
 export function drawFrame(canvas, env, state, names = []) {
   const ratio = window.devicePixelRatio || 1;
@@ -14,6 +16,7 @@ export function drawFrame(canvas, env, state, names = []) {
   g.clearRect(0, 0, width, height);
   if (env.startsWith("CartPole") && state.length === 4) drawCartPole(g, width, height, state);
   else if (env.startsWith("MountainCar") && state.length === 2) drawMountainCar(g, width, height, state);
+  else if (env.startsWith("Acrobot") && state.length === 4) drawAcrobot(g, width, height, state);
   else drawFeatures(g, width, height, state, names);
 }
 
@@ -80,4 +83,36 @@ function drawMountainCar(g, width, height, [position]) {
   g.beginPath();
   g.arc(toX(position), toY(position) - 8, 8, 0, 2 * Math.PI);
   g.fill();
+}
+
+function drawAcrobot(g, width, height, [theta1, theta2]) {
+  const scale = height / 4.4;
+  const pivot = { x: width / 2, y: height / 2 };
+  // Screen y grows downwards; a link at angle 0 hangs straight down.
+  const elbow = { x: pivot.x + Math.sin(theta1) * scale, y: pivot.y + Math.cos(theta1) * scale };
+  const tip = {
+    x: elbow.x + Math.sin(theta1 + theta2) * scale,
+    y: elbow.y + Math.cos(theta1 + theta2) * scale,
+  };
+  g.strokeStyle = "#5d6875";
+  g.setLineDash([6, 4]);
+  g.beginPath();
+  g.moveTo(width * 0.2, pivot.y - scale);
+  g.lineTo(width * 0.8, pivot.y - scale);
+  g.stroke();
+  g.setLineDash([]);
+  g.strokeStyle = "#2463eb";
+  g.lineWidth = Math.max(4, scale * 0.08);
+  g.beginPath();
+  g.moveTo(pivot.x, pivot.y);
+  g.lineTo(elbow.x, elbow.y);
+  g.lineTo(tip.x, tip.y);
+  g.stroke();
+  g.lineWidth = 1;
+  g.fillStyle = "#1d232b";
+  for (const joint of [pivot, elbow]) {
+    g.beginPath();
+    g.arc(joint.x, joint.y, 5, 0, 2 * Math.PI);
+    g.fill();
+  }
 }

@@ -165,6 +165,11 @@ def test_create_with_an_env_declares_it() -> None:
     assert body["config"]["env"] == "mine"
     assert body["config"]["remote"]["timeout_ms"] == 5000
     assert body["config"]["remote"]["actions"] == ["0", "1"]
+    # With an env and no preset, the server derives auto-tm from the spaces;
+    # a whole configuration (with an approximator) is sent as it is.
+    assert body["preset"] == "auto-tm"
+    client.create_agent(config={"approximator": {"kind": "mlp"}}, env=env)
+    assert "preset" not in recorder.body()
 
 
 def test_create_names_an_unregistered_env_by_its_class() -> None:

@@ -42,7 +42,10 @@ def parser() -> argparse.ArgumentParser:
                        help="a registered Gymnasium id, e.g. CartPole-v1")
     which = train.add_mutually_exclusive_group()
     which.add_argument("--agent", help="train this existing agent")
-    which.add_argument("--preset", help="create the agent from this preset")
+    which.add_argument(
+        "--preset",
+        help="create the agent from this preset (default auto-tm, derived "
+             "from the environment's spaces)")
     train.add_argument(
         "--config", type=_json_object,
         help="config of the new agent, as JSON (merged into --preset)")
@@ -94,9 +97,6 @@ def train(args: argparse.Namespace) -> int:
     """Runs ``train``; returns the exit code."""
     import gymnasium
 
-    if args.agent is None and args.preset is None and args.config is None:
-        print("error: give --agent, --preset or --config", file=sys.stderr)
-        return 2
     new_only = args.config is not None or args.name is not None
     if args.agent is not None and new_only:
         print("error: --config and --name are for a new agent, not --agent",

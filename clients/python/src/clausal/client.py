@@ -169,11 +169,17 @@ class Client:
         ``feature_names`` and ``action_names``), and ``config["env"]``
         defaults to the env's spec id, or its class name. Fields already in
         ``config["remote"]`` (such as ``timeout_ms``) override the derived
-        ones, and an ``env`` already in ``config`` is kept.
+        ones, and an ``env`` already in ``config`` is kept. With an ``env``
+        and neither a preset nor a whole configuration (one that has an
+        ``approximator``), the preset is ``auto-tm``, which the server derives
+        from the declared spaces.
         """
         body: dict[str, Any] = {}
         if name is not None:
             body["name"] = name
+        if preset is None and env is not None and not (
+                config and "approximator" in config):
+            preset = "auto-tm"
         if preset is not None:
             body["preset"] = preset
         merged: dict[str, Any] = copy.deepcopy(dict(config or {}))
