@@ -4,12 +4,12 @@
 # configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (training
 # steps per second, as the agent reports them; the one evaluation at the end of each job counts in the
 # time, not the steps) and their ratio.
-#   benches/remote_env.sh [--steps N] [--preset P]
+#   benches/remote_env.sh [--steps N] [--preset P]   (default auto-tm, what a client gets with no preset)
 # Installs the Python client and Gymnasium into a venv outside the repo on first use.
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 steps=20000
-preset=cartpole-tm
+preset=auto-tm
 while [ $# -gt 0 ]; do
   case "$1" in
     --steps) steps="$2"; shift 2 ;;
@@ -45,14 +45,15 @@ for _ in range(200):
         break
     except Exception:
         time.sleep(0.05)
-# Gymnasium declares CartPole's velocities unbounded; the thermometer gets cartpole-tm's own ranges.
 # Keep-best evaluations and their confirmations (tens of thousands of greedy steps, which run through
 # the client too) are switched off, so both rates are of training steps.
-ranges = [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]
-config = {"seed": 1,
-          "approximator": {"encoder": {"kind": "thermometer", "bins": 32,
-                                       "ranges": {"explicit": ranges}}},
-          "selection": {"keep_best": False, "stop_when_solved": False}}
+config = {"seed": 1, "selection": {"keep_best": False, "stop_when_solved": False}}
+if preset != "auto-tm":
+    # Gymnasium declares CartPole's velocities unbounded; a thermometer over bounds gets
+    # cartpole-tm's own ranges (auto-tm fits quantiles on warm-up observations instead).
+    ranges = [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]
+    config["approximator"] = {"encoder": {"kind": "thermometer", "bins": 32,
+                                          "ranges": {"explicit": ranges}}}
 embedded = client.create_agent(preset=preset, config=config)
 embedded.train(steps=steps)
 while embedded.refresh()["status"] in ("queued", "training"):

@@ -357,15 +357,16 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///
 /// * Encoder: 24 thermometer bits per feature over the declared bounds when every feature has
 ///   both; otherwise thresholds at the quantiles of 5000 warm-up observations.
-/// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (500 to
+/// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (1000 to
 ///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
 ///   (optimistic) and learning from the error of the value they predict — the two choices that
 ///   made `mountaincar-tm` learn at all.
-/// * Q range: [`derived_q_range`] with γ = 0.99.
-/// * Learning: 10-step returns, replay of the last 20 000 transitions, batches of 16 every step, a
-///   target synced every 500 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
+/// * Q range: [`derived_q_range`] for the discount (0.99 unless the request gives its own).
+/// * Learning: 20-step returns, replay of the last 20 000 transitions, batches of 16 every step, a
+///   target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
 ///   explore the rest); the best evaluated policy served.
-pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec) -> AgentConfig {
+/// `gamma` is the discount the Q range is derived for (the configuration's own).
+pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
     let bounded = spec
         .observations
         .iter()
@@ -382,12 +383,12 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec) -> AgentCo
             warmup_steps: 5000,
         }
     };
-    let clauses = (250 * spec.obs_dim()).clamp(500, 2000);
+    let clauses = (250 * spec.obs_dim()).clamp(1000, 2000);
     AgentConfig {
         env: env.to_string(),
         remote,
         seed: 1,
-        gamma: AUTO_GAMMA,
+        gamma,
         approximator: ApproximatorConfig::IwRtm {
             encoder,
             tm: TmParams {
@@ -399,7 +400,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec) -> AgentCo
                 predicted_error: true,
                 ..TmParams::default()
             },
-            q_range: Some(derived_q_range(spec, AUTO_GAMMA)),
+            q_range: Some(derived_q_range(spec, gamma)),
         },
         replay: ReplayConfig::Uniform { capacity: 20_000 },
         exploration: Schedule::Linear {
@@ -413,8 +414,8 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec) -> AgentCo
             train_every: 1,
             batch_size: 16,
             updates_per_train: 1,
-            n_step: 10,
-            target_sync_every: 500,
+            n_step: 20,
+            target_sync_every: 1000,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
@@ -446,7 +447,14 @@ fn auto_tm_for(target: Option<&Value>) -> Result<AgentConfig, ResolveError> {
         ),
     };
     let spec = env_spec(&name, remote.as_ref())?;
-    Ok(auto_tm(&name, remote, spec))
+    // A discount the request sets is the one the Q range is for; one out of (0, 1) is left to
+    // validation to refuse.
+    let gamma = target
+        .and_then(|t| t.get("gamma"))
+        .and_then(Value::as_f64)
+        .filter(|g| *g > 0.0 && *g < 1.0)
+        .unwrap_or(AUTO_GAMMA);
+    Ok(auto_tm(&name, remote, spec, gamma))
 }
 
 /// The configuration of the preset `name`; `auto-tm` is derived for the environment `target` (a
@@ -519,7 +527,12 @@ pub fn all() -> Vec<Preset> {
     presets.push(Preset {
         name: AUTO_TM.into(),
         description: "A Tsetlin-machine agent derived from the environment's description alone (bounds or warm-up quantiles for the encoder, Q range from reward, discount and limit, clauses from the observation size): for any environment, embedded or remote; the configuration shown is the one derived for CartPole-v1".into(),
-        config: auto_tm("CartPole-v1", None, env::spec("CartPole-v1").expect("embedded")),
+        config: auto_tm(
+            "CartPole-v1",
+            None,
+            env::spec("CartPole-v1").expect("embedded"),
+            AUTO_GAMMA,
+        ),
     });
     presets
 }
@@ -652,6 +665,12 @@ mod tests {
         assert_eq!(q_range.unwrap()[1], 0.0);
         assert!(q_range.unwrap()[0] < -99.0);
         assert_eq!(tm.clauses, 1500);
+        // A discount given in the request is the one the Q range is derived for.
+        let patient = auto(serde_json::json!({"env": "Acrobot-v1", "gamma": 0.995}));
+        let ApproximatorConfig::IwRtm { q_range, .. } = &patient.approximator else {
+            panic!("auto-tm is an IW-RTM");
+        };
+        assert!((q_range.unwrap()[0] + (1.0 - 0.995_f64.powi(500)) / 0.005).abs() < 1e-9);
     }
 
     #[test]
@@ -668,7 +687,7 @@ mod tests {
         // No reward declared: the span of a unit reward on both sides of 0, over 1/(1 - γ) steps.
         let [lo, hi] = q_range.unwrap();
         assert!((hi - 100.0).abs() < 1e-6 && lo == -hi, "{lo} {hi}");
-        assert_eq!(tm.clauses, 500);
+        assert_eq!(tm.clauses, 1000);
     }
 
     #[test]
