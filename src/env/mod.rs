@@ -206,6 +206,10 @@ pub trait Environment: Send {
     }
     /// Starts an episode from an explicit float64 state.
     fn reset_to(&mut self, state: &[f64]) -> Result<(), EnvError>;
+    /// Starts [`Environment::step`] with `action` where it can run while the caller works (a remote
+    /// client steps while the learner trains); the next `step`, with the same action, completes it.
+    /// An environment that steps in place starts nothing.
+    fn begin_step(&mut self, _action: usize) {}
     /// Applies an action.
     fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError>;
     /// The float64 internal state.

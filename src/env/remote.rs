@@ -9,7 +9,7 @@
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{RecvTimeoutError, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use std::time::Duration;
 
@@ -444,33 +444,30 @@ impl RemoteLink {
 
     /// Sends `call` to the attached client and waits for its reply; returns it with the connection
     /// that answered.
-    fn call(&self, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
+    fn call(self: &Arc<Self>, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
+        self.send(slot, call)?.wait()
+    }
+
+    /// Sends `call` to the attached client; its reply is awaited with [`PendingCall::wait`].
+    fn send(self: &Arc<Self>, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
         let (reply, answer) = sync_channel(1);
-        let connection = {
-            let state = self.lock();
-            let attached = state.attached.as_ref().ok_or(RemoteFault::NotConnected)?;
-            let request = Request {
-                id: self.requests.fetch_add(1, Ordering::Relaxed) + 1,
-                slot,
-                call,
-                reply,
-            };
-            attached
-                .requests
-                .send(request)
-                .map_err(|_| RemoteFault::Disconnected)?;
-            attached.connection
+        let state = self.lock();
+        let attached = state.attached.as_ref().ok_or(RemoteFault::NotConnected)?;
+        let request = Request {
+            id: self.requests.fetch_add(1, Ordering::Relaxed) + 1,
+            slot,
+            call,
+            reply,
         };
-        match answer.recv_timeout(self.timeout) {
-            Ok(reply) => Ok((reply, connection)),
-            Err(RecvTimeoutError::Disconnected) => Err(RemoteFault::Disconnected),
-            Err(RecvTimeoutError::Timeout) => {
-                self.detach(connection);
-                Err(RemoteFault::Timeout {
-                    ms: self.timeout.as_millis() as u64,
-                })
-            }
-        }
+        attached
+            .requests
+            .send(request)
+            .map_err(|_| RemoteFault::Disconnected)?;
+        Ok(PendingCall {
+            link: self.clone(),
+            connection: attached.connection,
+            answer,
+        })
     }
 
     /// Checks a client's answer to `call`: an observation of the declared length with every value a
@@ -511,6 +508,32 @@ impl RemoteLink {
     }
 }
 
+/// A call sent to the client whose reply has not been taken yet.
+#[derive(Debug)]
+struct PendingCall {
+    link: Arc<RemoteLink>,
+    connection: u64,
+    answer: Receiver<Reply>,
+}
+
+impl PendingCall {
+    /// Waits for the reply (at most the link's timeout, after which the client is dropped); returns
+    /// it with the connection that answered.
+    fn wait(self) -> Result<(Reply, u64), RemoteFault> {
+        let link = &self.link;
+        match self.answer.recv_timeout(link.timeout) {
+            Ok(reply) => Ok((reply, self.connection)),
+            Err(RecvTimeoutError::Disconnected) => Err(RemoteFault::Disconnected),
+            Err(RecvTimeoutError::Timeout) => {
+                link.detach(self.connection);
+                Err(RemoteFault::Timeout {
+                    ms: link.timeout.as_millis() as u64,
+                })
+            }
+        }
+    }
+}
+
 /// One client-side environment (a slot) seen as an [`Environment`]. A reset without a seed on a
 /// connection other than the one of its previous reset (the client reconnected, so its environment's
 /// random stream is not the one it was) is seeded from a counter of its own, so it stays reproducible.
@@ -523,6 +546,8 @@ pub struct RemoteEnv {
     running: bool,
     connection: Option<u64>,
     resets: u64,
+    /// A step sent by `begin_step`, with its action, for `step` to complete.
+    started: Option<(usize, Result<PendingCall, RemoteFault>)>,
 }
 
 impl RemoteEnv {
@@ -538,6 +563,7 @@ impl RemoteEnv {
             running: false,
             connection: None,
             resets: 0,
+            started: None,
         }
     }
 
@@ -585,10 +611,21 @@ impl Environment for RemoteEnv {
         })
     }
 
+    fn begin_step(&mut self, action: usize) {
+        if super::check_step(self.link.spec, self.running, action).is_ok() {
+            let sent = self.link.send(self.slot, Call::Step { action });
+            self.started = Some((action, sent));
+        }
+    }
+
     fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError> {
         let spec = self.link.spec;
+        let started = self.started.take();
         super::check_step(spec, self.running, action)?;
-        let result = self.link.call(self.slot, Call::Step { action });
+        let result = match started {
+            Some((begun, sent)) if begun == action => sent.and_then(PendingCall::wait),
+            _ => self.link.call(self.slot, Call::Step { action }),
+        };
         // A reply from another connection than the episode's reset is from a client that never saw
         // this episode.
         let reply = match result {

@@ -297,6 +297,11 @@ pub struct TrainingConfig {
     pub double_q: bool,
     /// α of eq. 3.4: the target is Q + α·(y − Q); 1 regresses straight onto y.
     pub q_learning_rate: f64,
+    /// Train a step's round before its environment step instead of after it, so the round's batches
+    /// cannot hold that step's transition (they are drawn from the memory as it was): a remote
+    /// client then steps while the server learns, instead of one waiting for the other. The action
+    /// is still chosen by the learner as it stands after the previous step's round.
+    pub overlap_env_step: bool,
 }
 
 impl TrainingConfig {
@@ -320,6 +325,7 @@ impl Default for TrainingConfig {
             random_until_learning_starts: false,
             double_q: false,
             q_learning_rate: 1.0,
+            overlap_env_step: false,
         }
     }
 }

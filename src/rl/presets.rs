@@ -364,7 +364,8 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 /// * Q range: [`derived_q_range`] for the discount (0.99 unless the request gives its own).
 /// * Learning: 20-step returns, replay of the last 20 000 transitions, batches of 16 every step, a
 ///   target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
-///   explore the rest); the best evaluated policy served.
+///   explore the rest); each step's round trained before the step (`overlap_env_step`), so a remote
+///   client steps while the server learns; the best evaluated policy served.
 /// `gamma` is the discount the Q range is derived for (the configuration's own).
 pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
     let bounded = spec
@@ -416,6 +417,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             updates_per_train: 1,
             n_step: 20,
             target_sync_every: 1000,
+            overlap_env_step: true,
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,

@@ -479,6 +479,15 @@ impl Trainer {
             self.learning.greedy_steps += 1;
             action
         };
+        let training = &self.config.training;
+        let trains = !training.per_episode
+            && self.steps + 1 >= training.learning_starts
+            && (self.steps + 1).is_multiple_of(training.train_every);
+        let overlap = training.overlap_env_step;
+        if overlap && trains {
+            self.env.begin_step(action);
+            self.train_round();
+        }
         let outcome = match self.env.step(action) {
             Ok(outcome) => outcome,
             Err(e) => {
@@ -505,9 +514,7 @@ impl Trainer {
         self.steps += 1;
         self.episode_return += outcome.reward;
         self.episode_steps += 1;
-        let training = &self.config.training;
-        let warm = self.steps >= training.learning_starts;
-        if !training.per_episode && warm && self.steps.is_multiple_of(training.train_every) {
+        if trains && !overlap {
             self.train_round();
         }
         // Synced by the step clock, skipping copies of an online approximator unchanged since the last.
@@ -538,7 +545,8 @@ impl Trainer {
             time: Some(Timestamp::now()),
             learning: LearningStats::default(),
         };
-        if self.config.training.per_episode && warm {
+        let training = &self.config.training;
+        if training.per_episode && self.steps >= training.learning_starts {
             self.train_round();
         }
         report.learning = self.learning_stats();

@@ -300,6 +300,52 @@ async fn a_remote_cartpole_trains_evaluates_and_rolls_out_exactly_as_the_embedde
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_overlapped_steps_a_remote_agent_still_trains_exactly_as_the_embedded_one() {
+    let app = spawn_app().await;
+    let overlapped = |mut config: Value| {
+        config["training"]["overlap_env_step"] = json!(true);
+        config
+    };
+    let embedded = app
+        .create(json!({"preset": "cartpole-tm", "config": overlapped(cartpole_config(5))}))
+        .await;
+    let serial = app
+        .create(json!({"preset": "cartpole-tm", "config": cartpole_config(5)}))
+        .await;
+    let mut config = overlapped(cartpole_config(5));
+    config["env"] = json!("CartPole-v1");
+    config["remote"] = cartpole_decl(&app, 30_000).await;
+    let remote = app
+        .create(json!({"preset": "cartpole-tm", "config": config}))
+        .await;
+    let job = json!({"steps": 2000});
+    for id in [&embedded, &serial] {
+        let (status, body) = app
+            .post(&format!("/v1/agents/{id}/train"), job.clone())
+            .await;
+        assert_eq!(status, 202, "{body}");
+    }
+    let mut ws = connect(&app, &remote).await;
+    let (status, body) = app.post(&format!("/v1/agents/{remote}/train"), job).await;
+    assert_eq!(status, 202, "{body}");
+    let mut client = CartPoleClient::default();
+    client.serve(&mut ws, "finished", None).await;
+    assert_eq!(client.actions.len(), 2000);
+    wait_status(&app, &embedded, "finished").await;
+    wait_status(&app, &serial, "finished").await;
+    let episodes = |id: String| {
+        let app = &app;
+        async move { without_time(all_pages(app, &format!("/v1/agents/{id}/episodes")).await) }
+    };
+    let overlapped_episodes = episodes(embedded.clone()).await;
+    assert!(overlapped_episodes.len() > 10);
+    assert_eq!(overlapped_episodes, episodes(remote.clone()).await);
+    // Training before the step is another learner: its episodes part from the serial one's.
+    assert_ne!(overlapped_episodes, episodes(serial.clone()).await);
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn without_a_client_episodes_are_refused_and_a_second_client_is_refused() {
     let app = spawn_app().await;
     let remote = create_remote(&app, 3, 30_000).await;
