@@ -366,6 +366,7 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
 ///   explore the rest); each step's round trained before the step (`overlap_env_step`), so a remote
 ///   client steps while the server learns; the best evaluated policy served.
+///
 /// `gamma` is the discount the Q range is derived for (the configuration's own).
 pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
     let bounded = spec

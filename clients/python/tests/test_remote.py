@@ -319,3 +319,25 @@ def test_cli(server: Server, capfd: pytest.CaptureFixture[str]) -> None:
     assert summary["evaluation"]["episodes"] == 2
     assert len(summary["evaluation"]["returns"]) == 2
     httpx.delete(f"{server.url}/v1/agents/{summary['agent']['id']}")
+
+
+def test_cli_without_a_preset_derives_auto_tm(
+    server: Server, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """Gymnasium's CartPole declares two features unbounded: auto-tm fits
+    its thresholds on warm-up observations the client steps."""
+    from clausal.cli import main
+
+    code = main(["train", "--url", server.url, "--gym-id", "CartPole-v1",
+                 "--seed", "3", "--steps", "300", "--eval-episodes", "2",
+                 "--no-progress"])
+    out = capfd.readouterr().out
+    assert code == 0, out
+    summary = json.loads(out)
+    agent = summary["agent"]
+    assert agent["status"] == "finished" and agent["preset"] == "auto-tm"
+    approximator = agent["config"]["approximator"]
+    assert approximator["kind"] == "iw_rtm"
+    assert approximator["encoder"]["kind"] == "quantile_thermometer"
+    assert agent["progress"]["steps"] == 300
+    httpx.delete(f"{server.url}/v1/agents/{agent['id']}")
