@@ -3,7 +3,8 @@
 # CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback, beside the same
 # configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (training
 # steps per second, as the agent reports them; the one evaluation at the end of each job counts in the
-# time, not the steps) and their ratio.
+# time, not the steps) and their ratio, then the remote rate with the training round after each step
+# instead of overlapping it, and with no training at all.
 #   benches/remote_env.sh [--steps N] [--preset P]   (default auto-tm, what a client gets with no preset)
 # Installs the Python client and Gymnasium into a venv outside the repo on first use.
 set -euo pipefail
@@ -65,6 +66,11 @@ started = time.perf_counter()
 remote.train(env=env, steps=steps, progress=False)
 wall = time.perf_counter() - started
 remote_rate = remote.refresh()["progress"]["steps_per_s"]
+# The same agent with each step's training round after the step, not overlapping it.
+serial_config = dict(config, training={"overlap_env_step": False})
+serial = client.create_agent(preset=preset, config=serial_config, env=env)
+serial.train(env=env, steps=steps, progress=False)
+serial_rate = serial.refresh()["progress"]["steps_per_s"]
 # The protocol alone: the same agent with learning never starting (acting, replay, no updates).
 idle = dict(config, training={"learning_starts": 10**9})
 protocol = client.create_agent(preset=preset, config=idle, env=env)
@@ -75,5 +81,6 @@ print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
 print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
       f"({steps / wall:.0f} steps/s over the client's whole call)")
 print(f"remote / embedded: {remote_rate / embedded_rate:.3f}")
+print(f"remote, training round after each step (overlap_env_step false): {serial_rate:.0f} steps/s")
 print(f"remote, no learning updates (the protocol and acting alone): {protocol_rate:.0f} steps/s")
 PY
