@@ -565,14 +565,15 @@ paths:
         Prometheus metrics in the OpenMetrics text format: requests and a latency histogram by method,
         route and status (timeouts and panics included), agents by status, each agent's steps,
         episodes, steps/s and latest evaluation return, environment steps, store failures and queued
-        writes, blocking slots in use.
-      security: []
+        writes, blocking slots in use. With a token configured it needs the API token or the
+        server's metrics token (--metrics-token), unless the server was started with --public-metrics.
       responses:
         "200":
           description: OpenMetrics text format.
           content:
             application/openmetrics-text:
               schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}

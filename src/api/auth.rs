@@ -2,6 +2,10 @@
 //! `Authorization: Bearer <token>`, compared in constant time. The WebSocket routes (whose browser
 //! clients cannot set headers) also take it as a percent-encoded `token` query parameter; no other
 //! route does, so a token never has to appear in the URLs of ordinary requests and their logs.
+//!
+//! `/metrics` lists every agent, so it is protected too: it takes the API token or a metrics token of
+//! its own (which opens nothing else), and is open to anyone only when the server says so
+//! (`--public-metrics`) or has no token at all.
 
 use axum::extract::{Request, State};
 use axum::http::StatusCode;
@@ -36,11 +40,23 @@ pub async fn require_token(
     request: Request,
     next: Next,
 ) -> Response {
-    let Some(token) = &state.options.token else {
-        return next.run(request).await;
-    };
+    let options = &state.options;
     let path = request.uri().path();
-    if !path.starts_with("/v1/") || path == "/v1/health" {
+    let accepted: Vec<&[u8]> = if path == "/metrics" {
+        if options.public_metrics {
+            return next.run(request).await;
+        }
+        [&options.token, &options.metrics_token]
+            .into_iter()
+            .flatten()
+            .map(|t| t.as_bytes())
+            .collect()
+    } else if path.starts_with("/v1/") && path != "/v1/health" {
+        options.token.iter().map(|t| t.as_bytes()).collect()
+    } else {
+        Vec::new()
+    };
+    if accepted.is_empty() {
         return next.run(request).await;
     }
     let given = request
@@ -56,7 +72,9 @@ pub async fn require_token(
         .map(std::borrow::Cow::Borrowed)
         .or(from_query.map(std::borrow::Cow::Owned))
     {
-        Some(given) if constant_time_eq(&given, token.as_bytes()) => next.run(request).await,
+        Some(given) if accepted.iter().any(|t| constant_time_eq(&given, t)) => {
+            next.run(request).await
+        }
         Some(_) => ApiError::new(
             StatusCode::UNAUTHORIZED,
             "unauthorized",

@@ -35,8 +35,13 @@ pub use errors::ApiError;
 /// Server settings that shape the API.
 #[derive(Debug, Clone)]
 pub struct ApiOptions {
-    /// Bearer token every `/v1` route but health requires, when set.
+    /// Bearer token every `/v1` route but health requires, when set; `/metrics` too, unless it is
+    /// public or has its own token.
     pub token: Option<String>,
+    /// A token that opens `/metrics` only (for a scraper), besides the API token.
+    pub metrics_token: Option<String>,
+    /// Serve `/metrics` without any token, on purpose, even when the API has one.
+    pub public_metrics: bool,
     /// Largest request body.
     pub max_body_bytes: usize,
     /// Longest a request may take.
@@ -56,6 +61,8 @@ impl Default for ApiOptions {
     fn default() -> Self {
         Self {
             token: None,
+            metrics_token: None,
+            public_metrics: false,
             max_body_bytes: 1 << 20,
             request_timeout: Duration::from_secs(60),
             max_ws_message_bytes: 64 << 10,

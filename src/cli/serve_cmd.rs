@@ -30,9 +30,16 @@ pub struct ServeArgs {
     /// Largest export file `POST /v1/agents/import` takes, in bytes.
     #[arg(long, default_value_t = clausal::api::DEFAULT_MAX_IMPORT_BYTES)]
     max_import_bytes: usize,
-    /// Require `Authorization: Bearer <token>` on every /v1 route but health.
+    /// Require `Authorization: Bearer <token>` on every /v1 route but health, and on /metrics.
     #[arg(long, env = "CLAUSAL_TOKEN", hide_env_values = true)]
     token: Option<String>,
+    /// A bearer token that opens /metrics only, for a Prometheus scraper (the API token opens it
+    /// too).
+    #[arg(long, env = "CLAUSAL_METRICS_TOKEN", hide_env_values = true)]
+    metrics_token: Option<String>,
+    /// Serve /metrics to anyone, without a token, even when the API has one.
+    #[arg(long, conflicts_with = "metrics_token")]
+    public_metrics: bool,
     /// Agents hosted at once.
     #[arg(long, default_value_t = 100)]
     max_agents: usize,
@@ -106,6 +113,8 @@ async fn serve(args: ServeArgs, blocking_slots: usize) -> Result<(), CliError> {
     hub.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
     let api = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
+        metrics_token: args.metrics_token.filter(|t| !t.is_empty()),
+        public_metrics: args.public_metrics,
         max_body_bytes: args.max_body_bytes,
         request_timeout: Duration::from_secs(args.request_timeout_s.max(1)),
         static_dir: args.static_dir,

@@ -715,3 +715,51 @@ async fn an_oversized_body_gets_its_413_even_when_the_client_writes_it_all_first
     assert!(status.contains("413"), "{status}");
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn metrics_need_the_api_token_or_their_own_unless_public() {
+    let metrics_status = |app: &TestApp, token: Option<&'static str>| {
+        let mut request = app.http.get(format!("{}/metrics", app.base));
+        if let Some(token) = token {
+            request = request.bearer_auth(token);
+        }
+        async move { request.send().await.unwrap().status().as_u16() }
+    };
+    let guarded = spawn_app_with(
+        clausal::hub::HubOptions::default(),
+        clausal::api::ApiOptions {
+            token: Some(TOKEN.into()),
+            metrics_token: Some("scrape".into()),
+            ..Default::default()
+        },
+    )
+    .await;
+    assert_eq!(metrics_status(&guarded, None).await, 401);
+    assert_eq!(metrics_status(&guarded, Some("wrong")).await, 401);
+    assert_eq!(metrics_status(&guarded, Some(TOKEN)).await, 200);
+    assert_eq!(metrics_status(&guarded, Some("scrape")).await, 200);
+    // The scraper's token opens nothing else.
+    let (status, _) = guarded
+        .http
+        .get(format!("{}/v1/agents", guarded.base))
+        .bearer_auth("scrape")
+        .send()
+        .await
+        .map(|r| (r.status().as_u16(), ()))
+        .unwrap();
+    assert_eq!(status, 401);
+    guarded.stop().await;
+    let public = spawn_app_with(
+        clausal::hub::HubOptions::default(),
+        clausal::api::ApiOptions {
+            token: Some(TOKEN.into()),
+            public_metrics: true,
+            ..Default::default()
+        },
+    )
+    .await;
+    assert_eq!(metrics_status(&public, None).await, 200);
+    let (status, _) = public.get("/v1/agents").await;
+    assert_eq!(status, 401, "public metrics leave the API guarded");
+    public.stop().await;
+}
