@@ -39,8 +39,9 @@ for preset in ("cartpole-tm", "cartpole-dqn"):
 PY
 # A greedy evaluation may be asked for up to 1000 episodes (500 steps each on Acrobot), longer than
 # schemathesis's default 10 s wait on two cores; the server answers every request within its own 60 s
-# limit (408 at worst), so waiting 90 s never cuts a request the server is still allowed to serve.
+# limit (408 at worst), so waiting 90 s never cuts a request the server is still allowed to serve, and
+# a response is held to that 60 s limit rather than to schemathesis's default of 10 s.
 "$venv/bin/schemathesis" --config-file "$repo/tests/contract/schemathesis.toml" \
-  run "$repo/openapi.yaml" --url "$base" --checks all --request-timeout 90 \
+  run "$repo/openapi.yaml" --url "$base" --checks all --request-timeout 90 --max-response-time 60 \
   --max-examples 25 --seed 1 --phases examples,coverage,fuzzing \
   --no-color "$@"
