@@ -42,21 +42,15 @@ pub async fn require_token(
 ) -> Response {
     let options = &state.options;
     let path = request.uri().path();
-    let accepted: Vec<&[u8]> = if path == "/metrics" {
-        if options.public_metrics {
-            return next.run(request).await;
-        }
-        [&options.token, &options.metrics_token]
-            .into_iter()
-            .flatten()
-            .map(|t| t.as_bytes())
-            .collect()
+    // The tokens that open this route; none: it is open.
+    let accepted: [Option<&String>; 2] = if path == "/metrics" && !options.public_metrics {
+        [options.token.as_ref(), options.metrics_token.as_ref()]
     } else if path.starts_with("/v1/") && path != "/v1/health" {
-        options.token.iter().map(|t| t.as_bytes()).collect()
+        [options.token.as_ref(), None]
     } else {
-        Vec::new()
+        [None, None]
     };
-    if accepted.is_empty() {
+    if accepted.iter().all(Option::is_none) {
         return next.run(request).await;
     }
     let given = request
@@ -72,7 +66,12 @@ pub async fn require_token(
         .map(std::borrow::Cow::Borrowed)
         .or(from_query.map(std::borrow::Cow::Owned))
     {
-        Some(given) if accepted.iter().any(|t| constant_time_eq(&given, t)) => {
+        Some(given)
+            if accepted
+                .iter()
+                .flatten()
+                .any(|t| constant_time_eq(&given, t.as_bytes())) =>
+        {
             next.run(request).await
         }
         Some(_) => ApiError::new(

@@ -444,12 +444,12 @@ impl RemoteLink {
 
     /// Sends `call` to the attached client and waits for its reply; returns it with the connection
     /// that answered.
-    fn call(self: &Arc<Self>, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
-        self.send(slot, call)?.wait()
+    fn call(&self, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
+        self.send(slot, call)?.wait(self)
     }
 
     /// Sends `call` to the attached client; its reply is awaited with [`PendingCall::wait`].
-    fn send(self: &Arc<Self>, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
+    fn send(&self, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
         let (reply, answer) = sync_channel(1);
         let state = self.lock();
         let attached = state.attached.as_ref().ok_or(RemoteFault::NotConnected)?;
@@ -464,7 +464,6 @@ impl RemoteLink {
             .send(request)
             .map_err(|_| RemoteFault::Disconnected)?;
         Ok(PendingCall {
-            link: self.clone(),
             connection: attached.connection,
             answer,
         })
@@ -511,16 +510,14 @@ impl RemoteLink {
 /// A call sent to the client whose reply has not been taken yet.
 #[derive(Debug)]
 struct PendingCall {
-    link: Arc<RemoteLink>,
     connection: u64,
     answer: Receiver<Reply>,
 }
 
 impl PendingCall {
-    /// Waits for the reply (at most the link's timeout, after which the client is dropped); returns
-    /// it with the connection that answered.
-    fn wait(self) -> Result<(Reply, u64), RemoteFault> {
-        let link = &self.link;
+    /// Waits for the reply on `link`, the link it was sent on (at most its timeout, after which the
+    /// client is dropped); returns it with the connection that answered.
+    fn wait(self, link: &RemoteLink) -> Result<(Reply, u64), RemoteFault> {
         match self.answer.recv_timeout(link.timeout) {
             Ok(reply) => Ok((reply, self.connection)),
             Err(RecvTimeoutError::Disconnected) => Err(RemoteFault::Disconnected),
@@ -623,7 +620,7 @@ impl Environment for RemoteEnv {
         let started = self.started.take();
         super::check_step(spec, self.running, action)?;
         let result = match started {
-            Some((begun, sent)) if begun == action => sent.and_then(PendingCall::wait),
+            Some((begun, sent)) if begun == action => sent.and_then(|p| p.wait(&self.link)),
             _ => self.link.call(self.slot, Call::Step { action }),
         };
         // A reply from another connection than the episode's reset is from a client that never saw

@@ -50,11 +50,27 @@ async fn cartpole_decl(app: &TestApp, timeout_ms: u64) -> Value {
 }
 
 async fn create_remote(app: &TestApp, seed: u64, timeout_ms: u64) -> String {
-    let mut config = cartpole_config(seed);
+    create_remote_with(app, cartpole_config(seed), timeout_ms).await
+}
+
+/// A remote CartPole agent of `config` (a patch over cartpole-tm).
+async fn create_remote_with(app: &TestApp, mut config: Value, timeout_ms: u64) -> String {
     config["env"] = json!("CartPole-v1");
     config["remote"] = cartpole_decl(app, timeout_ms).await;
     app.create(json!({"preset": "cartpole-tm", "config": config}))
         .await
+}
+
+/// Waits until agent `id` is paused because no client was connected to step it.
+async fn paused_for_want_of_a_client(app: &TestApp, id: &str) {
+    let agent = wait_status(app, id, "paused").await;
+    assert!(
+        agent["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no environment client"),
+        "{agent}"
+    );
 }
 
 /// The HTTP refusal of a WebSocket handshake to `path`: its status and error code.
@@ -312,12 +328,7 @@ async fn with_overlapped_steps_a_remote_agent_still_trains_exactly_as_the_embedd
     let serial = app
         .create(json!({"preset": "cartpole-tm", "config": cartpole_config(5)}))
         .await;
-    let mut config = overlapped(cartpole_config(5));
-    config["env"] = json!("CartPole-v1");
-    config["remote"] = cartpole_decl(&app, 30_000).await;
-    let remote = app
-        .create(json!({"preset": "cartpole-tm", "config": config}))
-        .await;
+    let remote = create_remote_with(&app, overlapped(cartpole_config(5)), 30_000).await;
     let job = json!({"steps": 2000});
     for id in [&embedded, &serial] {
         let (status, body) = app
@@ -544,14 +555,7 @@ async fn after_a_restart_a_remote_agent_is_paused_and_a_reconnected_client_resum
         .await;
     // Without a client the job cannot take a step: it pauses again, saying why.
     assert_eq!(status, 202, "{body}");
-    let agent = wait_status(&app, &remote, "paused").await;
-    assert!(
-        agent["reason"]
-            .as_str()
-            .unwrap()
-            .contains("no environment client"),
-        "{agent}"
-    );
+    paused_for_want_of_a_client(&app, &remote).await;
     let mut ws = connect(&app, &remote).await;
     app.post(&format!("/v1/agents/{remote}/resume"), json!({}))
         .await;
@@ -705,14 +709,7 @@ async fn a_job_started_before_any_client_still_resets_its_first_episode_with_the
     let remote = create_remote(&app, 13, 30_000).await;
     app.post(&format!("/v1/agents/{remote}/train"), json!({"steps": 50}))
         .await;
-    let agent = wait_status(&app, &remote, "paused").await;
-    assert!(
-        agent["reason"]
-            .as_str()
-            .unwrap()
-            .contains("no environment client"),
-        "{agent}"
-    );
+    paused_for_want_of_a_client(&app, &remote).await;
     let mut ws = connect(&app, &remote).await;
     app.post(&format!("/v1/agents/{remote}/resume"), json!({}))
         .await;
