@@ -17,7 +17,7 @@ pub const OPENAPI: &str = include_str!("../../openapi.yaml");
 #[derive(Debug, Args)]
 pub struct ServeArgs {
     /// Address to listen on.
-    #[arg(long, default_value = "127.0.0.1:8080")]
+    #[arg(long, env = "CLAUSAL_ADDR", default_value = "127.0.0.1:8080")]
     addr: SocketAddr,
     /// Agents training at once (default: the number of cores less one, at least one, so that
     /// training leaves a core to requests).
@@ -54,7 +54,7 @@ pub struct ServeArgs {
     #[arg(long)]
     static_dir: Option<PathBuf>,
     /// Where the SQLite database (agents, history, checkpoints) lives.
-    #[arg(long, default_value = "data")]
+    #[arg(long, env = "CLAUSAL_DATA_DIR", default_value = "data")]
     data_dir: PathBuf,
     /// Restart the training of agents that were interrupted by the last shutdown or crash.
     #[arg(long)]
