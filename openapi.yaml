@@ -562,16 +562,19 @@ paths:
     get:
       operationId: metrics
       summary: >-
-        Prometheus metrics in the OpenMetrics text format: requests and a latency histogram by method,
+        Prometheus metrics, in the OpenMetrics text format to a scraper whose Accept header prefers it
+        (Prometheus's does) and in the classic text format (0.0.4) otherwise: requests and a latency histogram by method,
         route and status (timeouts and panics included), agents by status, each agent's steps,
         episodes, steps/s and latest evaluation return, environment steps, store failures and queued
         writes, blocking slots in use. With a token configured it needs the API token or the
         server's metrics token (--metrics-token), unless the server was started with --public-metrics.
       responses:
         "200":
-          description: OpenMetrics text format.
+          description: OpenMetrics or the Prometheus text format, as negotiated.
           content:
             application/openmetrics-text:
+              schema: {type: string}
+            text/plain:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
 components:

@@ -9,6 +9,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use axum::extract::{MatchedPath, Request, State};
+use axum::http::HeaderMap;
+use axum::http::header::{ACCEPT, CONTENT_TYPE};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use prometheus_client::collector::Collector;
@@ -22,10 +24,8 @@ use prometheus_client::registry::Registry;
 use tokio::sync::Semaphore;
 
 use super::AppState;
+use super::prometheus_text;
 use crate::hub::{Hub, Status};
-
-/// The content type of the OpenMetrics text format `GET /metrics` answers in.
-const CONTENT_TYPE: &str = "application/openmetrics-text; version=1.0.0; charset=utf-8";
 
 /// Upper bounds of the request latency buckets, in seconds: from an inline `act` to a long evaluation.
 const LATENCY_BUCKETS: [f64; 15] = [
@@ -117,9 +117,19 @@ pub async fn count(State(state): State<AppState>, request: Request, next: Next) 
     response
 }
 
-/// `GET /metrics` in the OpenMetrics text format.
-pub async fn render(State(state): State<AppState>) -> impl IntoResponse {
-    ([("content-type", CONTENT_TYPE)], state.metrics.render())
+/// `GET /metrics`: OpenMetrics to a scraper that prefers it (Prometheus does), else the classic
+/// Prometheus text format.
+pub async fn render(State(state): State<AppState>, headers: HeaderMap) -> impl IntoResponse {
+    let openmetrics = state.metrics.render();
+    let accept = headers.get(ACCEPT).and_then(|v| v.to_str().ok());
+    if prometheus_text::wants_openmetrics(accept) {
+        ([(CONTENT_TYPE, prometheus_text::OPENMETRICS)], openmetrics)
+    } else {
+        (
+            [(CONTENT_TYPE, prometheus_text::TEXT)],
+            prometheus_text::from_openmetrics(&openmetrics),
+        )
+    }
 }
 
 /// The hub, for a collector (which must be `Debug`).

@@ -11,6 +11,7 @@ pub mod dashboard;
 pub mod errors;
 mod metrics;
 mod policy;
+mod prometheus_text;
 mod remote_env;
 mod stream;
 mod sweeps;

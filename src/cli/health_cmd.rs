@@ -56,9 +56,15 @@ mod tests {
 
     #[test]
     fn an_unspecified_listen_address_is_asked_on_loopback() {
-        assert_eq!(loopback_if_unspecified("0.0.0.0:8080".into()), "127.0.0.1:8080");
+        assert_eq!(
+            loopback_if_unspecified("0.0.0.0:8080".into()),
+            "127.0.0.1:8080"
+        );
         assert_eq!(loopback_if_unspecified("[::]:9".into()), "[::1]:9");
         assert_eq!(loopback_if_unspecified("10.0.0.2:80".into()), "10.0.0.2:80");
-        assert_eq!(loopback_if_unspecified("localhost:80".into()), "localhost:80");
+        assert_eq!(
+            loopback_if_unspecified("localhost:80".into()),
+            "localhost:80"
+        );
     }
 }

@@ -5,11 +5,13 @@
   drive.py check-restart URL ID       after a restart on the same volume: the agent, its episodes and
                                       its checkpoint are there; resume continues exactly as an
                                       uninterrupted agent of the same configuration trains
+Requests carry CLAUSAL_TOKEN as a bearer token when it is set.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 import urllib.request
@@ -33,9 +35,10 @@ WAIT_S = 120.0
 def call(url: str, method: str = "GET", body: Any = None) -> Any:
     """One JSON request; raises on any status but 2xx."""
     data = None if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(
-        url, data=data, method=method, headers={"content-type": "application/json"}
-    )
+    headers = {"content-type": "application/json"}
+    if token := os.environ.get("CLAUSAL_TOKEN"):
+        headers["authorization"] = f"Bearer {token}"
+    request = urllib.request.Request(url, data=data, method=method, headers=headers)
     with urllib.request.urlopen(request, timeout=60) as response:
         return json.loads(response.read() or b"null")
 

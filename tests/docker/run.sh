@@ -5,8 +5,11 @@
 # debootstrap and `docker import`), runs it with --network host on a free loopback port, waits for its
 # HEALTHCHECK, checks it runs as the non-root user, trains an agent, `docker stop`s it (SIGTERM, a
 # graceful checkpoint), starts a new container on the same volume and checks the agent, its episodes
-# and its checkpoint are kept and that resuming continues exactly. Also checks docker/compose.yaml
-# parses. Removes its containers and volume; keeps the images (a second run reuses the base).
+# and its checkpoint are kept and that resuming continues exactly. The server runs with an API token
+# and a metrics token, and Debian's Prometheus scrapes it with the compose profile's scrape
+# configuration (docker/prometheus/prometheus.yml, its target pointed at the test port). Also checks
+# that docker/compose.yaml parses, with and without its `metrics` profile. Removes its containers and
+# volume; keeps the images (a second run reuses the base).
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/../.." && pwd)"
 base_tag="clausal-ci/debian:bookworm-minbase"
@@ -15,8 +18,12 @@ volume="clausal-ci-data-$$"
 work="$(mktemp -d /tmp/clausal-docker-XXXXXX)"
 started_dockerd=""
 containers=()
+prometheus=""
+export CLAUSAL_TOKEN="api-$$-$RANDOM"
+metrics_token="scrape-$$-$RANDOM"
 
 cleanup() {
+  [ -z "$prometheus" ] || kill "$prometheus" 2>/dev/null || true
   for c in "${containers[@]}"; do docker rm -f "$c" >/dev/null 2>&1 || true; done
   docker volume rm -f "$volume" >/dev/null 2>&1 || true
   if [ -n "$started_dockerd" ]; then
@@ -35,6 +42,7 @@ apt_install() {
 # --- the engine ---------------------------------------------------------------------------------
 command -v dockerd >/dev/null || apt_install docker.io
 command -v docker-compose >/dev/null || docker compose version >/dev/null 2>&1 || apt_install docker-compose
+command -v prometheus >/dev/null || apt_install prometheus
 if ! docker info >/dev/null 2>&1; then
   # No bridge and no iptables rules: the containers use the host's network.
   dockerd --bridge=none --iptables=false --ip6tables=false >"$work/dockerd.log" 2>&1 &
@@ -76,6 +84,7 @@ run_server() {
   local name="clausal-ci-$$-$1"
   containers+=("$name")
   docker run -d --name "$name" --network host -e "CLAUSAL_ADDR=127.0.0.1:$port" \
+    -e CLAUSAL_TOKEN -e "CLAUSAL_METRICS_TOKEN=$metrics_token" \
     --health-interval 1s -v "$volume:/data" "$image" serve --workers 1 >/dev/null
   for _ in $(seq 600); do
     [ "$(docker inspect -f '{{.State.Health.Status}}' "$name")" = healthy ] && break
@@ -102,11 +111,39 @@ echo "docker: docker stop ended the server cleanly (exit 0)"
 run_server second
 python3 "$repo/tests/docker/drive.py" check-restart "$url" "$agent"
 
+# --- Prometheus scrapes it with the compose profile's configuration and the metrics token --------
+printf %s "$metrics_token" >"$work/token"
+sed -e "s|/tmp/clausal-metrics-token|$work/token|" -e "s|clausal:8080|127.0.0.1:$port|" \
+  -e "s|scrape_interval: 15s|scrape_interval: 1s|" "$repo/docker/prometheus/prometheus.yml" >"$work/prometheus.yml"
+promtool check config "$work/prometheus.yml" >/dev/null
+prom_port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+prometheus --config.file="$work/prometheus.yml" --storage.tsdb.path="$work/tsdb" \
+  --web.listen-address="127.0.0.1:$prom_port" >"$work/prometheus.log" 2>&1 &
+prometheus=$!
+python3 - "$prom_port" <<'PY'
+import json, sys, time, urllib.parse, urllib.request
+query = "http://127.0.0.1:%s/api/v1/query?" % sys.argv[1] + urllib.parse.urlencode(
+    {"query": 'sum(clausal_agents{job="clausal"})'})
+for _ in range(600):
+    try:
+        result = json.load(urllib.request.urlopen(query, timeout=2))["data"]["result"]
+        if result and float(result[0]["value"][1]) >= 2:
+            print("docker: Prometheus scrapes the container with the metrics token (%s agents)"
+                  % result[0]["value"][1])
+            break
+    except OSError:
+        pass
+    time.sleep(0.1)
+else:
+    sys.exit("Prometheus never scraped the server")
+PY
+[ "$(curl -sS -o /dev/null -w '%{http_code}' "$url/metrics")" = 401 ] ||
+  { echo "/metrics answered without a token"; exit 1; }
+
 # --- compose --------------------------------------------------------------------------------------
-if docker compose version >/dev/null 2>&1; then
-  docker compose -f "$repo/docker/compose.yaml" config -q
-else
-  docker-compose -f "$repo/docker/compose.yaml" config -q
-fi
-echo "docker: docker/compose.yaml parses"
+compose=(docker-compose)
+docker compose version >/dev/null 2>&1 && compose=(docker compose)
+"${compose[@]}" -f "$repo/docker/compose.yaml" config -q
+"${compose[@]}" -f "$repo/docker/compose.yaml" --profile metrics config -q
+echo "docker: docker/compose.yaml parses, with and without its metrics profile"
 echo "docker test passed"
