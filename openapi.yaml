@@ -477,7 +477,7 @@ paths:
             schema: {$ref: "#/components/schemas/SweepSpec"}
       responses:
         "202":
-          description: The sweep with every trial (pending); its scheduler runs them on the worker slots.
+          description: The sweep with every trial (pending, or submitted on Slurm); its scheduler runs them on the worker slots or follows the cluster's job.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Sweep"}
@@ -1244,7 +1244,16 @@ components:
                 episodes: {type: integer, minimum: 1, maximum: 100000000}
         eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 100}
         eval_every: {type: integer, minimum: 0, default: 0}
-        keep_agents: {type: boolean, default: false, description: "Keep each finished trial's agent (it counts toward --max-agents); otherwise a finished trial becomes a result and its agent is removed."}
+        keep_agents: {type: boolean, default: false, description: "Keep each finished trial's agent (it counts toward --max-agents); otherwise a finished trial becomes a result and its agent is removed. Not with executor slurm (422)."}
+        executor:
+          type: string
+          enum: [local, slurm]
+          default: local
+          description: >-
+            Where the trials run: the server's workers, or a Slurm job array (`slurm`: allowed only on a
+            server started with --sweep-dir whose host runs sbatch, else 422 executor_unavailable). The
+            server writes the plan into the sweep directory, submits the array, collects each result as
+            it lands (sweep_progress), cancels with scancel, and after a restart follows the same job.
     SweepProgress:
       type: object
       required: [total, done, running, pending, failed]
@@ -1285,6 +1294,13 @@ components:
         - type: object
           required: [spec, settings, table, trials]
           properties:
+            cluster:
+              type: object
+              description: A sweep run on Slurm — its plan directory and array job.
+              required: [dir, job]
+              properties:
+                dir: {type: string}
+                job: {type: [string, "null"]}
             spec: {$ref: "#/components/schemas/SweepSpec"}
             settings: {type: array, items: {type: object}}
             table:
@@ -1320,8 +1336,9 @@ components:
                   index: {type: integer}
                   setting: {type: integer}
                   seed: {type: integer}
-                  state: {type: string, enum: [pending, running, done, cancelled]}
+                  state: {type: string, enum: [pending, running, submitted, done, cancelled]}
                   agent: {type: string, description: The trial's agent while it runs.}
+                  job: {type: string, description: "The cluster's array job (task `{job}_{index}`) while the trial is submitted."}
                   result: {$ref: "#/components/schemas/TrialResult"}
     Event:
       description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`.

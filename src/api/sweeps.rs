@@ -24,6 +24,11 @@ impl From<SweepError> for ApiError {
                 ApiError::new(StatusCode::CONFLICT, "invalid_state", message)
             }
             SweepError::Hub(e) => e.into(),
+            SweepError::Executor(_) => ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "executor_unavailable",
+                message,
+            ),
         }
     }
 }
@@ -76,6 +81,9 @@ fn detail(sweep: &Sweep, curves: bool) -> Value {
     value["settings"] = json!(expansion.settings);
     value["table"] = serde_json::to_value(sweep.table()).expect("tables serialize");
     value["trials"] = json!(trials);
+    if let Some(cluster) = sweep.cluster() {
+        value["cluster"] = serde_json::to_value(cluster).expect("cluster jobs serialize");
+    }
     value
 }
 

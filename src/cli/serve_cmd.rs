@@ -56,6 +56,10 @@ pub struct ServeArgs {
     /// Where the SQLite database (agents, history, checkpoints) lives.
     #[arg(long, env = "CLAUSAL_DATA_DIR", default_value = "data")]
     data_dir: PathBuf,
+    /// A directory every cluster node shares, for sweeps run with `"executor": "slurm"` (a plan
+    /// folder per sweep); without it the Slurm executor is refused.
+    #[arg(long, env = "CLAUSAL_SWEEP_DIR")]
+    sweep_dir: Option<PathBuf>,
     /// Restart the training of agents that were interrupted by the last shutdown or crash.
     #[arg(long)]
     resume: bool,
@@ -111,6 +115,12 @@ async fn serve(args: ServeArgs, blocking_slots: usize) -> Result<(), CliError> {
         return Err("--checkpoint-interval-s must be a non-negative number".into());
     }
     hub.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
+    if let Some(dir) = &args.sweep_dir {
+        std::fs::create_dir_all(dir)
+            .and_then(|()| std::fs::canonicalize(dir))
+            .map(|dir| hub.sweep_dir = Some(dir))
+            .map_err(|e| format!("--sweep-dir {}: {e}", dir.display()))?;
+    }
     let api = ApiOptions {
         token: args.token.filter(|t| !t.is_empty()),
         metrics_token: args.metrics_token.filter(|t| !t.is_empty()),

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
 use clausal::hub::sweep::plan::Plan;
+use clausal::hub::sweep::plan_dir::{self, StoredResult};
 use clausal::hub::sweep::{Row, SweepSpec, SweepStatus, Table, TrialOutcome, TrialResult, Values};
 use clausal::hub::{AgentName, Hub, HubOptions, transfer};
 use serde_json::{Value, json};
@@ -218,93 +219,18 @@ fn print_table(out: &mut impl Write, table: &Table) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a rename, so a
-/// reader never sees half a file and a re-run simply replaces it.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let name = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or("a file name")?;
-    let temporary = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    {
-        let mut file = std::fs::File::create(&temporary)
-            .map_err(|e| format!("cannot write {}: {e}", temporary.display()))?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-    }
-    std::fs::rename(&temporary, path)
-        .map_err(|e| format!("cannot rename into {}: {e}", path.display()))?;
-    Ok(())
-}
-
-/// The Slurm job-array script of a plan: one CPU per task, a log per task, task i runs trial i.
-fn sbatch_script(dir: &Path, plan: &Plan, binary: &Path) -> String {
-    let last = plan.trials.len().saturating_sub(1);
-    let name: String = plan
-        .spec
-        .name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    format!(
-        "#!/bin/bash\n\
-         # Clausal sweep {name:?}: {n} trials, one array task each (written by `clausal sweep plan`).\n\
-         # Submit: sbatch {dir}/slurm.sbatch   (clusters cap arrays at MaxArraySize, often 1001: give\n\
-         # `--array=1000-1999` etc. on the sbatch command line to submit the rest in parts).\n\
-         # Then: clausal sweep collect {dir}\n\
-         #SBATCH --job-name=clausal-{name}\n\
-         #SBATCH --array=0-{last}\n\
-         #SBATCH --ntasks=1\n\
-         #SBATCH --cpus-per-task=1\n\
-         #SBATCH --requeue\n\
-         #SBATCH --output={dir}/logs/%A_%a.out\n\
-         set -euo pipefail\n\
-         CLAUSAL=\"${{CLAUSAL:-{binary}}}\"\n\
-         exec \"$CLAUSAL\" sweep trial \"{dir}\" \"$SLURM_ARRAY_TASK_ID\"\n",
-        n = plan.trials.len(),
-        dir = dir.display(),
-        binary = binary.display(),
-    )
-}
-
 fn plan(args: PlanArgs) -> Result<(), CliError> {
     let spec = read_spec(&args.spec)?;
     let expansion = spec.expand()?;
     let plan = Plan::new(spec, expansion);
-    for sub in ["results", "agents", "logs"] {
-        std::fs::create_dir_all(args.out.join(sub))
-            .map_err(|e| format!("cannot create {}: {e}", args.out.join(sub).display()))?;
-    }
-    let dir = std::fs::canonicalize(&args.out)?;
-    write_atomic(&dir.join("plan.json"), &serde_json::to_vec_pretty(&plan)?)?;
-    let binary = std::env::current_exe()?;
-    write_atomic(
-        &dir.join("slurm.sbatch"),
-        sbatch_script(&dir, &plan, &binary).as_bytes(),
-    )?;
+    let dir = plan_dir::write(&args.out, &plan, &std::env::current_exe()?)?;
     println!(
         "{} trials planned in {}; submit with: sbatch {}",
         plan.trials.len(),
         dir.display(),
-        dir.join("slurm.sbatch").display()
+        plan_dir::script_path(&dir).display()
     );
     Ok(())
-}
-
-fn read_plan(dir: &Path) -> Result<Plan, CliError> {
-    let path = dir.join("plan.json");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let plan: Plan =
-        serde_json::from_str(&text).map_err(|e| format!("invalid plan {}: {e}", path.display()))?;
-    plan.check()?;
-    Ok(plan)
 }
 
 /// The task index: the argument, else the array scheduler's variable.
@@ -324,7 +250,7 @@ fn task_index(given: Option<usize>) -> Result<usize, CliError> {
 }
 
 fn trial(args: TrialArgs) -> Result<(), CliError> {
-    let plan = read_plan(&args.dir)?;
+    let plan = plan_dir::read_plan(&args.dir)?;
     let index = task_index(args.index)?;
     let trial = plan.trials.get(index).ok_or_else(|| {
         format!(
@@ -348,13 +274,10 @@ fn trial(args: TrialArgs) -> Result<(), CliError> {
     if result.outcome == TrialOutcome::Finished
         && let Ok(file) = transfer::export(&agent)
     {
-        write_atomic(
-            &args.dir.join("agents").join(format!("{index}.json")),
-            &file,
-        )?;
+        plan_dir::write_atomic(&plan_dir::agent_path(&args.dir, index), &file)?;
     }
-    write_atomic(
-        &args.dir.join("results").join(format!("{index}.json")),
+    plan_dir::write_atomic(
+        &plan_dir::result_path(&args.dir, index),
         &serde_json::to_vec(&result)?,
     )?;
     println!("{}", trial_line(&result, &plan.settings[trial.setting]));
@@ -362,21 +285,15 @@ fn trial(args: TrialArgs) -> Result<(), CliError> {
 }
 
 fn collect(args: CollectArgs) -> Result<(), CliError> {
-    let plan = read_plan(&args.dir)?;
+    let plan = plan_dir::read_plan(&args.dir)?;
     let mut results = Vec::new();
     let mut missing = Vec::new();
     let mut unreadable = Vec::new();
     for trial in &plan.trials {
-        let path = args
-            .dir
-            .join("results")
-            .join(format!("{}.json", trial.index));
-        match std::fs::read(&path) {
-            Err(_) => missing.push(trial.index),
-            Ok(bytes) => match serde_json::from_slice::<TrialResult>(&bytes) {
-                Ok(result) if result.index == trial.index => results.push(result),
-                _ => unreadable.push(trial.index),
-            },
+        match plan_dir::read_result(&args.dir, trial.index) {
+            StoredResult::Missing => missing.push(trial.index),
+            StoredResult::Unreadable => unreadable.push(trial.index),
+            StoredResult::Found(result) => results.push(result),
         }
     }
     let failed: Vec<usize> = results
@@ -426,8 +343,7 @@ fn import_all(
         .iter()
         .filter(|r| r.outcome == TrialOutcome::Finished)
     {
-        let path = dir.join("agents").join(format!("{}.json", result.index));
-        let Ok(file) = std::fs::read(&path) else {
+        let Ok(file) = std::fs::read(plan_dir::agent_path(dir, result.index)) else {
             continue;
         };
         let response = http::request(

@@ -11,7 +11,7 @@ use std::time::Instant;
 use clap::{ArgGroup, Args};
 use clausal::env;
 use clausal::hub::repository::RepositoryError;
-use clausal::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
     Status, StorageError, StorageHealth, TrainRequest,
@@ -257,6 +257,10 @@ impl Recorder for Printer {
 
     fn sweep_deleted(&self, id: &str) {
         self.store().sweep_deleted(id);
+    }
+
+    fn sweep_cluster(&self, id: &str, cluster: &ClusterJob) {
+        self.store().sweep_cluster(id, cluster);
     }
 
     fn flush(&self) -> Result<(), StorageError> {

@@ -153,6 +153,9 @@ pub struct HubOptions {
     pub checkpoint_interval: std::time::Duration,
     /// Whether checkpoints include the replay memory (needed for exact resumption).
     pub checkpoint_replay: bool,
+    /// A directory every cluster node shares, where sweeps with the Slurm executor keep their plans
+    /// (one folder per sweep); without one, the Slurm executor is refused.
+    pub sweep_dir: Option<std::path::PathBuf>,
 }
 
 impl Default for HubOptions {
@@ -166,6 +169,7 @@ impl Default for HubOptions {
             checkpoint_every: 10,
             checkpoint_interval: std::time::Duration::from_secs(2),
             checkpoint_replay: true,
+            sweep_dir: None,
         }
     }
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::job::Job;
 use super::lifecycle::Status;
-use super::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use super::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
@@ -108,6 +108,8 @@ pub trait Recorder: Send + Sync {
     fn sweep_status(&self, id: &str, status: SweepStatus);
     /// A sweep was deleted.
     fn sweep_deleted(&self, id: &str);
+    /// A sweep run on a cluster got its plan directory or its job.
+    fn sweep_cluster(&self, id: &str, cluster: &ClusterJob);
     /// Waits until the store has tried everything recorded so far (whether each write was stored,
     /// [`Self::health`] counts); an error when it did not answer in time or is closed.
     fn flush(&self) -> Result<(), StorageError>;
@@ -188,6 +190,7 @@ impl Recorder for NullRecorder {
     fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
     fn sweep_status(&self, _: &str, _: SweepStatus) {}
     fn sweep_deleted(&self, _: &str) {}
+    fn sweep_cluster(&self, _: &str, _: &ClusterJob) {}
     fn flush(&self) -> Result<(), StorageError> {
         Ok(())
     }

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use rusqlite::{Connection, OptionalExtension, params};
 
 use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
-use crate::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
@@ -29,6 +29,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/001_init.sql"),
     include_str!("migrations/002_sweeps.sql"),
     include_str!("migrations/003_policies.sql"),
+    include_str!("migrations/004_sweep_cluster.sql"),
 ];
 
 /// Why the store could not do something.
@@ -84,6 +85,10 @@ enum Write {
     SweepDeleted {
         id: String,
     },
+    SweepCluster {
+        id: String,
+        cluster: String,
+    },
     Policy {
         id: String,
         data: String,
@@ -133,6 +138,7 @@ impl Write {
             Write::SweepTrial { id, .. } => ("sweep trial", id),
             Write::SweepStatus { id, .. } => ("sweep status", id),
             Write::SweepDeleted { id } => ("sweep deletion", id),
+            Write::SweepCluster { id, .. } => ("sweep cluster job", id),
             Write::Policy { id, .. } => ("policy", id),
             Write::Status { id, .. } => ("status", id),
             Write::Episode { id, .. } => ("episode", id),
@@ -427,7 +433,7 @@ impl Store {
         let _ = self.flush();
         let conn = open_connection(&self.path)?;
         let mut stmt =
-            conn.prepare("SELECT id, spec, status, created_at FROM sweeps ORDER BY seq")?;
+            conn.prepare("SELECT id, spec, status, created_at, cluster FROM sweeps ORDER BY seq")?;
         let rows = stmt
             .query_map([], |r| {
                 Ok((
@@ -435,11 +441,12 @@ impl Store {
                     r.get::<_, String>(1)?,
                     r.get::<_, String>(2)?,
                     r.get::<_, f64>(3)?,
+                    r.get::<_, Option<String>>(4)?,
                 ))
             })?
             .collect::<Result<Vec<_>, _>>()?;
         let mut sweeps = Vec::new();
-        for (id, spec, status, created_at) in rows {
+        for (id, spec, status, created_at, cluster) in rows {
             let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
                 what,
                 agent: id.clone(),
@@ -449,6 +456,10 @@ impl Store {
                 serde_json::from_str(&spec).map_err(|e| corrupt("sweep spec", &e))?;
             let status: SweepStatus = serde_json::from_value(serde_json::Value::String(status))
                 .map_err(|e| corrupt("sweep status", &e))?;
+            let cluster: Option<ClusterJob> = cluster
+                .map(|c| serde_json::from_str(&c))
+                .transpose()
+                .map_err(|e| corrupt("sweep cluster job", &e))?;
             let mut q = conn.prepare(
                 "SELECT trial, state FROM sweep_trials WHERE sweep_id = ?1 ORDER BY trial",
             )?;
@@ -465,6 +476,7 @@ impl Store {
                 status,
                 created_at: Timestamp::from_unix_seconds(created_at),
                 trials,
+                cluster,
             });
         }
         Ok(sweeps)
@@ -653,6 +665,13 @@ impl Recorder for Store {
         self.send(Write::SweepDeleted { id: id.to_string() });
     }
 
+    fn sweep_cluster(&self, id: &str, cluster: &ClusterJob) {
+        self.send(Write::SweepCluster {
+            id: id.to_string(),
+            cluster: serde_json::to_string(cluster).expect("cluster jobs serialize"),
+        });
+    }
+
     fn flush(&self) -> Result<(), StorageError> {
         let (done, wait) = mpsc::channel();
         if !self.send(Write::Flush(done)) {
@@ -781,6 +800,12 @@ fn apply(tx: &rusqlite::Transaction<'_>, write: &Write) -> Result<(), rusqlite::
         }
         Write::SweepDeleted { id } => {
             tx.execute("DELETE FROM sweeps WHERE id = ?1", [id])?;
+        }
+        Write::SweepCluster { id, cluster } => {
+            tx.execute(
+                "UPDATE sweeps SET cluster = ?2, updated_at = ?3 WHERE id = ?1",
+                params![id, cluster, Timestamp::now().unix_seconds()],
+            )?;
         }
         Write::Policy { id, data } => {
             tx.execute(

@@ -77,6 +77,8 @@ export async function sweepView(view, id, cleanup, current) {
   const progress = el("span", {});
   const tbody = el("tbody");
   const chartBox = el("div", { class: "chart", id: "sweep-chart" });
+  const failures = el("section", { class: "panel", id: "sweep-failures", hidden: true });
+  const where = el("p", { class: "muted", id: "sweep-executor" });
   const chartTitle = el("h2", {}, "Learning curves");
   let chosen = null;
   let sweep = null;
@@ -105,6 +107,15 @@ export async function sweepView(view, id, cleanup, current) {
     status.textContent = sweep.status;
     progress.textContent = progressText(sweep.progress);
     cancel.disabled = sweep.status !== "running";
+    where.textContent = sweep.cluster
+      ? `On Slurm: array job ${sweep.cluster.job ?? "(not submitted)"}, plan in ${sweep.cluster.dir}`
+      : "On this server's workers";
+    const failed = sweep.trials.filter((t) => t.result && t.result.outcome === "failed");
+    failures.hidden = failed.length === 0;
+    failures.replaceChildren(el("h2", {}, `Failed trials (${failed.length})`),
+      ...failed.map((t) => el("div", { class: "failure" },
+        el("p", {}, `trial ${t.index} · setting ${t.setting} · seed ${t.seed}`),
+        el("pre", {}, t.result.reason ?? ""))));
     tbody.replaceChildren(...sweep.table.rows.map((r, rank) => el("tr", {
       "data-setting": String(r.setting),
       class: r.setting === (chosen ?? sweep.table.best) ? "chosen" : "",
@@ -132,10 +143,11 @@ export async function sweepView(view, id, cleanup, current) {
     }) }, "Delete"),
     el("a", { href: `#/agents` }, "agents"));
   view.replaceChildren(title,
-    el("section", { class: "panel" }, el("div", { class: "controls" }, status, progress, buttons)),
+    el("section", { class: "panel" }, el("div", { class: "controls" }, status, progress, buttons), where),
     el("section", { class: "panel" }, el("h2", {}, "Results (best first; click a row for its curves)"),
       el("div", { class: "table-wrap" }, el("table", { id: "sweep-table" },
         el("thead", {}, el("tr", {}, ["rank", "setting", "seeds", "mean return ± std", "win rate", "train win", "steps", "wall s"].map((h) => el("th", {}, h)))), tbody))),
+    failures,
     el("section", { class: "panel" }, chartTitle, chartBox));
   cleanup.push(onEvent((event) => {
     if ((event.type === "sweep_progress" || event.type === "sweep_finished") && event.sweep === id) render();

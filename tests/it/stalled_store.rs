@@ -10,7 +10,7 @@ use clausal::hub::lifecycle::Status;
 use clausal::hub::repository::{
     AgentRecord, Recorder, Repository, RepositoryError, StorageError, StorageHealth,
 };
-use clausal::hub::sweep::{SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{Hub, HubOptions};
 use clausal::rl::policy::CompactPolicy;
 use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport};
@@ -58,6 +58,7 @@ impl Recorder for GatedStore {
     fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
     fn sweep_status(&self, _: &str, _: SweepStatus) {}
     fn sweep_deleted(&self, _: &str) {}
+    fn sweep_cluster(&self, _: &str, _: &ClusterJob) {}
     fn flush(&self) -> Result<(), StorageError> {
         Ok(())
     }

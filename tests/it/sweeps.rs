@@ -98,6 +98,24 @@ async fn bad_specs_are_422_with_the_path_and_start_nothing() {
     }
     let (status, body) = app.post("/v1/sweeps", json!({"name": "x"})).await;
     assert_eq!(status, 422, "{body}");
+    // The Slurm executor needs a server with a sweep directory (this one has none); an unknown
+    // executor is a malformed spec.
+    let (status, body) = app
+        .post("/v1/sweeps", with(json!({"executor": "slurm"})))
+        .await;
+    assert_eq!(status, 422, "{body}");
+    assert_eq!(body["error"]["code"], "executor_unavailable", "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("--sweep-dir"),
+        "{body}"
+    );
+    let (status, body) = app
+        .post("/v1/sweeps", with(json!({"executor": "kubernetes"})))
+        .await;
+    assert_eq!(status, 422, "{body}");
     assert_eq!(app.get("/v1/sweeps").await.1["items"], json!([]));
     assert_eq!(app.get("/v1/agents").await.1["items"], json!([]));
     app.stop().await;

@@ -152,5 +152,44 @@ assert table(again) == table(collected)
 assert collected["best"] == local["best"]
 print("slurm: the collected table equals the local run:", table(collected))
 PY
-grep -l "sweep trial" "$work/plan/logs/"* >/dev/null 2>&1 || true
+
+# --- the same sweeps sent to the cluster by the server (executor "slurm") -------------------------
+# The server from above restarts with a shared sweep directory; SLURM_CONF reaches sbatch through
+# its environment.
+kill "${pids[-1]}"; wait "${pids[-1]}" 2>/dev/null || true; unset 'pids[-1]'
+start_server() {
+  "$clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$work/server-data" \
+    --sweep-dir "$work/sweeps" >>"$work/log/serve.log" 2>&1 &
+  server=$!
+  for _ in $(seq 200); do "$clausal" health --addr "127.0.0.1:$port" >/dev/null 2>&1 && break; sleep 0.05; done
+}
+start_server
+pids+=("$server")
+"$clausal" watch --addr "127.0.0.1:$port" >"$work/events.jsonl" 2>/dev/null &
+watcher=$!
+pids+=("$watcher")
+python3 "$repo/tests/slurm/server_sweeps.py" "http://127.0.0.1:$port" "$work" table
+kill "$watcher"
+python3 - "$work" <<'PY'
+import json, sys
+events = [json.loads(l) for l in open(f"{sys.argv[1]}/events.jsonl") if l.strip()]
+progress = [e for e in events if e.get("type") == "sweep_progress"]
+finished = [e for e in events if e.get("type") == "sweep_finished"]
+assert len(progress) == 6 and sorted(e["trial"]["index"] for e in progress) == list(range(6)), progress
+assert len(finished) == 1 and finished[0]["status"] == "finished", finished
+print("slurm: the server streamed sweep_progress for each of the 6 trials as it landed, then sweep_finished")
+PY
+python3 "$repo/tests/slurm/server_sweeps.py" "http://127.0.0.1:$port" "$work" cancel
+# Restart: a sweep is submitted, the server stops while its tasks run, one task is cancelled on the
+# cluster meanwhile, and the restarted server follows the same job to the end.
+python3 "$repo/tests/slurm/server_sweeps.py" "http://127.0.0.1:$port" "$work" submit >"$work/restart.json"
+kill "$server"; wait "$server" 2>/dev/null || true
+job="$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["job"])' "$work/restart.json")"
+victim="$(squeue -h -r -j "$job" -o %i | tail -n 1)"
+[ -n "$victim" ] || { echo "every task of $job ended before the restart"; exit 1; }
+scancel "$victim"
+echo "slurm: server stopped; cancelled task $victim on the cluster meanwhile"
+start_server
+pids+=("$server")
+python3 "$repo/tests/slurm/server_sweeps.py" "http://127.0.0.1:$port" "$work" after-restart "${victim#*_}"
 echo "slurm test passed"

@@ -5,16 +5,20 @@
 //! `sweep_progress` and `sweep_finished` on the bus. A sweep survives a restart: finished trials keep
 //! their results, interrupted ones resume, pending ones start.
 
+mod cluster;
 pub mod plan;
+pub mod plan_dir;
+pub mod slurm;
 pub mod spec;
 pub mod table;
 
+use std::path::PathBuf;
 use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-pub use spec::{Expansion, SpecError, SweepSpec, Trial, Values};
+pub use spec::{Executor, Expansion, SpecError, SweepSpec, Trial, Values};
 pub use table::{Row, Table, TrialOutcome, TrialResult};
 
 use super::lifecycle::Status;
@@ -44,6 +48,11 @@ pub enum TrialState {
         /// The trial's agent.
         agent: String,
     },
+    /// Submitted to the cluster as a task of a job array: queued or running there.
+    Submitted {
+        /// The array job's id (the task is `{job}_{index}`).
+        job: String,
+    },
     /// It ended with a result.
     Done {
         /// What it produced.
@@ -66,6 +75,17 @@ pub struct SweepRecord {
     pub created_at: Timestamp,
     /// Every trial's state, by index (missing ones are pending).
     pub trials: Vec<(usize, TrialState)>,
+    /// Where it runs on a cluster (Slurm executor), once its plan is written.
+    pub cluster: Option<ClusterJob>,
+}
+
+/// A sweep's plan directory and array job on a cluster.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClusterJob {
+    /// The plan directory (on the shared filesystem).
+    pub dir: PathBuf,
+    /// The array job's id, once submitted.
+    pub job: Option<String>,
 }
 
 /// A sweep's progress counters.
@@ -75,7 +95,7 @@ pub struct Progress {
     pub total: usize,
     /// Trials with a result.
     pub done: usize,
-    /// Trials whose agent is queued, training or paused.
+    /// Trials whose agent is queued, training or paused, or queued or running on the cluster.
     pub running: usize,
     /// Trials not started.
     pub pending: usize,
@@ -88,6 +108,8 @@ struct SweepState {
     /// A cancel was asked for; the scheduler stops the trials and then sets `Cancelled`.
     cancelling: bool,
     trials: Vec<TrialState>,
+    /// Its plan directory and job, for a sweep run on a cluster.
+    cluster: Option<ClusterJob>,
 }
 
 /// A hosted sweep.
@@ -129,6 +151,11 @@ impl Sweep {
 
     fn lock(&self) -> std::sync::MutexGuard<'_, SweepState> {
         self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Its plan directory and job, for a sweep run on a cluster.
+    pub fn cluster(&self) -> Option<ClusterJob> {
+        self.lock().cluster.clone()
     }
 
     /// Every trial's state, by index.
@@ -187,7 +214,7 @@ fn progress_of(trials: &[TrialState]) -> Progress {
     for t in trials {
         match t {
             TrialState::Pending => p.pending += 1,
-            TrialState::Running { .. } => p.running += 1,
+            TrialState::Running { .. } | TrialState::Submitted { .. } => p.running += 1,
             TrialState::Done { result } => {
                 p.done += 1;
                 p.failed += usize::from(result.outcome == TrialOutcome::Failed);
@@ -234,6 +261,17 @@ impl Hub {
             return Err(SweepError::Hub(HubError::ShuttingDown));
         }
         let expansion = spec.expand()?;
+        if spec.executor == Executor::Slurm {
+            if spec.keep_agents {
+                return Err(SweepError::Executor(
+                    "keep_agents is not supported with executor \"slurm\": each finished trial's \
+                     agent is in the plan directory's agents/ folder (`clausal sweep collect DIR \
+                     --server URL` imports them)"
+                        .into(),
+                ));
+            }
+            self.check_cluster()?;
+        }
         let id = {
             let sweeps = self
                 .inner
@@ -262,12 +300,23 @@ impl Hub {
                 status: SweepStatus::Running,
                 cancelling: false,
                 trials,
+                cluster: None,
             }),
             changed: Condvar::new(),
         });
         self.inner
             .recorder
             .sweep_created(&sweep.id, &sweep.spec, sweep.created_at);
+        if sweep.spec.executor == Executor::Slurm
+            && let Err(e) = self.submit_to_cluster(&sweep)
+        {
+            // Nothing is left of a sweep the cluster refused.
+            self.inner.recorder.sweep_deleted(&sweep.id);
+            if let Some(root) = &self.options().sweep_dir {
+                let _ = std::fs::remove_dir_all(root.join(&sweep.id));
+            }
+            return Err(e);
+        }
         self.host_sweep(sweep.clone());
         Ok(sweep)
     }
@@ -282,7 +331,10 @@ impl Hub {
             let hub = self.clone();
             let handle = std::thread::Builder::new()
                 .name(format!("sweep-{}", sweep.id))
-                .spawn(move || hub.schedule(&sweep));
+                .spawn(move || match sweep.spec.executor {
+                    Executor::Local => hub.schedule(&sweep),
+                    Executor::Slurm => hub.schedule_on_cluster(&sweep),
+                });
             match handle {
                 Ok(handle) => self
                     .inner
@@ -313,6 +365,7 @@ impl Hub {
                 status: record.status,
                 cancelling: false,
                 trials,
+                cluster: record.cluster,
             }),
             changed: Condvar::new(),
         });
@@ -435,24 +488,28 @@ impl Hub {
             if !sweep.spec.keep_agents {
                 let _ = self.delete(&id);
             }
-            self.set_trial(
-                sweep,
-                index,
-                TrialState::Done {
-                    result: result.clone(),
-                },
-            );
-            let progress = sweep.progress();
-            self.inner.bus.publish_detached(
-                "sweep_progress",
-                &ProgressEvent {
-                    sweep: &sweep.id,
-                    progress,
-                    trial: &result,
-                    best: sweep.table().best,
-                },
-            );
+            self.trial_done(sweep, index, result);
         }
+    }
+
+    /// Records a trial's result and announces it as `sweep_progress`.
+    fn trial_done(&self, sweep: &Sweep, index: usize, result: TrialResult) {
+        self.set_trial(
+            sweep,
+            index,
+            TrialState::Done {
+                result: result.clone(),
+            },
+        );
+        self.inner.bus.publish_detached(
+            "sweep_progress",
+            &ProgressEvent {
+                sweep: &sweep.id,
+                progress: sweep.progress(),
+                trial: &result,
+                best: sweep.table().best,
+            },
+        );
     }
 
     /// Creates and queues the next pending trial's agent.
@@ -586,4 +643,7 @@ pub enum SweepError {
     /// The hub refused.
     #[error("{0}")]
     Hub(#[from] HubError),
+    /// The spec's executor cannot run here.
+    #[error("{0}")]
+    Executor(String),
 }

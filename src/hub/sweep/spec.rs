@@ -190,6 +190,28 @@ pub struct SweepSpec {
     /// finished trial becomes a result row with its learning curve and its agent is removed.
     #[serde(default)]
     pub keep_agents: bool,
+    /// Where the trials run: the server's own workers (the default) or a Slurm job array.
+    #[serde(default, skip_serializing_if = "Executor::is_local")]
+    pub executor: Executor,
+}
+
+/// Where a sweep's trials run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Executor {
+    /// On the hub's worker slots, as ordinary agents.
+    #[default]
+    Local,
+    /// As a Slurm job array over a plan directory every node shares (`clausal sweep trial` per
+    /// task); needs a server started with a sweep directory, on a host where `sbatch` runs.
+    Slurm,
+}
+
+impl Executor {
+    /// Whether this is the default executor.
+    pub fn is_local(&self) -> bool {
+        *self == Executor::Local
+    }
 }
 
 fn default_eval_episodes() -> u32 {
