@@ -382,6 +382,33 @@ paths:
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/policy-map.svg:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: policyMap
+      summary: >-
+        A policy map as an SVG image: the action the served (or compact) policy chooses over a grid of
+        two observation features, every other feature held at its median along one greedy episode,
+        with that episode's trajectory drawn over it. Without x and y, the two features the policy is
+        most sensitive to (the share of values across a feature's range that change its action at
+        states along the episode). The root element's data-x and data-y name the features drawn.
+      parameters:
+        - {name: x, in: query, description: The horizontal feature's name (with y)., schema: {type: string}}
+        - {name: y, in: query, description: The vertical feature's name (with x)., schema: {type: string}}
+        - {name: policy, in: query, schema: {type: string, enum: [full, compact], default: full}}
+        - {name: resolution, in: query, description: Grid cells per axis., schema: {type: integer, minimum: 2, maximum: 128, default: 48}}
+        - {name: seed, in: query, description: The episode's seed (default the agent's first evaluation seed)., schema: {type: integer, minimum: 0, maximum: 18446744073709551615}}
+      responses:
+        "200":
+          description: The image.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/agents/{id}/stream:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:

@@ -11,6 +11,7 @@ pub mod dashboard;
 pub mod errors;
 mod metrics;
 mod policy;
+mod policy_map;
 mod prometheus_text;
 mod remote_env;
 mod stream;
@@ -210,6 +211,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/act", post(agents::act)),
         ("/v1/agents/{id}/clauses", get(agents::clauses)),
         ("/v1/agents/{id}/rollout", get(agents::rollout)),
+        ("/v1/agents/{id}/policy-map.svg", get(policy_map::svg)),
         (
             "/v1/agents/{id}/policy",
             post(policy::build).get(policy::get),

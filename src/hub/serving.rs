@@ -13,6 +13,7 @@ use crate::env::{EnvError, EnvSpec};
 use crate::rl::eval::{Evaluation, EvaluationReport, evaluate};
 use crate::rl::interpret::{ClauseOrder, ClauseReport, Decision, clause_report, decide};
 use crate::rl::policy::{CompactDecision, CompactPolicy, compact_episodes};
+use crate::rl::policy_map::{PolicyMap, PolicyMapError, policy_map};
 use crate::rl::rollout::{Rollout, greedy_rollout};
 
 /// Which of an agent's policies to use.
@@ -220,6 +221,62 @@ impl Agent {
             kind: self.config().approximator.kind().to_string(),
         })?;
         Ok((report, snapshot.episodes))
+    }
+
+    /// The map of a policy over two observation features named `x` and `y` (by default the two it
+    /// is most sensitive to), from one greedy episode from `seed` (default: its first evaluation
+    /// seed). CPU work: call it off the async runtime.
+    pub fn policy_map(
+        &self,
+        axes: (Option<&str>, Option<&str>),
+        policy: PolicyChoice,
+        resolution: usize,
+        seed: Option<u64>,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<PolicyMap, HubError> {
+        let spec = self.spec();
+        let feature = |name: &str| {
+            spec.observations
+                .iter()
+                .position(|f| f.name == name)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = spec.observations.iter().map(|f| f.name).collect();
+                    HubError::InvalidInput(format!(
+                        "{name:?} is not one of this agent's features: {names:?}"
+                    ))
+                })
+        };
+        let axes = match axes {
+            (None, None) => None,
+            (Some(x), Some(y)) => Some((feature(x)?, feature(y)?)),
+            _ => {
+                return Err(HubError::InvalidInput(
+                    "give both x and y, or neither (the two features the policy is most \
+                     sensitive to)"
+                        .into(),
+                ));
+            }
+        };
+        let compact = match policy {
+            PolicyChoice::Full => None,
+            PolicyChoice::Compact => Some(self.compact_policy()?),
+        };
+        self.check_environment()?;
+        let snapshot = self.snapshot();
+        let decide = |obs: &[f32]| match &compact {
+            Some(compact) => compact.act(obs),
+            None => crate::rl::approximator::greedy(
+                &snapshot
+                    .approximator
+                    .q_values(obs)
+                    .expect("environment observations have the environment's length"),
+            ),
+        };
+        let seed = seed.unwrap_or(self.config().eval_seed);
+        policy_map(&decide, self.source(), seed, axes, resolution, cancelled).map_err(|e| match e {
+            PolicyMapError::Env(e) => e.into(),
+            other => HubError::InvalidInput(other.to_string()),
+        })
     }
 
     /// One greedy episode of the served policy from `seed` (default: its first evaluation seed), frame

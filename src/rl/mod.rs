@@ -22,6 +22,8 @@ pub mod interpret;
 pub mod mlp;
 pub mod policy;
 pub mod policy_code;
+pub mod policy_map;
+pub mod policy_svg;
 pub mod presets;
 pub mod replay;
 pub mod rollout;

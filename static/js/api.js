@@ -21,10 +21,13 @@ export class ApiError extends Error {
   }
 }
 
+function authorization() {
+  return token() ? { Authorization: `Bearer ${token()}` } : {};
+}
+
 /** Calls the API and returns the parsed JSON body (null for 204). */
 export async function call(method, path, body) {
-  const headers = {};
-  if (token()) headers.Authorization = `Bearer ${token()}`;
+  const headers = authorization();
   if (body !== undefined) headers["Content-Type"] = "application/json";
   const response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
   if (response.status === 204) return null;
@@ -40,6 +43,22 @@ export async function call(method, path, body) {
     throw new ApiError(response.status, error.code, error.message);
   }
   return data;
+}
+
+/** GETs a resource that is not JSON (an SVG image) as text; errors as `call` reports them. */
+export async function getText(path) {
+  const response = await fetch(path, { headers: authorization() });
+  const text = await response.text();
+  if (!response.ok) {
+    let error = null;
+    try {
+      error = JSON.parse(text).error;
+    } catch {
+      error = null;
+    }
+    throw new ApiError(response.status, error?.code ?? `http_${response.status}`, error?.message ?? httpMessage(response, text));
+  }
+  return text;
 }
 
 /** "HTTP 502 Bad Gateway: …" with the body's readable text (tags dropped, cut to 200 characters). */

@@ -6,6 +6,7 @@
 import { all, call, setToken, token } from "./api.js";
 import { attempt, el, fmt, label, toast } from "./dom.js";
 import { compactFrameText, policyPanel } from "./policy.js";
+import { policyMapPanel } from "./policy_map.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
@@ -227,6 +228,8 @@ async function agentView(id, current) {
   const [agent, [firstEpisodes, firstEvaluations]] = await Promise.all([call("GET", `/v1/agents/${id}`), fetchHistory()]);
   // A remote environment's declared feature names label its replay.
   const featureNames = (agent.config?.remote?.observations || []).map((f) => f.name);
+  const embedded = agent.config?.remote ? null : (await all("/v1/environments")).find((e) => e.name === agent.env);
+  const observationNames = featureNames.length ? featureNames : (embedded?.observations || []).map((f) => f.name);
   if (!current()) return; // the user has moved on: paint nothing
   mergeAgent(agent);
   const spec = state.envs.get(agent.env);
@@ -330,7 +333,8 @@ async function agentView(id, current) {
       el("section", { class: "panel" }, el("h2", {}, "Literals per clause"), literalsBox),
       el("section", { class: "panel" }, el("h2", {}, "Share of clauses firing"), firingBox)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
-    policyPanel(id, Boolean(agent.policy), () => { rollout = null; }));
+    policyPanel(id, Boolean(agent.policy), () => { rollout = null; }),
+    policyMapPanel(id, observationNames));
 
   let chart, epsChart, rateChart, learningCharts;
   let rates = [];

@@ -1,6 +1,6 @@
 // Drives the dashboard in headless Chromium: create an agent, train it, watch the chart fill from the
-// WebSocket, open the clause panel and the rollout replay, check the console stays clean, and save
-// screenshots of each view (laptop and phone widths).
+// WebSocket, open the clause panel, the rollout replay and the policy map, check the console stays
+// clean, and save screenshots of each view (laptop and phone widths).
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
@@ -105,6 +105,22 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.waitForSelector("#frame-compact");
     await page.locator("#replay-panel").scrollIntoViewIfNeeded();
     await page.screenshot({ path: join(artifacts, "replay.png") });
+
+    // The policy map: by default over the two features the policy is most sensitive to (the
+    // selectors then name them); then over two chosen features, and of the compact policy.
+    await page.locator("#policy-map-panel").scrollIntoViewIfNeeded();
+    await page.click("#draw-map");
+    await page.waitForSelector("#policy-map svg #trajectory");
+    const drawnX = await page.locator("#map-x").inputValue();
+    assert.ok(drawnX.length > 0, "the default map names its x feature");
+    assert.equal(await page.locator("#policy-map svg").getAttribute("data-x"), drawnX);
+    await page.selectOption("#map-x", "pole_angle");
+    await page.selectOption("#map-y", "pole_angular_velocity");
+    await page.selectOption("#map-policy", "compact");
+    await page.click("#draw-map");
+    await page.waitForFunction(() => document.querySelector("#policy-map svg")?.getAttribute("data-y") === "pole_angular_velocity");
+    assert.ok((await page.locator("#policy-map svg #cells rect").count()) > 0);
+    await page.locator("#policy-map-panel").screenshot({ path: join(artifacts, "policy-map.png") });
 
     // Keyboard alone: tab to the compare link and follow it.
     await page.goto(`http://127.0.0.1:${port}/#/compare`);

@@ -9,7 +9,9 @@ use std::time::Duration;
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
 
-use crate::support::{TempDir, TestApp, spawn_persistent_app};
+use clausal::hub::serving::PolicyChoice;
+
+use crate::support::{TempDir, TestApp, spawn_app_with, spawn_persistent_app};
 
 fn options() -> clausal::hub::HubOptions {
     clausal::hub::HubOptions {
@@ -296,4 +298,95 @@ async fn a_full_explanation_lists_the_clauses_that_carry_the_vote_and_sums_the_r
     assert_eq!(status, 422);
     app.stop().await;
     store.close();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_policy_map_is_the_policy_s_own_choice_over_two_features_served_as_svg() {
+    let app = spawn_app_with(options(), clausal::api::ApiOptions::default()).await;
+    let id = trained_agent(&app).await;
+    let agent = app.hub.get(&id).unwrap();
+    let map = {
+        let agent = agent.clone();
+        tokio::task::spawn_blocking(move || {
+            agent.policy_map(
+                (Some("pole_angle"), Some("pole_angular_velocity")),
+                PolicyChoice::Full,
+                12,
+                Some(3),
+                &|| false,
+            )
+        })
+        .await
+        .unwrap()
+        .unwrap()
+    };
+    assert_eq!((map.x, map.y, map.resolution), (2, 3, 12));
+    // Every cell is what `act` answers for the held observation with the cell's two values.
+    for (cell, action) in map.actions.iter().enumerate() {
+        let (row, column) = (cell / 12, cell % 12);
+        let centre =
+            |range: [f32; 2], k: usize| range[0] + (range[1] - range[0]) * (k as f32 + 0.5) / 12.0;
+        let mut obs: Vec<f64> = map.held.iter().map(|&v| f64::from(v)).collect();
+        obs[2] = f64::from(centre(map.x_range, column));
+        obs[3] = f64::from(centre(map.y_range, row));
+        let (status, decision) = app
+            .post(&format!("/v1/agents/{id}/act"), json!({"observation": obs}))
+            .await;
+        assert_eq!(status, 200, "{decision}");
+        assert_eq!(decision["action"], *action, "cell {cell}");
+    }
+    // The trajectory is the greedy rollout of the same seed.
+    let (_, rollout) = app.get(&format!("/v1/agents/{id}/rollout?seed=3")).await;
+    let frames = rollout["frames"].as_array().unwrap();
+    assert_eq!(map.trajectory.len(), frames.len());
+    assert_eq!(map.episode_return, rollout["return"].as_f64().unwrap());
+
+    let svg = |query: &str| {
+        let url = format!("{}/v1/agents/{id}/policy-map.svg{query}", app.base);
+        let http = app.http.clone();
+        async move {
+            let response = http.get(url).send().await.unwrap();
+            let status = response.status().as_u16();
+            let kind = response.headers()["content-type"]
+                .to_str()
+                .unwrap()
+                .to_string();
+            (status, kind, response.text().await.unwrap())
+        }
+    };
+    let (status, kind, body) = svg("").await;
+    assert_eq!((status, kind.as_str()), (200, "image/svg+xml"), "{body}");
+    assert!(body.starts_with("<svg") && body.contains(r#"<g id="trajectory">"#));
+    let (status, _, body) = svg("?x=cart_velocity&y=pole_angle&resolution=8").await;
+    assert_eq!(status, 200);
+    assert!(body.contains(r#"data-x="cart_velocity" data-y="pole_angle""#));
+    for (query, code) in [
+        ("?x=pole_angle", "invalid_value"),
+        ("?x=pole_angle&y=pole_angle", "invalid_value"),
+        ("?x=nope&y=pole_angle", "invalid_value"),
+        ("?resolution=1", "invalid_value"),
+        ("?resolution=129", "invalid_value"),
+        ("?colour=red", "invalid_value"),
+    ] {
+        let (status, body) = app
+            .get(&format!("/v1/agents/{id}/policy-map.svg{query}"))
+            .await;
+        assert_eq!(status, 422, "{query}: {body}");
+        assert_eq!(body["error"]["code"], code, "{query}: {body}");
+    }
+    // No compact policy yet: the same answer as every other compact route.
+    let (status, body) = app
+        .get(&format!("/v1/agents/{id}/policy-map.svg?policy=compact"))
+        .await;
+    let (act_status, act_body) = app
+        .post(
+            &format!("/v1/agents/{id}/act"),
+            json!({"observation": [0.0, 0.0, 0.0, 0.0], "policy": "compact"}),
+        )
+        .await;
+    assert_eq!(
+        (status, &body["error"]["code"]),
+        (act_status, &act_body["error"]["code"])
+    );
+    app.stop().await;
 }
