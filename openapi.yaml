@@ -302,6 +302,7 @@ paths:
               properties:
                 max_rules_per_action: {type: integer, minimum: 1, maximum: 1000, default: 10}
                 max_conditions: {type: integer, minimum: 1, maximum: 1000, default: 4}
+                min_interval_share: {type: number, minimum: 0, exclusiveMaximum: 0.5, default: 0.02, description: "The narrowest interval a rule may give a feature, as a share of the feature's range over the distillation's rollouts (no slivers)."}
                 seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the distillation's rollouts (default the agent's seed).}
       responses:
         "200":
@@ -1075,6 +1076,7 @@ components:
           properties:
             max_rules_per_action: {type: integer}
             max_conditions: {type: integer}
+            min_interval_share: {type: number, description: 0 for policies built before there was a minimum.}
         built_at_episode: {type: integer}
         seed: {type: integer}
     CompactDecision:

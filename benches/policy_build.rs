@@ -25,10 +25,7 @@ fn trained() -> Trainer {
 fn build_compact_policy(bencher: Bencher) {
     let trainer = trained();
     let source = trainer.source().clone();
-    let limits = Limits {
-        max_rules_per_action: 10,
-        max_conditions: 4,
-    };
+    let limits = Limits::default();
     bencher.bench_local(|| {
         distill(
             trainer.served(),

@@ -26,6 +26,8 @@ pub(super) struct BuildRequest {
     max_conditions: Option<Whole>,
     #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     seed: Option<Whole>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
+    min_interval_share: Option<f64>,
 }
 
 fn limit(value: Option<Whole>, default: usize, name: &str) -> Result<usize, ApiError> {
@@ -50,7 +52,12 @@ pub(super) async fn build(
             defaults.max_conditions,
             "max_conditions",
         )?,
+        min_interval_share: body
+            .min_interval_share
+            .unwrap_or(defaults.min_interval_share),
     };
+    crate::rl::policy::check_min_interval_share(limits.min_interval_share)
+        .map_err(|e| ApiError::invalid(format!("min_interval_share: {e}")))?;
     let agent = state.hub.get(&id)?;
     let seed = body.seed.map_or(agent.config().seed, |s| s.0);
     let hub = state.hub.clone();

@@ -77,6 +77,10 @@ pub struct TrainArgs {
     /// Conditions per rule of the compact policy.
     #[arg(long, default_value_t = 4)]
     max_conditions: usize,
+    /// The narrowest interval a compact rule may give a feature, as a share of its range in the
+    /// agent's rollouts.
+    #[arg(long, default_value_t = clausal::rl::policy::DEFAULT_MIN_INTERVAL_SHARE)]
+    min_interval_share: f64,
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
@@ -341,6 +345,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         let limits = Limits {
             max_rules_per_action: args.max_rules,
             max_conditions: args.max_conditions,
+            min_interval_share: args.min_interval_share,
         };
         check_limits(limits)?;
         let building = Instant::now();
@@ -411,5 +416,7 @@ fn check_limits(limits: Limits) -> Result<(), CliError> {
     use clausal::count::Count;
     Count::parse("--max-rules", limits.max_rules_per_action as u64)?;
     Count::parse("--max-conditions", limits.max_conditions as u64)?;
+    clausal::rl::policy::check_min_interval_share(limits.min_interval_share)
+        .map_err(|e| format!("--min-interval-share: {e}"))?;
     Ok(())
 }

@@ -196,6 +196,9 @@ def test_agent_routes() -> None:
                 text="def act(o): return 0",
                 headers={"content-type": "text/x-python"},
             ),
+            ("GET", path + "/policy-map.svg"): lambda r: httpx.Response(
+                200, text="<svg/>", headers={"content-type": "image/svg+xml"}
+            ),
             ("POST", path + "/pause"): {**AGENT, "status": "paused"},
             ("DELETE", path): lambda r: httpx.Response(204),
             ("GET", path + "/export"): {"format": "clausal-agent"},
@@ -231,6 +234,10 @@ def test_agent_routes() -> None:
     assert recorder.body() == {"max_rules_per_action": 3}
     assert agent.policy(format="python") == "def act(o): return 0"
     assert recorder.requests[-1].url.params["format"] == "python"
+    assert agent.policy_map_svg(x="a", y="b", resolution=8) == "<svg/>"
+    sent_params = recorder.requests[-1].url.params
+    assert (sent_params["x"], sent_params["y"]) == ("a", "b")
+    assert sent_params["resolution"] == "8" and "seed" not in sent_params
 
     assert agent.pause()["status"] == "paused"
     assert agent.export() == {"format": "clausal-agent"}

@@ -4,6 +4,7 @@
 
 use rand::{Rng, SeedableRng};
 
+use super::round::round_thresholds;
 use super::tree::{Criterion, Labelled, Leaf, grow, majority};
 use super::{ActionRules, CompactPolicy, Condition, Limits, PolicyEvaluation, Rule};
 use crate::env::{EnvError, EnvSource, EnvSpec, Environment, Slot};
@@ -221,6 +222,21 @@ pub fn distill(
     if cancelled() {
         return Ok(None);
     }
+    // Readable bounds: as few digits as keep the policy's actions on the states it learnt from and
+    // on its validation episodes' states.
+    let mut states: Vec<Vec<f32>> = data.into_iter().map(|d| d.obs).collect();
+    let mut recorder = ByObservation(|obs: &[f32]| {
+        states.push(obs.to_vec());
+        policy.act(obs)
+    });
+    run_episodes(
+        source,
+        VALIDATION_EPISODES,
+        validation_seed,
+        &mut recorder,
+        &never,
+    )?;
+    round_thresholds(&mut policy, &states);
     // Fidelity on fresh rollouts of both policies.
     let mut states = Vec::new();
     let fidelity_seed = base.wrapping_add(9_000);

@@ -22,6 +22,7 @@
 //! learner (`tree`), and the DAgger distillation that feeds it rollouts ([`distill`]).
 
 mod distill;
+mod round;
 mod text;
 mod tree;
 
@@ -31,16 +32,32 @@ pub use text::text;
 use serde::{Deserialize, Serialize};
 
 use super::eval::EvaluationReport;
-use crate::encode::fmt;
 use crate::env::EnvSpec;
 
 /// The size limits of a compact policy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Limits {
     /// Rules listed for each action.
     pub max_rules_per_action: usize,
     /// Interval conditions in each rule (distinct features).
     pub max_conditions: usize,
+    /// The narrowest interval a rule may give a feature, as a share of the feature's range over the
+    /// full agent's rollouts (0 for policies stored before there was one).
+    #[serde(default)]
+    pub min_interval_share: f64,
+}
+
+/// The default [`Limits::min_interval_share`]: no interval narrower than 2 % of the range seen.
+pub const DEFAULT_MIN_INTERVAL_SHARE: f64 = 0.02;
+
+/// Checks a [`Limits::min_interval_share`]: a number in [0, 0.5) (half the range would leave a
+/// feature no split at all).
+pub fn check_min_interval_share(share: f64) -> Result<(), String> {
+    if (0.0..0.5).contains(&share) {
+        Ok(())
+    } else {
+        Err(format!("must be at least 0 and below 0.5, got {share}"))
+    }
 }
 
 impl Default for Limits {
@@ -48,6 +65,7 @@ impl Default for Limits {
         Self {
             max_rules_per_action: 10,
             max_conditions: 4,
+            min_interval_share: DEFAULT_MIN_INTERVAL_SHARE,
         }
     }
 }
@@ -71,11 +89,12 @@ impl Condition {
         self.low.is_none_or(|low| x >= low) && self.high.is_none_or(|high| x < high)
     }
 
+    /// The condition as text, its bounds printed exactly (shortest form that reads back the same).
     fn text(&self) -> String {
         match (self.low, self.high) {
-            (Some(lo), Some(hi)) => format!("{} ≤ {} < {}", fmt(lo), self.feature, fmt(hi)),
-            (Some(lo), None) => format!("{} ≥ {}", self.feature, fmt(lo)),
-            (None, Some(hi)) => format!("{} < {}", self.feature, fmt(hi)),
+            (Some(lo), Some(hi)) => format!("{lo} ≤ {} < {hi}", self.feature),
+            (Some(lo), None) => format!("{} ≥ {lo}", self.feature),
+            (None, Some(hi)) => format!("{} < {hi}", self.feature),
             (None, None) => format!("any {}", self.feature),
         }
     }
@@ -308,6 +327,35 @@ mod tests {
     }
 
     #[test]
+    fn no_interval_is_narrower_than_its_share_of_the_range() {
+        // Action 1 only on a sliver (1 % of the range) that holds half the states: without a floor
+        // the tree cuts it out exactly.
+        let data: Vec<Labelled> = (0..1000)
+            .map(|i| i as f32 / 500.0 - 1.0)
+            .chain((0..1000).map(|i| 0.3 + i as f32 / 50_000.0))
+            .map(|x| Labelled {
+                obs: vec![x],
+                label: usize::from((0.3..0.32).contains(&x)),
+            })
+            .collect();
+        let width = |leaves: &[Leaf]| {
+            leaves
+                .iter()
+                .map(|l| l.bounds[0].1.unwrap_or(1.0) - l.bounds[0].0.unwrap_or(-1.0))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut limits = Limits {
+            min_interval_share: 0.0,
+            ..Limits::default()
+        };
+        let free = grow(&data, 2, limits, 0, Criterion::Gini);
+        assert!(width(&free) < 0.03, "{}", width(&free));
+        limits.min_interval_share = 0.05;
+        let floored = grow(&data, 2, limits, 0, Criterion::Gini);
+        assert!(width(&floored) >= 0.1 - 1e-9, "{}", width(&floored));
+    }
+
+    #[test]
     fn gini_takes_a_split_that_fixes_no_label_yet_and_counting_errors_does_not() {
         // Action 1 only where both features are positive (a quarter of the states): splitting on either
         // feature alone leaves action 0 the majority on both sides, so it fixes no label.
@@ -321,6 +369,7 @@ mod tests {
         let limits = Limits {
             max_rules_per_action: 10,
             max_conditions: 4,
+            min_interval_share: 0.0,
         };
         let errors = grow(&data, 2, limits, 0, Criterion::Errors);
         assert_eq!(errors.len(), 1);
@@ -425,6 +474,7 @@ mod tests {
             let limits = Limits {
                 max_rules_per_action: rules,
                 max_conditions: conditions,
+                min_interval_share: 0.0,
             };
             let leaves = grow(&data, 2, limits, 0, Criterion::Errors);
             assert!(leaves.iter().filter(|l| l.label == 1).count() <= rules);

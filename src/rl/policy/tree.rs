@@ -84,6 +84,7 @@ pub(super) fn best_split(
     n_actions: usize,
     limits: Limits,
     criterion: Criterion,
+    extent: &[Extent],
 ) -> Option<Split> {
     let total = label_counts(&leaf.samples, data, n_actions);
     let correct = majority_of(&total).1;
@@ -95,7 +96,7 @@ pub(super) fn best_split(
     let mut values: Vec<f32> = Vec::with_capacity(leaf.samples.len());
     let mut left = vec![0usize; n_actions];
     let mut right = vec![0usize; n_actions];
-    for feature in 0..dim {
+    for (feature, extent) in extent.iter().enumerate().take(dim) {
         if !leaf.features.contains(&feature) && leaf.features.len() >= limits.max_conditions {
             continue;
         }
@@ -115,11 +116,19 @@ pub(super) fn best_split(
         let step = (values.len() - 1).div_ceil(CANDIDATES).max(1);
         left.fill(0);
         let mut next = 0;
+        let (low, high) = leaf.bounds[feature];
+        let low = low.unwrap_or(extent.low);
+        let high = high.unwrap_or(extent.high);
         for k in (0..values.len() - 1).step_by(step) {
             let threshold = (f64::from(values[k]) + f64::from(values[k + 1])) / 2.0;
             while next < sorted.len() && f64::from(sorted[next].0) < threshold {
                 left[sorted[next].1] += 1;
                 next += 1;
+            }
+            // Neither side may be a sliver of the feature's range.
+            let narrowest = extent.min_width;
+            if threshold - low < narrowest || high - threshold < narrowest {
+                continue;
             }
             for (r, (t, l)) in right.iter_mut().zip(total.iter().zip(&left)) {
                 *r = t - l;
@@ -152,8 +161,38 @@ pub(super) fn best_split(
     })
 }
 
+/// A feature's range over the states a tree learns from, and the narrowest interval a rule may give
+/// it there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Extent {
+    pub(super) low: f64,
+    pub(super) high: f64,
+    pub(super) min_width: f64,
+}
+
+/// Every feature's extent over `data`, with `share` of its range as the narrowest interval.
+pub(super) fn extents(data: &[Labelled], share: f64) -> Vec<Extent> {
+    let dim = data.first().map_or(0, |d| d.obs.len());
+    (0..dim)
+        .map(|f| {
+            let (low, high) = data
+                .iter()
+                .map(|d| f64::from(d.obs[f]))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                });
+            Extent {
+                low,
+                high,
+                min_width: share.max(0.0) * (high - low).max(0.0),
+            }
+        })
+        .collect()
+}
+
 /// Grows a tree on `data` within `limits` and returns its leaves; `default` is the action whose
-/// leaves need no rule.
+/// leaves need no rule. No leaf's interval of a feature is narrower than `limits.min_interval_share`
+/// of the feature's range over `data` (the rollouts it learns from).
 pub(super) fn grow(
     data: &[Labelled],
     n_actions: usize,
@@ -161,6 +200,7 @@ pub(super) fn grow(
     default: usize,
     criterion: Criterion,
 ) -> Vec<Leaf> {
+    let extent = extents(data, limits.min_interval_share);
     let dim = data.first().map_or(0, |d| d.obs.len());
     let all: Vec<usize> = (0..data.len()).collect();
     let (label, _) = majority(&all, data, n_actions);
@@ -171,7 +211,7 @@ pub(super) fn grow(
         label,
     };
     // Each leaf with its best split, found once when the leaf is made.
-    let split_of = |leaf: &Leaf| best_split(leaf, data, n_actions, limits, criterion);
+    let split_of = |leaf: &Leaf| best_split(leaf, data, n_actions, limits, criterion, &extent);
     let mut leaves = vec![(split_of(&root), root)];
     loop {
         // The split that gains most by the criterion without pushing an action past its rule limit.

@@ -337,7 +337,8 @@ class Agent:
                      **options: Any) -> dict[str, Any]:
         """``POST …/policy``: distil a compact rule policy.
 
-        ``options``: ``max_rules_per_action``, ``max_conditions``, ``seed``.
+        ``options``: ``max_rules_per_action``, ``max_conditions``,
+        ``min_interval_share``, ``seed``.
         """
         result: dict[str, Any] = self._with_env(
             env, lambda: self.client.request(
@@ -349,6 +350,20 @@ class Agent:
         source code (a string) with ``format="python"`` or ``"rust"``."""
         return self.client.request("GET", self._path("/policy"),
                                    params={"format": format})
+
+    def policy_map_svg(self, x: str | None = None, y: str | None = None,
+                       policy: str = "full", resolution: int | None = None,
+                       seed: int | None = None,
+                       env: EnvLike | None = None) -> str:
+        """``GET …/policy-map.svg``: the action the policy chooses over two
+        features (by default the two it is most sensitive to), with a
+        greedy episode drawn over it, as SVG text (save it, or show it in a
+        notebook with ``IPython.display.SVG``)."""
+        svg: str = self._with_env(env, lambda: self.client.request(
+            "GET", self._path("/policy-map.svg"),
+            params={"x": x, "y": y, "policy": policy,
+                    "resolution": resolution, "seed": seed}))
+        return svg
 
     def export(self) -> dict[str, Any]:
         """``GET …/export``: the self-contained export file, parsed."""
