@@ -222,9 +222,8 @@ pub fn distill(
     if cancelled() {
         return Ok(None);
     }
-    // Readable bounds: as few digits as keep the policy's actions on the states it learnt from and
-    // on its validation episodes' states.
-    let mut states: Vec<Vec<f32>> = data.into_iter().map(|d| d.obs).collect();
+    // Readable bounds: as few digits as keep the policy's actions on its validation episodes' states.
+    let mut states: Vec<Vec<f32>> = Vec::new();
     let mut recorder = ByObservation(|obs: &[f32]| {
         states.push(obs.to_vec());
         policy.act(obs)

@@ -1,12 +1,13 @@
 //! Readable thresholds: each bound of a compact policy's rules rounded to the fewest significant
-//! digits (at most [`MAX_DIGITS`]) that leave the policy's action unchanged on every given state, so
-//! a rule reads `pole_angle < 0.006` rather than `pole_angle < 0.0059723`. A bound shared by two rules
+//! digits (at most [`MAX_DIGITS`], enough to tell any two float32 observations apart) that leave
+//! the policy's action unchanged on every given state (the states of its validation episodes), so a
+//! rule reads `pole_angle < 0.006` rather than `pole_angle < 0.0059723`. A bound shared by two rules
 //! (the two sides of one split) is rounded in both.
 
 use super::CompactPolicy;
 
 /// The most significant digits a bound is rounded to; a bound that needs more keeps its value.
-pub const MAX_DIGITS: usize = 6;
+pub const MAX_DIGITS: usize = 9;
 
 /// `x` rounded to `digits` significant digits (the nearest double to that short decimal).
 pub fn round_significant(x: f64, digits: usize) -> f64 {
@@ -33,16 +34,25 @@ pub fn round_thresholds(policy: &mut CompactPolicy, states: &[Vec<f32>]) {
     bounds.sort_by(f64::total_cmp);
     bounds.dedup();
     for bound in bounds {
+        let features = features_bounded_by(policy, bound);
         for digits in 1..=MAX_DIGITS {
             let rounded = round_significant(bound, digits);
             if rounded == bound {
                 break;
             }
             let candidate = replaced(policy, bound, rounded);
+            // Only a state with one of those features between the two values can change action.
+            let (lo, hi) = (bound.min(rounded), bound.max(rounded));
+            let moved = |s: &[f32]| {
+                features
+                    .iter()
+                    .any(|&f| (lo..=hi).contains(&f64::from(s[f])))
+            };
             if well_formed(&candidate)
                 && states
                     .iter()
                     .zip(&reference)
+                    .filter(|(s, _)| moved(s))
                     .all(|(s, &a)| candidate.act(s) == a)
             {
                 *policy = candidate;
@@ -58,6 +68,21 @@ pub fn round_thresholds(policy: &mut CompactPolicy, states: &[Vec<f32>]) {
             .collect::<Vec<_>>()
             .join(" AND ");
     }
+}
+
+/// The features of the conditions that have `bound` as a bound.
+fn features_bounded_by(policy: &CompactPolicy, bound: f64) -> Vec<usize> {
+    let mut features: Vec<usize> = policy
+        .actions
+        .iter()
+        .flat_map(|a| &a.rules)
+        .flat_map(|r| &r.conditions)
+        .filter(|c| c.low == Some(bound) || c.high == Some(bound))
+        .map(|c| c.index)
+        .collect();
+    features.sort_unstable();
+    features.dedup();
+    features
 }
 
 /// The policy with every bound equal to `from` set to `to`.
