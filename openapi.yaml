@@ -26,11 +26,18 @@ paths:
             application/json:
               schema:
                 type: object
-                required: [status, version, agents]
+                required: [status, version, agents, storage]
                 properties:
-                  status: {type: string, const: ok}
+                  status: {type: string, enum: [ok, degraded], description: "degraded: some writes could not be stored (see storage and reason); the server still answers."}
                   version: {type: string}
                   agents: {type: integer, minimum: 0}
+                  storage:
+                    type: object
+                    required: [failed_writes, unsaved_checkpoints]
+                    properties:
+                      failed_writes: {type: integer, minimum: 0}
+                      unsaved_checkpoints: {type: integer, minimum: 0}
+                  reason: {type: string, description: What failed last (only when degraded).}
   /v1/environments:
     get:
       operationId: listEnvironments
@@ -335,6 +342,7 @@ paths:
             text/x-rust: {schema: {type: string}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}/clauses:
     parameters: [{$ref: "#/components/parameters/id"}]

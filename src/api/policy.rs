@@ -4,7 +4,7 @@
 
 use axum::Json;
 use axum::extract::{Path, State};
-use axum::http::{StatusCode, header};
+use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::json;
@@ -89,13 +89,8 @@ pub(super) async fn get(
     ApiQuery(query): ApiQuery<GetQuery>,
 ) -> Result<Response, ApiError> {
     let agent = state.hub.get(&id)?;
-    let policy = agent.policy().ok_or_else(|| {
-        ApiError::new(
-            StatusCode::NOT_FOUND,
-            "no_policy",
-            format!("agent {id} has no compact policy; POST /v1/agents/{id}/policy builds one"),
-        )
-    })?;
+    // The same answer as every other route that needs the compact policy (409 no_policy).
+    let policy = agent.compact_policy()?;
     Ok(match query.format.unwrap_or(Format::Json) {
         Format::Json => Json(json!(*policy)).into_response(),
         Format::Python => (

@@ -98,7 +98,12 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     let (app, store) = spawn_persistent_app(&dir.0, options()).await;
     let id = trained_agent(&app).await;
     let path = format!("/v1/agents/{id}/policy");
-    assert_eq!(app.get(&path).await.0, 404, "none built yet");
+    let (status, body) = app.get(&path).await;
+    assert_eq!(
+        (status, &body["error"]["code"]),
+        (409, &json!("no_policy")),
+        "none built yet"
+    );
     for bad in [
         json!({"max_rules_per_action": 0}),
         json!({"max_rules_per_action": 1001}),
@@ -111,7 +116,7 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
         assert_eq!(status, 422, "{bad}: {body}");
         assert!(body["error"]["message"].as_str().is_some());
     }
-    assert_eq!(app.get(&path).await.0, 404, "bad limits built nothing");
+    assert_eq!(app.get(&path).await.0, 409, "bad limits built nothing");
 
     let (status, policy) = app
         .post(
