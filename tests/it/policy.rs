@@ -111,6 +111,9 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
         json!({"max_conditions": "two"}),
         json!({"seed": -1}),
         json!({"colour": 1}),
+        json!({"min_interval_share": -0.1}),
+        json!({"min_interval_share": 0.5}),
+        json!({"min_interval_share": "wide"}),
     ] {
         let (status, body) = app.post(&path, bad.clone()).await;
         assert_eq!(status, 422, "{bad}: {body}");
@@ -135,7 +138,7 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     }
     assert_eq!(
         policy["limits"],
-        json!({"max_rules_per_action": 3, "max_conditions": 2})
+        json!({"max_rules_per_action": 3, "max_conditions": 2, "min_interval_share": 0.02})
     );
     let fidelity = policy["fidelity"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&fidelity));
