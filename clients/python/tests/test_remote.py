@@ -117,6 +117,7 @@ def test_greedy_calls_serve_the_env(client: clausal.Client) -> None:
         assert policy["limits"] == {
             "max_rules_per_action": 2,
             "max_conditions": 2,
+            "min_interval_share": 0.02,
         }
         assert agent.policy()["fidelity"] == policy["fidelity"]
         assert "def act" in agent.policy(format="python")
