@@ -122,13 +122,9 @@ fn feature_label(spec: &EnvSpec, feature: usize) -> String {
     }
 }
 
-/// A tick label with three significant digits.
+/// A tick label: three significant digits, as rules print numbers.
 fn tick(value: f32) -> String {
-    if value == 0.0 {
-        return "0".into();
-    }
-    let digits = (2 - value.abs().log10().floor() as i32).max(0) as usize;
-    format!("{value:.digits$}")
+    crate::encode::fmt(f64::from(value))
 }
 
 fn trajectory(svg: &mut String, map: &PolicyMap) {
@@ -275,7 +271,7 @@ mod tests {
     #[test]
     fn ticks_keep_three_significant_digits() {
         assert_eq!(tick(0.0), "0");
-        assert_eq!(tick(0.2096), "0.210");
+        assert_eq!(tick(0.2096), "0.21");
         assert_eq!(tick(12.57), "12.6");
         assert_eq!(tick(-500.0), "-500");
     }

@@ -35,6 +35,14 @@ impl Hub {
         Ok(())
     }
 
+    /// Where a sweep's plan goes: its folder in the server's sweep directory (none without one).
+    pub(super) fn cluster_plan_dir(&self, sweep: &str) -> Option<std::path::PathBuf> {
+        self.options()
+            .sweep_dir
+            .as_ref()
+            .map(|root| root.join(sweep))
+    }
+
     /// Writes the sweep's plan (once) and submits every trial without a result as a job array.
     pub(super) fn submit_to_cluster(&self, sweep: &Sweep) -> Result<(), SweepError> {
         debug_assert_eq!(sweep.spec.executor, Executor::Slurm);
@@ -42,14 +50,12 @@ impl Hub {
         let cluster = match sweep.cluster() {
             Some(cluster) => cluster,
             None => {
-                let root =
-                    self.options().sweep_dir.clone().ok_or_else(|| {
-                        SweepError::Executor("the server has no --sweep-dir".into())
-                    })?;
+                let dir = self
+                    .cluster_plan_dir(&sweep.id)
+                    .ok_or_else(|| SweepError::Executor("the server has no --sweep-dir".into()))?;
                 let plan = Plan::new(sweep.spec.clone(), sweep.expansion.clone());
                 let binary = std::env::current_exe().map_err(|e| failed(&e))?;
-                let dir = plan_dir::write(&root.join(&sweep.id), &plan, &binary)
-                    .map_err(|e| failed(&e))?;
+                let dir = plan_dir::write(&dir, &plan, &binary).map_err(|e| failed(&e))?;
                 ClusterJob { dir, job: None }
             }
         };
@@ -67,16 +73,18 @@ impl Hub {
                 _ => waiting.push(index),
             }
         }
+        if waiting.is_empty() {
+            // Every result is already there: keep the plan, submit nothing.
+            self.inner.recorder.sweep_cluster(&sweep.id, &cluster);
+            sweep.lock().cluster = Some(cluster);
+            return Ok(());
+        }
         let all = waiting.len() == sweep.expansion.trials.len();
-        let job = if waiting.is_empty() {
-            String::new()
-        } else {
-            slurm::submit(
-                &plan_dir::script_path(&cluster.dir),
-                (!all).then_some(waiting.as_slice()),
-            )
-            .map_err(|e| failed(&e))?
-        };
+        let job = slurm::submit(
+            &plan_dir::script_path(&cluster.dir),
+            (!all).then_some(waiting.as_slice()),
+        )
+        .map_err(|e| failed(&e))?;
         let cluster = ClusterJob {
             job: Some(job.clone()),
             ..cluster
@@ -169,7 +177,6 @@ impl Hub {
     /// Cancels the job; trials whose result already landed keep it, the others are cancelled.
     fn cancel_on_cluster(&self, sweep: &Sweep) {
         if let Some(ClusterJob { job: Some(job), .. }) = sweep.cluster()
-            && !job.is_empty()
             && let Err(e) = slurm::cancel(&job)
         {
             tracing::warn!(sweep = %sweep.id, error = %e, "scancel failed");

@@ -312,8 +312,8 @@ impl Hub {
         {
             // Nothing is left of a sweep the cluster refused.
             self.inner.recorder.sweep_deleted(&sweep.id);
-            if let Some(root) = &self.options().sweep_dir {
-                let _ = std::fs::remove_dir_all(root.join(&sweep.id));
+            if let Some(dir) = self.cluster_plan_dir(&sweep.id) {
+                let _ = std::fs::remove_dir_all(dir);
             }
             return Err(e);
         }

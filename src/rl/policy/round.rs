@@ -1,8 +1,8 @@
 //! Readable thresholds: each bound of a compact policy's rules rounded to the fewest significant
 //! digits (at most [`MAX_DIGITS`], enough to tell any two float32 observations apart) that leave
-//! the policy's action unchanged on every given state (the states of its validation episodes), so a
-//! rule reads `pole_angle < 0.006` rather than `pole_angle < 0.0059723`. A bound shared by two rules
-//! (the two sides of one split) is rounded in both.
+//! the policy's action unchanged on every given state (the states of its validation episodes): a
+//! bound no state lies near prints with one or two digits, one the states crowd around keeps more. A
+//! bound shared by two rules (the two sides of one split) is rounded in both.
 
 use super::CompactPolicy;
 

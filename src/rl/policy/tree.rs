@@ -89,14 +89,16 @@ pub(super) fn best_split(
     let total = label_counts(&leaf.samples, data, n_actions);
     let correct = majority_of(&total).1;
     let impurity = gini_mass(&total);
-    let dim = data.first()?.obs.len();
+    if data.is_empty() {
+        return None;
+    }
     // (gain, feature, threshold) of the best candidate so far.
     let mut best: Option<(f64, usize, f64)> = None;
     let mut sorted: Vec<(f32, usize)> = Vec::with_capacity(leaf.samples.len());
     let mut values: Vec<f32> = Vec::with_capacity(leaf.samples.len());
     let mut left = vec![0usize; n_actions];
     let mut right = vec![0usize; n_actions];
-    for (feature, extent) in extent.iter().enumerate().take(dim) {
+    for (feature, extent) in extent.iter().enumerate() {
         if !leaf.features.contains(&feature) && leaf.features.len() >= limits.max_conditions {
             continue;
         }
