@@ -160,6 +160,11 @@ pub(super) struct AgentView {
     sweep: Option<crate::hub::sweep::SweepTag>,
     /// A summary of its compact policy, if one was built.
     policy: Option<Value>,
+    /// The agent it was pruned from, if it was.
+    derived_from: Option<String>,
+    /// What the pruning that made it did (pruned agents).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pruning: Option<crate::rl::prune::PruneReport>,
     progress: Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     config: Option<AgentConfig>,
@@ -192,6 +197,8 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         policy: agent.policy().map(|p| {
             json!({"built_at_episode": p.built_at_episode, "rules": p.rule_count(), "fidelity": p.fidelity})
         }),
+        derived_from: agent.derivation().map(|d| d.derived_from.clone()),
+        pruning: agent.derivation().map(|d| d.pruning.clone()),
         progress: json!({
             "episodes": state.episodes,
             "steps": state.steps,

@@ -13,6 +13,7 @@ mod metrics;
 mod policy;
 mod policy_map;
 mod prometheus_text;
+mod prune;
 mod remote_env;
 mod stream;
 mod sweeps;
@@ -212,6 +213,7 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/agents/{id}/clauses", get(agents::clauses)),
         ("/v1/agents/{id}/rollout", get(agents::rollout)),
         ("/v1/agents/{id}/policy-map.svg", get(policy_map::svg)),
+        ("/v1/agents/{id}/prune", post(prune::prune)),
         (
             "/v1/agents/{id}/policy",
             post(policy::build).get(policy::get),

@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use clap::{ArgGroup, Args};
 use clausal::env;
+use clausal::hub::prune::{Derivation, PruneRequest};
 use clausal::hub::repository::RepositoryError;
 use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{
@@ -81,6 +82,10 @@ pub struct TrainArgs {
     /// agent's rollouts.
     #[arg(long, default_value_t = clausal::rl::policy::DEFAULT_MIN_INTERVAL_SHARE)]
     min_interval_share: f64,
+    /// Prune the trained agent to at most this many clauses in all (a second, derived agent) and print
+    /// the pruning's report.
+    #[arg(long)]
+    prune: Option<usize>,
 }
 
 /// Loads the configuration the arguments describe, with the overrides applied and validated.
@@ -221,6 +226,10 @@ impl Recorder for Printer {
         self.store().policy(id, policy);
     }
 
+    fn derivation(&self, id: &str, derivation: &Derivation) {
+        self.store().derivation(id, derivation);
+    }
+
     fn evaluation(&self, id: &str, report: &EvaluationReport) {
         if let Output::Json = self.output {
             Self::line("evaluation", report);
@@ -333,7 +342,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     });
     let options = HubOptions {
         workers: 1,
-        max_agents: 1,
+        max_agents: if args.prune.is_some() { 2 } else { 1 },
         ..HubOptions::default()
     };
     let hub = Hub::attach(options, printer).map_err(|e| e as CliError)?;
@@ -353,6 +362,23 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         Some((policy, building.elapsed().as_secs_f64()))
     } else {
         None
+    };
+    let pruned = match args.prune {
+        Some(max_clauses) if state.status == Status::Finished => {
+            let request = PruneRequest {
+                max_clauses,
+                seed: None,
+                name: None,
+            };
+            let pruned = hub.prune(agent.id(), request, &|| false)?;
+            Some(
+                pruned
+                    .derivation()
+                    .cloned()
+                    .expect("a pruned agent's derivation"),
+            )
+        }
+        _ => None,
     };
     hub.shutdown();
     if let Some(store) = &store {
@@ -401,6 +427,15 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         } else {
             writeln!(stdout, "{}", clausal::rl::policy::text(policy))?;
             writeln!(stdout, "built in {build_s:.1} s")?;
+        }
+    }
+    if let Some(derivation) = &pruned {
+        let mut line = serde_json::to_value(&derivation.pruning)?;
+        line["type"] = json!("pruned");
+        if args.json {
+            writeln!(stdout, "{line}")?;
+        } else {
+            writeln!(stdout, "{}", serde_json::to_string_pretty(&line)?)?;
         }
     }
     if args.json {

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
+use super::prune::Derivation;
 use super::sweep::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
 use crate::rl::policy::CompactPolicy;
@@ -155,6 +156,7 @@ pub(super) struct AgentParts {
     pub job: Option<Job>,
     pub history: History,
     pub policy: Option<CompactPolicy>,
+    pub derivation: Option<Derivation>,
 }
 
 /// A hosted agent.
@@ -179,6 +181,8 @@ pub struct Agent {
     last_checkpoint: Mutex<Option<SavedCheckpoint>>,
     /// The compact rule policy distilled from it, if one was built.
     policy: RwLock<Option<Arc<CompactPolicy>>>,
+    /// The agent it was derived from, and how (pruned agents).
+    derivation: Option<Derivation>,
 }
 
 impl Agent {
@@ -196,6 +200,7 @@ impl Agent {
             job,
             history,
             policy,
+            derivation,
         } = parts;
         Self {
             id,
@@ -224,7 +229,13 @@ impl Agent {
             history: Mutex::new(history),
             last_checkpoint: Mutex::new(None),
             policy: RwLock::new(policy.map(Arc::new)),
+            derivation,
         }
+    }
+
+    /// The agent it was derived from, and how, if it was.
+    pub fn derivation(&self) -> Option<&Derivation> {
+        self.derivation.as_ref()
     }
 
     /// Short id.
@@ -505,6 +516,7 @@ mod tests {
             job: None,
             history: History::default(),
             policy: None,
+            derivation: None,
         }));
         let poisoner = agent.clone();
         let panicked = std::thread::spawn(move || {

@@ -13,6 +13,7 @@ pub mod compact;
 pub mod events;
 pub mod job;
 pub mod lifecycle;
+pub mod prune;
 pub mod repository;
 pub mod serving;
 mod slots;
@@ -136,6 +137,8 @@ struct Arrival {
     trainer: Trainer,
     history: History,
     policy: Option<CompactPolicy>,
+    /// The agent it was derived from (pruned agents).
+    derivation: Option<prune::Derivation>,
 }
 
 /// Hub limits and sizes.
@@ -364,6 +367,7 @@ impl Hub {
             trainer,
             history: History::default(),
             policy: None,
+            derivation: None,
         })
     }
 
@@ -384,6 +388,7 @@ impl Hub {
             trainer,
             history,
             policy,
+            derivation: None,
         })
     }
 
@@ -406,6 +411,7 @@ impl Hub {
             trainer,
             history,
             policy,
+            derivation,
         } = arrival;
         if self.inner.shutting_down() {
             return Err(HubError::ShuttingDown);
@@ -436,6 +442,7 @@ impl Hub {
             job: None,
             history,
             policy,
+            derivation,
         }));
         agents.push(agent.clone());
         drop(agents);
@@ -449,6 +456,9 @@ impl Hub {
             agent.config(),
             agent.created_at(),
         );
+        if let Some(derivation) = agent.derivation() {
+            recorder.derivation(agent.id(), derivation);
+        }
         agent.read_history(|h| {
             h.episodes
                 .iter()
@@ -511,6 +521,7 @@ impl Hub {
             mut episodes,
             mut evaluations,
             policy,
+            derivation,
         } = record;
         let (trainer, job, saved) = match checkpoint {
             Some(checkpoint) => {
@@ -562,6 +573,7 @@ impl Hub {
                 evaluations,
             },
             policy,
+            derivation,
         }));
         if let Some(saved) = saved {
             agent.keep_checkpoint(saved);

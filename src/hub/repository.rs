@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use super::job::Job;
 use super::lifecycle::Status;
+use super::prune::Derivation;
 use super::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
@@ -57,6 +58,8 @@ pub struct AgentRecord {
     pub evaluations: Vec<EvaluationReport>,
     /// Its compact policy, if one was built.
     pub policy: Option<CompactPolicy>,
+    /// The agent it was derived from, and how.
+    pub derivation: Option<Derivation>,
 }
 
 /// A sink for everything that must survive a restart. Every method queues work and returns at once.
@@ -87,6 +90,8 @@ pub trait Recorder: Send + Sync {
     fn evaluation(&self, id: &str, report: &EvaluationReport);
     /// A newly built compact policy.
     fn policy(&self, id: &str, policy: &CompactPolicy);
+    /// Where a new agent was derived from (recorded right after it was created).
+    fn derivation(&self, id: &str, derivation: &Derivation);
     /// A checkpoint (serialized trainer) and the job under way then.
     fn checkpoint(
         &self,
@@ -183,6 +188,7 @@ impl Recorder for NullRecorder {
     fn episode(&self, _: &str, _: &EpisodeReport) {}
     fn evaluation(&self, _: &str, _: &EvaluationReport) {}
     fn policy(&self, _: &str, _: &CompactPolicy) {}
+    fn derivation(&self, _: &str, _: &Derivation) {}
     fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
     fn truncate(&self, _: &str, _: u64) {}
     fn deleted(&self, _: &str) {}

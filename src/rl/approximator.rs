@@ -208,9 +208,9 @@ impl Approximator {
         let Some((_, params, _)) = config.tm_parts() else {
             return true;
         };
-        let same_as = |c: &crate::tm::TmConfig, params: &TmParams| {
-            c.clauses == params.clauses
-                && c.threshold == params.threshold
+        // A pruned agent's per-action machines may keep fewer clauses than the configured most.
+        let same_but_clauses = |c: &crate::tm::TmConfig, params: &TmParams| {
+            c.threshold == params.threshold
                 && c.s == params.s
                 && c.states == params.states
                 && c.boost_true_positive == params.boost_true_positive
@@ -221,9 +221,14 @@ impl Approximator {
                 && c.predicted_error == params.predicted_error
                 && c.counts_down() == params.optimistic
         };
+        let same_as = |c: &crate::tm::TmConfig, params: &TmParams| {
+            same_but_clauses(c, params) && c.clauses == params.clauses
+        };
         let same = |c: &crate::tm::TmConfig| same_as(c, params);
         match self {
-            Approximator::PerAction { machines, .. } => machines.iter().all(|m| same(m.config())),
+            Approximator::PerAction { machines, .. } => machines.iter().all(|m| {
+                same_but_clauses(m.config(), params) && m.config().clauses <= params.clauses
+            }),
             Approximator::Shared { machine, .. } => same(machine.config()),
             Approximator::Dueling {
                 value, advantage, ..

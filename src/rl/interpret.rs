@@ -101,6 +101,90 @@ pub struct Decision {
     /// Per action, the clauses behind its Q-value (Tsetlin machines only, when asked for).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub explanation: Option<Vec<ActionExplanation>>,
+    /// Why this action and not the runner-up: the clauses that carry the margin (Tsetlin machines
+    /// with two actions or more, when asked for).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<MarginExplanation>,
+}
+
+/// The greedy action's lead over the runner-up and the fired clauses that carry it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarginExplanation {
+    /// The action with the next-highest Q.
+    pub runner_up: usize,
+    /// Its name.
+    pub runner_up_name: &'static str,
+    /// Q(action) − Q(runner-up).
+    pub margin: f64,
+    /// The fewest fired clauses, largest part first, that carry [`TOP_SHARE`] of the margin (at most
+    /// the asked-for number).
+    pub clauses: Vec<MarginClause>,
+    /// The share of the margin the listed clauses carry (1 would be all of it).
+    pub shown_share: f64,
+    /// Fired clauses with a part in the margin that are not listed.
+    pub other_clauses: usize,
+    /// The part of the margin no clause carries (the machines' Q at no vote told apart).
+    pub base: f64,
+}
+
+/// A fired clause's part in a margin.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarginClause {
+    /// The action whose machine holds the clause (per-action machines; absent for a shared bank).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub machine: Option<usize>,
+    /// Clause index in its bank.
+    pub clause: usize,
+    /// The rule text.
+    pub rule: String,
+    /// Its part of the margin, in Q units (negative: it argues for the runner-up).
+    pub part: f64,
+    /// part / margin.
+    pub share: f64,
+}
+
+/// The margin of a decision written out with the encoder's rules, at most `top` clauses listed.
+fn margin_explanation(
+    approximator: &Approximator,
+    spec: &EnvSpec,
+    encoder: &Encoder,
+    obs: &[f32],
+    top: usize,
+) -> Result<Option<MarginExplanation>, EncodeError> {
+    let Some(m) = super::margin::margin(approximator, obs)? else {
+        return Ok(None);
+    };
+    let listed = &m.carrying(TOP_SHARE)[..m.carrying(TOP_SHARE).len().min(top)];
+    let bank = |machine: Option<usize>| -> Option<&ClauseBank> {
+        match (approximator, machine) {
+            (Approximator::PerAction { machines, .. }, Some(a)) => Some(machines[a].bank()),
+            (Approximator::Shared { machine, .. }, None) => Some(machine.bank()),
+            (Approximator::Dueling { advantage, .. }, None) => Some(advantage.bank()),
+            _ => None,
+        }
+    };
+    let share = |part: f64| if m.margin > 0.0 { part / m.margin } else { 0.0 };
+    let clauses: Vec<MarginClause> = listed
+        .iter()
+        .map(|p| MarginClause {
+            machine: p.machine,
+            clause: p.clause,
+            rule: bank(p.machine).map_or_else(String::new, |b| {
+                rule_text(encoder, &crate::tm::explain::clause_literals(b, p.clause))
+            }),
+            part: p.value,
+            share: share(p.value),
+        })
+        .collect();
+    Ok(Some(MarginExplanation {
+        runner_up: m.runner_up,
+        runner_up_name: spec.actions[m.runner_up],
+        margin: m.margin,
+        shown_share: share(listed.iter().map(|p| p.value).sum()),
+        other_clauses: m.parts.len() - listed.len(),
+        base: m.base,
+        clauses,
+    }))
 }
 
 /// Writes literal `l` of a bank over the encoder's bits as text.
@@ -204,11 +288,16 @@ pub fn decide(
         }),
         _ => None,
     };
+    let margin = match (explain, approximator.encoder()) {
+        (Some(top), Some(encoder)) => margin_explanation(approximator, spec, encoder, obs, top)?,
+        _ => None,
+    };
     Ok(Decision {
         action,
         action_name: spec.actions[action],
         q_values,
         explanation,
+        margin,
     })
 }
 

@@ -8,6 +8,8 @@
 //! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
 //! * [`policy`]: compact interval-rule policies distilled from a trained agent.
+//! * [`margin`]: a decision's margin over the runner-up, split into the fired clauses' parts.
+//! * [`prune`]: a trained Tsetlin-machine agent cut to a clause budget, re-weighted to act alike.
 //! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
 //! * [`trainer`]: the training loop.
 //! * [`checkpoint`]: a trainer's checkpoint and its stored form.
@@ -19,12 +21,14 @@ pub mod checkpoint;
 pub mod config;
 pub mod eval;
 pub mod interpret;
+pub mod margin;
 pub mod mlp;
 pub mod policy;
 pub mod policy_code;
 pub mod policy_map;
 pub mod policy_svg;
 pub mod presets;
+pub mod prune;
 pub mod replay;
 pub mod rollout;
 pub mod schedule;

@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
+use crate::hub::prune::Derivation;
 use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
 use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
@@ -30,6 +31,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/002_sweeps.sql"),
     include_str!("migrations/003_policies.sql"),
     include_str!("migrations/004_sweep_cluster.sql"),
+    include_str!("migrations/005_derivations.sql"),
 ];
 
 /// Why the store could not do something.
@@ -93,6 +95,10 @@ enum Write {
         id: String,
         data: String,
     },
+    Derivation {
+        id: String,
+        data: String,
+    },
     Status {
         id: String,
         status: Status,
@@ -140,6 +146,7 @@ impl Write {
             Write::SweepDeleted { id } => ("sweep deletion", id),
             Write::SweepCluster { id, .. } => ("sweep cluster job", id),
             Write::Policy { id, .. } => ("policy", id),
+            Write::Derivation { id, .. } => ("derivation", id),
             Write::Status { id, .. } => ("status", id),
             Write::Episode { id, .. } => ("episode", id),
             Write::Evaluation { id, .. } => ("evaluation", id),
@@ -409,8 +416,19 @@ impl Store {
                 .map(|data| serde_json::from_str(&data))
                 .transpose()
                 .map_err(|e| corrupt("policy", &e))?;
+            let derivation = conn
+                .query_row(
+                    "SELECT data FROM derivations WHERE agent_id = ?1",
+                    [&id],
+                    |r| r.get::<_, String>(0),
+                )
+                .optional()?
+                .map(|data| serde_json::from_str(&data))
+                .transpose()
+                .map_err(|e| corrupt("derivation", &e))?;
             agents.push(AgentRecord {
                 policy,
+                derivation,
                 id,
                 name,
                 preset,
@@ -626,6 +644,13 @@ impl Recorder for Store {
         self.send(Write::Delete { id: id.to_string() });
     }
 
+    fn derivation(&self, id: &str, derivation: &Derivation) {
+        self.send(Write::Derivation {
+            id: id.to_string(),
+            data: serde_json::to_string(derivation).expect("derivations serialize"),
+        });
+    }
+
     fn policy(&self, id: &str, policy: &CompactPolicy) {
         self.send(Write::Policy {
             id: id.to_string(),
@@ -805,6 +830,13 @@ fn apply(tx: &rusqlite::Transaction<'_>, write: &Write) -> Result<(), rusqlite::
             tx.execute(
                 "UPDATE sweeps SET cluster = ?2, updated_at = ?3 WHERE id = ?1",
                 params![id, cluster, Timestamp::now().unix_seconds()],
+            )?;
+        }
+        Write::Derivation { id, data } => {
+            tx.execute(
+                "INSERT OR REPLACE INTO derivations (agent_id, data) SELECT ?1, ?2
+                 WHERE EXISTS (SELECT 1 FROM agents WHERE id = ?1)",
+                params![id, data],
             )?;
         }
         Write::Policy { id, data } => {

@@ -167,6 +167,23 @@ impl ClauseBank {
         }
     }
 
+    /// A bank of the chosen clauses of this one, in the given order, their automata as they are (a
+    /// pruned machine keeps its clauses' learning state). Every index must be below `n_clauses`.
+    pub fn select(&self, clauses: &[usize]) -> ClauseBank {
+        let cell = self.words * self.state_bits as usize;
+        let mut planes = Vec::with_capacity(clauses.len() * cell);
+        for &j in clauses {
+            planes.extend_from_slice(&self.planes[j * cell..(j + 1) * cell]);
+        }
+        ClauseBank::try_from(BankData {
+            n_clauses: clauses.len(),
+            n_features: self.n_features,
+            state_bits: self.state_bits,
+            planes,
+        })
+        .expect("a selection of a valid bank is valid")
+    }
+
     /// Number of clauses.
     pub fn n_clauses(&self) -> usize {
         self.n_clauses

@@ -60,6 +60,42 @@ impl MultiOutputRegressor {
         })
     }
 
+    /// A machine of some of this one's clauses with new signed weights (the pruning of a trained
+    /// machine): `clauses` in order, `weights` laid out `[clause][output]`, with threshold `threshold`
+    /// and weight cap `weight_cap`; the clauses keep their automata. Magnitudes must not pass the cap.
+    pub fn pruned(
+        &self,
+        clauses: &[usize],
+        weights: &[i32],
+        threshold: u32,
+        weight_cap: u32,
+    ) -> Result<Self, TmError> {
+        let config = TmConfig {
+            clauses: clauses.len(),
+            threshold,
+            weight_cap,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        if weights.len() != clauses.len() * self.outputs
+            || clauses.iter().any(|&j| j >= self.config.clauses)
+            || weights.iter().any(|w| w.unsigned_abs() > weight_cap)
+        {
+            return Err(corrupt(
+                "pruned clauses must be the machine's, with one weight per output within the cap",
+            ));
+        }
+        let mut padded = vec![0; blocks_for(clauses.len()) * LANES * self.outputs];
+        padded[..weights.len()].copy_from_slice(weights);
+        Ok(Self {
+            bank: self.bank.select(clauses),
+            outputs: self.outputs,
+            weights: padded,
+            rng: Streams::new(config.seed),
+            config,
+        })
+    }
+
     /// The hyperparameters (`weighted` is ignored: weights are always signed integers here).
     pub fn config(&self) -> &TmConfig {
         &self.config

@@ -42,6 +42,45 @@ impl Regressor {
         })
     }
 
+    /// A machine of some of this one's clauses, `(clause, weight)` in order, with threshold `threshold`
+    /// and weight cap `weight_cap` (the pruning of a trained machine): the clauses keep their automata,
+    /// the machine becomes integer-weighted, everything else stays. Weights must be in
+    /// `1..=weight_cap`.
+    pub fn pruned(
+        &self,
+        clauses: &[(usize, u32)],
+        threshold: u32,
+        weight_cap: u32,
+    ) -> Result<Self, TmError> {
+        let config = TmConfig {
+            clauses: clauses.len(),
+            threshold,
+            weight_cap,
+            weighted: true,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        if let Some(&(j, w)) = clauses
+            .iter()
+            .find(|&&(j, w)| j >= self.config.clauses || !(1..=weight_cap).contains(&w))
+        {
+            return Err(corrupt(&format!(
+                "pruned clause {j} with weight {w} is not one of the machine's clauses with a weight in 1..={weight_cap}"
+            )));
+        }
+        let indices: Vec<usize> = clauses.iter().map(|&(j, _)| j).collect();
+        let mut weights = padded_weights(clauses.len(), 0);
+        for (slot, &(_, w)) in weights.iter_mut().zip(clauses) {
+            *slot = w;
+        }
+        Ok(Self {
+            bank: self.bank.select(&indices),
+            weights,
+            rng: Streams::new(config.seed),
+            config,
+        })
+    }
+
     /// The hyperparameters.
     pub fn config(&self) -> &TmConfig {
         &self.config

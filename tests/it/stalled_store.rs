@@ -51,6 +51,7 @@ impl Recorder for GatedStore {
     fn episode(&self, _: &str, _: &EpisodeReport) {}
     fn evaluation(&self, _: &str, _: &EvaluationReport) {}
     fn policy(&self, _: &str, _: &CompactPolicy) {}
+    fn derivation(&self, _: &str, _: &clausal::hub::prune::Derivation) {}
     fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
     fn truncate(&self, _: &str, _: u64) {}
     fn deleted(&self, _: &str) {}

@@ -1,0 +1,42 @@
+//! `POST /v1/agents/{id}/prune`: a trained Tsetlin-machine agent cut to a clause budget becomes a new
+//! agent derived from it (on the blocking pool; 201 with the new agent when done).
+
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use serde::Deserialize;
+
+use super::AppState;
+use super::agents::{AgentView, agent_json};
+use super::errors::{ApiError, ApiJson};
+use crate::hub::agent::AgentName;
+use crate::hub::job::Whole;
+use crate::hub::prune::PruneRequest;
+
+/// Body of `POST …/prune`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PruneBody {
+    max_clauses: Whole,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
+    seed: Option<Whole>,
+    #[serde(default)]
+    name: Option<AgentName>,
+}
+
+pub(super) async fn prune(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ApiJson(body): ApiJson<PruneBody>,
+) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    let request = PruneRequest {
+        max_clauses: usize::try_from(body.max_clauses.0).unwrap_or(usize::MAX),
+        seed: body.seed.map(|s| s.0),
+        name: body.name,
+    };
+    let hub = state.hub.clone();
+    let agent = state
+        .cancellable(move |cancelled| hub.prune(&id, request, cancelled))
+        .await??;
+    Ok((StatusCode::CREATED, agent_json(&state.hub, &agent, true)))
+}
