@@ -344,6 +344,39 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents/{id}/prune:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: pruneAgent
+      summary: "Prune the agent's served policy to at most max_clauses clauses in all (synchronous, seconds, off the async runtime): a new agent derived from it, with the same environment and encoder, whose kept clauses are re-weighted to act as the parent does."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [max_clauses]
+              properties:
+                max_clauses: {type: integer, minimum: 1, maximum: 18446744073709551615, description: "Clauses the pruned agent keeps over all its machines: at least one per machine (per-action RTMs: the number of actions; dueling: 2), at most the agent's clauses; another budget is 422."}
+                seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the pruning's rollouts (default the agent's seed).}
+                name: {type: [string, "null"], minLength: 1, maxLength: 64, description: "The new agent's name."}
+      responses:
+        "201":
+          description: The pruned agent (derived_from names the parent; pruning holds the report).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Agent"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "408": {$ref: "#/components/responses/Timeout"}
+        "409": {description: "The agent learned nothing yet (nothing_learned), is an MLP (not_interpretable), or its remote environment has no client (no_environment).", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "429": {$ref: "#/components/responses/OverCapacity"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/agents/{id}/clauses:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
@@ -902,7 +935,7 @@ components:
       enum: [auto-tm, cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
-      required: [id, name, preset, env, approximator, status, allowed, reason, created_at, progress]
+      required: [id, name, preset, env, approximator, status, allowed, reason, created_at, progress, derived_from]
       properties:
         id: {type: string}
         name: {type: [string, "null"]}
@@ -932,6 +965,8 @@ components:
                 rules: {type: integer}
                 fidelity: {type: number}
             - {type: "null"}
+        derived_from: {type: [string, "null"], description: "The agent this one was pruned from (POST …/prune), if it was."}
+        pruning: {$ref: "#/components/schemas/PruneReport"}
         sweep:
           description: The sweep trial this agent runs, if any.
           oneOf:
@@ -958,6 +993,34 @@ components:
                 - {$ref: "#/components/schemas/TrainRequest"}
                 - {type: "null"}
         config: {$ref: "#/components/schemas/AgentConfig"}
+    PruneReport:
+      type: object
+      description: What the pruning that made a pruned agent did (present on pruned agents only).
+      required: [max_clauses, clauses, full_clauses, fidelity, evaluation, explanations, states, seconds, seed]
+      properties:
+        max_clauses: {type: integer, description: The budget asked for.}
+        clauses: {type: integer, description: Clauses kept, over all machines.}
+        full_clauses: {type: integer, description: Clauses of the parent.}
+        fidelity: {type: number, minimum: 0, maximum: 1, description: "Share of states on fresh greedy rollouts of both agents where the pruned agent takes the parent's greedy action."}
+        evaluation:
+          type: object
+          required: [pruned, full, seed]
+          properties:
+            pruned: {$ref: "#/components/schemas/Evaluation"}
+            full: {$ref: "#/components/schemas/Evaluation"}
+            seed: {type: integer}
+        explanations:
+          type: object
+          description: "Over the pruned agent's evaluation steps: how many fired clauses carry `share` of the chosen action's margin over the runner-up."
+          required: [share, median_clauses, p90_clauses, decisions]
+          properties:
+            share: {type: number}
+            median_clauses: {type: number}
+            p90_clauses: {type: number}
+            decisions: {type: integer}
+        states: {type: integer, description: Distinct states the weights were fit on.}
+        seconds: {type: number, description: How long the pruning took.}
+        seed: {type: integer}
     AgentPage:
       type: object
       required: [items, next_cursor]
@@ -1033,6 +1096,28 @@ components:
                 properties:
                   clauses: {type: integer}
                   share: {type: number}
+        margin:
+          type: object
+          description: "With explain, for Tsetlin machines with two actions or more: why this action and not the runner-up. The margin splits exactly into the fired clauses' parts plus base; the listed clauses are the fewest (largest part first, at most explain_top) that carry 80 % of it, and shown_share says how much they carry."
+          required: [runner_up, runner_up_name, margin, clauses, shown_share, other_clauses, base]
+          properties:
+            runner_up: {type: integer}
+            runner_up_name: {type: string}
+            margin: {type: number, description: "Q(action) − Q(runner_up), at least 0."}
+            clauses:
+              type: array
+              items:
+                type: object
+                required: [clause, rule, part, share]
+                properties:
+                  machine: {type: integer, description: "Per-action machines: the action whose machine holds the clause (absent for a shared bank)."}
+                  clause: {type: integer}
+                  rule: {type: string}
+                  part: {type: number, description: "The clause's part of the margin in Q units (negative: it argues for the runner-up)."}
+                  share: {type: number, description: part / margin.}
+            shown_share: {type: number}
+            other_clauses: {type: integer, description: Fired clauses with a part in the margin that are not listed.}
+            base: {type: number, description: "The part no clause carries (the two machines' Q at no vote told apart)."}
     CompactCondition:
       type: object
       required: [feature, index, low, high]

@@ -9,6 +9,7 @@ mod lifecycle;
 mod openapi;
 mod persist;
 mod policy;
+mod prune;
 mod remote;
 mod rl;
 mod selection;
