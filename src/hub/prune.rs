@@ -98,8 +98,7 @@ impl Hub {
         let state = Checkpoint::from_bytes(&saved.data).map_err(|e| {
             HubError::InvalidInput(format!("the agent's checkpoint does not decode: {e}"))
         })?;
-        let trainer =
-            derived_trainer(state, &pruned.approximator, &pruned.report, parent.source())?;
+        let trainer = derived_trainer(state, &pruned.approximator, &pruned.report)?;
         let at = trainer.episodes();
         let history = parent.read_history(|h| History {
             episodes: h
@@ -137,7 +136,6 @@ fn derived_trainer(
     mut state: Checkpoint,
     pruned: &Approximator,
     report: &PruneReport,
-    source: &crate::env::EnvSource,
 ) -> Result<Trainer, HubError> {
     let config = ValidConfig::parse(pruned_config(&state.config, pruned))?;
     state.target = config.training.has_target().then(|| pruned.clone());
@@ -153,6 +151,8 @@ fn derived_trainer(
     state.online = pruned.clone();
     state.replay = None;
     state.config = config;
-    Trainer::from_checkpoint(state, source.clone())
+    // Its own source: a remote environment gets its own endpoint, as an imported agent does.
+    let source = state.config.new_env_source();
+    Trainer::from_checkpoint(state, source)
         .map_err(|e| HubError::InvalidInput(format!("pruned agent: {e}")))
 }

@@ -220,7 +220,8 @@ impl Trainer {
     ) -> Result<Self, CheckpointError> {
         let config = &checkpoint.config;
         let spec = config.spec();
-        if source.spec() != spec {
+        // The same spec, or an equal one (a remote spec may hold NaN, which equals nothing).
+        if !std::ptr::eq(source.spec(), spec) && source.spec() != spec {
             return Err(CheckpointError::Environment(EnvError::InvalidState {
                 env: spec.name,
                 reason: format!("the checkpoint is of {}", source.spec().name),

@@ -200,6 +200,7 @@ def test_agent_routes() -> None:
                 200, text="<svg/>", headers={"content-type": "image/svg+xml"}
             ),
             ("POST", path + "/pause"): {**AGENT, "status": "paused"},
+            ("POST", path + "/prune"): {**AGENT, "id": "p1", "derived_from": "a1"},
             ("DELETE", path): lambda r: httpx.Response(204),
             ("GET", path + "/export"): {"format": "clausal-agent"},
         }
@@ -238,6 +239,10 @@ def test_agent_routes() -> None:
     sent_params = recorder.requests[-1].url.params
     assert (sent_params["x"], sent_params["y"]) == ("a", "b")
     assert sent_params["resolution"] == "8" and "seed" not in sent_params
+
+    pruned = agent.prune(16, seed=2)
+    assert recorder.body() == {"max_clauses": 16, "seed": 2}
+    assert pruned.id == "p1" and pruned.info["derived_from"] == "a1"
 
     assert agent.pause()["status"] == "paused"
     assert agent.export() == {"format": "clausal-agent"}

@@ -124,6 +124,14 @@ def test_greedy_calls_serve_the_env(client: clausal.Client) -> None:
         compact = agent.evaluate(env, episodes=2, seed=1, policy="compact")
         assert compact["policy"] == "compact"
         assert agent.export()["format"] == "clausal-agent"
+        pruned = agent.prune(8, env=env)
+        try:
+            assert pruned.info["derived_from"] == agent.id
+            assert pruned.info["pruning"]["clauses"] <= 8
+            assert pruned.info["env"] == agent.info["env"]
+            assert len(pruned.evaluate(env, episodes=2, seed=1)["returns"]) == 2
+        finally:
+            pruned.delete()
     finally:
         agent.delete()
 

@@ -345,6 +345,22 @@ class Agent:
                 "POST", self._path("/policy"), json=options))
         return result
 
+    def prune(self, max_clauses: int, seed: int | None = None,
+              name: str | None = None,
+              env: EnvLike | None = None) -> Agent:
+        """``POST …/prune``: a new agent, derived from this one, whose
+        machines keep at most ``max_clauses`` clauses in all, re-weighted to
+        act as this one does (its ``info["pruning"]`` says how well)."""
+        body: dict[str, Any] = {"max_clauses": max_clauses}
+        if seed is not None:
+            body["seed"] = seed
+        if name is not None:
+            body["name"] = name
+        info: dict[str, Any] = self._with_env(
+            env, lambda: self.client.request(
+                "POST", self._path("/prune"), json=body))
+        return Agent(self.client, info)
+
     def policy(self, format: str = "json") -> Any:
         """``GET …/policy``: the compact policy as JSON (a dict), or as
         source code (a string) with ``format="python"`` or ``"rust"``."""
