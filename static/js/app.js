@@ -7,6 +7,7 @@ import { all, call, setToken, token } from "./api.js";
 import { attempt, el, fmt, label, toast } from "./dom.js";
 import { compactFrameText, policyPanel } from "./policy.js";
 import { policyMapPanel } from "./policy_map.js";
+import { prunePanel } from "./prune.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame } from "./replay.js";
@@ -334,6 +335,7 @@ async function agentView(id, current) {
       el("section", { class: "panel" }, el("h2", {}, "Share of clauses firing"), firingBox)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
     policyPanel(id, Boolean(agent.policy), () => { rollout = null; }),
+    ...[prunePanel(agent)].filter(Boolean),
     policyMapPanel(id, observationNames));
 
   let chart, epsChart, rateChart, learningCharts;

@@ -121,6 +121,7 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.waitForFunction(() => document.querySelector("#policy-map svg")?.getAttribute("data-y") === "pole_angular_velocity");
     assert.ok((await page.locator("#policy-map svg #cells rect").count()) > 0);
     await page.locator("#policy-map-panel").screenshot({ path: join(artifacts, "policy-map.png") });
+    const agentPage = page.url();
 
     // Keyboard alone: tab to the compare link and follow it.
     await page.goto(`http://127.0.0.1:${port}/#/compare`);
@@ -147,6 +148,21 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.click("#sweep-table tbody tr:nth-child(2)");
     await page.waitForFunction(() => document.querySelector("#sweep-table tr.chosen") !== null);
     await page.screenshot({ path: join(artifacts, "sweep.png"), fullPage: true });
+
+    // Prune the trained agent from its card: the page moves to the pruned agent, which says where it
+    // came from and maps its own policy.
+    await page.goto(agentPage);
+    await page.waitForSelector("#prune-panel");
+    await page.locator("#prune-panel").scrollIntoViewIfNeeded();
+    await page.fill("#prune-budget", "32");
+    await page.click("#prune");
+    await page.waitForSelector("#pruning-report", { timeout: 120000 });
+    assert.ok((await page.locator("#pruning-report").textContent()).includes("Pruned from"));
+    await page.locator("#prune-panel").screenshot({ path: join(artifacts, "pruned.png") });
+    await page.locator("#policy-map-panel").scrollIntoViewIfNeeded();
+    await page.click("#draw-map");
+    await page.waitForSelector("#policy-map svg #trajectory");
+    await page.locator("#policy-map-panel").screenshot({ path: join(artifacts, "pruned-policy-map.png") });
 
     await page.setViewportSize({ width: 390, height: 844 });
     await page.goto(`http://127.0.0.1:${port}/#/agents`);
