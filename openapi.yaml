@@ -76,6 +76,7 @@ paths:
       responses:
         "201":
           description: The new agent, with its resolved configuration.
+          headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
@@ -364,6 +365,7 @@ paths:
       responses:
         "201":
           description: The pruned agent (derived_from names the parent; pruning holds the report).
+          headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
@@ -522,6 +524,7 @@ paths:
       responses:
         "201":
           description: The imported agent.
+          headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
@@ -547,6 +550,7 @@ paths:
       responses:
         "202":
           description: The sweep with every trial (pending, or submitted on Slurm); its scheduler runs them on the worker slots or follows the cluster's job.
+          headers: {Location: {$ref: "#/components/headers/SweepLocation"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Sweep"}
@@ -649,6 +653,13 @@ paths:
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
+  headers:
+    AgentLocation:
+      description: "The new agent's path, /v1/agents/{id}."
+      schema: {type: string}
+    SweepLocation:
+      description: "The new sweep's path, /v1/sweeps/{id}."
+      schema: {type: string}
   parameters:
     wsUpgrade:
       name: Upgrade

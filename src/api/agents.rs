@@ -3,8 +3,9 @@
 
 use axum::Json;
 use axum::extract::{FromRequestParts, Path, Query, State};
-use axum::http::StatusCode;
 use axum::http::request::Parts;
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -211,6 +212,17 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
     }
 }
 
+/// The answer to a request that made agent `agent`: 201 with its view (and configuration), and
+/// `Location` naming it.
+pub(super) fn created(hub: &Hub, agent: &Agent) -> Response {
+    (
+        StatusCode::CREATED,
+        [(header::LOCATION, format!("/v1/agents/{}", agent.id()))],
+        agent_json(hub, agent, true),
+    )
+        .into_response()
+}
+
 /// One agent's JSON view (with its configuration when `with_config`).
 pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<AgentView> {
     Json(view(agent, with_config, &hub.storage_health()))
@@ -219,13 +231,13 @@ pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<Ag
 pub(super) async fn create(
     State(state): State<AppState>,
     ApiJson(body): ApiJson<CreateAgent>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+) -> Result<Response, ApiError> {
     let config = preset_list::resolve(body.preset.as_deref(), body.config.as_ref())?;
     let hub = state.hub.clone();
     let agent = state
         .blocking(move || hub.create(body.name, body.preset, config))
         .await??;
-    Ok((StatusCode::CREATED, agent_json(&state.hub, &agent, true)))
+    Ok(created(&state.hub, &agent))
 }
 
 pub(super) async fn list(

@@ -1,13 +1,12 @@
 //! `POST /v1/agents/{id}/prune`: a trained Tsetlin-machine agent cut to a clause budget becomes a new
 //! agent derived from it (on the blocking pool; 201 with the new agent when done).
 
-use axum::Json;
 use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::response::Response;
 use serde::Deserialize;
 
 use super::AppState;
-use super::agents::{AgentView, agent_json};
+use super::agents::created;
 use super::errors::{ApiError, ApiJson};
 use crate::hub::agent::AgentName;
 use crate::hub::job::Whole;
@@ -28,7 +27,7 @@ pub(super) async fn prune(
     State(state): State<AppState>,
     Path(id): Path<String>,
     ApiJson(body): ApiJson<PruneBody>,
-) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+) -> Result<Response, ApiError> {
     let request = PruneRequest {
         max_clauses: usize::try_from(body.max_clauses.0).unwrap_or(usize::MAX),
         seed: body.seed.map(|s| s.0),
@@ -38,5 +37,5 @@ pub(super) async fn prune(
     let agent = state
         .cancellable(move |cancelled| hub.prune(&id, request, cancelled))
         .await??;
-    Ok((StatusCode::CREATED, agent_json(&state.hub, &agent, true)))
+    Ok(created(&state.hub, &agent))
 }

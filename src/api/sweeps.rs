@@ -4,6 +4,7 @@
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
@@ -90,10 +91,16 @@ fn detail(sweep: &Sweep, curves: bool) -> Value {
 pub(super) async fn create(
     State(state): State<AppState>,
     ApiJson(spec): ApiJson<SweepSpec>,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<Response, ApiError> {
     let hub = state.hub.clone();
     let sweep = state.blocking(move || hub.start_sweep(spec)).await??;
-    Ok((StatusCode::ACCEPTED, Json(detail(&sweep, false))))
+    let location = format!("/v1/sweeps/{}", sweep.id());
+    Ok((
+        StatusCode::ACCEPTED,
+        [(axum::http::header::LOCATION, location)],
+        Json(detail(&sweep, false)),
+    )
+        .into_response())
 }
 
 pub(super) async fn list(

@@ -56,7 +56,7 @@ impl From<ImportError> for ApiError {
 pub(super) async fn import(
     State(state): State<AppState>,
     body: Body,
-) -> Result<(StatusCode, Response), ApiError> {
+) -> Result<Response, ApiError> {
     let slot = state.blocking_slot().await?;
     let limit = state.options.max_import_bytes;
     let body = axum::body::to_bytes(body, limit).await.map_err(|_| {
@@ -73,8 +73,5 @@ pub(super) async fn import(
         Ok(hub.import(parse_import(&body)?)?)
     })
     .await??;
-    Ok((
-        StatusCode::CREATED,
-        super::agents::agent_json(&state.hub, &agent, true).into_response(),
-    ))
+    Ok(super::agents::created(&state.hub, &agent))
 }

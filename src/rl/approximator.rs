@@ -208,7 +208,6 @@ impl Approximator {
         let Some((_, params, _)) = config.tm_parts() else {
             return true;
         };
-        // A pruned agent's per-action machines may keep fewer clauses than the configured most.
         let same_but_clauses = |c: &crate::tm::TmConfig, params: &TmParams| {
             c.threshold == params.threshold
                 && c.s == params.s
@@ -226,9 +225,14 @@ impl Approximator {
         };
         let same = |c: &crate::tm::TmConfig| same_as(c, params);
         match self {
-            Approximator::PerAction { machines, .. } => machines.iter().all(|m| {
-                same_but_clauses(m.config(), params) && m.config().clauses <= params.clauses
-            }),
+            // A pruned agent's per-action machines may differ in size: the configuration gives the
+            // largest.
+            Approximator::PerAction { machines, .. } => {
+                machines
+                    .iter()
+                    .all(|m| same_but_clauses(m.config(), params))
+                    && machines.iter().map(|m| m.config().clauses).max() == Some(params.clauses)
+            }
             Approximator::Shared { machine, .. } => same(machine.config()),
             Approximator::Dueling {
                 value, advantage, ..

@@ -174,11 +174,25 @@ impl TestApp {
         (status, body)
     }
 
-    /// Creates an agent from a body and returns its id.
+    /// Creates an agent from a body and returns its id (checking that `Location` names it).
     pub async fn create(&self, body: serde_json::Value) -> String {
-        let (status, agent) = self.post("/v1/agents", body).await;
+        let response = self
+            .http
+            .post(format!("{}/v1/agents", self.base))
+            .json(&body)
+            .send()
+            .await
+            .expect("request");
+        let location = response.headers().get("location").cloned();
+        let (status, agent) = Self::parse(response).await;
         assert_eq!(status, 201, "{agent}");
-        agent["id"].as_str().expect("an id").to_string()
+        let id = agent["id"].as_str().expect("an id").to_string();
+        assert_eq!(
+            location.as_ref().and_then(|l| l.to_str().ok()),
+            Some(format!("/v1/agents/{id}").as_str()),
+            "a 201 names the new agent in Location"
+        );
+        id
     }
 
     /// Stops the server and its trainers.
