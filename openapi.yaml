@@ -362,6 +362,7 @@ paths:
                 max_clauses: {type: integer, minimum: 1, maximum: 18446744073709551615, description: "Clauses the pruned agent keeps over all its machines: at least one per machine (per-action RTMs: the number of actions; dueling: 2), at most the agent's clauses; another budget is 422."}
                 seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the pruning's rollouts (default the agent's seed).}
                 name: {type: [string, "null"], minLength: 1, maxLength: 64, description: "The new agent's name."}
+                fine_tune_steps: {type: integer, minimum: 1, maximum: 100000000, description: "Fine-tuning: the new agent starts a training job of this many environment steps at once (its clauses learn on; with selection.keep_best it serves a new policy only if one evaluates better)."}
       responses:
         "201":
           description: The pruned agent (derived_from names the parent; pruning holds the report).

@@ -9,7 +9,7 @@ use super::AppState;
 use super::agents::created;
 use super::errors::{ApiError, ApiJson};
 use crate::hub::agent::AgentName;
-use crate::hub::job::Whole;
+use crate::hub::job::{Budget, DEFAULT_EVAL_EPISODES, TrainRequest, Whole};
 use crate::hub::prune::PruneRequest;
 
 /// Body of `POST …/prune`.
@@ -21,6 +21,8 @@ pub(super) struct PruneBody {
     seed: Option<Whole>,
     #[serde(default)]
     name: Option<AgentName>,
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
+    fine_tune_steps: Option<Whole>,
 }
 
 pub(super) async fn prune(
@@ -28,7 +30,16 @@ pub(super) async fn prune(
     Path(id): Path<String>,
     ApiJson(body): ApiJson<PruneBody>,
 ) -> Result<Response, ApiError> {
+    let fine_tune = body
+        .fine_tune_steps
+        .map(|Whole(steps)| {
+            Budget::parse(None, Some(steps))
+                .and_then(|budget| TrainRequest::new(budget, 0, DEFAULT_EVAL_EPISODES))
+                .map_err(|e| ApiError::invalid(format!("fine_tune_steps: {e}")))
+        })
+        .transpose()?;
     let request = PruneRequest {
+        fine_tune,
         max_clauses: usize::try_from(body.max_clauses.0).unwrap_or(usize::MAX),
         seed: body.seed.map(|s| s.0),
         name: body.name,

@@ -369,6 +369,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
                 max_clauses,
                 seed: None,
                 name: None,
+                fine_tune: None,
             };
             let pruned = hub.prune(agent.id(), request, &|| false)?;
             Some(

@@ -129,8 +129,11 @@ struct TrainRequestBody {
 fn zero() -> Whole {
     Whole(0)
 }
+/// Episodes per evaluation when a request does not say.
+pub const DEFAULT_EVAL_EPISODES: u32 = 20;
+
 fn default_eval_episodes() -> Whole {
-    Whole(20)
+    Whole(u64::from(DEFAULT_EVAL_EPISODES))
 }
 
 /// A valid training request: the budget and the evaluation cadence.

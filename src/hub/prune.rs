@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::agent::{Agent, AgentName, History};
 use super::compact::POLICY_EVAL_EPISODES;
-use super::{Arrival, Hub, HubError};
+use super::{Arrival, Hub, HubError, TrainRequest};
 use crate::rl::checkpoint::BestPolicy;
 use crate::rl::config::ValidConfig;
 use crate::rl::prune::{PruneError, PruneReport, budget_range, prune, pruned_config};
@@ -37,6 +37,9 @@ pub struct PruneRequest {
     pub seed: Option<u64>,
     /// The new agent's name.
     pub name: Option<AgentName>,
+    /// A training job the new agent starts at once (fine-tuning; its served policy changes only if
+    /// a better one is evaluated, with `selection.keep_best`).
+    pub fine_tune: Option<TrainRequest>,
 }
 
 impl Hub {
@@ -114,7 +117,7 @@ impl Hub {
                 .cloned()
                 .collect(),
         });
-        self.host(Arrival {
+        let agent = self.host(Arrival {
             name: request.name,
             preset: parent.preset().map(str::to_string),
             sweep: None,
@@ -125,7 +128,11 @@ impl Hub {
                 derived_from: id.to_string(),
                 pruning: pruned.report,
             }),
-        })
+        })?;
+        if let Some(job) = request.fine_tune {
+            self.train(agent.id(), job)?;
+        }
+        Ok(agent)
     }
 }
 

@@ -165,6 +165,17 @@ impl TmConfig {
         Ok(())
     }
 
+    /// This configuration for a pruned machine of `clauses` clauses, with a new threshold and weight
+    /// cap (everything else, the Q range and seed included, stays).
+    pub fn pruned(&self, clauses: usize, threshold: u32, weight_cap: u32) -> Self {
+        Self {
+            clauses,
+            threshold,
+            weight_cap,
+            ..self.clone()
+        }
+    }
+
     /// Whether the output falls as votes grow (`y_max` below `y_min`): a firing clause lowers it.
     pub fn counts_down(&self) -> bool {
         self.y_max < self.y_min

@@ -70,12 +70,7 @@ impl MultiOutputRegressor {
         threshold: u32,
         weight_cap: u32,
     ) -> Result<Self, TmError> {
-        let config = TmConfig {
-            clauses: clauses.len(),
-            threshold,
-            weight_cap,
-            ..self.config.clone()
-        };
+        let config = self.config.pruned(clauses.len(), threshold, weight_cap);
         config.validate()?;
         if weights.len() != clauses.len() * self.outputs
             || clauses.iter().any(|&j| j >= self.config.clauses)

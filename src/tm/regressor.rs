@@ -53,11 +53,8 @@ impl Regressor {
         weight_cap: u32,
     ) -> Result<Self, TmError> {
         let config = TmConfig {
-            clauses: clauses.len(),
-            threshold,
-            weight_cap,
             weighted: true,
-            ..self.config.clone()
+            ..self.config.pruned(clauses.len(), threshold, weight_cap)
         };
         config.validate()?;
         if let Some(&(j, w)) = clauses

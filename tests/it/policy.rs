@@ -242,24 +242,8 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     drop(store);
     let (app, store) = spawn_persistent_app(&dir.0, options()).await;
     assert_eq!(app.get(&path).await.1, policy);
-    let file = reqwest::get(format!("{}/v1/agents/{id}/export", app.base))
-        .await
-        .unwrap()
-        .bytes()
-        .await
-        .unwrap();
-    let imported: Value = reqwest::Client::new()
-        .post(format!("{}/v1/agents/import", app.base))
-        .body(file)
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let copy = imported["id"]
-        .as_str()
-        .unwrap_or_else(|| panic!("{imported}"));
+    let copy = app.export_import(&id).await;
+    let copy = copy.as_str();
     assert_eq!(
         app.get(&format!("/v1/agents/{copy}/policy")).await.1,
         policy

@@ -69,6 +69,8 @@ async fn a_pruned_agent_keeps_its_budget_acts_like_its_parent_and_is_kept() {
         json!({}),
         json!({"max_clauses": 16, "colour": 1}),
         json!({"max_clauses": 16, "seed": null}),
+        json!({"max_clauses": 16, "fine_tune_steps": 0}),
+        json!({"max_clauses": 16, "fine_tune_steps": 100_000_001u64}),
     ] {
         let (status, body) = app.post(&path, bad.clone()).await;
         assert_eq!(status, 422, "{bad}: {body}");
@@ -155,6 +157,21 @@ async fn a_pruned_agent_keeps_its_budget_acts_like_its_parent_and_is_kept() {
         .unwrap();
     assert_eq!(svg.status(), 200);
 
+    // Fine-tuning: the new agent starts a training job of that many steps at once.
+    let parent_steps = parent["progress"]["steps"].as_u64().unwrap();
+    let (status, tuned) = app
+        .post(&path, json!({"max_clauses": 16, "fine_tune_steps": 300}))
+        .await;
+    assert_eq!(status, 201, "{tuned}");
+    let tid = tuned["id"].as_str().unwrap().to_string();
+    job_end(&app, &tid).await;
+    let (_, tuned) = app.get(&format!("/v1/agents/{tid}")).await;
+    assert_eq!(tuned["status"], json!("finished"), "{tuned}");
+    assert!(
+        tuned["progress"]["steps"].as_u64().unwrap() >= parent_steps + 300,
+        "{tuned}"
+    );
+
     // Restart: the pruned agent and its derivation are kept, and it acts as before.
     app.stop().await;
     store.close();
@@ -174,24 +191,8 @@ async fn a_pruned_agent_keeps_its_budget_acts_like_its_parent_and_is_kept() {
     assert_eq!(act_again["margin"], act["margin"]);
 
     // It exports, imports, and trains on like any agent.
-    let file = reqwest::get(format!("{}/v1/agents/{pid}/export", app.base))
-        .await
-        .unwrap()
-        .bytes()
-        .await
-        .unwrap();
-    let imported: Value = reqwest::Client::new()
-        .post(format!("{}/v1/agents/import", app.base))
-        .body(file)
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let copy = imported["id"]
-        .as_str()
-        .unwrap_or_else(|| panic!("{imported}"));
+    let copy = app.export_import(&pid).await;
+    let copy = copy.as_str();
     let (_, act_copy) = app
         .post(
             &format!("/v1/agents/{copy}/act"),

@@ -195,6 +195,30 @@ impl TestApp {
         id
     }
 
+    /// Exports agent `id` and imports the file; returns the copy's id.
+    pub async fn export_import(&self, id: &str) -> String {
+        let file = reqwest::get(format!("{}/v1/agents/{id}/export", self.base))
+            .await
+            .unwrap()
+            .bytes()
+            .await
+            .unwrap();
+        let imported: serde_json::Value = self
+            .http
+            .post(format!("{}/v1/agents/import", self.base))
+            .body(file)
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        imported["id"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{imported}"))
+            .to_string()
+    }
+
     /// Stops the server and its trainers.
     pub async fn stop(self) {
         self.shutdown.cancel();

@@ -346,16 +346,19 @@ class Agent:
         return result
 
     def prune(self, max_clauses: int, seed: int | None = None,
-              name: str | None = None,
+              name: str | None = None, fine_tune_steps: int | None = None,
               env: EnvLike | None = None) -> Agent:
         """``POST …/prune``: a new agent, derived from this one, whose
         machines keep at most ``max_clauses`` clauses in all, re-weighted to
-        act as this one does (its ``info["pruning"]`` says how well)."""
+        act as this one does (its ``info["pruning"]`` says how well);
+        ``fine_tune_steps`` starts a training job on it at once."""
         body: dict[str, Any] = {"max_clauses": max_clauses}
         if seed is not None:
             body["seed"] = seed
         if name is not None:
             body["name"] = name
+        if fine_tune_steps is not None:
+            body["fine_tune_steps"] = fine_tune_steps
         info: dict[str, Any] = self._with_env(
             env, lambda: self.client.request(
                 "POST", self._path("/prune"), json=body))
