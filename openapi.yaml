@@ -97,6 +97,14 @@ paths:
           in: query
           description: Only the trial agents of this sweep.
           schema: {type: string}
+        - name: status
+          in: query
+          description: Only agents with this status now.
+          schema: {$ref: "#/components/schemas/Status"}
+        - name: env
+          in: query
+          description: Only agents of this environment (its exact id, e.g. CartPole-v1).
+          schema: {type: string}
       responses:
         "200":
           description: A page of agents (without their configurations).
@@ -149,8 +157,9 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pauseAgent
-      summary: Pause a queued or training agent at its next step boundary.
+      summary: Pause a queued or training agent at its next step boundary (an agent already paused answers 200 and stays as it is, so a retry is safe).
       responses:
+        "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -169,8 +178,9 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: stopAgent
-      summary: Stop a queued, training or paused agent.
+      summary: Stop a queued, training or paused agent (an agent already stopped answers 200 and stays as it is, so a retry is safe).
       responses:
+        "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -661,6 +671,9 @@ components:
     SweepLocation:
       description: "The new sweep's path, /v1/sweeps/{id}."
       schema: {type: string}
+    RetryAfter:
+      description: Seconds after which the request may be tried again (a fixed, short wait).
+      schema: {type: integer}
   parameters:
     wsUpgrade:
       name: Upgrade
@@ -723,9 +736,11 @@ components:
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     OverCapacity:
       description: The server hosts as many agents as it may.
+      headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Unavailable:
       description: Too many CPU-heavy requests at once, or shutting down.
+      headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     Timeout:
       description: The request took longer than the server's request timeout.
@@ -735,6 +750,9 @@ components:
       content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
     AgentAccepted:
       description: Accepted; the command takes effect at the next step boundary.
+      content: {application/json: {schema: {$ref: "#/components/schemas/Agent"}}}
+    AgentUnchanged:
+      description: The agent already is where the command leads (a repeated pause or stop); nothing changed.
       content: {application/json: {schema: {$ref: "#/components/schemas/Agent"}}}
   schemas:
     Error:

@@ -50,6 +50,8 @@ pub(super) struct AgentListQuery {
     limit: Option<usize>,
     cursor: Option<String>,
     sweep: Option<String>,
+    status: Option<crate::hub::Status>,
+    env: Option<String>,
 }
 
 /// One page of `items`: `{"items": […], "next_cursor": "…" | null}`. The cursor is the offset of the
@@ -254,6 +256,8 @@ pub(super) async fn list(
                 .sweep
                 .as_ref()
                 .is_none_or(|s| a.sweep().is_some_and(|t| t.sweep == *s))
+                && query.env.as_ref().is_none_or(|e| a.config().env == *e)
+                && query.status.is_none_or(|s| a.state().status == s)
         })
         .map(|a| view(a, false, &storage))
         .collect();
@@ -292,14 +296,22 @@ pub(super) async fn train(
 
 /// A `POST` route that sends one lifecycle command (pause, resume, stop) and answers 202 with the agent.
 pub(super) fn control(
-    command: fn(&crate::hub::Hub, &str) -> Result<(), crate::hub::HubError>,
+    command: fn(&crate::hub::Hub, &str) -> Result<crate::hub::Applied, crate::hub::HubError>,
 ) -> axum::routing::MethodRouter<AppState> {
     axum::routing::post(
         move |State(state): State<AppState>, Path(id): Path<String>| async move {
-            let agent = state
-                .off_runtime(move |hub| command(hub, &id).and_then(|()| hub.get(&id)))
+            let (applied, agent) = state
+                .off_runtime(move |hub| {
+                    let applied = command(hub, &id)?;
+                    Ok::<_, crate::hub::HubError>((applied, hub.get(&id)?))
+                })
                 .await??;
-            Ok::<_, ApiError>((StatusCode::ACCEPTED, agent_json(&state.hub, &agent, false)))
+            // A repeated pause or stop changes nothing: 200, so a retry is safe to tell apart.
+            let code = match applied {
+                crate::hub::Applied::Accepted => StatusCode::ACCEPTED,
+                crate::hub::Applied::Unchanged => StatusCode::OK,
+            };
+            Ok::<_, ApiError>((code, agent_json(&state.hub, &agent, false)))
         },
     )
 }

@@ -33,7 +33,7 @@ use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio_util::sync::CancellationToken;
 
 use crate::hub::Hub;
-pub use errors::ApiError;
+pub use errors::{ApiError, RETRY_AFTER_SECONDS};
 
 /// Server settings that shape the API.
 #[derive(Debug, Clone)]

@@ -329,6 +329,7 @@ impl Agent {
                 self.signal(Command::Run);
             }
             Effect::Signal(command) => self.signal(command),
+            Effect::Unchanged => {}
         }
         let after = state.clone();
         drop(state);

@@ -73,7 +73,9 @@ impl Status {
             (Trigger::Stop, "stop"),
         ]
         .into_iter()
-        .filter(|(trigger, _)| transition(self, *trigger).is_ok())
+        .filter(|(trigger, _)| {
+            transition(self, *trigger).is_ok_and(|effect| effect != Effect::Unchanged)
+        })
         .map(|(_, name)| name)
         .collect()
     }
@@ -178,6 +180,9 @@ pub enum Effect {
     StartWorker,
     /// The running worker is told this command and reports back at its next step boundary.
     Signal(Command),
+    /// The agent already is where the command leads (a repeated pause or stop): nothing changes, and
+    /// a client retrying after a lost answer is told so rather than refused.
+    Unchanged,
 }
 
 /// A trigger the status does not allow.
@@ -210,6 +215,7 @@ pub fn transition(status: Status, trigger: Trigger) -> Result<Effect, Refusal> {
         (Resume, Paused) => Effect::StartWorker,
         (Stop, Queued | Training) => Effect::Signal(Command::Stop),
         (Stop, Paused) => Effect::Become(Stopped),
+        (Pause, Paused) | (Stop, Stopped) => Effect::Unchanged,
         (SlotAcquired, Queued) => Effect::Become(Training),
         (Parked | Interrupted, Queued | Training) => Effect::Become(Paused),
         (BudgetSpent, Training) => Effect::Become(Finished),
@@ -234,6 +240,7 @@ mod tests {
             (Paused, Resume) => Some(Effect::StartWorker),
             (Queued | Training, Stop) => Some(Effect::Signal(Command::Stop)),
             (Paused, Stop) => Some(Effect::Become(Stopped)),
+            (Paused, Pause) | (Stopped, Stop) => Some(Effect::Unchanged),
             _ => None,
         };
         for status in Status::ALL {

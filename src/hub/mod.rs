@@ -129,6 +129,15 @@ pub struct RestoreFailure {
     pub error: RestoreError,
 }
 
+/// What a lifecycle command did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Applied {
+    /// The command took effect (or was passed to the agent's worker).
+    Accepted,
+    /// The agent already was where the command leads; nothing changed.
+    Unchanged,
+}
+
 /// A new agent's parts (created or imported), before it has an id.
 struct Arrival {
     name: Option<AgentName>,
@@ -659,21 +668,22 @@ impl Hub {
             request
         };
         let job = Job::start(request, state.episodes, state.steps);
-        self.command(&agent, Trigger::Train, Some(job))
+        self.command(&agent, Trigger::Train, Some(job)).map(|_| ())
     }
 
-    /// Pauses a queued or training agent at its next step boundary.
-    pub fn pause(&self, id: &str) -> Result<(), HubError> {
+    /// Pauses a queued or training agent at its next step boundary (a paused one stays as it is).
+    pub fn pause(&self, id: &str) -> Result<Applied, HubError> {
         self.command(&self.get(id)?, Trigger::Pause, None)
     }
 
     /// Resumes a paused agent: a new worker takes up the rest of its job.
-    pub fn resume(&self, id: &str) -> Result<(), HubError> {
+    pub fn resume(&self, id: &str) -> Result<Applied, HubError> {
         self.command(&self.get(id)?, Trigger::Resume, None)
     }
 
-    /// Stops a queued or training agent (at its next step boundary) or a paused one (at once).
-    pub fn stop(&self, id: &str) -> Result<(), HubError> {
+    /// Stops a queued or training agent (at its next step boundary) or a paused one (at once); a
+    /// stopped one stays as it is.
+    pub fn stop(&self, id: &str) -> Result<Applied, HubError> {
         self.command(&self.get(id)?, Trigger::Stop, None)
     }
 
@@ -683,7 +693,7 @@ impl Hub {
         agent: &Arc<Agent>,
         trigger: Trigger,
         job: Option<Job>,
-    ) -> Result<(), HubError> {
+    ) -> Result<Applied, HubError> {
         if self.inner.shutting_down() && matches!(trigger, Trigger::Train | Trigger::Resume) {
             return Err(HubError::ShuttingDown);
         }
@@ -701,8 +711,9 @@ impl Hub {
                 self.start_worker(agent.clone())?;
             }
             Effect::Signal(_) => self.inner.slots.wake(),
+            Effect::Unchanged => return Ok(Applied::Unchanged),
         }
-        Ok(())
+        Ok(Applied::Accepted)
     }
 
     /// Starts the worker thread of a queued agent.

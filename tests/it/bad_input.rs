@@ -559,6 +559,23 @@ async fn bad_requests_get_the_right_status_and_code_and_change_nothing() {
         (429, Some("too_many_agents")),
         "{body}"
     );
+    let retry = app
+        .http
+        .post(format!("{}/v1/agents", app.base))
+        .bearer_auth(TOKEN)
+        .json(&small_agent("fifth"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(retry.status().as_u16(), 429);
+    assert_eq!(
+        retry
+            .headers()
+            .get("retry-after")
+            .and_then(|v| v.to_str().ok()),
+        Some(clausal::api::RETRY_AFTER_SECONDS),
+        "a 429 says when to try again"
+    );
     assert_eq!(snapshot(&app).await, full);
 
     // A second training request while the first runs is a conflict.

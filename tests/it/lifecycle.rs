@@ -40,7 +40,7 @@ async fn command(app: &TestApp, id: &str, verb: &str) -> u16 {
     };
     let (status, body) = app.post(&format!("/v1/agents/{id}/{verb}"), body).await;
     match status {
-        202 => {
+        200 | 202 => {
             assert_eq!(body["id"], id, "{verb} answers with the agent: {body}");
             assert!(
                 body["status"].is_string() && body["allowed"].is_array(),
@@ -59,7 +59,12 @@ async fn command(app: &TestApp, id: &str, verb: &str) -> u16 {
     status
 }
 
-/// The status a 202 leads to, or None when the command must be refused.
+/// Whether the command leaves an agent in `status` as it is (200): a repeated pause or stop.
+fn unchanged(status: &str, verb: &str) -> bool {
+    matches!((status, verb), ("paused", "pause") | ("stopped", "stop"))
+}
+
+/// The status a 202 leads to, or None when the command must be refused (or changes nothing).
 fn outcome(status: &str, verb: &str) -> Option<&'static str> {
     match (status, verb) {
         ("created" | "finished" | "stopped", "train") => Some("training"),
@@ -119,6 +124,14 @@ async fn check(app: &TestApp, id: &str, status: &str, verb: &str, blocker: &str,
     }
     let code = command(app, id, verb).await;
     match outcome(status, verb) {
+        None if unchanged(status, verb) => {
+            assert_eq!(code, 200, "{label}: {verb} on a {status} agent");
+            let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
+            assert_eq!(
+                agent["status"], status,
+                "{label}: a repeated {verb} changes nothing"
+            );
+        }
         None => {
             assert_eq!(code, 409, "{label}: {verb} on a {status} agent");
             let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;

@@ -182,6 +182,20 @@ async fn a_sweep_runs_tagged_trials_streams_progress_and_ends_with_a_table() {
     );
     let (_, none) = app.get("/v1/agents?sweep=nope").await;
     assert_eq!(none["items"], json!([]));
+    // The status and environment filters narrow the list the same way.
+    for (query, expected) in [
+        ("status=finished", 4),
+        ("status=training", 0),
+        ("env=CartPole-v1", 4),
+        ("env=MountainCar-v0", 0),
+        ("status=finished&env=CartPole-v1", 4),
+    ] {
+        let (status, page) = app.get(&format!("/v1/agents?sweep={id}&{query}")).await;
+        assert_eq!(status, 200, "{query}: {page}");
+        assert_eq!(page["items"].as_array().unwrap().len(), expected, "{query}");
+    }
+    let (status, body) = app.get("/v1/agents?status=asleep").await;
+    assert_eq!(status, 422, "an unknown status is refused: {body}");
     let (status, _) = app
         .post(&format!("/v1/sweeps/{id}/cancel"), json!({}))
         .await;
