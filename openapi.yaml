@@ -763,8 +763,12 @@ components:
           type: object
           required: [code, message]
           properties:
-            code: {type: string}
+            code: {$ref: "#/components/schemas/ErrorCode"}
             message: {type: string}
+    ErrorCode:
+      type: string
+      description: "What went wrong, for programs (docs/api.md#error-codes has the catalogue: each code's status and meaning)."
+      enum: [bad_request, body_too_large, corrupt_checkpoint, env_mismatch, environment_connected, executor_unavailable, internal, invalid_config, invalid_import, invalid_state, invalid_sweep, invalid_value, malformed_json, method_not_allowed, no_environment, no_policy, not_found, not_interpretable, not_remote, nothing_learned, storage_failed, timeout, too_many_agents, unauthorized, unknown_preset, unavailable, unsupported_media_type, websocket_required]
     Feature:
       type: object
       required: [name, unit, low, high]

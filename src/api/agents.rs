@@ -12,6 +12,7 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::errors::{ApiError, ApiJson};
+use crate::api::errors::ErrorCode;
 use crate::count::Count;
 use crate::env;
 use crate::hub::job::Whole;
@@ -138,10 +139,10 @@ pub(super) struct CreateAgent {
 impl From<ResolveError> for ApiError {
     fn from(e: ResolveError) -> Self {
         let code = match e {
-            ResolveError::UnknownPreset(_) => "unknown_preset",
-            _ => "invalid_config",
+            ResolveError::UnknownPreset(_) => ErrorCode::UnknownPreset,
+            _ => ErrorCode::InvalidConfig,
         };
-        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, code, e.to_string())
+        ApiError::new(code, e.to_string())
     }
 }
 
@@ -504,8 +505,7 @@ pub(super) async fn unknown_route() -> ApiError {
 
 pub(super) async fn method_not_allowed() -> ApiError {
     ApiError::new(
-        StatusCode::METHOD_NOT_ALLOWED,
-        "method_not_allowed",
+        ErrorCode::MethodNotAllowed,
         "method not allowed on this route",
     )
 }

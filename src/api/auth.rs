@@ -8,12 +8,13 @@
 //! (`--public-metrics`) or has no token at all.
 
 use axum::extract::{Request, State};
-use axum::http::StatusCode;
+
 use axum::http::header::AUTHORIZATION;
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
 use super::{ApiError, AppState};
+use crate::api::errors::ErrorCode;
 
 /// Compares two byte strings in time that depends only on their lengths.
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
@@ -74,15 +75,11 @@ pub async fn require_token(
         {
             next.run(request).await
         }
-        Some(_) => ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "unauthorized",
-            "the bearer token is wrong",
-        )
-        .into_response(),
+        Some(_) => {
+            ApiError::new(ErrorCode::Unauthorized, "the bearer token is wrong").into_response()
+        }
         None => ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "unauthorized",
+            ErrorCode::Unauthorized,
             "this server needs an Authorization: Bearer <token> header",
         )
         .into_response(),

@@ -9,6 +9,7 @@ use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 use serde_json::json;
 
+pub use super::error_codes::ErrorCode;
 use crate::hub::HubError;
 
 /// An error response.
@@ -17,16 +18,16 @@ pub struct ApiError {
     /// HTTP status.
     pub status: StatusCode,
     /// Machine-readable code, e.g. `invalid_config`.
-    pub code: &'static str,
+    pub code: ErrorCode,
     /// What went wrong, for people.
     pub message: String,
 }
 
 impl ApiError {
-    /// An error with a status, code and message.
-    pub fn new(status: StatusCode, code: &'static str, message: impl Into<String>) -> Self {
+    /// An error with a code (which decides the status) and a message.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
         Self {
-            status,
+            status: code.status(),
             code,
             message: message.into(),
         }
@@ -34,37 +35,36 @@ impl ApiError {
 
     /// 422 with code `invalid_value`.
     pub fn invalid(message: impl Into<String>) -> Self {
-        Self::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_value", message)
+        Self::new(ErrorCode::InvalidValue, message)
     }
 
     /// 409 with code `env_mismatch`: a well-formed value that does not fit the agent's environment
     /// (an observation of another length, an action it does not have).
     pub fn env_mismatch(message: impl Into<String>) -> Self {
-        Self::new(StatusCode::CONFLICT, "env_mismatch", message)
+        Self::new(ErrorCode::EnvMismatch, message)
     }
 
     /// 400 with code `bad_request`.
     pub fn bad_request(message: impl Into<String>) -> Self {
-        Self::new(StatusCode::BAD_REQUEST, "bad_request", message)
+        Self::new(ErrorCode::BadRequest, message)
     }
 
     /// 404 with code `not_found`.
     pub fn not_found(message: impl Into<String>) -> Self {
-        Self::new(StatusCode::NOT_FOUND, "not_found", message)
+        Self::new(ErrorCode::NotFound, message)
     }
 
     /// 500 with code `internal` (details go to the log only).
     pub fn internal() -> Self {
         Self::new(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            "internal",
+            ErrorCode::Internal,
             "the server failed to handle the request; see its log",
         )
     }
 
     /// 503 with code `unavailable`.
     pub fn unavailable(message: impl Into<String>) -> Self {
-        Self::new(StatusCode::SERVICE_UNAVAILABLE, "unavailable", message)
+        Self::new(ErrorCode::Unavailable, message)
     }
 }
 
@@ -95,34 +95,22 @@ impl From<HubError> for ApiError {
         let message = e.to_string();
         match e {
             HubError::NotFound(_) => Self::not_found(message),
-            HubError::Refused { .. } => Self::new(StatusCode::CONFLICT, "invalid_state", message),
-            HubError::InvalidConfig(_) => {
-                Self::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_config", message)
-            }
-            HubError::TooManyAgents(_) => {
-                Self::new(StatusCode::TOO_MANY_REQUESTS, "too_many_agents", message)
-            }
+            HubError::Refused { .. } => Self::new(ErrorCode::InvalidState, message),
+            HubError::InvalidConfig(_) => Self::new(ErrorCode::InvalidConfig, message),
+            HubError::TooManyAgents(_) => Self::new(ErrorCode::TooManyAgents, message),
             HubError::ShuttingDown | HubError::NoWorker(_) => Self::unavailable(message),
-            HubError::NothingLearned(_) => {
-                Self::new(StatusCode::CONFLICT, "nothing_learned", message)
-            }
-            HubError::Cancelled => Self::new(StatusCode::REQUEST_TIMEOUT, "timeout", message),
-            HubError::Storage(_) => {
-                Self::new(StatusCode::SERVICE_UNAVAILABLE, "storage_failed", message)
-            }
-            HubError::NoPolicy(_) => Self::new(StatusCode::CONFLICT, "no_policy", message),
-            HubError::NoEnvironment(_) => {
-                Self::new(StatusCode::CONFLICT, "no_environment", message)
-            }
+            HubError::NothingLearned(_) => Self::new(ErrorCode::NothingLearned, message),
+            HubError::Cancelled => Self::new(ErrorCode::Timeout, message),
+            HubError::Storage(_) => Self::new(ErrorCode::StorageFailed, message),
+            HubError::NoPolicy(_) => Self::new(ErrorCode::NoPolicy, message),
+            HubError::NoEnvironment(_) => Self::new(ErrorCode::NoEnvironment, message),
             HubError::Environment(_) => {
                 tracing::error!(error = %message, "an environment refused the engine's call");
                 Self::internal()
             }
             HubError::EnvMismatch(_) => Self::env_mismatch(message),
             HubError::InvalidInput(_) => Self::invalid(message),
-            HubError::NotInterpretable { .. } => {
-                Self::new(StatusCode::CONFLICT, "not_interpretable", message)
-            }
+            HubError::NotInterpretable { .. } => Self::new(ErrorCode::NotInterpretable, message),
         }
     }
 }
@@ -135,7 +123,7 @@ pub fn json_or_default<T: DeserializeOwned + Default>(body: &[u8]) -> Result<T, 
     }
     serde_json::from_slice(body).map_err(|e| {
         if e.is_syntax() || e.is_eof() {
-            ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", e.to_string())
+            ApiError::new(ErrorCode::MalformedJson, e.to_string())
         } else {
             ApiError::invalid(e.to_string())
         }
@@ -158,21 +146,15 @@ where
             Err(rejection) => Err(match rejection {
                 JsonRejection::JsonDataError(e) => ApiError::invalid(e.body_text()),
                 JsonRejection::JsonSyntaxError(e) => {
-                    ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", e.body_text())
+                    ApiError::new(ErrorCode::MalformedJson, e.body_text())
                 }
-                JsonRejection::MissingJsonContentType(e) => ApiError::new(
-                    StatusCode::UNSUPPORTED_MEDIA_TYPE,
-                    "unsupported_media_type",
-                    e.body_text(),
-                ),
+                JsonRejection::MissingJsonContentType(e) => {
+                    ApiError::new(ErrorCode::UnsupportedMediaType, e.body_text())
+                }
                 JsonRejection::BytesRejection(e) if e.status() == StatusCode::PAYLOAD_TOO_LARGE => {
-                    ApiError::new(
-                        StatusCode::PAYLOAD_TOO_LARGE,
-                        "body_too_large",
-                        e.body_text(),
-                    )
+                    ApiError::new(ErrorCode::BodyTooLarge, e.body_text())
                 }
-                other => ApiError::new(other.status(), "bad_request", other.body_text()),
+                other => ApiError::new(ErrorCode::BadRequest, other.body_text()),
             }),
         }
     }

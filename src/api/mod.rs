@@ -8,6 +8,7 @@
 mod agents;
 mod auth;
 pub mod dashboard;
+mod error_codes;
 pub mod errors;
 mod metrics;
 mod policy;
@@ -32,6 +33,7 @@ use tokio::net::TcpListener;
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio_util::sync::CancellationToken;
 
+use crate::api::errors::ErrorCode;
 use crate::hub::Hub;
 pub use errors::{ApiError, RETRY_AFTER_SECONDS};
 
@@ -309,8 +311,7 @@ async fn refuse_oversized(
         let _ = tokio::time::timeout(DRAIN_TIMEOUT, drain).await;
     }
     let mut response = ApiError::new(
-        axum::http::StatusCode::PAYLOAD_TOO_LARGE,
-        "body_too_large",
+        ErrorCode::BodyTooLarge,
         format!("the body is {declared} bytes; this route takes at most {limit}"),
     )
     .into_response();
@@ -343,8 +344,7 @@ async fn deadline(
     match tokio::time::timeout(state.options.request_timeout, next.run(request)).await {
         Ok(response) => response,
         Err(_) => ApiError::new(
-            axum::http::StatusCode::REQUEST_TIMEOUT,
-            "timeout",
+            ErrorCode::Timeout,
             format!(
                 "the request took longer than {:?}",
                 state.options.request_timeout

@@ -21,7 +21,7 @@ use std::time::Duration;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode};
+use axum::http::HeaderMap;
 use axum::response::Response;
 use serde::Deserialize;
 use serde_json::{Value, json};
@@ -29,6 +29,7 @@ use tokio::sync::broadcast::error::RecvError;
 
 use super::stream::handshake;
 use super::{ApiError, AppState};
+use crate::api::errors::ErrorCode;
 use crate::env::RemoteLink;
 use crate::env::remote::{Attachment, Call, Request};
 
@@ -44,8 +45,7 @@ pub(super) async fn env_socket(
     let upgrade = handshake(&headers, upgrade)?;
     let link = agent.remote_link().cloned().ok_or_else(|| {
         ApiError::new(
-            StatusCode::CONFLICT,
-            "not_remote",
+            ErrorCode::NotRemote,
             format!(
                 "agent {id} steps the embedded {}; only agents whose configuration declares a \
                  remote environment take a client",
@@ -55,8 +55,7 @@ pub(super) async fn env_socket(
     })?;
     let attachment = link.attach().ok_or_else(|| {
         ApiError::new(
-            StatusCode::CONFLICT,
-            "environment_connected",
+            ErrorCode::EnvironmentConnected,
             format!("agent {id} already has an environment client; one may be connected at a time"),
         )
     })?;

@@ -9,13 +9,14 @@ use std::time::Duration;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, StatusCode, header};
+use axum::http::{HeaderMap, header};
 use axum::response::Response;
 use base64::Engine;
 use base64::engine::general_purpose::STANDARD as BASE64;
 use tokio::sync::broadcast::error::RecvError;
 
 use super::{ApiError, AppState};
+use crate::api::errors::ErrorCode;
 
 const PING_EVERY: Duration = Duration::from_secs(20);
 
@@ -47,8 +48,7 @@ pub(super) fn handshake(
 ) -> Result<WebSocketUpgrade, ApiError> {
     let refuse = |why: &str| {
         ApiError::new(
-            StatusCode::BAD_REQUEST,
-            "websocket_required",
+            ErrorCode::WebsocketRequired,
             format!("this route is a WebSocket stream: {why}"),
         )
     };

@@ -11,25 +11,18 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::agents::{ApiQuery, PageParams, page};
 use super::errors::{ApiError, ApiJson};
+use crate::api::errors::ErrorCode;
 use crate::hub::sweep::{Progress, Sweep, SweepError, SweepSpec, SweepStatus};
 
 impl From<SweepError> for ApiError {
     fn from(e: SweepError) -> Self {
         let message = e.to_string();
         match e {
-            SweepError::Spec(_) => {
-                ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_sweep", message)
-            }
+            SweepError::Spec(_) => ApiError::new(ErrorCode::InvalidSweep, message),
             SweepError::NotFound(_) => ApiError::not_found(message),
-            SweepError::NotRunning(_) => {
-                ApiError::new(StatusCode::CONFLICT, "invalid_state", message)
-            }
+            SweepError::NotRunning(_) => ApiError::new(ErrorCode::InvalidState, message),
             SweepError::Hub(e) => e.into(),
-            SweepError::Executor(_) => ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "executor_unavailable",
-                message,
-            ),
+            SweepError::Executor(_) => ApiError::new(ErrorCode::ExecutorUnavailable, message),
         }
     }
 }

@@ -3,10 +3,11 @@
 
 use axum::body::Body;
 use axum::extract::{Path, State};
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 
 use super::{ApiError, AppState};
+use crate::api::errors::ErrorCode;
 use crate::hub::transfer::{ExportError, ImportError, export as export_file, parse_import};
 
 pub(super) async fn export(
@@ -18,16 +19,10 @@ pub(super) async fn export(
         .blocking(move || export_file(&agent))
         .await?
         .map_err(|e| match e {
-            ExportError::NoCheckpoint => {
-                ApiError::new(StatusCode::CONFLICT, "invalid_state", e.to_string())
-            }
+            ExportError::NoCheckpoint => ApiError::new(ErrorCode::InvalidState, e.to_string()),
             ExportError::Corrupt(_) => {
                 tracing::error!(agent = %id, error = %e, "export failed");
-                ApiError::new(
-                    StatusCode::INTERNAL_SERVER_ERROR,
-                    "corrupt_checkpoint",
-                    e.to_string(),
-                )
+                ApiError::new(ErrorCode::CorruptCheckpoint, e.to_string())
             }
         })?;
     let mut response = ([(header::CONTENT_TYPE, "application/json")], body).into_response();
@@ -43,11 +38,7 @@ pub(super) async fn export(
 
 impl From<ImportError> for ApiError {
     fn from(e: ImportError) -> Self {
-        ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "invalid_import",
-            e.to_string(),
-        )
+        ApiError::new(ErrorCode::InvalidImport, e.to_string())
     }
 }
 
@@ -61,8 +52,7 @@ pub(super) async fn import(
     let limit = state.options.max_import_bytes;
     let body = axum::body::to_bytes(body, limit).await.map_err(|_| {
         ApiError::new(
-            StatusCode::PAYLOAD_TOO_LARGE,
-            "body_too_large",
+            ErrorCode::BodyTooLarge,
             format!(
                 "an export file may be at most {limit} bytes (the server's --max-import-bytes)"
             ),

@@ -132,3 +132,26 @@ fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
         }
     }
 }
+
+#[test]
+fn the_error_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
+    use clausal::api::errors::ErrorCode;
+    let codes: BTreeSet<String> = ErrorCode::ALL
+        .iter()
+        .map(|c| c.as_str().to_string())
+        .collect();
+    assert_eq!(schema_enum("ErrorCode"), codes);
+    let docs =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md")).unwrap();
+    let catalogue = &docs[docs.find("## Error codes").expect("a catalogue")..];
+    let listed: BTreeSet<String> = catalogue
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `")?.split('`').next())
+        .map(str::to_string)
+        .collect();
+    assert_eq!(listed, codes, "docs/api.md's catalogue");
+    for code in ErrorCode::ALL {
+        let row = format!("| `{}` | {} |", code.as_str(), code.status().as_u16());
+        assert!(catalogue.contains(&row), "the catalogue gives {row}");
+    }
+}
