@@ -1497,7 +1497,19 @@ components:
                   job: {type: string, description: "The cluster's array job (task `{job}_{index}`) while the trial is submitted."}
                   result: {$ref: "#/components/schemas/TrialResult"}
     Event:
-      description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`.
+      description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`. Every event but `lagged` carries `seq` and `time`.
+      oneOf:
+        - allOf:
+            - {$ref: "#/components/schemas/EventMeta"}
+            - {$ref: "#/components/schemas/BusEvent"}
+        - {$ref: "#/components/schemas/LaggedEvent"}
+    EventMeta:
+      type: object
+      required: [seq, time]
+      properties:
+        seq: {type: integer, minimum: 1, description: "The server's event number: one more on every event the server publishes, so a gap between two a subscriber sees is what it missed (those about other agents, on an agent's stream). It starts at 1 when the server starts."}
+        time: {type: string, format: date-time, description: When the event was published, RFC 3339 in UTC.}
+    BusEvent:
       oneOf:
         - allOf:
             - {$ref: "#/components/schemas/Episode"}
@@ -1560,9 +1572,10 @@ components:
             pending: {type: integer}
             failed: {type: integer}
             best: {type: [integer, "null"]}
-        - type: object
-          required: [type, skipped]
-          description: This subscriber fell behind and missed `skipped` events; the stream continues.
-          properties:
-            type: {const: lagged}
-            skipped: {type: integer, minimum: 1}
+    LaggedEvent:
+      type: object
+      required: [type, skipped]
+      description: This subscriber fell behind and missed `skipped` events; the stream continues.
+      properties:
+        type: {const: lagged}
+        skipped: {type: integer, minimum: 1}

@@ -1,7 +1,8 @@
 //! The event bus: what workers announce (episodes, evaluations, status changes, clause summaries),
 //! serialized once and fanned out to every subscriber through a broadcast channel.
 
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use serde::Serialize;
 use tokio::sync::broadcast;
@@ -21,6 +22,10 @@ pub struct BusEvent {
 #[derive(Debug, Clone)]
 pub struct EventBus {
     sender: broadcast::Sender<BusEvent>,
+    /// The last sequence number given; numbering and sending happen under `order`, so subscribers
+    /// see `seq` increase by one from event to event (a gap is what a lagged subscriber missed).
+    seq: Arc<AtomicU64>,
+    order: Arc<Mutex<()>>,
 }
 
 impl EventBus {
@@ -28,6 +33,8 @@ impl EventBus {
     pub fn new(capacity: usize) -> Self {
         Self {
             sender: broadcast::channel(capacity).0,
+            seq: Arc::new(AtomicU64::new(0)),
+            order: Arc::new(Mutex::new(())),
         }
     }
 
@@ -49,11 +56,19 @@ impl EventBus {
 
     fn send(&self, agent: Option<&str>, kind: &'static str, payload: &impl Serialize) {
         let mut value = serde_json::to_value(payload).unwrap_or_else(|_| serde_json::json!({}));
+        let _in_order = self.order.lock().unwrap_or_else(PoisonError::into_inner);
+        let seq = self.seq.fetch_add(1, Ordering::Relaxed) + 1;
         if let Some(object) = value.as_object_mut() {
             object.insert("type".into(), kind.into());
             if let Some(agent) = agent {
                 object.insert("agent".into(), agent.into());
             }
+            object.insert("seq".into(), seq.into());
+            object.insert(
+                "time".into(),
+                serde_json::to_value(crate::timestamp::Timestamp::now())
+                    .unwrap_or(serde_json::Value::Null),
+            );
         }
         let agent = agent.unwrap_or_default();
         // No subscribers is fine: the event is simply not delivered.

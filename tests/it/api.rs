@@ -76,6 +76,14 @@ async fn create_train_stream_act_explain_clauses_pause_resume_stop_delete() {
     let events = read_until(&mut ws, |e| is_status(e, "finished")).await;
     let episodes: Vec<&Value> = events.iter().filter(|e| e["type"] == "episode").collect();
     assert_eq!(episodes.len(), 40);
+    // Every event is numbered in the order it was published, and timed.
+    let seqs: Vec<u64> = events.iter().map(|e| e["seq"].as_u64().unwrap()).collect();
+    assert!(seqs.windows(2).all(|w| w[0] < w[1]), "{seqs:?}");
+    assert!(
+        events
+            .iter()
+            .all(|e| e["time"].as_str().is_some_and(|t| t.ends_with('Z')))
+    );
     assert!(
         episodes
             .iter()
