@@ -710,8 +710,8 @@ components:
     cursor:
       name: cursor
       in: query
-      description: The next_cursor of the previous page (a position; past the end gives an empty page).
-      schema: {type: string, pattern: "^[0-9]{1,18}$"}
+      description: "The next_cursor of the previous page, passed back unchanged (opaque, URL-safe base64). Agent and sweep lists continue after the last item returned, even if it has been deleted since; another cursor is 422."
+      schema: {type: string, pattern: "^[A-Za-z0-9_-]{1,200}$"}
   responses:
     Malformed:
       description: The body is not valid JSON.

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
+use super::cursor::{PageParams, keyed_page, page};
 use super::errors::{ApiError, ApiJson};
 use crate::api::errors::ErrorCode;
 use crate::count::Count;
@@ -36,14 +37,6 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
     }
 }
 
-/// `limit` and `cursor` of every list endpoint.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct PageParams {
-    limit: Option<usize>,
-    cursor: Option<String>,
-}
-
 /// Query of `GET /v1/agents`: a page, optionally only one sweep's trial agents.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,28 +46,6 @@ pub(super) struct AgentListQuery {
     sweep: Option<String>,
     status: Option<crate::hub::Status>,
     env: Option<String>,
-}
-
-/// One page of `items`: `{"items": […], "next_cursor": "…" | null}`. The cursor is the offset of the
-/// next item.
-pub(super) fn page<T: Serialize>(
-    items: &[T],
-    params: &PageParams,
-) -> Result<Json<Value>, ApiError> {
-    let limit = count("limit", params.limit.unwrap_or(100) as u64)?;
-    let start = match &params.cursor {
-        None => 0,
-        Some(c) => c
-            .parse::<usize>()
-            .ok()
-            .map(|n| n.min(items.len()))
-            .ok_or_else(|| ApiError::invalid(format!("invalid cursor {c:?}")))?,
-    };
-    let end = (start + limit).min(items.len());
-    let next = (end < items.len()).then(|| end.to_string());
-    Ok(Json(
-        json!({"items": &items[start..end], "next_cursor": next}),
-    ))
 }
 
 pub(super) async fn health(State(state): State<AppState>) -> Json<Value> {
@@ -248,10 +219,10 @@ pub(super) async fn list(
     ApiQuery(query): ApiQuery<AgentListQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let storage = state.hub.storage_health();
-    let views: Vec<AgentView> = state
+    let agents: Vec<_> = state
         .hub
         .list()
-        .iter()
+        .into_iter()
         .filter(|a| {
             query
                 .sweep
@@ -260,13 +231,17 @@ pub(super) async fn list(
                 && query.env.as_ref().is_none_or(|e| a.config().env == *e)
                 && query.status.is_none_or(|s| a.state().status == s)
         })
-        .map(|a| view(a, false, &storage))
+        .collect();
+    let views: Vec<AgentView> = agents.iter().map(|a| view(a, false, &storage)).collect();
+    let keys: Vec<(f64, &str)> = agents
+        .iter()
+        .map(|a| (a.created_at().unix_seconds(), a.id()))
         .collect();
     let params = PageParams {
         limit: query.limit,
         cursor: query.cursor,
     };
-    page(&views, &params)
+    keyed_page(&views, &keys, &params)
 }
 
 pub(super) async fn detail(

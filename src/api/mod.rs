@@ -7,6 +7,7 @@
 
 mod agents;
 mod auth;
+mod cursor;
 pub mod dashboard;
 mod error_codes;
 pub mod errors;

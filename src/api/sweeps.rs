@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
-use super::agents::{ApiQuery, PageParams, page};
+use super::agents::ApiQuery;
+use super::cursor::{PageParams, keyed_page};
 use super::errors::{ApiError, ApiJson};
 use crate::api::errors::ErrorCode;
 use crate::hub::sweep::{Progress, Sweep, SweepError, SweepSpec, SweepStatus};
@@ -102,7 +103,11 @@ pub(super) async fn list(
 ) -> Result<Json<Value>, ApiError> {
     let sweeps = state.hub.sweeps();
     let summaries: Vec<SweepSummary> = sweeps.iter().map(|s| summary(s)).collect();
-    page(&summaries, &params)
+    let keys: Vec<(f64, &str)> = sweeps
+        .iter()
+        .map(|s| (s.created_at().unix_seconds(), s.id()))
+        .collect();
+    keyed_page(&summaries, &keys, &params)
 }
 
 /// Query of `GET /v1/sweeps/{id}`.

@@ -331,8 +331,57 @@ async fn several_agents_train_at_once_while_act_is_served() {
         assert!(body["snapshot_episode"].is_u64(), "{body}");
     }
     let (_, list) = app.get("/v1/agents?limit=2").await;
-    assert_eq!(list["items"].as_array().unwrap().len(), 2);
-    assert_eq!(list["next_cursor"], "2");
+    let first: Vec<&str> = list["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(first.len(), 2);
+    let cursor = list["next_cursor"].as_str().expect("an opaque cursor");
+    // Deleting the last agent of a page while paging skips no other agent.
+    let (_, all) = app.get("/v1/agents").await;
+    let all: Vec<String> = all["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["id"].as_str().unwrap().to_string())
+        .collect();
+    let extra = app.create(small_agent("paged-away")).await;
+    let later = app.create(small_agent("after-it")).await;
+    let (_, page1) = app
+        .get(&format!("/v1/agents?limit={}", all.len() + 1))
+        .await;
+    assert_eq!(
+        page1["items"].as_array().unwrap().last().unwrap()["id"],
+        extra.as_str()
+    );
+    let after = page1["next_cursor"].as_str().unwrap().to_string();
+    assert_eq!(app.delete(&format!("/v1/agents/{extra}")).await.0, 204);
+    let (_, page2) = app.get(&format!("/v1/agents?cursor={after}")).await;
+    let rest: Vec<&str> = page2["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        rest,
+        vec![later.as_str()],
+        "the page after a deleted agent goes on after it"
+    );
+    assert_eq!(app.delete(&format!("/v1/agents/{later}")).await.0, 204);
+    let (_, second) = app
+        .get(&format!("/v1/agents?limit=2&cursor={cursor}"))
+        .await;
+    assert!(
+        second["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|a| !first.contains(&a["id"].as_str().unwrap())),
+        "pages do not repeat agents"
+    );
     for id in &ids {
         let (status, body) = app.post(&format!("/v1/agents/{id}/stop"), json!({})).await;
         assert_eq!(status, 202, "{body}");
