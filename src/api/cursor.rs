@@ -57,12 +57,32 @@ fn invalid(cursor: &str) -> ApiError {
     ))
 }
 
-fn limit(params: &PageParams) -> Result<usize, ApiError> {
-    count("limit", params.limit.unwrap_or(100) as u64)
+/// Where the page `params` asks for starts: 0 without a cursor, else what `locate` makes of a valid
+/// one (`None`: a cursor of the other kind of list).
+fn start(
+    params: &PageParams,
+    locate: impl FnOnce(Cursor) -> Option<usize>,
+) -> Result<usize, ApiError> {
+    match &params.cursor {
+        None => Ok(0),
+        Some(c) => Cursor::decode(c).and_then(locate).ok_or_else(|| invalid(c)),
+    }
 }
 
-fn answer<T: Serialize>(items: &[T], next: Option<Cursor>) -> Json<Value> {
-    Json(json!({"items": items, "next_cursor": next.map(|c| c.encode())}))
+/// The page of at most `params.limit` items from `start`, with the cursor `after(end)` when more
+/// follow.
+fn page_from<T: Serialize>(
+    items: &[T],
+    start: usize,
+    params: &PageParams,
+    after: impl FnOnce(usize) -> Cursor,
+) -> Result<Json<Value>, ApiError> {
+    let limit = count("limit", params.limit.unwrap_or(100) as u64)?;
+    let end = (start + limit).min(items.len());
+    let next = (end < items.len() && end > start).then(|| after(end));
+    Ok(Json(
+        json!({"items": &items[start..end], "next_cursor": next.map(|c| c.encode())}),
+    ))
 }
 
 /// One page of a list that only grows at its end: `{"items": […], "next_cursor": "…" | null}`.
@@ -70,19 +90,11 @@ pub(super) fn page<T: Serialize>(
     items: &[T],
     params: &PageParams,
 ) -> Result<Json<Value>, ApiError> {
-    let limit = limit(params)?;
-    let start = match &params.cursor {
-        None => 0,
-        Some(c) => match Cursor::decode(c) {
-            Some(Cursor::At(n)) => n.min(items.len()),
-            _ => return Err(invalid(c)),
-        },
-    };
-    let end = (start + limit).min(items.len());
-    Ok(answer(
-        &items[start..end],
-        (end < items.len()).then_some(Cursor::At(end)),
-    ))
+    let start = start(params, |c| match c {
+        Cursor::At(n) => Some(n.min(items.len())),
+        Cursor::After(..) => None,
+    })?;
+    page_from(items, start, params, Cursor::At)
 }
 
 /// One page of a list items may leave, in creation order; `keys` gives each item's creation time
@@ -93,24 +105,19 @@ pub(super) fn keyed_page<T: Serialize>(
     keys: &[(f64, &str)],
     params: &PageParams,
 ) -> Result<Json<Value>, ApiError> {
-    let limit = limit(params)?;
-    let start = match &params.cursor {
-        None => 0,
-        Some(c) => match Cursor::decode(c) {
-            Some(Cursor::After(created, id)) => match keys.iter().position(|k| k.1 == id) {
-                Some(i) => i + 1,
-                None => keys
-                    .iter()
-                    .position(|k| k.0 > created)
-                    .unwrap_or(items.len()),
-            },
-            _ => return Err(invalid(c)),
-        },
-    };
-    let end = (start + limit).min(items.len());
-    let next = (end < items.len() && end > start)
-        .then(|| Cursor::After(keys[end - 1].0, keys[end - 1].1.to_string()));
-    Ok(answer(&items[start..end], next))
+    let start = start(params, |c| match c {
+        Cursor::After(created, id) => Some(match keys.iter().position(|k| k.1 == id) {
+            Some(i) => i + 1,
+            None => keys
+                .iter()
+                .position(|k| k.0 > created)
+                .unwrap_or(items.len()),
+        }),
+        Cursor::At(_) => None,
+    })?;
+    page_from(items, start, params, |end| {
+        Cursor::After(keys[end - 1].0, keys[end - 1].1.to_string())
+    })
 }
 
 #[cfg(test)]

@@ -56,6 +56,16 @@ async fn read_until(ws: &mut Ws, mut done: impl FnMut(&Value) -> bool) -> Vec<Va
     }
 }
 
+/// The ids of a list page's items.
+fn ids_of(page: &Value) -> Vec<String> {
+    page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["id"].as_str().unwrap().to_string())
+        .collect()
+}
+
 fn is_status(event: &Value, status: &str) -> bool {
     event["type"] == "status" && event["status"] == status
 }
@@ -331,22 +341,12 @@ async fn several_agents_train_at_once_while_act_is_served() {
         assert!(body["snapshot_episode"].is_u64(), "{body}");
     }
     let (_, list) = app.get("/v1/agents?limit=2").await;
-    let first: Vec<&str> = list["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["id"].as_str().unwrap())
-        .collect();
+    let first = ids_of(&list);
     assert_eq!(first.len(), 2);
     let cursor = list["next_cursor"].as_str().expect("an opaque cursor");
     // Deleting the last agent of a page while paging skips no other agent.
     let (_, all) = app.get("/v1/agents").await;
-    let all: Vec<String> = all["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["id"].as_str().unwrap().to_string())
-        .collect();
+    let all = ids_of(&all);
     let extra = app.create(small_agent("paged-away")).await;
     let later = app.create(small_agent("after-it")).await;
     let (_, page1) = app
@@ -359,15 +359,9 @@ async fn several_agents_train_at_once_while_act_is_served() {
     let after = page1["next_cursor"].as_str().unwrap().to_string();
     assert_eq!(app.delete(&format!("/v1/agents/{extra}")).await.0, 204);
     let (_, page2) = app.get(&format!("/v1/agents?cursor={after}")).await;
-    let rest: Vec<&str> = page2["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|a| a["id"].as_str().unwrap())
-        .collect();
     assert_eq!(
-        rest,
-        vec![later.as_str()],
+        ids_of(&page2),
+        vec![later.clone()],
         "the page after a deleted agent goes on after it"
     );
     assert_eq!(app.delete(&format!("/v1/agents/{later}")).await.0, 204);
@@ -379,7 +373,7 @@ async fn several_agents_train_at_once_while_act_is_served() {
             .as_array()
             .unwrap()
             .iter()
-            .all(|a| !first.contains(&a["id"].as_str().unwrap())),
+            .all(|a| !first.iter().any(|f| a["id"] == f.as_str())),
         "pages do not repeat agents"
     );
     for id in &ids {
