@@ -115,8 +115,9 @@ pub struct FeatureSpec {
     pub high: Option<f64>,
 }
 
-/// Everything a client or an encoder needs to know about an environment.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Everything a client or an encoder needs to know about an environment. Two specs are equal when
+/// every field is, a NaN `reward_per_step` (a remote environment that declares none) equal to NaN.
+#[derive(Debug, Clone, Serialize)]
 pub struct EnvSpec {
     /// Gymnasium id, e.g. `CartPole-v1`.
     pub name: &'static str,
@@ -140,6 +141,22 @@ pub struct EnvSpec {
     /// Reward per step, for documentation and Q-value ranges (NaN when a remote environment does not
     /// declare one).
     pub reward_per_step: f64,
+}
+
+impl PartialEq for EnvSpec {
+    fn eq(&self, other: &Self) -> bool {
+        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+        self.name == other.name
+            && self.family == other.family
+            && self.kind == other.kind
+            && self.observations == other.observations
+            && self.state_names == other.state_names
+            && self.actions == other.actions
+            && self.max_episode_steps == other.max_episode_steps
+            && same(self.solved_threshold, other.solved_threshold)
+            && self.win == other.win
+            && same(self.reward_per_step, other.reward_per_step)
+    }
 }
 
 impl EnvSpec {
@@ -397,4 +414,20 @@ pub(crate) fn check_state(spec: &'static EnvSpec, state: &[f64]) -> Result<(), E
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spec_without_a_declared_reward_equals_itself_and_only_itself() {
+        let mut a = spec("CartPole-v1").expect("embedded").clone();
+        a.reward_per_step = f64::NAN;
+        assert_eq!(a, a.clone());
+        let mut b = a.clone();
+        b.reward_per_step = -1.0;
+        assert_ne!(a, b);
+        assert_ne!(a, *spec("CartPole-v1").expect("embedded"));
+    }
 }

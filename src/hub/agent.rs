@@ -417,6 +417,17 @@ impl Agent {
             .clone()
     }
 
+    /// The served policy's snapshot, once it has learned something (a step past `learning_starts`):
+    /// what compact policies and prunings are made from.
+    pub fn learned_snapshot(&self) -> Result<Arc<Snapshot>, super::HubError> {
+        let snapshot = self.snapshot();
+        let learning_starts = self.config().training.learning_starts;
+        if snapshot.steps == 0 || snapshot.steps < learning_starts {
+            return Err(super::HubError::NothingLearned(self.id().to_string()));
+        }
+        Ok(snapshot)
+    }
+
     /// Notes the evaluation of a newly kept best policy.
     pub(super) fn record_best(&self, evaluation: &EvaluationReport) {
         self.lock_state().best_evaluation = Some(evaluation.clone());
@@ -486,6 +497,25 @@ impl Agent {
     /// Keeps a newly built compact policy.
     pub(super) fn keep_policy(&self, policy: Arc<CompactPolicy>) {
         *self.policy.write().unwrap_or_else(PoisonError::into_inner) = Some(policy);
+    }
+
+    /// A copy of the history up to episode `at` (a checkpoint's): its episodes and the evaluations
+    /// taken by then. The history lock is held only to copy them.
+    pub fn history_until(&self, at: u64) -> History {
+        self.read_history(|h| History {
+            episodes: h
+                .episodes
+                .iter()
+                .take_while(|e| e.episode <= at)
+                .cloned()
+                .collect(),
+            evaluations: h
+                .evaluations
+                .iter()
+                .filter(|e| e.after_episode <= at)
+                .cloned()
+                .collect(),
+        })
     }
 
     /// The latest serialized checkpoint, if one was taken.

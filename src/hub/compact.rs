@@ -26,11 +26,7 @@ impl Hub {
         cancelled: &dyn Fn() -> bool,
     ) -> Result<Arc<CompactPolicy>, HubError> {
         let agent = self.get(id)?;
-        let snapshot = agent.snapshot();
-        let learning_starts = agent.config().training.learning_starts;
-        if snapshot.steps == 0 || snapshot.steps < learning_starts {
-            return Err(HubError::NothingLearned(id.to_string()));
-        }
+        let snapshot = agent.learned_snapshot()?;
         agent.check_environment()?;
         let mut policy = distill(
             &snapshot.approximator,

@@ -6,12 +6,12 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::{Agent, AgentName, History};
+use super::agent::{Agent, AgentName};
 use super::compact::POLICY_EVAL_EPISODES;
 use super::{Arrival, Hub, HubError, TrainRequest};
 use crate::rl::checkpoint::BestPolicy;
 use crate::rl::config::ValidConfig;
-use crate::rl::prune::{PruneError, PruneReport, budget_range, prune, pruned_config};
+use crate::rl::prune::{PruneError, PruneReport, check_budget, prune, pruned_config};
 use crate::rl::trainer::Checkpoint;
 use crate::rl::{Approximator, EvaluationReport, Trainer};
 
@@ -53,23 +53,18 @@ impl Hub {
     ) -> Result<Arc<Agent>, HubError> {
         self.check_room()?;
         let parent = self.get(id)?;
-        let snapshot = parent.snapshot();
-        let (min, max) =
-            budget_range(&snapshot.approximator).ok_or_else(|| HubError::NotInterpretable {
+        let refused = |e: PruneError| match e {
+            PruneError::NotATsetlinMachine => HubError::NotInterpretable {
                 id: id.to_string(),
-                kind: snapshot.approximator.kind().to_string(),
-            })?;
-        if !(min..=max).contains(&request.max_clauses) {
-            return Err(HubError::InvalidInput(format!(
-                "max_clauses must be in {min}..={max} for this agent (one clause per machine up to \
-                 all it has), got {}",
-                request.max_clauses
-            )));
-        }
-        let learning_starts = parent.config().training.learning_starts;
-        if snapshot.steps == 0 || snapshot.steps < learning_starts {
-            return Err(HubError::NothingLearned(id.to_string()));
-        }
+                kind: parent.config().approximator.kind().to_string(),
+            },
+            PruneError::Budget { .. } => HubError::InvalidInput(format!("max_clauses: {e}")),
+            PruneError::Env(e) => HubError::Environment(e),
+            PruneError::Machine(e) => HubError::InvalidInput(format!("pruning: {e}")),
+        };
+        // A budget the agent cannot take is refused before whether it has learned is asked.
+        check_budget(&parent.snapshot().approximator, request.max_clauses).map_err(refused)?;
+        let snapshot = parent.learned_snapshot()?;
         let saved = parent
             .last_checkpoint()
             .ok_or_else(|| HubError::NothingLearned(id.to_string()))?;
@@ -88,35 +83,14 @@ impl Hub {
             eval_seed,
             cancelled,
         )
-        .map_err(|e| match e {
-            PruneError::NotATsetlinMachine => HubError::NotInterpretable {
-                id: id.to_string(),
-                kind: snapshot.approximator.kind().to_string(),
-            },
-            PruneError::Budget { .. } => HubError::InvalidInput(format!("max_clauses: {e}")),
-            PruneError::Env(e) => HubError::Environment(e),
-            PruneError::Machine(e) => HubError::InvalidInput(format!("pruning: {e}")),
-        })?
+        .map_err(refused)?
         .ok_or(HubError::Cancelled)?;
         let state = Checkpoint::from_bytes(&saved.data).map_err(|e| {
             HubError::InvalidInput(format!("the agent's checkpoint does not decode: {e}"))
         })?;
         let trainer = derived_trainer(state, &pruned.approximator, &pruned.report)?;
         let at = trainer.episodes();
-        let history = parent.read_history(|h| History {
-            episodes: h
-                .episodes
-                .iter()
-                .take_while(|e| e.episode <= at)
-                .cloned()
-                .collect(),
-            evaluations: h
-                .evaluations
-                .iter()
-                .filter(|e| e.after_episode <= at)
-                .cloned()
-                .collect(),
-        });
+        let history = parent.history_until(at);
         let agent = self.host(Arrival {
             name: request.name,
             preset: parent.preset().map(str::to_string),

@@ -127,20 +127,10 @@ pub enum ExportError {
 pub fn export(agent: &Agent) -> Result<Vec<u8>, ExportError> {
     let checkpoint = agent.last_checkpoint().ok_or(ExportError::NoCheckpoint)?;
     let at = checkpoint.episodes;
-    let (episodes, evaluations) = agent.read_history(|h| {
-        (
-            h.episodes
-                .iter()
-                .take_while(|e| e.episode <= at)
-                .cloned()
-                .collect::<Vec<_>>(),
-            h.evaluations
-                .iter()
-                .filter(|e| e.after_episode <= at)
-                .cloned()
-                .collect::<Vec<_>>(),
-        )
-    });
+    let History {
+        episodes,
+        evaluations,
+    } = agent.history_until(at);
     let state = Checkpoint::from_bytes(&checkpoint.data)?;
     let policy = agent.policy();
     Ok(serde_json::to_vec(&ExportOut {

@@ -154,7 +154,8 @@ fn margin_explanation(
     let Some(m) = super::margin::margin(approximator, obs)? else {
         return Ok(None);
     };
-    let listed = &m.carrying(TOP_SHARE)[..m.carrying(TOP_SHARE).len().min(top)];
+    let carrying = m.carrying(TOP_SHARE);
+    let listed = &carrying[..carrying.len().min(top)];
     let bank = |machine: Option<usize>| -> Option<&ClauseBank> {
         match (approximator, machine) {
             (Approximator::PerAction { machines, .. }, Some(a)) => Some(machines[a].bank()),

@@ -220,8 +220,7 @@ impl Trainer {
     ) -> Result<Self, CheckpointError> {
         let config = &checkpoint.config;
         let spec = config.spec();
-        // The same spec, or an equal one (a remote spec may hold NaN, which equals nothing).
-        if !std::ptr::eq(source.spec(), spec) && source.spec() != spec {
+        if source.spec() != spec {
             return Err(CheckpointError::Environment(EnvError::InvalidState {
                 env: spec.name,
                 reason: format!("the checkpoint is of {}", source.spec().name),

@@ -87,7 +87,9 @@ pub enum PruneError {
     #[error("only Tsetlin-machine agents can be pruned; this one is an MLP")]
     NotATsetlinMachine,
     /// The budget is outside what the agent allows.
-    #[error("max_clauses must be in {min}..={max} for this agent, got {got}")]
+    #[error(
+        "must be in {min}..={max} for this agent (one clause per machine up to all it has), got {got}"
+    )]
     Budget {
         /// Least budget (one clause per machine).
         min: usize,
@@ -104,16 +106,24 @@ pub enum PruneError {
     Machine(#[from] TmError),
 }
 
-/// The budgets an approximator can be pruned to: one clause per machine up to all it has (`None`
-/// for the MLP).
-pub fn budget_range(full: &Approximator) -> Option<(usize, usize)> {
+/// Checks that `full` can be pruned to `max_clauses`: a Tsetlin machine, and a budget of one clause
+/// per machine up to all it has.
+pub fn check_budget(full: &Approximator, max_clauses: usize) -> Result<(), PruneError> {
     let least = match full {
         Approximator::PerAction { machines, .. } => machines.len(),
         Approximator::Shared { .. } => 1,
         Approximator::Dueling { .. } => 2,
-        Approximator::Mlp(_) => return None,
+        Approximator::Mlp(_) => return Err(PruneError::NotATsetlinMachine),
     };
-    Some((least, clause_count(full).max(least)))
+    let most = clause_count(full).max(least);
+    if !(least..=most).contains(&max_clauses) {
+        return Err(PruneError::Budget {
+            min: least,
+            max: most,
+            got: max_clauses,
+        });
+    }
+    Ok(())
 }
 
 /// Seeds of the pruning's rollouts, apart from evaluation and distillation seeds: a window of 10 000
@@ -151,14 +161,7 @@ pub fn prune(
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Option<Pruned>, PruneError> {
     let started = std::time::Instant::now();
-    let (min, max) = budget_range(full).ok_or(PruneError::NotATsetlinMachine)?;
-    if !(min..=max).contains(&max_clauses) {
-        return Err(PruneError::Budget {
-            min,
-            max,
-            got: max_clauses,
-        });
-    }
+    check_budget(full, max_clauses)?;
     let encoder = full.encoder().expect("a Tsetlin machine has an encoder");
     let n_actions = full.n_actions();
     let base = PRUNE_SEEDS.wrapping_add(seed.wrapping_mul(10_000));
@@ -314,14 +317,13 @@ fn fit_and_build(
     let mut best: Option<(f64, Approximator)> = None;
     let mut m = 1;
     while m <= view::MAX_RESOLUTION {
-        let Ok(pruned) = view::assemble(
-            full,
-            problems,
-            (&policy_fit, value_fit.as_ref()),
-            m,
-            m_value,
-        ) else {
-            break;
+        let fits = (&policy_fit, value_fit.as_ref());
+        let pruned = match view::assemble(full, problems, fits, m, m_value) {
+            Ok(pruned) => pruned,
+            // Even resolution 1 passes the threshold's limit: say why.
+            Err(e) if best.is_none() => return Err(e.into()),
+            // A finer resolution would pass it: keep the best so far.
+            Err(_) => break,
         };
         let agree = agreement(&pruned, states, &labels);
         let enough = agree >= goal;
@@ -333,19 +335,9 @@ fn fit_and_build(
         }
         m *= 2;
     }
-    match best {
-        Some((_, pruned)) => Ok(pruned),
-        // Even resolution 1 overflowed the threshold: report why.
-        None => Err(view::assemble(
-            full,
-            problems,
-            (&policy_fit, value_fit.as_ref()),
-            1,
-            m_value,
-        )
-        .err()
-        .map_or(PruneError::NotATsetlinMachine, PruneError::Machine)),
-    }
+    Ok(best
+        .expect("resolution 1 was built, or its error returned")
+        .1)
 }
 
 /// The visit-weighted share of `states` on which `pruned` acts as `labels` say.
@@ -395,81 +387,42 @@ pub fn pruned_config(parent: &ValidConfig, pruned: &Approximator) -> AgentConfig
         tm.threshold = c.threshold;
         tm.weight_cap = c.weight_cap;
     };
-    let approximator = std::mem::replace(
-        &mut config.approximator,
-        ApproximatorConfig::Mlp {
-            hidden: Vec::new(),
-            learning_rate: 0.0,
-            max_grad_norm: 0.0,
-            input_scaling: Default::default(),
-        },
-    );
-    config.approximator = match (approximator, pruned) {
+    match (&mut config.approximator, pruned) {
         (
-            ApproximatorConfig::Rtm {
-                encoder,
-                mut tm,
-                q_range,
-            }
-            | ApproximatorConfig::IwRtm {
-                encoder,
-                mut tm,
-                q_range,
-            },
+            ApproximatorConfig::Rtm { tm, .. } | ApproximatorConfig::IwRtm { tm, .. },
             Approximator::PerAction { machines, .. },
         ) => {
-            let most = machines
-                .iter()
-                .map(|m| m.bank().n_clauses())
-                .max()
-                .unwrap_or(1);
-            set(&mut tm, machines[0].config(), most);
-            ApproximatorConfig::IwRtm {
-                encoder,
-                tm,
-                q_range,
-            }
+            let most = machines.iter().map(|m| m.bank().n_clauses()).max();
+            set(tm, machines[0].config(), most.unwrap_or(1));
+        }
+        (ApproximatorConfig::MultiOutput { tm, .. }, Approximator::Shared { machine, .. }) => {
+            set(tm, machine.config(), machine.bank().n_clauses());
         }
         (
-            ApproximatorConfig::MultiOutput {
-                encoder,
-                mut tm,
-                q_range,
-            },
-            Approximator::Shared { machine, .. },
-        ) => {
-            set(&mut tm, machine.config(), machine.bank().n_clauses());
-            ApproximatorConfig::MultiOutput {
-                encoder,
-                tm,
-                q_range,
-            }
-        }
-        (
-            ApproximatorConfig::Dueling {
-                encoder,
-                mut tm,
-                q_range,
-                mut value,
-                advantage_range,
-            },
+            ApproximatorConfig::Dueling { tm, value, .. },
             Approximator::Dueling {
                 value: v,
                 advantage,
                 ..
             },
         ) => {
-            set(&mut tm, advantage.config(), advantage.bank().n_clauses());
-            set(&mut value, v.config(), v.bank().n_clauses());
-            ApproximatorConfig::Dueling {
-                encoder,
-                tm,
-                q_range,
-                value,
-                advantage_range,
-            }
+            set(tm, advantage.config(), advantage.bank().n_clauses());
+            set(value, v.config(), v.bank().n_clauses());
         }
-        (other, _) => other,
-    };
+        _ => {}
+    }
+    // Pruned per-action machines are integer-weighted.
+    if let ApproximatorConfig::Rtm {
+        encoder,
+        tm,
+        q_range,
+    } = &config.approximator
+    {
+        config.approximator = ApproximatorConfig::IwRtm {
+            encoder: encoder.clone(),
+            tm: tm.clone(),
+            q_range: *q_range,
+        };
+    }
     config
 }

@@ -27,12 +27,13 @@ pub struct States {
 impl States {
     /// Counts one visit of `obs` with literals `literals`.
     pub fn visit(&mut self, obs: &[f32], literals: &Literals) {
-        let key = literals.words().to_vec();
-        if let Some(&i) = self.index.get(&key) {
+        // Looked up by slice: a state seen before costs no allocation.
+        if let Some(&i) = self.index.get(literals.words()) {
             self.counts[i] += 1.0;
             return;
         }
-        self.index.insert(key, self.literals.len());
+        self.index
+            .insert(literals.words().to_vec(), self.literals.len());
         self.literals.push(literals.clone());
         self.observations.push(obs.to_vec());
         self.counts.push(1.0);
