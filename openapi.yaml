@@ -2,9 +2,10 @@ openapi: 3.1.0
 info:
   title: Clausal
   version: 0.1.0
+  license: {name: MIT, url: "https://opensource.org/licenses/MIT"}
   description: |
     Train and serve interpretable reinforcement-learning agents built on Regression Tsetlin Machines.
-    Every error has the body `{"error": {"code", "message"}}`. With a token configured, every `/v1`
+    Every error has the body `{"error": {"code", "message", "field"?}}` (`field`: the path of a wrong value in the body). With a token configured, every `/v1`
     route but `/v1/health` needs `Authorization: Bearer <token>` (WebSocket clients may pass
     `?token=`). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
     (1..=1000) and `cursor`.
@@ -13,37 +14,37 @@ servers:
 security:
   - bearer: []
   - {}
+tags:
+  - {name: system, description: "Health, the embedded environments, presets and metrics."}
+  - {name: agents, description: "Create, list, read and delete agents."}
+  - {name: training, description: "Training requests, the lifecycle (pause, resume, stop), episodes and evaluations."}
+  - {name: decisions, description: "Act and explain: Q-values, fired clauses, clause summaries, rollouts and policy maps."}
+  - {name: policies, description: "Compact rule policies and pruned agents."}
+  - {name: transfer, description: "Export an agent to a file and import it elsewhere."}
+  - {name: sweeps, description: "Sweeps of settings × seeds, on the server or a Slurm cluster."}
+  - {name: streams, description: "WebSocket routes (described in full in asyncapi.yaml): live events and the remote-environment protocol."}
 paths:
   /v1/health:
     get:
       operationId: health
+      tags: [system]
       summary: Liveness and a count of agents (never needs a token).
       security: []
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The server is up.
           content:
             application/json:
-              schema:
-                type: object
-                required: [status, version, agents, storage]
-                properties:
-                  status: {type: string, enum: [ok, degraded], description: "degraded: some writes could not be stored (see storage and reason); the server still answers."}
-                  version: {type: string}
-                  agents: {type: integer, minimum: 0}
-                  storage:
-                    type: object
-                    required: [failed_writes, unsaved_checkpoints]
-                    properties:
-                      failed_writes: {type: integer, minimum: 0}
-                      unsaved_checkpoints: {type: integer, minimum: 0}
-                  reason: {type: string, description: What failed last (only when degraded).}
+              schema: {$ref: "#/components/schemas/Health"}
   /v1/environments:
     get:
       operationId: listEnvironments
+      tags: [system]
       summary: The embedded environments and how they describe themselves.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of environments.
           content:
@@ -54,9 +55,11 @@ paths:
   /v1/presets:
     get:
       operationId: listPresets
+      tags: [system]
       summary: Named agent configurations.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of presets.
           content:
@@ -67,16 +70,19 @@ paths:
   /v1/agents:
     post:
       operationId: createAgent
+      tags: [agents]
       summary: Create an agent from a preset, a full config, or a preset with a merge-patch config.
+      parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: "#/components/schemas/CreateAgent"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "201":
-          description: The new agent, with its resolved configuration.
-          headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
+          description: The new agent, with its resolved configuration (or, for a repeated Idempotency-Key with the same body, the agent the first request made, as it is now).
+          headers: {Location: {$ref: "#/components/headers/AgentLocation"}, Idempotent-Replayed: {$ref: "#/components/headers/IdempotentReplayed"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
@@ -84,11 +90,13 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "409": {$ref: "#/components/responses/InFlight"}
         "422": {$ref: "#/components/responses/Invalid"}
         "429": {$ref: "#/components/responses/OverCapacity"}
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listAgents
+      tags: [agents]
       summary: Every agent, in creation order.
       parameters:
         - {$ref: "#/components/parameters/limit"}
@@ -106,6 +114,7 @@ paths:
           description: Only agents of this environment (its exact id, e.g. CartPole-v1).
           schema: {type: string}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of agents (without their configurations).
           content:
@@ -117,8 +126,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getAgent
+      tags: [agents]
       summary: One agent with configuration, status and progress.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The agent.
           content:
@@ -128,8 +139,10 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
     delete:
       operationId: deleteAgent
+      tags: [agents]
       summary: Stop (if training) and remove an agent.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -137,6 +150,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: trainAgent
+      tags: [training]
       summary: Start a training request; the agent becomes queued, then training.
       requestBody:
         required: true
@@ -144,6 +158,7 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/TrainRequest"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -157,8 +172,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pauseAgent
+      tags: [training]
       summary: Pause a queued or training agent at its next step boundary (an agent already paused answers 200 and stays as it is, so a retry is safe).
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -168,8 +185,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: resumeAgent
+      tags: [training]
       summary: Resume a paused agent.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -178,8 +197,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: stopAgent
+      tags: [training]
       summary: Stop a queued, training or paused agent (an agent already stopped answers 200 and stays as it is, so a retry is safe).
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -189,19 +210,16 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEpisodes
+      tags: [training]
       summary: Training episodes, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of episodes.
           content:
             application/json:
-              schema:
-                type: object
-                required: [items, next_cursor]
-                properties:
-                  items: {type: array, items: {$ref: "#/components/schemas/Episode"}}
-                  next_cursor: {type: [string, "null"]}
+              schema: {$ref: "#/components/schemas/EpisodePage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -209,19 +227,16 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEvaluations
+      tags: [training]
       summary: Greedy evaluations made during training, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of evaluations.
           content:
             application/json:
-              schema:
-                type: object
-                required: [items, next_cursor]
-                properties:
-                  items: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
-                  next_cursor: {type: [string, "null"]}
+              schema: {$ref: "#/components/schemas/EvaluationPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -229,35 +244,22 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: evaluateAgent
+      tags: [training]
       summary: Run greedy episodes on the latest policy snapshot (off the async runtime).
       requestBody:
         required: true
         content:
           application/json:
-            schema:
-              type: object
-              additionalProperties: false
-              required: [episodes]
-              properties:
-                episodes: {type: integer, minimum: 1, maximum: 1000}
-                seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
-                policy: {type: string, enum: [full, compact], default: full, description: The agent's served policy, or its compact rule policy.}
+            schema: {$ref: "#/components/schemas/EvaluateRequest"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "408": {$ref: "#/components/responses/Timeout"}
         "409": {$ref: "#/components/responses/Conflict"}
         "200":
           description: The evaluation, with every episode's return.
           content:
             application/json:
-              schema:
-                allOf:
-                  - {$ref: "#/components/schemas/Evaluation"}
-                  - type: object
-                    required: [returns, seed, policy]
-                    properties:
-                      returns: {type: array, items: {type: number}}
-                      seed: {type: integer}
-                      policy: {type: string, enum: [full, compact]}
+              schema: {$ref: "#/components/schemas/EvaluationResult"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -269,34 +271,20 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: act
+      tags: [decisions]
       summary: The greedy action for an observation, all Q-values, and optionally the clauses behind them.
       requestBody:
         required: true
         content:
           application/json:
-            schema:
-              type: object
-              additionalProperties: false
-              required: [observation]
-              properties:
-                observation:
-                  type: array
-                  description: "The environment's observation, float32 values (CartPole 4, MountainCar 2); one of another length is refused with 409 env_mismatch."
-                  minItems: 2
-                  maxItems: 4
-                  items: {type: number, minimum: -3.4028234663852886e38, maximum: 3.4028234663852886e38}
-                explain: {type: boolean, default: false}
-                explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
-                policy: {type: string, enum: [full, compact], default: full}
+            schema: {$ref: "#/components/schemas/ActRequest"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The decision of the full agent, or of its compact policy (policy = compact).
           content:
             application/json:
-              schema:
-                oneOf:
-                  - {$ref: "#/components/schemas/Decision"}
-                  - {$ref: "#/components/schemas/CompactDecision"}
+              schema: {$ref: "#/components/schemas/ActResponse"}
         "409": {$ref: "#/components/responses/Conflict"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -309,20 +297,15 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: buildPolicy
+      tags: [policies]
       summary: Distil the agent's served policy into a compact rule policy (synchronous, a few seconds, off the async runtime).
       requestBody:
         required: false
         content:
           application/json:
-            schema:
-              type: object
-              additionalProperties: false
-              properties:
-                max_rules_per_action: {type: integer, minimum: 1, maximum: 1000, default: 10}
-                max_conditions: {type: integer, minimum: 1, maximum: 1000, default: 4}
-                min_interval_share: {type: number, minimum: 0, exclusiveMaximum: 0.5, default: 0.02, description: "The narrowest interval a rule may give a feature, as a share of the feature's range over the distillation's rollouts (no slivers)."}
-                seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the distillation's rollouts (default the agent's seed).}
+            schema: {$ref: "#/components/schemas/BuildPolicyRequest"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The compact policy, now kept with the agent.
           content:
@@ -338,12 +321,15 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: getPolicy
+      tags: [policies]
       summary: The agent's compact policy, as JSON or as dependency-free source code.
       parameters:
         - name: format
           in: query
+          description: JSON, or a Python or Rust module with act(observation) -> action.
           schema: {type: string, enum: [json, python, rust], default: json}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The policy (JSON), or a module with act(observation) -> action (text/x-python, text/x-rust).
           content:
@@ -353,27 +339,21 @@ paths:
             text/x-rust: {schema: {type: string}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
-        "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}/prune:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pruneAgent
+      tags: [policies]
       summary: "Prune the agent's served policy to at most max_clauses clauses in all (synchronous, seconds, off the async runtime): a new agent derived from it, with the same environment and encoder, whose kept clauses are re-weighted to act as the parent does."
       requestBody:
         required: true
         content:
           application/json:
-            schema:
-              type: object
-              additionalProperties: false
-              required: [max_clauses]
-              properties:
-                max_clauses: {type: integer, minimum: 1, maximum: 18446744073709551615, description: "Clauses the pruned agent keeps over all its machines: at least one per machine (per-action RTMs: the number of actions; dueling: 2), at most the agent's clauses; another budget is 422."}
-                seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the pruning's rollouts (default the agent's seed).}
-                name: {type: [string, "null"], minLength: 1, maxLength: 64, description: "The new agent's name."}
-                fine_tune_steps: {type: integer, minimum: 1, maximum: 100000000, description: "Fine-tuning: the new agent starts a training job of this many environment steps at once (its clauses learn on; with selection.keep_best it serves a new policy only if one evaluates better)."}
+            schema: {$ref: "#/components/schemas/PruneRequest"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "201":
           description: The pruned agent (derived_from names the parent; pruning holds the report).
           headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
@@ -384,7 +364,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "408": {$ref: "#/components/responses/Timeout"}
-        "409": {description: "The agent learned nothing yet (nothing_learned), is an MLP (not_interpretable), or its remote environment has no client (no_environment).", content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}}
+        "409": {description: "The agent learned nothing yet (nothing_learned), is an MLP (not_interpretable), or its remote environment has no client (no_environment).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -394,6 +374,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: clauses
+      tags: [decisions]
       summary: Clause summaries per action (rules, literals, weights, recent firing counts) and literal importance.
       parameters:
         - name: action
@@ -402,11 +383,14 @@ paths:
           schema: {type: string, minLength: 1}
         - name: limit
           in: query
+          description: Clauses per action.
           schema: {type: integer, minimum: 1, maximum: 1000, default: 20}
         - name: sort
           in: query
+          description: "Largest weight first, or most recent firings first."
           schema: {type: string, enum: [weight, fired], default: weight}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The summaries.
           content:
@@ -421,12 +405,15 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: rollout
+      tags: [decisions]
       summary: One greedy episode's frames (state, action, Q-values, fired clauses) for replay.
       parameters:
         - name: seed
           in: query
+          description: The episode's seed (default the agent's first evaluation seed).
           schema: {type: integer, minimum: 0, maximum: 18446744073709551615}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The episode.
           content:
@@ -441,6 +428,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: policyMap
+      tags: [decisions]
       summary: >-
         A policy map as an SVG image: the action the served (or compact) policy chooses over a grid of
         two observation features, every other feature held at its median along one greedy episode,
@@ -450,10 +438,11 @@ paths:
       parameters:
         - {name: x, in: query, description: The horizontal feature's name (with y)., schema: {type: string}}
         - {name: y, in: query, description: The vertical feature's name (with x)., schema: {type: string}}
-        - {name: policy, in: query, schema: {type: string, enum: [full, compact], default: full}}
+        - {name: policy, in: query, description: The served policy or the compact one., schema: {type: string, enum: [full, compact], default: full}}
         - {name: resolution, in: query, description: Grid cells per axis., schema: {type: integer, minimum: 2, maximum: 128, default: 48}}
         - {name: seed, in: query, description: The episode's seed (default the agent's first evaluation seed)., schema: {type: integer, minimum: 0, maximum: 18446744073709551615}}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The image.
           content:
@@ -468,6 +457,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentStream
+      tags: [streams]
       summary: WebSocket stream of one agent's events (see x-websocket-events).
       parameters:
         - {$ref: "#/components/parameters/wsUpgrade"}
@@ -475,6 +465,7 @@ paths:
         - {$ref: "#/components/parameters/wsVersion"}
         - {$ref: "#/components/parameters/wsKey"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -484,6 +475,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentEnvironment
+      tags: [streams]
       summary: WebSocket a remote environment's client attaches to (see x-websocket-messages and docs/remote-environments.md).
       description: |
         The server drives: it sends `hello` on connect, then `reset` and `step` requests (each with an
@@ -500,6 +492,7 @@ paths:
         - {$ref: "#/components/parameters/wsVersion"}
         - {$ref: "#/components/parameters/wsKey"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "101": {description: Switching to the WebSocket protocol; text frames carry RemoteServerMessage and RemoteClientMessage objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -512,8 +505,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: exportAgent
+      tags: [transfer]
       summary: One self-contained file (checkpoint with configuration, plus history) to import elsewhere.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The export file (served as an attachment).
           content:
@@ -526,6 +521,7 @@ paths:
   /v1/agents/import:
     post:
       operationId: importAgent
+      tags: [transfer]
       summary: A new agent (new id) from an export file; a corrupt, truncated or foreign file changes nothing.
       requestBody:
         required: true
@@ -533,6 +529,7 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/ExportFile"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "201":
           description: The imported agent.
           headers: {Location: {$ref: "#/components/headers/AgentLocation"}}
@@ -547,7 +544,9 @@ paths:
   /v1/sweeps:
     post:
       operationId: createSweep
+      tags: [sweeps]
       summary: Start a sweep (settings × seeds); every trial runs as an agent tagged with the sweep.
+      parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
       description: |
         A setting is one explicit setting × one grid point × one random sample (each part optional); a
         trial is a setting × a seed. Paths such as `approximator.tm.clauses` address the agent
@@ -559,9 +558,10 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/SweepSpec"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "202":
           description: The sweep with every trial (pending, or submitted on Slurm); its scheduler runs them on the worker slots or follows the cluster's job.
-          headers: {Location: {$ref: "#/components/headers/SweepLocation"}}
+          headers: {Location: {$ref: "#/components/headers/SweepLocation"}, Idempotent-Replayed: {$ref: "#/components/headers/IdempotentReplayed"}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Sweep"}
@@ -569,29 +569,28 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "409": {$ref: "#/components/responses/InFlight"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listSweeps
+      tags: [sweeps]
       summary: Every sweep, in creation order, with its progress.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: A page of sweeps.
           content:
             application/json:
-              schema:
-                type: object
-                required: [items, next_cursor]
-                properties:
-                  items: {type: array, items: {$ref: "#/components/schemas/SweepSummary"}}
-                  next_cursor: {type: [string, "null"]}
+              schema: {$ref: "#/components/schemas/SweepPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/sweeps/{id}:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getSweep
+      tags: [sweeps]
       summary: One sweep with its spec, settings, trials and results table.
       parameters:
         - name: curves
@@ -599,6 +598,7 @@ paths:
           description: Include each finished trial's learning curve (at most 200 points).
           schema: {type: boolean, default: false}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: The sweep.
           content:
@@ -609,8 +609,10 @@ paths:
         "422": {$ref: "#/components/responses/Invalid"}
     delete:
       operationId: deleteSweep
+      tags: [sweeps]
       summary: Cancel (if running) and remove a sweep with its trial agents.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -618,8 +620,10 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: cancelSweep
+      tags: [sweeps]
       summary: Cancel a running sweep; running trials stop and the rest never start (then status cancelled).
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "202":
           description: The sweep; it becomes cancelled once its scheduler has stopped the trials.
           content:
@@ -631,6 +635,7 @@ paths:
   /v1/stream:
     get:
       operationId: stream
+      tags: [streams]
       summary: WebSocket stream of every agent's events (see x-websocket-events).
       parameters:
         - {$ref: "#/components/parameters/wsUpgrade"}
@@ -638,6 +643,7 @@ paths:
         - {$ref: "#/components/parameters/wsVersion"}
         - {$ref: "#/components/parameters/wsKey"}
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -645,6 +651,7 @@ paths:
   /metrics:
     get:
       operationId: metrics
+      tags: [system]
       summary: >-
         Prometheus metrics, in the OpenMetrics text format to a scraper whose Accept header prefers it
         (Prometheus's does) and in the classic text format (0.0.4) otherwise: requests and a latency histogram by method,
@@ -653,6 +660,7 @@ paths:
         writes, blocking slots in use. With a token configured it needs the API token or the
         server's metrics token (--metrics-token), unless the server was started with --public-metrics.
       responses:
+        "500": {$ref: "#/components/responses/Internal"}
         "200":
           description: OpenMetrics or the Prometheus text format, as negotiated.
           content:
@@ -671,10 +679,18 @@ components:
     SweepLocation:
       description: "The new sweep's path, /v1/sweeps/{id}."
       schema: {type: string}
+    IdempotentReplayed:
+      description: "true when the answer is the one of an earlier request with the same Idempotency-Key and body (nothing new was made)."
+      schema: {type: string, enum: ["true"]}
     RetryAfter:
       description: Seconds after which the request may be tried again (a fixed, short wait).
       schema: {type: integer}
   parameters:
+    idempotencyKey:
+      name: Idempotency-Key
+      in: header
+      description: "Makes the create safe to retry: for 24 hours, the same key with the same body (keys in any order) answers with what the first request made, without making another; with another body it is 422 idempotency_key_reused, and while the first is still being made, 409 request_in_flight. A refused create leaves the key free. Kept across restarts."
+      schema: {type: string, minLength: 1, maxLength: 255, pattern: "^[!-~]+$"}
     wsUpgrade:
       name: Upgrade
       in: header
@@ -691,6 +707,7 @@ components:
       name: Sec-WebSocket-Version
       in: header
       required: true
+      description: The WebSocket protocol version (RFC 6455).
       schema: {type: string, enum: ["13"]}
     wsKey:
       name: Sec-WebSocket-Key
@@ -702,10 +719,12 @@ components:
       name: id
       in: path
       required: true
+      description: The agent's or sweep's id.
       schema: {type: string}
     limit:
       name: limit
       in: query
+      description: Items per page.
       schema: {type: integer, minimum: 1, maximum: 1000, default: 100}
     cursor:
       name: cursor
@@ -715,39 +734,45 @@ components:
   responses:
     Malformed:
       description: The body is not valid JSON.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Unauthorized:
       description: A token is configured and the request lacks it or has a wrong one.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     NotFound:
       description: No such agent or route.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Conflict:
       description: "The agent's status does not allow this (code invalid_state), it has no clauses (not_interpretable), no compact policy (no_policy), its remote environment has no client connected (no_environment), it is not remote (not_remote, on /env), or its remote environment already has a client (environment_connected)."
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     TooLarge:
       description: The body is over the size limit.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     UnsupportedMediaType:
       description: The body is not declared as application/json.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Invalid:
-      description: A value is out of range, of the wrong type or unknown (invalid_value, invalid_config, unknown_preset).
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      description: "A value is out of range, of the wrong type or unknown (invalid_value, invalid_config, unknown_preset, idempotency_key_reused); error.field names it where it can (its path in the body, or the header)."
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     OverCapacity:
       description: The server hosts as many agents as it may.
       headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Unavailable:
       description: Too many CPU-heavy requests at once, or shutting down.
       headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
+    Internal:
+      description: The server failed to handle the request (code internal; the details are in its log).
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
+    InFlight:
+      description: The first request with this Idempotency-Key is still being answered (code request_in_flight); retry it later.
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Timeout:
       description: The request took longer than the server's request timeout.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     NotWebSocket:
       description: The request is not a WebSocket handshake.
-      content: {application/json: {schema: {$ref: "#/components/schemas/Error"}}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     AgentAccepted:
       description: Accepted; the command takes effect at the next step boundary.
       content: {application/json: {schema: {$ref: "#/components/schemas/Agent"}}}
@@ -755,20 +780,37 @@ components:
       description: The agent already is where the command leads (a repeated pause or stop); nothing changed.
       content: {application/json: {schema: {$ref: "#/components/schemas/Agent"}}}
   schemas:
-    Error:
+    ErrorResponse:
       type: object
       required: [error]
       properties:
-        error:
-          type: object
-          required: [code, message]
-          properties:
-            code: {$ref: "#/components/schemas/ErrorCode"}
-            message: {type: string}
+        error: {$ref: "#/components/schemas/ErrorDetail"}
+    ErrorDetail:
+      type: object
+      required: [code, message]
+      properties:
+        code: {$ref: "#/components/schemas/ErrorCode"}
+        message: {type: string, description: What went wrong, for people.}
+        field: {type: string, description: "For a value that is wrong (422): the path of the field in the request body, e.g. config.approximator.tm.clauses."}
+    Health:
+      type: object
+      required: [status, version, agents, storage]
+      properties:
+        status: {type: string, enum: [ok, degraded], description: "degraded: some writes could not be stored (see storage and reason); the server still answers."}
+        version: {type: string}
+        agents: {type: integer, minimum: 0}
+        storage: {$ref: "#/components/schemas/StorageHealth"}
+        reason: {type: string, description: What failed last (only when degraded).}
+    StorageHealth:
+      type: object
+      required: [failed_writes, unsaved_checkpoints]
+      properties:
+        failed_writes: {type: integer, minimum: 0}
+        unsaved_checkpoints: {type: integer, minimum: 0}
     ErrorCode:
       type: string
       description: "What went wrong, for programs (docs/api.md#error-codes has the catalogue: each code's status and meaning)."
-      enum: [bad_request, body_too_large, corrupt_checkpoint, env_mismatch, environment_connected, executor_unavailable, internal, invalid_config, invalid_import, invalid_state, invalid_sweep, invalid_value, malformed_json, method_not_allowed, no_environment, no_policy, not_found, not_interpretable, not_remote, nothing_learned, storage_failed, timeout, too_many_agents, unauthorized, unknown_preset, unavailable, unsupported_media_type, websocket_required]
+      enum: [bad_request, body_too_large, corrupt_checkpoint, env_mismatch, environment_connected, executor_unavailable, idempotency_key_reused, internal, invalid_config, invalid_import, invalid_state, invalid_sweep, invalid_value, malformed_json, method_not_allowed, no_environment, no_policy, not_found, not_interpretable, not_remote, nothing_learned, request_in_flight, storage_failed, timeout, too_many_agents, unauthorized, unknown_preset, unavailable, unsupported_media_type, websocket_required]
     Feature:
       type: object
       required: [name, unit, low, high]
@@ -801,11 +843,10 @@ components:
     AgentConfig:
       type: object
       description: |
-        The agent configuration (see `clausal train --print-config`): env, seed, gamma, approximator
-        (kind rtm | iw_rtm | multi_output with encoder, tm and q_range; dueling with encoder, tm (the
-        advantage bank), q_range and value (the value machine), advantage_range; or kind mlp), replay (uniform |
-        prioritized), exploration (constant | exponential | stretched_exponential | linear), training
-        (cadence, n-step, target sync, double Q) and eval_seed. Unknown fields are rejected.
+        The agent configuration (see `clausal train --print-config`): env, seed, gamma, approximator,
+        replay, exploration, training, eval_seed and selection. Every field but env and approximator
+        has a default; unknown fields are rejected. Seeds are unsigned 64-bit integers: a JavaScript
+        client reads those above 2^53 − 1 rounded, so keep seeds below it there.
       additionalProperties: false
       required: [env, approximator]
       properties:
@@ -815,23 +856,266 @@ components:
             - {$ref: "#/components/schemas/EnvName"}
             - {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}(/[A-Za-z0-9_.-]{1,64})*$"}
         remote: {$ref: "#/components/schemas/RemoteDecl"}
-        seed: {type: integer, minimum: 0}
-        gamma: {type: number}
-        approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}}}
-        replay: {type: object, required: [kind], properties: {kind: {type: string, enum: [uniform, prioritized]}}}
-        exploration: {type: object, required: [kind], properties: {kind: {type: string, enum: [constant, exponential, stretched_exponential, linear]}}}
-        training: {type: object}
-        eval_seed: {type: integer, minimum: 0}
-        selection:
-          type: object
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1, description: "Seed of everything random: environment resets, exploration, sampling, machines."}
+        gamma: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.99, description: "The discount γ, in (0, 1]."}
+        approximator: {$ref: "#/components/schemas/Approximator"}
+        replay: {$ref: "#/components/schemas/Replay"}
+        exploration: {$ref: "#/components/schemas/Exploration"}
+        training: {$ref: "#/components/schemas/TrainingConfig"}
+        eval_seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1000000, description: First seed of greedy evaluation episodes (episode i uses eval_seed + i).}
+        selection: {$ref: "#/components/schemas/Selection"}
+    Selection:
+      type: object
+      additionalProperties: false
+      description: What evaluations decide (off by default).
+      properties:
+        keep_best: {type: boolean, default: false, description: Serve the policy of the best evaluation so far (strictly better replaces it).}
+        stop_when_solved: {type: boolean, default: false, description: End a training request as finished when an evaluation reaches the threshold.}
+        threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
+        eval_every: {type: integer, minimum: 1, default: 10, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own."}
+        confirm_episodes: {type: integer, minimum: 0, maximum: 1000, default: 0, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (0: none)."}
+    Approximator:
+      description: The Q-function approximator, by kind.
+      oneOf:
+        - {$ref: "#/components/schemas/RtmApproximator"}
+        - {$ref: "#/components/schemas/IwRtmApproximator"}
+        - {$ref: "#/components/schemas/MultiOutputApproximator"}
+        - {$ref: "#/components/schemas/DuelingApproximator"}
+        - {$ref: "#/components/schemas/MlpApproximator"}
+      discriminator:
+        propertyName: kind
+        mapping:
+          rtm: "#/components/schemas/RtmApproximator"
+          iw_rtm: "#/components/schemas/IwRtmApproximator"
+          multi_output: "#/components/schemas/MultiOutputApproximator"
+          dueling: "#/components/schemas/DuelingApproximator"
+          mlp: "#/components/schemas/MlpApproximator"
+    QRange:
+      type: [array, "null"]
+      description: The Q range the votes map onto, [low, high]; eq. 4.1 of the thesis when absent or null.
+      minItems: 2
+      maxItems: 2
+      items: {type: number}
+    RtmApproximator:
+      type: object
+      additionalProperties: false
+      description: One plain RTM per action.
+      required: [kind, encoder]
+      properties:
+        kind: {type: string, enum: [rtm]}
+        encoder: {$ref: "#/components/schemas/Encoder"}
+        tm: {$ref: "#/components/schemas/TmParams"}
+        q_range: {$ref: "#/components/schemas/QRange"}
+    IwRtmApproximator:
+      type: object
+      additionalProperties: false
+      description: One integer-weighted RTM per action.
+      required: [kind, encoder]
+      properties:
+        kind: {type: string, enum: [iw_rtm]}
+        encoder: {$ref: "#/components/schemas/Encoder"}
+        tm: {$ref: "#/components/schemas/TmParams"}
+        q_range: {$ref: "#/components/schemas/QRange"}
+    MultiOutputApproximator:
+      type: object
+      additionalProperties: false
+      description: One clause bank shared by all actions, a signed weight per clause and action.
+      required: [kind, encoder]
+      properties:
+        kind: {type: string, enum: [multi_output]}
+        encoder: {$ref: "#/components/schemas/Encoder"}
+        tm: {$ref: "#/components/schemas/TmParams"}
+        q_range: {$ref: "#/components/schemas/QRange"}
+    DuelingApproximator:
+      type: object
+      additionalProperties: false
+      description: "Q(s, a) = V(s) + A(s, a): a state-value machine (value, on q_range) and one clause bank shared by all actions for advantages in [−advantage_range, advantage_range] (tm)."
+      required: [kind, encoder]
+      properties:
+        kind: {type: string, enum: [dueling]}
+        encoder: {$ref: "#/components/schemas/Encoder"}
+        tm: {$ref: "#/components/schemas/TmParams"}
+        q_range: {$ref: "#/components/schemas/QRange"}
+        value: {$ref: "#/components/schemas/TmParams"}
+        advantage_range: {type: number, default: 20.0}
+    MlpApproximator:
+      type: object
+      additionalProperties: false
+      description: An MLP Q-network (the DQN baseline).
+      required: [kind]
+      properties:
+        kind: {type: string, enum: [mlp]}
+        hidden: {type: array, minItems: 1, maxItems: 8, items: {type: integer, minimum: 1, maximum: 4096}, default: [64, 64], description: Hidden layer widths.}
+        learning_rate: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.001, description: Adam learning rate.}
+        max_grad_norm: {type: number, exclusiveMinimum: 0, default: 10.0, description: Gradient-norm clip.}
+        input_scaling: {type: string, enum: [none, ranges], default: none, description: "How observations are scaled before the first layer: raw (none), or each feature divided by the largest magnitude of its default encoder range."}
+    TmParams:
+      type: object
+      additionalProperties: false
+      description: Tsetlin-machine hyperparameters (the Q range, seed and weighting come from the agent).
+      properties:
+        clauses: {type: integer, minimum: 1, maximum: 100000, description: Clauses per machine.}
+        T: {type: integer, minimum: 1, maximum: 1073741824, description: The vote threshold.}
+        s: {type: number, minimum: 1, description: Specificity.}
+        states: {type: integer, description: Automaton states (a power of two in 2..=65536).}
+        boost_true_positive: {type: boolean}
+        max_included_literals: {type: [integer, "null"], minimum: 1, description: A clause that already includes this many literals gets no more.}
+        feedback: {type: string, enum: [squared, linear], description: "How a clause's feedback probability grows with the error: (e/T)² (CAIR's) or |e|/T."}
+        feedback_cap: {type: number, exclusiveMinimum: 0, maximum: 1, description: Cap on the feedback probability.}
+        weight_cap: {type: integer, minimum: 1, maximum: 1073741824, description: Largest clause weight magnitude.}
+        optimistic: {type: boolean, description: Votes count down from the top of the Q range, so an untrained machine predicts the highest Q-value.}
+        predicted_error: {type: boolean, description: The feedback error is the one of the predicted value (empty clauses vote 0).}
+    Ranges:
+      description: "Where an encoder's per-feature ranges come from: Clausal's defaults, the thesis's tables, or one [low, high] per observation feature."
+      oneOf:
+        - {type: string, enum: [default, thesis]}
+        - type: object
           additionalProperties: false
-          description: What evaluations decide (off by default).
+          required: [explicit]
           properties:
-            keep_best: {type: boolean, description: Serve the policy of the best evaluation so far (strictly better replaces it).}
-            stop_when_solved: {type: boolean, description: End a training request as finished when an evaluation reaches the threshold.}
-            threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
-            eval_every: {type: integer, minimum: 1, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own (default 10)."}
-            confirm_episodes: {type: integer, minimum: 0, maximum: 1000, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (default 0, none)."}
+            explicit: {type: array, items: {type: array, minItems: 2, maxItems: 2, items: {type: number}}}
+    Encoder:
+      description: How observations become input bits, by kind.
+      oneOf:
+        - {$ref: "#/components/schemas/RangedEncoder"}
+        - {$ref: "#/components/schemas/QuantileThermometerEncoder"}
+      discriminator:
+        propertyName: kind
+        mapping:
+          thesis_unsigned: "#/components/schemas/RangedEncoder"
+          thesis_signed_bins: "#/components/schemas/RangedEncoder"
+          thesis_greater_than: "#/components/schemas/RangedEncoder"
+          thesis_less_than: "#/components/schemas/RangedEncoder"
+          onehot: "#/components/schemas/RangedEncoder"
+          thermometer: "#/components/schemas/RangedEncoder"
+          quantile_thermometer: "#/components/schemas/QuantileThermometerEncoder"
+    RangedEncoder:
+      type: object
+      additionalProperties: false
+      description: "A binarizer over per-feature ranges: the thesis's Algorithms 3–6, one-hot bins, or a thermometer (bits x ≥ tᵢ at evenly spaced thresholds)."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [thesis_unsigned, thesis_signed_bins, thesis_greater_than, thesis_less_than, onehot, thermometer]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    QuantileThermometerEncoder:
+      type: object
+      additionalProperties: false
+      description: Bits x ≥ tᵢ with thresholds at the quantiles of a warm-up rollout's observations.
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [quantile_thermometer]}
+        bins: {type: integer, minimum: 1, maximum: 256}
+        warmup_steps: {type: integer, minimum: 100, maximum: 1000000, default: 5000, description: Random-policy steps observed to fit the thresholds.}
+    Replay:
+      description: The replay memory, by kind.
+      oneOf:
+        - {$ref: "#/components/schemas/UniformReplay"}
+        - {$ref: "#/components/schemas/PrioritizedReplay"}
+      discriminator:
+        propertyName: kind
+        mapping:
+          uniform: "#/components/schemas/UniformReplay"
+          prioritized: "#/components/schemas/PrioritizedReplay"
+    UniformReplay:
+      type: object
+      additionalProperties: false
+      description: Uniform sampling with replacement.
+      required: [kind, capacity]
+      properties:
+        kind: {type: string, enum: [uniform]}
+        capacity: {type: integer, minimum: 1, maximum: 10000000, description: Transitions kept.}
+    PrioritizedReplay:
+      type: object
+      additionalProperties: false
+      description: Proportional prioritized replay.
+      required: [kind, capacity]
+      properties:
+        kind: {type: string, enum: [prioritized]}
+        capacity: {type: integer, minimum: 1, maximum: 10000000}
+        alpha: {type: number, minimum: 0, maximum: 1, default: 0.6, description: Priority exponent α.}
+        beta0: {type: number, minimum: 0, maximum: 1, default: 0.4, description: Initial importance exponent β₀ (annealed to 1).}
+        beta_steps: {type: integer, minimum: 0, default: 100000, description: Environment steps over which β reaches 1.}
+        epsilon: {type: number, exclusiveMinimum: 0, default: 0.001, description: Added to |δ| so no transition has zero priority.}
+    Per:
+      type: string
+      enum: [episode, step]
+      default: episode
+      description: Whether a schedule counts completed training episodes or environment steps.
+    Exploration:
+      description: The ε schedule, by kind.
+      oneOf:
+        - {$ref: "#/components/schemas/ConstantExploration"}
+        - {$ref: "#/components/schemas/ExponentialExploration"}
+        - {$ref: "#/components/schemas/StretchedExponentialExploration"}
+        - {$ref: "#/components/schemas/LinearExploration"}
+      discriminator:
+        propertyName: kind
+        mapping:
+          constant: "#/components/schemas/ConstantExploration"
+          exponential: "#/components/schemas/ExponentialExploration"
+          stretched_exponential: "#/components/schemas/StretchedExponentialExploration"
+          linear: "#/components/schemas/LinearExploration"
+    ConstantExploration:
+      type: object
+      additionalProperties: false
+      required: [kind, epsilon]
+      properties:
+        kind: {type: string, enum: [constant]}
+        epsilon: {type: number, minimum: 0, maximum: 1}
+    ExponentialExploration:
+      type: object
+      additionalProperties: false
+      description: "ε = max(eps_max · decayⁿ, eps_min) (the thesis's eq. 3.5)."
+      required: [kind, eps_max, eps_min, decay]
+      properties:
+        kind: {type: string, enum: [exponential]}
+        eps_max: {type: number, minimum: 0, maximum: 1}
+        eps_min: {type: number, minimum: 0, maximum: 1}
+        decay: {type: number, minimum: 0, maximum: 1}
+        per: {$ref: "#/components/schemas/Per"}
+    StretchedExponentialExploration:
+      type: object
+      additionalProperties: false
+      description: The thesis's eq. 3.6.
+      required: [kind, alpha, beta, delta, eps_min, eps_max, horizon]
+      properties:
+        kind: {type: string, enum: [stretched_exponential]}
+        alpha: {type: number, minimum: 0, maximum: 1}
+        beta: {type: number, exclusiveMinimum: 0, maximum: 1}
+        delta: {type: number, minimum: 0, maximum: 1}
+        eps_min: {type: number, minimum: 0, maximum: 1}
+        eps_max: {type: number, minimum: 0, maximum: 1}
+        horizon: {type: integer, minimum: 1}
+        per: {$ref: "#/components/schemas/Per"}
+    LinearExploration:
+      type: object
+      additionalProperties: false
+      description: ε moves linearly from start to end over duration units, then stays at end.
+      required: [kind, start, end, duration]
+      properties:
+        kind: {type: string, enum: [linear]}
+        start: {type: number, minimum: 0, maximum: 1}
+        end: {type: number, minimum: 0, maximum: 1}
+        duration: {type: integer, minimum: 0}
+        per: {$ref: "#/components/schemas/Per"}
+    TrainingConfig:
+      type: object
+      additionalProperties: false
+      description: When and how learning happens.
+      properties:
+        learning_starts: {type: integer, minimum: 0, default: 1000, description: Environment steps before the first update.}
+        train_every: {type: integer, minimum: 1, default: 1, description: Environment steps between training rounds.}
+        batch_size: {type: integer, minimum: 1, maximum: 4096, default: 32, description: Transitions per sampled batch.}
+        updates_per_train: {type: integer, minimum: 1, maximum: 1024, default: 1, description: Batches per training round.}
+        per_episode: {type: boolean, default: false, description: Train once after each episode instead of every train_every steps (the thesis's Algorithm 2).}
+        n_step: {type: integer, minimum: 1, maximum: 100, default: 1, description: n of n-step returns.}
+        target_sync_every: {type: integer, minimum: 0, default: 500, description: "Copy the online approximator to the target one every this many batches (0: none, unless target_sync_steps is set)."}
+        target_sync_steps: {type: integer, minimum: 0, default: 0, description: Or every this many environment steps (at most one of the two is non-zero).}
+        random_until_learning_starts: {type: boolean, default: false, description: Act uniformly at random until learning_starts steps (as Stable-Baselines3 does).}
+        double_q: {type: boolean, default: false, description: "Double Q-learning: the online approximator picks the bootstrap action, the target values it."}
+        q_learning_rate: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0, description: "α of the thesis's eq. 3.4: the target is Q + α·(y − Q)."}
+        overlap_env_step: {type: boolean, default: false, description: Train a step's round before its environment step, so a remote client steps while the server learns.}
     RemoteDecl:
       type: object
       description: "A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator."
@@ -842,81 +1126,111 @@ components:
           type: array
           minItems: 1
           maxItems: 1024
-          items:
-            type: object
-            additionalProperties: false
-            required: [name]
-            properties:
-              name: {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}
-              unit: {type: [string, "null"], maxLength: 64}
-              low: {type: [number, "null"], description: Lower bound; null or absent when unbounded.}
-              high: {type: [number, "null"], description: Upper bound; null or absent when unbounded.}
+          items: {$ref: "#/components/schemas/RemoteFeature"}
         actions: {type: array, minItems: 2, maxItems: 256, items: {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}, description: "Action names of a Discrete(n) space, indexed by action."}
         max_episode_steps: {type: [integer, "null"], minimum: 1, maximum: 4294967295, description: The server truncates episodes at this many steps.}
         solved_threshold: {type: [number, "null"], description: Mean return that counts as solved.}
         win: {type: [string, "null"], enum: [reach_time_limit, reach_goal, reach_threshold, null], description: "What counts as a win (default: a return of at least solved_threshold)."}
         reward_per_step: {type: [number, "null"], description: "A constant reward per step; with max_episode_steps it lets a Tsetlin preset derive its Q range (eq. 4.1), otherwise give approximator.q_range."}
         timeout_ms: {type: integer, minimum: 1, maximum: 600000, default: 30000, description: How long the server waits for each answer before it disconnects the client and pauses the agent.}
+    RemoteFeature:
+      type: object
+      additionalProperties: false
+      required: [name]
+      properties:
+        name: {type: string, pattern: "^[A-Za-z0-9_.-]{1,64}$"}
+        unit: {type: [string, "null"], maxLength: 64}
+        low: {type: [number, "null"], description: Lower bound; null or absent when unbounded.}
+        high: {type: [number, "null"], description: Upper bound; null or absent when unbounded.}
     RemoteServerMessage:
       description: A frame the server sends on the remote-environment WebSocket.
       oneOf:
-        - type: object
-          required: [type, agent, spec, timeout_ms]
-          properties:
-            type: {type: string, const: hello}
-            agent: {type: string}
-            spec: {$ref: "#/components/schemas/RemoteDecl"}
-            timeout_ms: {type: integer}
-        - type: object
-          required: [type, id, env, seed]
-          properties:
-            type: {type: string, const: reset}
-            id: {type: integer}
-            env: {type: integer, description: "The client-side environment: 0 training, 1 greedy episodes."}
-            seed: {type: [integer, "null"], description: "Reset with this seed, or (null) continue the environment's own random stream."}
-        - type: object
-          required: [type, id, env, action]
-          properties:
-            type: {type: string, const: step}
-            id: {type: integer}
-            env: {type: integer}
-            action: {type: integer}
-        - type: object
-          required: [type, status]
-          properties:
-            type: {type: string, const: status}
-            status: {$ref: "#/components/schemas/Status"}
-            allowed: {type: array, items: {type: string, enum: [train, pause, resume, stop]}}
-            reason: {type: [string, "null"]}
-            episodes: {type: integer}
-            steps: {type: integer}
-        - type: object
-          required: [type, code, message]
-          properties:
-            type: {type: string, const: error}
-            code: {type: string, enum: [invalid_json, unknown_message, invalid_frame, unexpected_reply, invalid_observation, timeout]}
-            message: {type: string}
-            id: {type: [integer, "null"], description: The request still awaiting an answer, if any.}
+        - {$ref: "#/components/schemas/RemoteHello"}
+        - {$ref: "#/components/schemas/RemoteReset"}
+        - {$ref: "#/components/schemas/RemoteStep"}
+        - {$ref: "#/components/schemas/RemoteStatus"}
+        - {$ref: "#/components/schemas/RemoteError"}
+      discriminator:
+        propertyName: type
+        mapping:
+          hello: "#/components/schemas/RemoteHello"
+          reset: "#/components/schemas/RemoteReset"
+          step: "#/components/schemas/RemoteStep"
+          status: "#/components/schemas/RemoteStatus"
+          error: "#/components/schemas/RemoteError"
+    RemoteHello:
+      type: object
+      description: Sent once on connect.
+      required: [type, agent, spec, timeout_ms]
+      properties:
+        type: {type: string, enum: [hello]}
+        agent: {type: string}
+        spec: {$ref: "#/components/schemas/RemoteDecl"}
+        timeout_ms: {type: integer}
+    RemoteReset:
+      type: object
+      required: [type, id, env, seed]
+      properties:
+        type: {type: string, enum: [reset]}
+        id: {type: integer}
+        env: {type: integer, description: "The client-side environment: 0 training, 1 greedy episodes."}
+        seed: {type: [integer, "null"], description: "Reset with this seed, or (null) continue the environment's own random stream."}
+    RemoteStep:
+      type: object
+      required: [type, id, env, action]
+      properties:
+        type: {type: string, enum: [step]}
+        id: {type: integer}
+        env: {type: integer}
+        action: {type: integer}
+    RemoteStatus:
+      type: object
+      description: The agent's status changed.
+      required: [type, status]
+      properties:
+        type: {type: string, enum: [status]}
+        status: {$ref: "#/components/schemas/Status"}
+        allowed: {type: array, items: {$ref: "#/components/schemas/Command"}}
+        reason: {type: [string, "null"]}
+        episodes: {type: integer}
+        steps: {type: integer}
+    RemoteError:
+      type: object
+      required: [type, code, message]
+      properties:
+        type: {type: string, enum: [error]}
+        code: {type: string, enum: [invalid_json, unknown_message, invalid_frame, unexpected_reply, invalid_observation, timeout]}
+        message: {type: string}
+        id: {type: [integer, "null"], description: The request still awaiting an answer, if any.}
     RemoteClientMessage:
       description: A frame a remote environment's client sends (other fields, such as Gymnasium's info, are ignored).
       oneOf:
-        - type: object
-          required: [type, id, observation]
-          properties:
-            type: {type: string, const: reset_result}
-            id: {type: integer}
-            env: {type: integer}
-            observation: {type: array, items: {type: number}}
-        - type: object
-          required: [type, id, observation, reward, terminated, truncated]
-          properties:
-            type: {type: string, const: step_result}
-            id: {type: integer}
-            env: {type: integer}
-            observation: {type: array, items: {type: number}}
-            reward: {type: number}
-            terminated: {type: boolean}
-            truncated: {type: boolean}
+        - {$ref: "#/components/schemas/RemoteResetResult"}
+        - {$ref: "#/components/schemas/RemoteStepResult"}
+      discriminator:
+        propertyName: type
+        mapping:
+          reset_result: "#/components/schemas/RemoteResetResult"
+          step_result: "#/components/schemas/RemoteStepResult"
+    RemoteResetResult:
+      type: object
+      required: [type, id, observation]
+      properties:
+        type: {type: string, enum: [reset_result]}
+        id: {type: integer}
+        env: {type: integer}
+        observation: {type: array, items: {type: number}}
+    RemoteStepResult:
+      type: object
+      required: [type, id, observation, reward, terminated, truncated]
+      properties:
+        type: {type: string, enum: [step_result]}
+        id: {type: integer}
+        env: {type: integer}
+        observation: {type: array, items: {type: number}}
+        reward: {type: number}
+        terminated: {type: boolean}
+        truncated: {type: boolean}
     Preset:
       type: object
       required: [name, description, config]
@@ -933,43 +1247,47 @@ components:
     CreateAgent:
       type: object
       additionalProperties: false
-      description: A preset, a full config, or a preset with a partial config merged into it (JSON merge patch).
-      anyOf:
-        - required: [preset]
-        - required: [config]
-          properties:
-            config: {$ref: "#/components/schemas/AgentConfig"}
+      description: "A preset, a whole config, or a preset with a partial config merged into it (JSON merge patch): at least one of preset and config (422 otherwise)."
       properties:
         name: {type: string, minLength: 1, maxLength: 64}
         preset: {$ref: "#/components/schemas/PresetName"}
-        config: {type: object}
+        config: {$ref: "#/components/schemas/ConfigOrPatch"}
+    ConfigOrPatch:
+      description: "A whole AgentConfig or, beside a preset, a JSON merge patch over the preset's configuration (RFC 7386: any subset of its fields, null removes one)."
+      anyOf:
+        - {$ref: "#/components/schemas/AgentConfig"}
+        - {type: object, additionalProperties: true, description: A merge patch.}
     Status:
       type: string
       enum: [created, queued, training, paused, finished, stopped, failed]
     TrainRequest:
       description: "Exactly one of episodes or steps. Without eval_every (or 0), an agent whose selection keeps its best policy or stops when solved evaluates on its own selection cadence; otherwise it evaluates only at the end."
       oneOf:
-        - type: object
-          additionalProperties: false
-          required: [episodes]
-          properties:
-            episodes: {type: integer, minimum: 1, maximum: 100000000}
-            eval_every: {type: integer, minimum: 0}
-            eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
-        - type: object
-          additionalProperties: false
-          required: [steps]
-          properties:
-            steps: {type: integer, minimum: 1, maximum: 100000000}
-            eval_every: {type: integer, minimum: 0}
-            eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+        - {$ref: "#/components/schemas/TrainEpisodes"}
+        - {$ref: "#/components/schemas/TrainSteps"}
+    TrainEpisodes:
+      type: object
+      additionalProperties: false
+      required: [episodes]
+      properties:
+        episodes: {type: integer, minimum: 1, maximum: 100000000}
+        eval_every: {type: integer, minimum: 0}
+        eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
+    TrainSteps:
+      type: object
+      additionalProperties: false
+      required: [steps]
+      properties:
+        steps: {type: integer, minimum: 1, maximum: 100000000}
+        eval_every: {type: integer, minimum: 0}
+        eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 20}
     PresetName:
       type: string
       description: "A preset's name (GET /v1/presets lists them with their configurations). auto-tm is derived from the environment the request's config names (env, and remote for a remote one; CartPole-v1 when it names none)."
       enum: [auto-tm, cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
-      required: [id, name, preset, env, approximator, status, allowed, reason, created_at, progress, derived_from]
+      required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, created_at, progress, derived_from]
       properties:
         id: {type: string}
         name: {type: [string, "null"]}
@@ -977,55 +1295,31 @@ components:
         env: {type: string}
         approximator: {type: string, enum: [rtm, iw_rtm, multi_output, dueling, mlp]}
         status: {$ref: "#/components/schemas/Status"}
+        requested_status:
+          description: "Requested against observed: the status an accepted pause or stop leads to (paused, stopped) while the agent is still queued or training, until its worker reaches the next step boundary; null when nothing is pending."
+          oneOf:
+            - {$ref: "#/components/schemas/Status"}
+            - {type: "null"}
         allowed:
           type: array
           description: The lifecycle commands (POST …/train, …/pause, …/resume, …/stop) its status allows now.
-          items: {type: string, enum: [train, pause, resume, stop]}
-        remote:
-          type: object
-          description: Present for an agent of a remote environment.
-          required: [connected]
-          properties:
-            connected: {type: boolean, description: "Whether a client is attached to GET /v1/agents/{id}/env now."}
+          items: {$ref: "#/components/schemas/Command"}
+        remote: {$ref: "#/components/schemas/RemoteConnection"}
         reason: {type: [string, "null"]}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
         policy:
           description: A summary of its compact policy, if one was built (GET …/policy has it whole).
           oneOf:
-            - type: object
-              required: [built_at_episode, rules, fidelity]
-              properties:
-                built_at_episode: {type: integer}
-                rules: {type: integer}
-                fidelity: {type: number}
+            - {$ref: "#/components/schemas/PolicySummary"}
             - {type: "null"}
         derived_from: {type: [string, "null"], description: "The agent this one was pruned from (POST …/prune), if it was."}
         pruning: {$ref: "#/components/schemas/PruneReport"}
         sweep:
           description: The sweep trial this agent runs, if any.
           oneOf:
-            - {type: object, required: [sweep, trial], properties: {sweep: {type: string}, trial: {type: integer}}}
+            - {$ref: "#/components/schemas/SweepTrialRef"}
             - {type: "null"}
-        progress:
-          type: object
-          required: [episodes, steps, steps_per_s, last_evaluation, best_evaluation, job]
-          properties:
-            episodes: {type: integer}
-            steps: {type: integer}
-            steps_per_s: {type: number}
-            last_evaluation:
-              oneOf:
-                - {$ref: "#/components/schemas/Evaluation"}
-                - {type: "null"}
-            best_evaluation:
-              description: With selection.keep_best, the evaluation of the policy the agent serves.
-              oneOf:
-                - {$ref: "#/components/schemas/Evaluation"}
-                - {type: "null"}
-            job:
-              oneOf:
-                - {$ref: "#/components/schemas/TrainRequest"}
-                - {type: "null"}
+        progress: {$ref: "#/components/schemas/Progress"}
         config: {$ref: "#/components/schemas/AgentConfig"}
     PruneReport:
       type: object
@@ -1036,22 +1330,8 @@ components:
         clauses: {type: integer, description: Clauses kept, over all machines.}
         full_clauses: {type: integer, description: Clauses of the parent.}
         fidelity: {type: number, minimum: 0, maximum: 1, description: "Share of states on fresh greedy rollouts of both agents where the pruned agent takes the parent's greedy action."}
-        evaluation:
-          type: object
-          required: [pruned, full, seed]
-          properties:
-            pruned: {$ref: "#/components/schemas/Evaluation"}
-            full: {$ref: "#/components/schemas/Evaluation"}
-            seed: {type: integer}
-        explanations:
-          type: object
-          description: "Over the pruned agent's evaluation steps: how many fired clauses carry `share` of the chosen action's margin over the runner-up."
-          required: [share, median_clauses, p90_clauses, decisions]
-          properties:
-            share: {type: number}
-            median_clauses: {type: number}
-            p90_clauses: {type: number}
-            decisions: {type: integer}
+        evaluation: {$ref: "#/components/schemas/PruneEvaluation"}
+        explanations: {$ref: "#/components/schemas/ExplanationLengths"}
         states: {type: integer, description: Distinct states the weights were fit on.}
         seconds: {type: number, description: How long the pruning took.}
         seed: {type: integer}
@@ -1088,7 +1368,7 @@ components:
         win_rate: {type: number, minimum: 0, maximum: 1}
         episodes: {type: integer}
         time: {type: string, format: date-time, description: "When the evaluation finished, RFC 3339 in UTC (absent in records from before timestamps were kept)."}
-    Literal:
+    ClauseLiteral:
       type: object
       required: [feature, negated]
       properties:
@@ -1100,58 +1380,31 @@ components:
       properties:
         clause: {type: integer}
         rule: {type: string, description: "Literals joined with AND, e.g. pole_angle ≥ 0.03 AND cart_velocity < 0.4"}
-        literals: {type: array, items: {$ref: "#/components/schemas/Literal"}}
+        literals: {type: array, items: {$ref: "#/components/schemas/ClauseLiteral"}}
         weight: {type: integer}
         share: {type: number}
+    ActResponse:
+      description: The decision of the full agent, or of its compact policy (policy compact).
+      oneOf:
+        - {$ref: "#/components/schemas/Decision"}
+        - {$ref: "#/components/schemas/CompactDecision"}
+      discriminator:
+        propertyName: policy
+        mapping:
+          full: "#/components/schemas/Decision"
+          compact: "#/components/schemas/CompactDecision"
     Decision:
       type: object
-      required: [agent, action, action_name, q_values, snapshot_episode]
+      required: [agent, policy, action, action_name, q_values, snapshot_episode]
       properties:
         agent: {type: string}
+        policy: {type: string, enum: [full]}
         action: {type: integer}
         action_name: {type: string}
         q_values: {type: array, items: {type: number}}
         snapshot_episode: {type: integer}
-        explanation:
-          type: array
-          items:
-            type: object
-            required: [action, action_name, q_value, fired, rest, votes_lower_q]
-            properties:
-              votes_lower_q: {type: boolean, description: "The fired clauses' votes lower Q instead of raising it (a machine counting down from an optimistic Q, approximator.tm.optimistic): they are the case against the action."}
-              action: {type: integer}
-              action_name: {type: string}
-              q_value: {type: number}
-              fired: {type: array, description: "The fewest fired clauses that carry at least 80 % of the action's vote (at most explain_top).", items: {$ref: "#/components/schemas/FiredRule"}}
-              rest:
-                type: object
-                required: [clauses, share]
-                description: The other fired clauses.
-                properties:
-                  clauses: {type: integer}
-                  share: {type: number}
-        margin:
-          type: object
-          description: "With explain, for Tsetlin machines with two actions or more: why this action and not the runner-up. The margin splits exactly into the fired clauses' parts plus base; the listed clauses are the fewest (largest part first, at most explain_top) that carry 80 % of it, and shown_share says how much they carry."
-          required: [runner_up, runner_up_name, margin, clauses, shown_share, other_clauses, base]
-          properties:
-            runner_up: {type: integer}
-            runner_up_name: {type: string}
-            margin: {type: number, description: "Q(action) − Q(runner_up), at least 0."}
-            clauses:
-              type: array
-              items:
-                type: object
-                required: [clause, rule, part, share]
-                properties:
-                  machine: {type: integer, description: "Per-action machines: the action whose machine holds the clause (absent for a shared bank)."}
-                  clause: {type: integer}
-                  rule: {type: string}
-                  part: {type: number, description: "The clause's part of the margin in Q units (negative: it argues for the runner-up)."}
-                  share: {type: number, description: part / margin.}
-            shown_share: {type: number}
-            other_clauses: {type: integer, description: Fired clauses with a part in the margin that are not listed.}
-            base: {type: number, description: "The part no clause carries (the two machines' Q at no vote told apart)."}
+        explanation: {type: array, items: {$ref: "#/components/schemas/ActionExplanation"}}
+        margin: {$ref: "#/components/schemas/Margin"}
     CompactCondition:
       type: object
       required: [feature, index, low, high]
@@ -1170,40 +1423,12 @@ components:
         default action.
       properties:
         env: {type: string}
-        actions:
-          type: array
-          items:
-            type: object
-            required: [action, action_name, rules]
-            properties:
-              action: {type: integer}
-              action_name: {type: string}
-              rules:
-                type: array
-                items:
-                  type: object
-                  required: [rule, conditions, weight]
-                  properties:
-                    rule: {type: string}
-                    conditions: {type: array, items: {$ref: "#/components/schemas/CompactCondition"}}
-                    weight: {type: number}
+        actions: {type: array, items: {$ref: "#/components/schemas/CompactAction"}}
         default_action: {type: integer}
         default_action_name: {type: string}
         fidelity: {type: number, minimum: 0, maximum: 1, description: "Share of states on both policies' own greedy rollouts where they choose the same action."}
-        evaluation:
-          type: object
-          required: [compact, full, seed]
-          properties:
-            compact: {$ref: "#/components/schemas/Evaluation"}
-            full: {$ref: "#/components/schemas/Evaluation"}
-            seed: {type: integer}
-        limits:
-          type: object
-          required: [max_rules_per_action, max_conditions]
-          properties:
-            max_rules_per_action: {type: integer}
-            max_conditions: {type: integer}
-            min_interval_share: {type: number, description: 0 for policies built before there was a minimum.}
+        evaluation: {$ref: "#/components/schemas/CompactEvaluation"}
+        limits: {$ref: "#/components/schemas/CompactLimits"}
         built_at_episode: {type: integer}
         seed: {type: integer}
     CompactDecision:
@@ -1211,21 +1436,12 @@ components:
       required: [agent, policy, action, action_name, scores, default, fired, built_at_episode]
       properties:
         agent: {type: string}
-        policy: {const: compact}
+        policy: {type: string, enum: [compact]}
         action: {type: integer}
         action_name: {type: string}
         scores: {type: array, items: {type: number}}
         default: {type: boolean, description: No rule fired; the default action was taken.}
-        fired:
-          type: array
-          items:
-            type: object
-            required: [action, index, rule, weight]
-            properties:
-              action: {type: integer}
-              index: {type: integer}
-              rule: {type: string}
-              weight: {type: number}
+        fired: {type: array, items: {$ref: "#/components/schemas/CompactFiredRule"}}
         built_at_episode: {type: integer}
     ClauseReport:
       type: object
@@ -1233,43 +1449,8 @@ components:
       properties:
         agent: {type: string}
         snapshot_episode: {type: integer}
-        actions:
-          type: array
-          items:
-            type: object
-            required: [action, action_name, total_clauses, clauses]
-            properties:
-              action: {type: integer}
-              action_name: {type: string}
-              total_clauses: {type: integer}
-              clauses:
-                type: array
-                items:
-                  type: object
-                  required: [clause, rule, literals, weight, fired]
-                  properties:
-                    clause: {type: integer}
-                    rule: {type: string}
-                    literals: {type: array, items: {$ref: "#/components/schemas/Literal"}}
-                    weight: {type: integer}
-                    fired: {type: integer, description: Recent observations the clause fired on.}
-        literal_importance:
-          type: array
-          items:
-            type: object
-            required: [feature, importance, bits]
-            properties:
-              feature: {type: string}
-              importance: {type: number}
-              bits:
-                type: array
-                items:
-                  type: object
-                  required: [meaning, positive, negative]
-                  properties:
-                    meaning: {type: string}
-                    positive: {type: number}
-                    negative: {type: number}
+        actions: {type: array, items: {$ref: "#/components/schemas/ActionClauses"}}
+        literal_importance: {type: array, items: {$ref: "#/components/schemas/FeatureImportance"}}
     Rollout:
       type: object
       required: [agent, env, seed, frames, return, votes_lower_q]
@@ -1279,91 +1460,38 @@ components:
         seed: {type: integer}
         return: {type: number}
         votes_lower_q: {type: boolean, description: "The frames' fired clauses lower Q instead of raising it (approximator.tm.optimistic)."}
-        frames:
-          type: array
-          items:
-            type: object
-            required: [t, state, observation, q_values, action, action_name, fired, reward, terminated, truncated]
-            properties:
-              t: {type: integer}
-              state: {type: array, items: {type: number}}
-              observation: {type: array, items: {type: number}}
-              q_values: {type: array, items: {type: number}}
-              action: {type: integer}
-              action_name: {type: string}
-              fired:
-                type: array
-                items:
-                  type: object
-                  required: [clause, rule, weight, share]
-                  properties:
-                    clause: {type: integer}
-                    rule: {type: string}
-                    weight: {type: integer}
-                    share: {type: number}
-              reward: {type: number}
-              terminated: {type: boolean}
-              truncated: {type: boolean}
-              compact:
-                type: object
-                description: What the agent's compact policy (if it has one) does here, and which of its rules fired.
-                required: [action, action_name, scores, default, fired]
-                properties:
-                  action: {type: integer}
-                  action_name: {type: string}
-                  scores: {type: array, items: {type: number}}
-                  default: {type: boolean}
-                  fired: {type: array, items: {type: object}}
+        frames: {type: array, items: {$ref: "#/components/schemas/RolloutFrame"}}
     ExportFile:
       type: object
       required: [format, version, source_id, name, preset, exported_at, checkpoint, history]
       properties:
-        format: {type: string, const: clausal-agent}
-        version: {type: integer, const: 1}
+        format: {type: string, enum: [clausal-agent]}
+        version: {type: integer, enum: [1]}
         source_id: {type: string}
         name: {type: [string, "null"]}
         preset: {type: [string, "null"]}
         exported_at: {type: string, format: date-time, description: RFC 3339 in UTC.}
-        checkpoint:
-          type: object
-          description: The whole trainer (configuration, approximators, replay, random streams, counters, environment).
-          required: [config, episodes, steps]
-          properties:
-            config: {$ref: "#/components/schemas/AgentConfig"}
-            episodes: {type: integer}
-            steps: {type: integer}
-        history:
-          type: object
-          required: [episodes, evaluations]
-          properties:
-            episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
-            evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+        checkpoint: {$ref: "#/components/schemas/Checkpoint"}
+        history: {$ref: "#/components/schemas/History"}
         policy: {$ref: "#/components/schemas/CompactPolicy"}
     RandomParam:
       description: How one parameter of a random search is drawn.
       oneOf:
-        - {type: object, additionalProperties: false, required: [uniform], properties: {uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number}}}}
-        - {type: object, additionalProperties: false, required: [log_uniform], properties: {log_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}}}
-        - {type: object, additionalProperties: false, required: [int_uniform], properties: {int_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: integer}}}}
-        - {type: object, additionalProperties: false, required: [choice], properties: {choice: {type: array, minItems: 1}}}
+        - {$ref: "#/components/schemas/UniformParam"}
+        - {$ref: "#/components/schemas/LogUniformParam"}
+        - {$ref: "#/components/schemas/IntUniformParam"}
+        - {$ref: "#/components/schemas/ChoiceParam"}
+    UniformParam: {type: object, additionalProperties: false, required: [uniform], properties: {uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number}}}}
+    LogUniformParam: {type: object, additionalProperties: false, required: [log_uniform], properties: {log_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: number, exclusiveMinimum: 0}}}}
+    IntUniformParam: {type: object, additionalProperties: false, required: [int_uniform], properties: {int_uniform: {type: array, minItems: 2, maxItems: 2, items: {type: integer}}}}
+    ChoiceParam: {type: object, additionalProperties: false, required: [choice], properties: {choice: {type: array, minItems: 1, items: {}}}}
     SweepSpec:
       type: object
       additionalProperties: false
       required: [name, base, seeds, budget]
       properties:
         name: {type: string, minLength: 1, maxLength: 128}
-        base:
-          type: object
-          additionalProperties: false
-          description: A preset, a merge patch over it (config), or a whole config.
-          anyOf:
-            - required: [preset]
-            - required: [config]
-              properties:
-                config: {$ref: "#/components/schemas/AgentConfig"}
-          properties:
-            preset: {$ref: "#/components/schemas/PresetName"}
-            config: {type: object}
+        base: {$ref: "#/components/schemas/SweepBase"}
         settings:
           type: array
           description: Explicit settings, each a map from path to value; crossed with the grid and the random samples.
@@ -1371,33 +1499,10 @@ components:
         grid:
           type: object
           description: Path → values; every combination is a grid point.
-          additionalProperties: {type: array, minItems: 1}
-        random:
-          type: object
-          additionalProperties: false
-          required: [samples, params]
-          properties:
-            samples: {type: integer, minimum: 1}
-            seed: {type: integer, minimum: 0, default: 0}
-            params:
-              type: object
-              description: "Path → one of {uniform: [lo, hi]}, {log_uniform: [lo, hi]}, {int_uniform: [lo, hi]}, {choice: [values]}."
-              minProperties: 1
-              additionalProperties: {$ref: "#/components/schemas/RandomParam"}
+          additionalProperties: {type: array, minItems: 1, items: {}}
+        random: {$ref: "#/components/schemas/RandomSearch"}
         seeds: {type: array, minItems: 1, maxItems: 1000, uniqueItems: true, items: {type: integer, minimum: 0}}
-        budget:
-          description: Exactly one of steps or episodes, each trial.
-          oneOf:
-            - type: object
-              additionalProperties: false
-              required: [steps]
-              properties:
-                steps: {type: integer, minimum: 1, maximum: 100000000}
-            - type: object
-              additionalProperties: false
-              required: [episodes]
-              properties:
-                episodes: {type: integer, minimum: 1, maximum: 100000000}
+        budget: {$ref: "#/components/schemas/SweepBudget"}
         eval_episodes: {type: integer, minimum: 1, maximum: 1000, default: 100}
         eval_every: {type: integer, minimum: 0, default: 0}
         keep_agents: {type: boolean, default: false, description: "Keep each finished trial's agent (it counts toward --max-agents); otherwise a finished trial becomes a result and its agent is removed. Not with executor slurm (422)."}
@@ -1447,110 +1552,135 @@ components:
     Sweep:
       allOf:
         - {$ref: "#/components/schemas/SweepSummary"}
-        - type: object
-          required: [spec, settings, table, trials]
-          properties:
-            cluster:
-              type: object
-              description: A sweep run on Slurm — its plan directory and array job.
-              required: [dir, job]
-              properties:
-                dir: {type: string}
-                job: {type: [string, "null"]}
-            spec: {$ref: "#/components/schemas/SweepSpec"}
-            settings: {type: array, items: {type: object}}
-            table:
-              type: object
-              required: [metric, rows, best]
-              properties:
-                metric: {type: string, const: mean_return}
-                best: {type: [integer, "null"]}
-                rows:
-                  type: array
-                  description: One row per setting, best first (by the mean over seeds of the final evaluation's mean return).
-                  items:
-                    type: object
-                    required: [setting, values, seeds_done, seeds_total, mean_return, std_return, win_rate, training_win_rate, steps, wall_s, returns]
-                    properties:
-                      setting: {type: integer}
-                      values: {type: object}
-                      seeds_done: {type: integer}
-                      seeds_total: {type: integer}
-                      mean_return: {type: [number, "null"]}
-                      std_return: {type: [number, "null"], description: Sample standard deviation over seeds.}
-                      win_rate: {type: [number, "null"]}
-                      training_win_rate: {type: [number, "null"]}
-                      steps: {type: [number, "null"]}
-                      wall_s: {type: [number, "null"]}
-                      returns: {type: array, items: {type: array, items: {type: number}}, description: "(seed, final mean return) pairs."}
-            trials:
-              type: array
-              items:
-                type: object
-                required: [index, setting, seed, state]
-                properties:
-                  index: {type: integer}
-                  setting: {type: integer}
-                  seed: {type: integer}
-                  state: {type: string, enum: [pending, running, submitted, done, cancelled]}
-                  agent: {type: string, description: The trial's agent while it runs.}
-                  job: {type: string, description: "The cluster's array job (task `{job}_{index}`) while the trial is submitted."}
-                  result: {$ref: "#/components/schemas/TrialResult"}
+        - {$ref: "#/components/schemas/SweepDetail"}
+    SweepDetail:
+      type: object
+      required: [spec, settings, table, trials]
+      properties:
+        cluster: {$ref: "#/components/schemas/SweepCluster"}
+        spec: {$ref: "#/components/schemas/SweepSpec"}
+        settings: {type: array, items: {type: object}}
+        table: {$ref: "#/components/schemas/SweepTable"}
+        trials: {type: array, items: {$ref: "#/components/schemas/Trial"}}
+    SweepCluster:
+      type: object
+      description: A sweep run on Slurm — its plan directory and array job.
+      required: [dir, job]
+      properties:
+        dir: {type: string}
+        job: {type: [string, "null"]}
+    SweepTable:
+      type: object
+      required: [metric, rows, best]
+      properties:
+        metric: {type: string, enum: [mean_return]}
+        best: {type: [integer, "null"]}
+        rows:
+          type: array
+          description: One row per setting, best first (by the mean over seeds of the final evaluation's mean return).
+          items: {$ref: "#/components/schemas/SweepRow"}
+    SweepRow:
+      type: object
+      required: [setting, values, seeds_done, seeds_total, mean_return, std_return, win_rate, training_win_rate, steps, wall_s, returns]
+      properties:
+        setting: {type: integer}
+        values: {type: object}
+        seeds_done: {type: integer}
+        seeds_total: {type: integer}
+        mean_return: {type: [number, "null"]}
+        std_return: {type: [number, "null"], description: Sample standard deviation over seeds.}
+        win_rate: {type: [number, "null"]}
+        training_win_rate: {type: [number, "null"]}
+        steps: {type: [number, "null"]}
+        wall_s: {type: [number, "null"]}
+        returns: {type: array, items: {type: array, items: {type: number}}, description: "(seed, final mean return) pairs."}
     Event:
       description: A WebSocket text frame. Episode and evaluation events carry the fields of `clausal train --json` lines plus `agent`. Every event but `lagged` carries `seq` and `time`.
       oneOf:
-        - allOf:
-            - {$ref: "#/components/schemas/EventMeta"}
-            - {$ref: "#/components/schemas/BusEvent"}
+        - {$ref: "#/components/schemas/EpisodeEvent"}
+        - {$ref: "#/components/schemas/EvaluationEvent"}
+        - {$ref: "#/components/schemas/StatusEvent"}
+        - {$ref: "#/components/schemas/ClausesEvent"}
+        - {$ref: "#/components/schemas/SolvedEvent"}
+        - {$ref: "#/components/schemas/SweepProgressEvent"}
+        - {$ref: "#/components/schemas/SweepFinishedEvent"}
         - {$ref: "#/components/schemas/LaggedEvent"}
+      discriminator:
+        propertyName: type
+        mapping:
+          episode: "#/components/schemas/EpisodeEvent"
+          evaluation: "#/components/schemas/EvaluationEvent"
+          status: "#/components/schemas/StatusEvent"
+          clauses: "#/components/schemas/ClausesEvent"
+          solved: "#/components/schemas/SolvedEvent"
+          sweep_progress: "#/components/schemas/SweepProgressEvent"
+          sweep_finished: "#/components/schemas/SweepFinishedEvent"
+          lagged: "#/components/schemas/LaggedEvent"
     EventMeta:
       type: object
       required: [seq, time]
       properties:
         seq: {type: integer, minimum: 1, description: "The server's event number: one more on every event the server publishes, so a gap between two a subscriber sees is what it missed (those about other agents, on an agent's stream). It starts at 1 when the server starts."}
         time: {type: string, format: date-time, description: When the event was published, RFC 3339 in UTC.}
-    BusEvent:
-      oneOf:
-        - allOf:
-            - {$ref: "#/components/schemas/Episode"}
-            - {type: object, required: [type, agent], properties: {type: {const: episode}, agent: {type: string}}}
-        - allOf:
-            - {$ref: "#/components/schemas/Evaluation"}
-            - {type: object, required: [type, agent], properties: {type: {const: evaluation}, agent: {type: string}}}
+    EpisodeEvent:
+      description: A training episode ended.
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
+        - {$ref: "#/components/schemas/Episode"}
+        - {type: object, required: [type, agent], properties: {type: {type: string, enum: [episode]}, agent: {type: string}}}
+    EvaluationEvent:
+      description: A greedy evaluation during training ended.
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
+        - {$ref: "#/components/schemas/Evaluation"}
+        - {type: object, required: [type, agent], properties: {type: {type: string, enum: [evaluation]}, agent: {type: string}}}
+    StatusEvent:
+      description: The agent's status changed.
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
         - type: object
           required: [type, agent, status, allowed, reason, episodes, steps]
           properties:
-            type: {const: status}
+            type: {type: string, enum: [status]}
             agent: {type: string}
             status: {$ref: "#/components/schemas/Status"}
-            allowed: {type: array, items: {type: string, enum: [train, pause, resume, stop]}, description: The lifecycle commands the new status allows.}
+            allowed: {type: array, items: {$ref: "#/components/schemas/Command"}, description: The lifecycle commands the new status allows.}
             reason: {type: [string, "null"]}
             episodes: {type: integer}
             steps: {type: integer}
+    ClausesEvent:
+      description: Top clauses per action and literal importance, every few episodes.
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
         - type: object
           required: [type, agent, episode, actions, literal_importance]
-          description: Top clauses per action and literal importance, every few episodes.
           properties:
-            type: {const: clauses}
+            type: {type: string, enum: [clauses]}
             agent: {type: string}
             episode: {type: integer}
-            actions: {type: array}
-            literal_importance: {type: array}
+            actions: {type: array, items: {$ref: "#/components/schemas/ActionClauses"}}
+            literal_importance: {type: array, items: {$ref: "#/components/schemas/FeatureImportance"}}
+    SolvedEvent:
+      description: An evaluation reached the solved threshold for the first time.
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
         - type: object
           required: [type, agent, after_episode, total_steps, mean_return, threshold]
-          description: An evaluation reached the solved threshold for the first time.
           properties:
-            type: {const: solved}
+            type: {type: string, enum: [solved]}
             agent: {type: string}
             after_episode: {type: integer}
             total_steps: {type: integer}
             mean_return: {type: number}
             threshold: {type: number}
+    SweepProgressEvent:
+      description: A sweep's trial ended (only on /v1/stream).
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
         - type: object
           required: [type, sweep, total, done, running, pending, failed, trial, best]
-          description: A sweep's trial ended (only on /v1/stream).
           properties:
-            type: {const: sweep_progress}
+            type: {type: string, enum: [sweep_progress]}
             sweep: {type: string}
             total: {type: integer}
             done: {type: integer}
@@ -1559,11 +1689,14 @@ components:
             failed: {type: integer}
             trial: {$ref: "#/components/schemas/TrialResult"}
             best: {type: [integer, "null"]}
+    SweepFinishedEvent:
+      description: A sweep ended (only on /v1/stream).
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
         - type: object
           required: [type, sweep, status, total, done, running, pending, failed, best]
-          description: A sweep ended (only on /v1/stream).
           properties:
-            type: {const: sweep_finished}
+            type: {type: string, enum: [sweep_finished]}
             sweep: {type: string}
             status: {type: string, enum: [finished, cancelled]}
             total: {type: integer}
@@ -1577,5 +1710,335 @@ components:
       required: [type, skipped]
       description: This subscriber fell behind and missed `skipped` events; the stream continues.
       properties:
-        type: {const: lagged}
+        type: {type: string, enum: [lagged]}
         skipped: {type: integer, minimum: 1}
+    ActRequest:
+      type: object
+      additionalProperties: false
+      required: [observation]
+      properties:
+        observation:
+          type: array
+          description: "The environment's observation, float32 values (CartPole 4, MountainCar 2, Acrobot 6, a remote environment as many as it declares); one of another length is refused with 409 env_mismatch."
+          minItems: 1
+          maxItems: 1024
+          items: {type: number, minimum: -3.4028234663852886e38, maximum: 3.4028234663852886e38}
+        explain: {type: boolean, default: false}
+        explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
+        policy: {type: string, enum: [full, compact], default: full}
+    BuildPolicyRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        max_rules_per_action: {type: integer, minimum: 1, maximum: 1000, default: 10}
+        max_conditions: {type: integer, minimum: 1, maximum: 1000, default: 4}
+        min_interval_share: {type: number, minimum: 0, exclusiveMaximum: 0.5, default: 0.02, description: "The narrowest interval a rule may give a feature, as a share of the feature's range over the distillation's rollouts (no slivers)."}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the distillation's rollouts (default the agent's seed).}
+    PruneRequest:
+      type: object
+      additionalProperties: false
+      required: [max_clauses]
+      properties:
+        max_clauses: {type: integer, minimum: 1, maximum: 18446744073709551615, description: "Clauses the pruned agent keeps over all its machines: at least one per machine (per-action RTMs: the number of actions; dueling: 2), at most the agent's clauses; another budget is 422."}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, description: Seed of the pruning's rollouts (default the agent's seed).}
+        name: {type: [string, "null"], minLength: 1, maxLength: 64, description: "The new agent's name."}
+        fine_tune_steps: {type: integer, minimum: 1, maximum: 100000000, description: "Fine-tuning: the new agent starts a training job of this many environment steps at once (its clauses learn on; with selection.keep_best it serves a new policy only if one evaluates better)."}
+    Command:
+      type: string
+      enum: [train, pause, resume, stop]
+      description: A lifecycle command (POST /v1/agents/{id}/{command}).
+    RemoteConnection:
+      type: object
+      description: Present for an agent of a remote environment.
+      required: [connected]
+      properties:
+        connected: {type: boolean, description: "Whether a client is attached to GET /v1/agents/{id}/env now."}
+    PolicySummary:
+      type: object
+      required: [built_at_episode, rules, fidelity]
+      properties:
+        built_at_episode: {type: integer}
+        rules: {type: integer}
+        fidelity: {type: number}
+    SweepTrialRef:
+      type: object
+      required: [sweep, trial]
+      properties:
+        sweep: {type: string}
+        trial: {type: integer}
+    Progress:
+      type: object
+      required: [episodes, steps, steps_per_s, last_evaluation, best_evaluation, job]
+      properties:
+        episodes: {type: integer}
+        steps: {type: integer}
+        steps_per_s: {type: number}
+        last_evaluation:
+          oneOf:
+            - {$ref: "#/components/schemas/Evaluation"}
+            - {type: "null"}
+        best_evaluation:
+          description: With selection.keep_best, the evaluation of the policy the agent serves.
+          oneOf:
+            - {$ref: "#/components/schemas/Evaluation"}
+            - {type: "null"}
+        job:
+          description: The training request under way or queued, if any.
+          oneOf:
+            - {$ref: "#/components/schemas/TrainRequest"}
+            - {type: "null"}
+    PruneEvaluation:
+      type: object
+      description: Both agents' greedy episodes on the same seeds.
+      required: [pruned, full, seed]
+      properties:
+        pruned: {$ref: "#/components/schemas/Evaluation"}
+        full: {$ref: "#/components/schemas/Evaluation"}
+        seed: {type: integer}
+    ExplanationLengths:
+      type: object
+      description: "Over the pruned agent's evaluation steps: how many fired clauses carry `share` of the chosen action's margin over the runner-up."
+      required: [share, median_clauses, p90_clauses, decisions]
+      properties:
+        share: {type: number}
+        median_clauses: {type: number}
+        p90_clauses: {type: number}
+        decisions: {type: integer}
+    ActionExplanation:
+      type: object
+      required: [action, action_name, q_value, fired, rest, votes_lower_q]
+      properties:
+        votes_lower_q: {type: boolean, description: "The fired clauses' votes lower Q instead of raising it (a machine counting down from an optimistic Q, approximator.tm.optimistic): they are the case against the action."}
+        action: {type: integer}
+        action_name: {type: string}
+        q_value: {type: number}
+        fired: {type: array, description: "The fewest fired clauses that carry at least 80 % of the action's vote (at most explain_top).", items: {$ref: "#/components/schemas/FiredRule"}}
+        rest: {$ref: "#/components/schemas/OtherClauses"}
+    OtherClauses:
+      type: object
+      required: [clauses, share]
+      description: The other fired clauses.
+      properties:
+        clauses: {type: integer}
+        share: {type: number}
+    Margin:
+      type: object
+      description: "With explain, for Tsetlin machines with two actions or more: why this action and not the runner-up. The margin splits exactly into the fired clauses' parts plus base; the listed clauses are the fewest (largest part first, at most explain_top) that carry 80 % of it, and shown_share says how much they carry."
+      required: [runner_up, runner_up_name, margin, clauses, shown_share, other_clauses, base]
+      properties:
+        runner_up: {type: integer}
+        runner_up_name: {type: string}
+        margin: {type: number, description: "Q(action) − Q(runner_up), at least 0."}
+        clauses: {type: array, items: {$ref: "#/components/schemas/MarginClause"}}
+        shown_share: {type: number}
+        other_clauses: {type: integer, description: Fired clauses with a part in the margin that are not listed.}
+        base: {type: number, description: "The part no clause carries (the two machines' Q at no vote told apart)."}
+    MarginClause:
+      type: object
+      required: [clause, rule, part, share]
+      properties:
+        machine: {type: integer, description: "Per-action machines: the action whose machine holds the clause (absent for a shared bank)."}
+        clause: {type: integer}
+        rule: {type: string}
+        part: {type: number, description: "The clause's part of the margin in Q units (negative: it argues for the runner-up)."}
+        share: {type: number, description: part / margin.}
+    CompactAction:
+      type: object
+      required: [action, action_name, rules]
+      properties:
+        action: {type: integer}
+        action_name: {type: string}
+        rules: {type: array, items: {$ref: "#/components/schemas/CompactRule"}}
+    CompactRule:
+      type: object
+      required: [rule, conditions, weight]
+      properties:
+        rule: {type: string}
+        conditions: {type: array, items: {$ref: "#/components/schemas/CompactCondition"}}
+        weight: {type: number}
+    CompactEvaluation:
+      type: object
+      description: The compact and the full policy's greedy episodes on the same seeds.
+      required: [compact, full, seed]
+      properties:
+        compact: {$ref: "#/components/schemas/Evaluation"}
+        full: {$ref: "#/components/schemas/Evaluation"}
+        seed: {type: integer}
+    CompactLimits:
+      type: object
+      required: [max_rules_per_action, max_conditions]
+      properties:
+        max_rules_per_action: {type: integer}
+        max_conditions: {type: integer}
+        min_interval_share: {type: number, description: 0 for policies built before there was a minimum.}
+    CompactFiredRule:
+      type: object
+      required: [action, index, rule, weight]
+      properties:
+        action: {type: integer}
+        index: {type: integer, description: The rule's index among its action's rules.}
+        rule: {type: string}
+        weight: {type: number}
+    ActionClauses:
+      type: object
+      required: [action, action_name, total_clauses, clauses]
+      properties:
+        action: {type: integer}
+        action_name: {type: string}
+        total_clauses: {type: integer}
+        clauses: {type: array, items: {$ref: "#/components/schemas/ClauseSummary"}}
+    ClauseSummary:
+      type: object
+      required: [clause, rule, literals, weight, fired]
+      properties:
+        clause: {type: integer}
+        rule: {type: string}
+        literals: {type: array, items: {$ref: "#/components/schemas/ClauseLiteral"}}
+        weight: {type: integer}
+        fired: {type: integer, description: Recent observations the clause fired on.}
+    FeatureImportance:
+      type: object
+      required: [feature, importance, bits]
+      properties:
+        feature: {type: string}
+        importance: {type: number}
+        bits: {type: array, items: {$ref: "#/components/schemas/BitImportance"}}
+    BitImportance:
+      type: object
+      required: [meaning, positive, negative]
+      properties:
+        meaning: {type: string}
+        positive: {type: number}
+        negative: {type: number}
+    RolloutFrame:
+      type: object
+      required: [t, state, observation, q_values, action, action_name, fired, reward, terminated, truncated]
+      properties:
+        t: {type: integer}
+        state: {type: array, items: {type: number}}
+        observation: {type: array, items: {type: number}}
+        q_values: {type: array, items: {type: number}}
+        action: {type: integer}
+        action_name: {type: string}
+        fired: {type: array, items: {$ref: "#/components/schemas/FrameClause"}}
+        reward: {type: number}
+        terminated: {type: boolean}
+        truncated: {type: boolean}
+        compact: {$ref: "#/components/schemas/FrameCompact"}
+    FrameClause:
+      type: object
+      required: [clause, rule, weight, share]
+      properties:
+        clause: {type: integer}
+        rule: {type: string}
+        weight: {type: integer}
+        share: {type: number}
+    FrameCompact:
+      type: object
+      description: What the agent's compact policy (if it has one) does here, and which of its rules fired.
+      required: [action, action_name, scores, default, fired]
+      properties:
+        action: {type: integer}
+        action_name: {type: string}
+        scores: {type: array, items: {type: number}}
+        default: {type: boolean}
+        fired: {type: array, items: {$ref: "#/components/schemas/CompactFiredRule"}}
+    Checkpoint:
+      type: object
+      description: The whole trainer (configuration, approximators, replay, random streams, counters, environment); the schema names its outline, and every other field is kept as it is.
+      required: [config, episodes, steps]
+      properties:
+        config: {$ref: "#/components/schemas/AgentConfig"}
+        episodes: {type: integer}
+        steps: {type: integer}
+    History:
+      type: object
+      required: [episodes, evaluations]
+      properties:
+        episodes: {type: array, items: {$ref: "#/components/schemas/Episode"}}
+        evaluations: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+    SweepBase:
+      type: object
+      additionalProperties: false
+      description: "A preset, a merge patch over it (config), or a whole config: at least one of preset and config (422 otherwise)."
+      properties:
+        preset: {$ref: "#/components/schemas/PresetName"}
+        config: {$ref: "#/components/schemas/ConfigOrPatch"}
+    RandomSearch:
+      type: object
+      additionalProperties: false
+      required: [samples, params]
+      properties:
+        samples: {type: integer, minimum: 1}
+        seed: {type: integer, minimum: 0, default: 0}
+        params:
+          type: object
+          description: "Path → one of {uniform: [lo, hi]}, {log_uniform: [lo, hi]}, {int_uniform: [lo, hi]}, {choice: [values]}."
+          minProperties: 1
+          additionalProperties: {$ref: "#/components/schemas/RandomParam"}
+    SweepBudget:
+      description: Exactly one of steps or episodes, each trial.
+      oneOf:
+        - {$ref: "#/components/schemas/StepBudget"}
+        - {$ref: "#/components/schemas/EpisodeBudget"}
+    StepBudget:
+      type: object
+      additionalProperties: false
+      required: [steps]
+      properties:
+        steps: {type: integer, minimum: 1, maximum: 100000000}
+    EpisodeBudget:
+      type: object
+      additionalProperties: false
+      required: [episodes]
+      properties:
+        episodes: {type: integer, minimum: 1, maximum: 100000000}
+    Trial:
+      type: object
+      required: [index, setting, seed, state]
+      properties:
+        index: {type: integer}
+        setting: {type: integer}
+        seed: {type: integer}
+        state: {type: string, enum: [pending, running, submitted, done, cancelled]}
+        agent: {type: string, description: The trial's agent while it runs.}
+        job: {type: string, description: "The cluster's array job (task `{job}_{index}`) while the trial is submitted."}
+        result: {$ref: "#/components/schemas/TrialResult"}
+    EpisodePage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Episode"}}
+        next_cursor: {type: [string, "null"]}
+    EvaluationPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+        next_cursor: {type: [string, "null"]}
+    SweepPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/SweepSummary"}}
+        next_cursor: {type: [string, "null"]}
+    EvaluateRequest:
+      type: object
+      additionalProperties: false
+      required: [episodes]
+      properties:
+        episodes: {type: integer, minimum: 1, maximum: 1000}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
+        policy: {type: string, enum: [full, compact], default: full, description: The agent's served policy, or its compact rule policy.}
+    EvaluationResult:
+      description: An evaluation with every episode's return.
+      allOf:
+        - {$ref: "#/components/schemas/Evaluation"}
+        - {$ref: "#/components/schemas/EpisodeReturns"}
+    EpisodeReturns:
+      type: object
+      required: [returns, seed, policy]
+      properties:
+        returns: {type: array, items: {type: number}}
+        seed: {type: integer}
+        policy: {type: string, enum: [full, compact]}

@@ -12,13 +12,14 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::cursor::{PageParams, keyed_page, page};
-use super::errors::{ApiError, ApiJson};
+use super::errors::{ApiError, ApiJson, from_value, idempotency_key};
 use crate::api::errors::ErrorCode;
 use crate::count::Count;
 use crate::env;
+use crate::hub::idempotency::KeyScope;
 use crate::hub::job::Whole;
 use crate::hub::serving::{AgentDecision, PolicyChoice};
-use crate::hub::{Agent, AgentName, Hub, StorageHealth, TrainRequest};
+use crate::hub::{Agent, AgentName, Hub, Once, StorageHealth, TrainRequest};
 use crate::rl::AgentConfig;
 use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP};
 use crate::rl::presets::{self as preset_list, ResolveError};
@@ -109,11 +110,22 @@ pub(super) struct CreateAgent {
 
 impl From<ResolveError> for ApiError {
     fn from(e: ResolveError) -> Self {
+        let field = match &e {
+            ResolveError::UnknownPreset(_) => Some("preset".to_string()),
+            ResolveError::NotAnObject => Some("config".to_string()),
+            ResolveError::Mistyped { field, .. } => Some(format!("config.{field}")),
+            ResolveError::Invalid(invalid) => Some(format!("config.{}", invalid.field)),
+            ResolveError::Nothing | ResolveError::Shape(_) => None,
+        };
         let code = match e {
             ResolveError::UnknownPreset(_) => ErrorCode::UnknownPreset,
             _ => ErrorCode::InvalidConfig,
         };
-        ApiError::new(code, e.to_string())
+        let error = ApiError::new(code, e.to_string());
+        match field {
+            Some(field) => error.at(field),
+            None => error,
+        }
     }
 }
 
@@ -125,6 +137,8 @@ pub(super) struct AgentView {
     env: String,
     approximator: &'static str,
     status: crate::hub::Status,
+    /// The status an accepted pause or stop leads to, until the agent reaches it.
+    requested_status: Option<crate::hub::Status>,
     /// The lifecycle commands its status allows now.
     allowed: Vec<&'static str>,
     /// For a remote environment, whether a client is connected to its WebSocket now.
@@ -162,6 +176,7 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         env: agent.config().env.clone(),
         approximator: agent.config().approximator.kind(),
         status: state.status,
+        requested_status: agent.requested_status(),
         allowed: state.status.allowed_commands(),
         remote: agent
             .remote_link()
@@ -202,16 +217,48 @@ pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<Ag
     Json(view(agent, with_config, &hub.storage_health()))
 }
 
+/// `POST /v1/agents`; with an `Idempotency-Key`, a retry of the same request answers with the agent
+/// the first one made (its current view, and `Idempotent-Replayed: true`).
 pub(super) async fn create(
     State(state): State<AppState>,
-    ApiJson(body): ApiJson<CreateAgent>,
+    headers: header::HeaderMap,
+    ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
+    let key = idempotency_key(&headers)?;
+    let body: CreateAgent = from_value(document.clone())?;
     let config = preset_list::resolve(body.preset.as_deref(), body.config.as_ref())?;
     let hub = state.hub.clone();
-    let agent = state
-        .blocking(move || hub.create(body.name, body.preset, config))
+    let made = state
+        .blocking(move || {
+            hub.create_once(
+                KeyScope::Agents,
+                key.as_deref(),
+                &document,
+                || hub.create(body.name, body.preset, config),
+                |agent| agent.id(),
+            )
+        })
         .await??;
-    Ok(created(&state.hub, &agent))
+    match made {
+        Once::Made(agent) => Ok(created(&state.hub, &agent)),
+        Once::Replay(id) => {
+            let agent = state.hub.get(&id).map_err(|_| {
+                ApiError::not_found(format!(
+                    "agent {id}, which this Idempotency-Key created, has been deleted since"
+                ))
+            })?;
+            Ok(replayed(created(&state.hub, &agent)))
+        }
+    }
+}
+
+/// Marks the answer to a create repeated under its idempotency key.
+pub(super) fn replayed(mut response: Response) -> Response {
+    response.headers_mut().insert(
+        header::HeaderName::from_static("idempotent-replayed"),
+        header::HeaderValue::from_static("true"),
+    );
+    response
 }
 
 pub(super) async fn list(
@@ -410,7 +457,11 @@ pub(super) async fn act(
         AgentDecision::Full {
             decision,
             snapshot_episode,
-        } => from_snapshot(&decision, &id, snapshot_episode),
+        } => {
+            let mut value = from_snapshot(&decision, &id, snapshot_episode);
+            value["policy"] = json!("full");
+            value
+        }
     }))
 }
 

@@ -30,6 +30,8 @@ pub enum ErrorCode {
     InvalidState,
     /// 422: a sweep specification that is not valid.
     InvalidSweep,
+    /// 422: an `Idempotency-Key` already used with another request body.
+    IdempotencyKeyReused,
     /// 422: a value out of its range, or a body that does not fit the route's schema.
     InvalidValue,
     /// 400: a body that is not JSON.
@@ -48,6 +50,8 @@ pub enum ErrorCode {
     NotRemote,
     /// 409: the agent has learned nothing yet.
     NothingLearned,
+    /// 409: the first request with this `Idempotency-Key` is still being answered.
+    RequestInFlight,
     /// 503: what was asked could not be stored, so it was not done.
     StorageFailed,
     /// 408: the request took longer than the server's request timeout.
@@ -68,7 +72,7 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in the catalogue's order.
-    pub const ALL: [ErrorCode; 28] = [
+    pub const ALL: [ErrorCode; 30] = [
         ErrorCode::BadRequest,
         ErrorCode::BodyTooLarge,
         ErrorCode::CorruptCheckpoint,
@@ -79,6 +83,7 @@ impl ErrorCode {
         ErrorCode::InvalidConfig,
         ErrorCode::InvalidImport,
         ErrorCode::InvalidState,
+        ErrorCode::IdempotencyKeyReused,
         ErrorCode::InvalidSweep,
         ErrorCode::InvalidValue,
         ErrorCode::MalformedJson,
@@ -89,6 +94,7 @@ impl ErrorCode {
         ErrorCode::NotInterpretable,
         ErrorCode::NotRemote,
         ErrorCode::NothingLearned,
+        ErrorCode::RequestInFlight,
         ErrorCode::StorageFailed,
         ErrorCode::Timeout,
         ErrorCode::TooManyAgents,
@@ -116,10 +122,12 @@ impl ErrorCode {
             | ErrorCode::NoPolicy
             | ErrorCode::NotInterpretable
             | ErrorCode::NotRemote
-            | ErrorCode::NothingLearned => StatusCode::CONFLICT,
+            | ErrorCode::NothingLearned
+            | ErrorCode::RequestInFlight => StatusCode::CONFLICT,
             ErrorCode::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ErrorCode::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ErrorCode::ExecutorUnavailable
+            | ErrorCode::IdempotencyKeyReused
             | ErrorCode::InvalidConfig
             | ErrorCode::InvalidImport
             | ErrorCode::InvalidSweep
@@ -144,6 +152,7 @@ impl ErrorCode {
             ErrorCode::InvalidConfig => "invalid_config",
             ErrorCode::InvalidImport => "invalid_import",
             ErrorCode::InvalidState => "invalid_state",
+            ErrorCode::IdempotencyKeyReused => "idempotency_key_reused",
             ErrorCode::InvalidSweep => "invalid_sweep",
             ErrorCode::InvalidValue => "invalid_value",
             ErrorCode::MalformedJson => "malformed_json",
@@ -154,6 +163,7 @@ impl ErrorCode {
             ErrorCode::NotInterpretable => "not_interpretable",
             ErrorCode::NotRemote => "not_remote",
             ErrorCode::NothingLearned => "nothing_learned",
+            ErrorCode::RequestInFlight => "request_in_flight",
             ErrorCode::StorageFailed => "storage_failed",
             ErrorCode::Timeout => "timeout",
             ErrorCode::TooManyAgents => "too_many_agents",

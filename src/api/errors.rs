@@ -1,8 +1,7 @@
-//! The one error shape of the API, `{"error": {"code", "message"}}`, with the status codes of the
+//! The one error shape of the API, `{"error": {"code", "message", "field"?}}`, with the status codes of the
 //! design: 400 malformed, 401 unauthorized, 404 unknown, 409 wrong state, 413 too big, 422 invalid
 //! value, 429 over capacity, 503 unavailable. Also a JSON body extractor whose rejections use it.
 
-use axum::extract::rejection::JsonRejection;
 use axum::extract::{FromRequest, Request};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
@@ -21,6 +20,8 @@ pub struct ApiError {
     pub code: ErrorCode,
     /// What went wrong, for people.
     pub message: String,
+    /// For a value that is wrong, the path of its field in the request body (`config.gamma`).
+    pub field: Option<String>,
 }
 
 impl ApiError {
@@ -30,7 +31,14 @@ impl ApiError {
             status: code.status(),
             code,
             message: message.into(),
+            field: None,
         }
+    }
+
+    /// The same error, naming the field of the request body it is about.
+    pub fn at(mut self, field: impl Into<String>) -> Self {
+        self.field = Some(field.into());
+        self
     }
 
     /// 422 with code `invalid_value`.
@@ -73,7 +81,11 @@ pub const RETRY_AFTER_SECONDS: &str = "5";
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = json!({"error": {"code": self.code, "message": self.message}});
+        let mut error = json!({"code": self.code, "message": self.message});
+        if let Some(field) = self.field {
+            error["field"] = json!(field);
+        }
+        let body = json!({ "error": error });
         let mut response = (self.status, axum::Json(body)).into_response();
         if matches!(
             self.status,
@@ -111,6 +123,10 @@ impl From<HubError> for ApiError {
             HubError::EnvMismatch(_) => Self::env_mismatch(message),
             HubError::InvalidInput(_) => Self::invalid(message),
             HubError::NotInterpretable { .. } => Self::new(ErrorCode::NotInterpretable, message),
+            HubError::IdempotencyKeyReused(_) => {
+                Self::new(ErrorCode::IdempotencyKeyReused, message).at(IDEMPOTENCY_KEY)
+            }
+            HubError::RequestInFlight(_) => Self::new(ErrorCode::RequestInFlight, message),
         }
     }
 }
@@ -121,17 +137,79 @@ pub fn json_or_default<T: DeserializeOwned + Default>(body: &[u8]) -> Result<T, 
     if body.iter().all(u8::is_ascii_whitespace) {
         return Ok(T::default());
     }
-    serde_json::from_slice(body).map_err(|e| {
-        if e.is_syntax() || e.is_eof() {
-            ApiError::new(ErrorCode::MalformedJson, e.to_string())
-        } else {
-            ApiError::invalid(e.to_string())
-        }
-    })
+    from_json(body)
+}
+
+/// JSON that must deserialize into `T`: 400 when it is not JSON, 422 (with the path of the field that
+/// does not fit, when there is one) when it is JSON of another shape.
+pub fn from_json<T: DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
+    let mut deserializer = serde_json::Deserializer::from_slice(body);
+    let value = serde_path_to_error::deserialize(&mut deserializer).map_err(mismatch)?;
+    deserializer
+        .end()
+        .map_err(|e| ApiError::new(ErrorCode::MalformedJson, e.to_string()))?;
+    Ok(value)
+}
+
+/// A JSON document that must deserialize into `T`: 422 (with the path of the field that does not
+/// fit, when there is one) when it does not.
+pub fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ApiError> {
+    serde_path_to_error::deserialize(value).map_err(mismatch)
+}
+
+/// The answer to JSON that is not JSON (400) or does not fit (422, at the field's path).
+fn mismatch(e: serde_path_to_error::Error<serde_json::Error>) -> ApiError {
+    let path = e.path().to_string();
+    let inner = e.into_inner();
+    if inner.is_syntax() || inner.is_eof() {
+        ApiError::new(ErrorCode::MalformedJson, inner.to_string())
+    } else if path == "." {
+        ApiError::invalid(inner.to_string())
+    } else {
+        ApiError::invalid(format!("{path}: {inner}")).at(path)
+    }
+}
+
+/// The header that makes a create idempotent.
+pub const IDEMPOTENCY_KEY: &str = "Idempotency-Key";
+
+/// The request's `Idempotency-Key`, if it has one: 1 to 255 visible ASCII characters, else 422.
+pub fn idempotency_key(headers: &axum::http::HeaderMap) -> Result<Option<String>, ApiError> {
+    let Some(value) = headers.get(IDEMPOTENCY_KEY) else {
+        return Ok(None);
+    };
+    match value.to_str() {
+        Ok(key) if crate::hub::idempotency::is_valid_key(key) => Ok(Some(key.to_string())),
+        _ => Err(ApiError::invalid(format!(
+            "{IDEMPOTENCY_KEY} must be 1 to {} visible ASCII characters",
+            crate::hub::idempotency::MAX_KEY_LEN
+        ))
+        .at(IDEMPOTENCY_KEY)),
+    }
 }
 
 /// A JSON body that must deserialize into `T`; every rejection is an [`ApiError`].
 pub struct ApiJson<T>(pub T);
+
+/// Whether a request declares a JSON body: `application/json` or an `application/…+json` type.
+fn is_json(headers: &axum::http::HeaderMap) -> bool {
+    let Some(value) = headers
+        .get(axum::http::header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+    else {
+        return false;
+    };
+    let essence = value
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_ascii_lowercase();
+    essence == "application/json"
+        || essence
+            .strip_prefix("application/")
+            .is_some_and(|subtype| subtype.ends_with("+json"))
+}
 
 impl<S, T> FromRequest<S> for ApiJson<T>
 where
@@ -141,21 +219,21 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
-        match axum::Json::<T>::from_request(req, state).await {
-            Ok(axum::Json(value)) => Ok(ApiJson(value)),
-            Err(rejection) => Err(match rejection {
-                JsonRejection::JsonDataError(e) => ApiError::invalid(e.body_text()),
-                JsonRejection::JsonSyntaxError(e) => {
-                    ApiError::new(ErrorCode::MalformedJson, e.body_text())
-                }
-                JsonRejection::MissingJsonContentType(e) => {
-                    ApiError::new(ErrorCode::UnsupportedMediaType, e.body_text())
-                }
-                JsonRejection::BytesRejection(e) if e.status() == StatusCode::PAYLOAD_TOO_LARGE => {
-                    ApiError::new(ErrorCode::BodyTooLarge, e.body_text())
-                }
-                other => ApiError::new(ErrorCode::BadRequest, other.body_text()),
-            }),
+        if !is_json(req.headers()) {
+            return Err(ApiError::new(
+                ErrorCode::UnsupportedMediaType,
+                "Expected request with `Content-Type: application/json`",
+            ));
         }
+        let body = axum::body::Bytes::from_request(req, state)
+            .await
+            .map_err(|e| {
+                if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                    ApiError::new(ErrorCode::BodyTooLarge, e.body_text())
+                } else {
+                    ApiError::new(ErrorCode::BadRequest, e.body_text())
+                }
+            })?;
+        from_json(&body).map(ApiJson)
     }
 }

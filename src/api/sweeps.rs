@@ -11,8 +11,10 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::agents::ApiQuery;
 use super::cursor::{PageParams, keyed_page};
-use super::errors::{ApiError, ApiJson};
+use super::errors::{ApiError, ApiJson, from_value, idempotency_key};
 use crate::api::errors::ErrorCode;
+use crate::hub::Once;
+use crate::hub::idempotency::KeyScope;
 use crate::hub::sweep::{Progress, Sweep, SweepError, SweepSpec, SweepStatus};
 
 impl From<SweepError> for ApiError {
@@ -82,19 +84,49 @@ fn detail(sweep: &Sweep, curves: bool) -> Value {
     value
 }
 
+/// `POST /v1/sweeps`; with an `Idempotency-Key`, a retry of the same request answers with the sweep
+/// the first one started (as it is now, and `Idempotent-Replayed: true`).
 pub(super) async fn create(
     State(state): State<AppState>,
-    ApiJson(spec): ApiJson<SweepSpec>,
+    headers: axum::http::HeaderMap,
+    ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
+    let key = idempotency_key(&headers)?;
+    let spec: SweepSpec = from_value(document.clone())?;
     let hub = state.hub.clone();
-    let sweep = state.blocking(move || hub.start_sweep(spec)).await??;
+    let made = state
+        .blocking(move || {
+            hub.create_once(
+                KeyScope::Sweeps,
+                key.as_deref(),
+                &document,
+                || hub.start_sweep(spec),
+                |sweep| sweep.id(),
+            )
+        })
+        .await??;
+    Ok(match made {
+        Once::Made(sweep) => accepted(&sweep),
+        Once::Replay(id) => {
+            let sweep = state.hub.sweep(&id).map_err(|_| {
+                ApiError::not_found(format!(
+                    "sweep {id}, which this Idempotency-Key started, has been deleted since"
+                ))
+            })?;
+            super::agents::replayed(accepted(&sweep))
+        }
+    })
+}
+
+/// 202 with the sweep's detail and `Location` naming it.
+fn accepted(sweep: &Sweep) -> Response {
     let location = format!("/v1/sweeps/{}", sweep.id());
-    Ok((
+    (
         StatusCode::ACCEPTED,
         [(axum::http::header::LOCATION, location)],
-        Json(detail(&sweep, false)),
+        Json(detail(sweep, false)),
     )
-        .into_response())
+        .into_response()
 }
 
 pub(super) async fn list(

@@ -337,6 +337,20 @@ impl Agent {
         Ok((effect, after))
     }
 
+    /// The status an accepted pause or stop leads to while the worker has not reached it yet (it
+    /// does at its next step boundary): what was asked, beside the status observed.
+    pub fn requested_status(&self) -> Option<Status> {
+        let status = self.lock_state().status;
+        if !matches!(status, Status::Queued | Status::Training) {
+            return None;
+        }
+        match self.command() {
+            Command::Pause => Some(Status::Paused),
+            Command::Stop => Some(Status::Stopped),
+            Command::Run => None,
+        }
+    }
+
     /// The command the worker should follow at its next step boundary.
     pub(super) fn command(&self) -> Command {
         match self.control.load(Ordering::Acquire) {

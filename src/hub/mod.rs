@@ -11,6 +11,7 @@
 pub mod agent;
 pub mod compact;
 pub mod events;
+pub mod idempotency;
 pub mod job;
 pub mod lifecycle;
 pub mod prune;
@@ -38,6 +39,7 @@ pub use repository::{
 
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{CheckpointError, ConfigError, Trainer, ValidConfig};
+use crate::timestamp::Timestamp;
 use crate::tm::random::TmRng;
 use agent::{AgentParts, History};
 use lifecycle::Effect;
@@ -93,6 +95,12 @@ pub enum HubError {
     /// A value out of its allowed range.
     #[error("{0}")]
     InvalidInput(String),
+    /// An idempotency key already used with another request body.
+    #[error("Idempotency-Key {0:?} was already used with another request body")]
+    IdempotencyKeyReused(String),
+    /// The first request with an idempotency key is still being answered.
+    #[error("the first request with Idempotency-Key {0:?} is still being answered; retry later")]
+    RequestInFlight(String),
     /// The agent's approximator has no clauses.
     #[error("agent {id} uses an {kind} approximator, which has no clauses")]
     NotInterpretable {
@@ -127,6 +135,15 @@ pub struct RestoreFailure {
     pub id: String,
     /// Why.
     pub error: RestoreError,
+}
+
+/// What [`Hub::create_once`] did.
+#[derive(Debug)]
+pub enum Once<T> {
+    /// It made this.
+    Made(T),
+    /// The key's first request made the resource of this id.
+    Replay(String),
 }
 
 /// What a lifecycle command did.
@@ -200,6 +217,8 @@ pub(crate) struct HubInner {
     env_steps: AtomicU64,
     recorder: Arc<dyn Repository>,
     sweeps: RwLock<Vec<Arc<sweep::Sweep>>>,
+    /// The idempotency keys of creates.
+    keys: idempotency::IdempotencyKeys,
     /// Counts status changes; sweep schedulers wait on it.
     changes: Mutex<u64>,
     changed: Condvar,
@@ -268,7 +287,9 @@ impl Hub {
     ) -> Result<(Self, Vec<RestoreFailure>), repository::RepositoryError> {
         let records = repository.load()?;
         let sweeps = repository.load_sweeps()?;
+        let keys = repository.load_idempotency_keys()?;
         let hub = Self::attached(options, repository, HashSet::new());
+        hub.inner.keys.restore(keys, Timestamp::now());
         let mut failures = Vec::new();
         for record in records {
             let id = record.id.clone();
@@ -325,6 +346,7 @@ impl Hub {
                 env_steps: AtomicU64::new(0),
                 recorder,
                 sweeps: RwLock::new(Vec::new()),
+                keys: idempotency::IdempotencyKeys::default(),
                 changes: Mutex::new(0),
                 changed: Condvar::new(),
             }),
@@ -344,6 +366,66 @@ impl Hub {
     /// Environment steps taken by every agent since the server started.
     pub fn env_steps(&self) -> u64 {
         self.inner.env_steps.load(Ordering::Relaxed)
+    }
+
+    /// Runs `create` once per idempotency key (`None`: every time): a repeated key with the same
+    /// `body` gives the id of what the first call made instead, another body is refused
+    /// ([`HubError::IdempotencyKeyReused`]), and so is a repeat while the first call still runs
+    /// ([`HubError::RequestInFlight`]). A failed `create` frees the key.
+    pub fn create_once<T, E: From<HubError>>(
+        &self,
+        scope: idempotency::KeyScope,
+        key: Option<&str>,
+        body: &serde_json::Value,
+        create: impl FnOnce() -> Result<T, E>,
+        id_of: impl Fn(&T) -> &str,
+    ) -> Result<Once<T>, E> {
+        let Some(key) = key else {
+            return create().map(Once::Made);
+        };
+        let fingerprint = idempotency::fingerprint(body);
+        match self
+            .inner
+            .keys
+            .claim(scope, key, &fingerprint, Timestamp::now())
+        {
+            idempotency::Claim::Replay(id) => return Ok(Once::Replay(id)),
+            idempotency::Claim::Reused => {
+                return Err(HubError::IdempotencyKeyReused(key.to_string()).into());
+            }
+            idempotency::Claim::InFlight => {
+                return Err(HubError::RequestInFlight(key.to_string()).into());
+            }
+            idempotency::Claim::Fresh => {}
+        }
+        // Frees the key unless `create` returned what it made (it may fail, or panic).
+        struct Claimed<'a> {
+            keys: &'a idempotency::IdempotencyKeys,
+            scope: idempotency::KeyScope,
+            key: &'a str,
+            made: bool,
+        }
+        impl Drop for Claimed<'_> {
+            fn drop(&mut self) {
+                if !self.made {
+                    self.keys.abandon(self.scope, self.key);
+                }
+            }
+        }
+        let mut claimed = Claimed {
+            keys: &self.inner.keys,
+            scope,
+            key,
+            made: false,
+        };
+        let made = create()?;
+        let record = self
+            .inner
+            .keys
+            .finish(scope, key, id_of(&made), Timestamp::now());
+        claimed.made = true;
+        self.inner.recorder.idempotency_key(&record);
+        Ok(Once::Made(made))
     }
 
     /// Creates an agent. CPU work (building machines, fitting encoders): call it off the async runtime.

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use super::idempotency::KeyRecord;
 use super::job::Job;
 use super::lifecycle::Status;
 use super::prune::Derivation;
@@ -115,6 +116,8 @@ pub trait Recorder: Send + Sync {
     fn sweep_deleted(&self, id: &str);
     /// A sweep run on a cluster got its plan directory or its job.
     fn sweep_cluster(&self, id: &str, cluster: &ClusterJob);
+    /// An idempotency key whose create succeeded (a store that keeps nothing may ignore it).
+    fn idempotency_key(&self, _record: &KeyRecord) {}
     /// Waits until the store has tried everything recorded so far (whether each write was stored,
     /// [`Self::health`] counts); an error when it did not answer in time or is closed.
     fn flush(&self) -> Result<(), StorageError>;
@@ -167,6 +170,10 @@ pub trait Repository: Recorder {
     fn ids(&self) -> Result<Vec<String>, RepositoryError>;
     /// Every stored sweep with its trials' states, in creation order.
     fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError>;
+    /// Every stored idempotency key (none, for a repository that keeps none).
+    fn load_idempotency_keys(&self) -> Result<Vec<KeyRecord>, RepositoryError> {
+        Ok(Vec::new())
+    }
 }
 
 /// The repository of a hub that keeps nothing: every write is dropped, nothing is loaded.

@@ -560,6 +560,14 @@ pub enum ResolveError {
     /// The merged document is not an agent configuration.
     #[error("config: {0}")]
     Shape(String),
+    /// A field of the merged document does not fit the configuration's schema.
+    #[error("config: {field}: {message}")]
+    Mistyped {
+        /// Its path in the configuration, e.g. `approximator.tm.clauses`.
+        field: String,
+        /// What does not fit.
+        message: String,
+    },
     /// The configuration has an invalid value.
     #[error("{0}")]
     Invalid(#[from] ConfigError),
@@ -599,8 +607,15 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
         }
         (None, Some(config)) => config.clone(),
     };
-    let config: AgentConfig =
-        serde_json::from_value(value).map_err(|e| ResolveError::Shape(e.to_string()))?;
+    let config: AgentConfig = serde_path_to_error::deserialize(value).map_err(|e| {
+        let field = e.path().to_string();
+        let message = e.into_inner().to_string();
+        if field == "." {
+            ResolveError::Shape(message)
+        } else {
+            ResolveError::Mistyped { field, message }
+        }
+    })?;
     Ok(ValidConfig::parse(config)?)
 }
 

@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OptionalExtension, params};
 
+use crate::hub::idempotency::{KeyRecord, KeyScope};
 use crate::hub::prune::Derivation;
 use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
 use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
@@ -32,6 +33,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/003_policies.sql"),
     include_str!("migrations/004_sweep_cluster.sql"),
     include_str!("migrations/005_derivations.sql"),
+    include_str!("migrations/006_idempotency_keys.sql"),
 ];
 
 /// Why the store could not do something.
@@ -128,6 +130,13 @@ enum Write {
         id: String,
         episodes: u64,
     },
+    IdempotencyKey {
+        scope: &'static str,
+        key: String,
+        fingerprint: String,
+        resource: String,
+        created_at: f64,
+    },
     Delete {
         id: String,
     },
@@ -147,6 +156,7 @@ impl Write {
             Write::SweepCluster { id, .. } => ("sweep cluster job", id),
             Write::Policy { id, .. } => ("policy", id),
             Write::Derivation { id, .. } => ("derivation", id),
+            Write::IdempotencyKey { key, .. } => ("idempotency key", key),
             Write::Status { id, .. } => ("status", id),
             Write::Episode { id, .. } => ("episode", id),
             Write::Evaluation { id, .. } => ("evaluation", id),
@@ -500,6 +510,38 @@ impl Store {
         Ok(sweeps)
     }
 
+    /// Every stored idempotency key (expired ones too: the hub drops those).
+    pub fn idempotency_keys(&self) -> Result<Vec<KeyRecord>, StoreError> {
+        let _ = self.flush();
+        let conn = open_connection(&self.path)?;
+        let mut stmt = conn.prepare(
+            "SELECT scope, key, fingerprint, resource, created_at FROM idempotency_keys",
+        )?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok((
+                    r.get::<_, String>(0)?,
+                    r.get::<_, String>(1)?,
+                    r.get::<_, String>(2)?,
+                    r.get::<_, String>(3)?,
+                    r.get::<_, f64>(4)?,
+                ))
+            })?
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(rows
+            .into_iter()
+            .filter_map(|(scope, key, fingerprint, resource, created_at)| {
+                Some(KeyRecord {
+                    scope: KeyScope::parse(&scope)?,
+                    key,
+                    fingerprint,
+                    resource,
+                    created_at: Timestamp::from_unix_seconds(created_at),
+                })
+            })
+            .collect())
+    }
+
     /// The ids of every stored agent.
     pub fn agent_ids(&self) -> Result<Vec<String>, StoreError> {
         let _ = self.flush();
@@ -558,6 +600,10 @@ impl Repository for Store {
 
     fn load_sweeps(&self) -> Result<Vec<SweepRecord>, RepositoryError> {
         Ok(self.load_sweep_records()?)
+    }
+
+    fn load_idempotency_keys(&self) -> Result<Vec<KeyRecord>, RepositoryError> {
+        Ok(self.idempotency_keys()?)
     }
 }
 
@@ -642,6 +688,16 @@ impl Recorder for Store {
 
     fn deleted(&self, id: &str) {
         self.send(Write::Delete { id: id.to_string() });
+    }
+
+    fn idempotency_key(&self, record: &KeyRecord) {
+        self.send(Write::IdempotencyKey {
+            scope: record.scope.as_str(),
+            key: record.key.clone(),
+            fingerprint: record.fingerprint.clone(),
+            resource: record.resource.clone(),
+            created_at: record.created_at.unix_seconds(),
+        });
     }
 
     fn derivation(&self, id: &str, derivation: &Derivation) {
@@ -830,6 +886,24 @@ fn apply(tx: &rusqlite::Transaction<'_>, write: &Write) -> Result<(), rusqlite::
             tx.execute(
                 "UPDATE sweeps SET cluster = ?2, updated_at = ?3 WHERE id = ?1",
                 params![id, cluster, Timestamp::now().unix_seconds()],
+            )?;
+        }
+        Write::IdempotencyKey {
+            scope,
+            key,
+            fingerprint,
+            resource,
+            created_at,
+        } => {
+            // Expired keys go as new ones come, so the table holds about a day of creates.
+            tx.execute(
+                "DELETE FROM idempotency_keys WHERE created_at < ?1",
+                params![created_at - crate::hub::idempotency::KEY_LIFETIME_SECONDS],
+            )?;
+            tx.execute(
+                "INSERT OR REPLACE INTO idempotency_keys
+                 (scope, key, fingerprint, resource, created_at) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![scope, key, fingerprint, resource, created_at],
             )?;
         }
         Write::Derivation { id, data } => {

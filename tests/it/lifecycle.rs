@@ -5,7 +5,9 @@ use std::time::Duration;
 
 use serde_json::json;
 
-use crate::support::{TempDir, TestApp, small_agent, spawn_persistent_app};
+use crate::support::{
+    TempDir, TestApp, small_agent, spawn_persistent_app, wait_for_status as wait_for,
+};
 
 const COMMANDS: [&str; 4] = ["train", "pause", "resume", "stop"];
 const FOREVER: u64 = 10_000_000;
@@ -16,18 +18,6 @@ fn options() -> clausal::hub::HubOptions {
         checkpoint_interval: Duration::ZERO,
         ..Default::default()
     }
-}
-
-/// Waits (on the agent's condition variable, no polling) until its status is `status`.
-async fn wait_for(app: &TestApp, id: &str, status: &str) {
-    let agent = app.hub.get(id).unwrap();
-    let wanted = status.to_string();
-    let state = tokio::task::spawn_blocking(move || {
-        agent.wait_until(Duration::from_secs(120), |s| s.status.name() == wanted)
-    })
-    .await
-    .unwrap();
-    assert_eq!(state.status.name(), status, "agent {id}");
 }
 
 /// Sends a lifecycle command; its status, after checking the body says what the status does: the

@@ -2,6 +2,7 @@
 
 mod api;
 mod bad_input;
+mod contract;
 mod dashboard;
 mod env;
 mod fuzz;

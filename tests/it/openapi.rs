@@ -115,21 +115,35 @@ fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
     assert_eq!(schema_enum("EnvName"), envs);
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
-    // The Agent schema's approximator and the AgentConfig schema's approximator kind.
-    for prefix in [
-        "approximator: {type: string, enum: [",
-        "approximator: {type: object, required: [kind], properties: {kind: {type: string, enum: [",
-    ] {
-        let kinds: BTreeSet<&str> = text
-            .lines()
-            .find_map(|l| l.trim().strip_prefix(prefix)?.split(']').next())
-            .unwrap_or_else(|| panic!("{prefix}"))
-            .split(", ")
-            .collect();
-        for preset in clausal::rl::presets::all() {
-            let kind = preset.config.approximator.kind();
-            assert!(kinds.contains(kind), "{prefix} lacks {kind}");
-        }
+    // The Agent schema's approximator, and the kinds the configuration's Approximator discriminates.
+    let agent_kinds: BTreeSet<&str> = text
+        .lines()
+        .find_map(|l| {
+            l.trim()
+                .strip_prefix("approximator: {type: string, enum: [")?
+                .split(']')
+                .next()
+        })
+        .expect("the Agent schema's approximator")
+        .split(", ")
+        .collect();
+    let start = text
+        .find("\n    Approximator:\n")
+        .expect("an Approximator schema");
+    let mapping = &text[start..][text[start..].find("mapping:").expect("a discriminator")..];
+    let config_kinds: BTreeSet<&str> = mapping
+        .lines()
+        .skip(1)
+        .map_while(|l| {
+            l.strip_prefix("          ")?
+                .split_once(": \"#/components/schemas/")
+        })
+        .map(|(kind, _)| kind)
+        .collect();
+    assert_eq!(agent_kinds, config_kinds);
+    for preset in clausal::rl::presets::all() {
+        let kind = preset.config.approximator.kind();
+        assert!(config_kinds.contains(kind), "the spec lacks {kind}");
     }
 }
 

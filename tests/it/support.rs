@@ -331,3 +331,17 @@ impl Drop for ServerProcess {
         }
     }
 }
+
+/// Waits (on the agent's condition variable, no polling) until its status is `status`.
+pub async fn wait_for_status(app: &TestApp, id: &str, status: &str) {
+    let agent = app.hub.get(id).unwrap();
+    let wanted = status.to_string();
+    let state = tokio::task::spawn_blocking(move || {
+        agent.wait_until(std::time::Duration::from_secs(120), |s| {
+            s.status.name() == wanted
+        })
+    })
+    .await
+    .unwrap();
+    assert_eq!(state.status.name(), status, "agent {id}");
+}
