@@ -37,7 +37,7 @@ echo "== AsyncAPI: asyncapi.yaml"
 # (The CLI's notes about its configuration folder and its usage metrics, which it cannot send from
 # here, are left out of the output.)
 status=0
-ASYNCAPI_METRICS=false SUPPRESS_NO_CONFIG_WARNING=1 NODE_CONFIG_STRICT_MODE=0 \
+ASYNCAPI_METRICS=false SUPPRESS_NO_CONFIG_WARNING=1 \
   "$bin/asyncapi" validate "$repo/asyncapi.yaml" --fail-severity warn >"$work/asyncapi.log" 2>&1 || status=$?
 grep -v -e '^WARNING' -e 'anonymous metrics' -e '^$' "$work/asyncapi.log" || true
 [ "$status" -eq 0 ]

@@ -91,7 +91,7 @@ def presets_round_trip(client: Client) -> int:
         created = create_agent.sync_detailed(client=client, body=CreateAgent(config=config))
         assert created.status_code == 201, (original["name"], created.content)
         agent = created.parsed
-        assert isinstance(agent, Agent) and agent.config is not None
+        assert isinstance(agent, Agent) and isinstance(agent.config, AgentConfig)
         expect_same(f"agent of preset {original['name']}", original["config"], agent.config.to_dict())
     return len(sent)
 
