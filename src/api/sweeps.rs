@@ -21,7 +21,7 @@ impl From<SweepError> for ApiError {
     fn from(e: SweepError) -> Self {
         let message = e.to_string();
         match e {
-            SweepError::Spec(_) => ApiError::new(ErrorCode::InvalidSweep, message),
+            SweepError::Spec(spec) => ApiError::new(ErrorCode::InvalidSweep, message).at(spec.path),
             SweepError::NotFound(_) => ApiError::not_found(message),
             SweepError::NotRunning(_) => ApiError::new(ErrorCode::InvalidState, message),
             SweepError::Hub(e) => e.into(),

@@ -95,6 +95,10 @@ async fn bad_specs_are_422_with_the_path_and_start_nothing() {
             body["error"]["message"].as_str().unwrap().starts_with(path),
             "{path}: {body}"
         );
+        assert!(
+            body["error"]["field"].as_str().unwrap().starts_with(path),
+            "{path}: {body}"
+        );
     }
     let (status, body) = app.post("/v1/sweeps", json!({"name": "x"})).await;
     assert_eq!(status, 422, "{body}");
