@@ -807,6 +807,10 @@ components:
       properties:
         failed_writes: {type: integer, minimum: 0}
         unsaved_checkpoints: {type: integer, minimum: 0}
+    ReasonCode:
+      type: string
+      description: "Why the server put an agent where it is, for programs (docs/api.md#reason-codes has the catalogue)."
+      enum: [interrupted_by_restart, server_shutdown, solved, environment_lost, training_panicked, worker_unavailable, internal, checkpoint_unsaved, unspecified]
     ErrorCode:
       type: string
       description: "What went wrong, for programs (docs/api.md#error-codes has the catalogue: each code's status and meaning)."
@@ -1192,6 +1196,10 @@ components:
         status: {$ref: "#/components/schemas/Status"}
         allowed: {type: array, items: {$ref: "#/components/schemas/Command"}}
         reason: {type: [string, "null"]}
+        reason_code:
+          oneOf:
+            - {$ref: "#/components/schemas/ReasonCode"}
+            - {type: "null"}
         episodes: {type: integer}
         steps: {type: integer}
     RemoteError:
@@ -1287,7 +1295,7 @@ components:
       enum: [auto-tm, cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
-      required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, created_at, progress, derived_from]
+      required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, reason_code, created_at, progress, derived_from]
       properties:
         id: {type: string}
         name: {type: [string, "null"]}
@@ -1305,7 +1313,12 @@ components:
           description: The lifecycle commands (POST …/train, …/pause, …/resume, …/stop) its status allows now.
           items: {$ref: "#/components/schemas/Command"}
         remote: {$ref: "#/components/schemas/RemoteConnection"}
-        reason: {type: [string, "null"]}
+        reason: {type: [string, "null"], description: "Why the server put the agent where it is (failed, paused by a restart or a lost environment, finished when solved), for people; null when its user did."}
+        reason_code:
+          description: The reason, for programs.
+          oneOf:
+            - {$ref: "#/components/schemas/ReasonCode"}
+            - {type: "null"}
         created_at: {type: string, format: date-time, description: "RFC 3339 in UTC, e.g. 2026-12-13T12:21:38.123Z."}
         policy:
           description: A summary of its compact policy, if one was built (GET …/policy has it whole).
@@ -1639,13 +1652,17 @@ components:
       allOf:
         - {$ref: "#/components/schemas/EventMeta"}
         - type: object
-          required: [type, agent, status, allowed, reason, episodes, steps]
+          required: [type, agent, status, allowed, reason, reason_code, episodes, steps]
           properties:
             type: {type: string, enum: [status]}
             agent: {type: string}
             status: {$ref: "#/components/schemas/Status"}
             allowed: {type: array, items: {$ref: "#/components/schemas/Command"}, description: The lifecycle commands the new status allows.}
             reason: {type: [string, "null"]}
+            reason_code:
+              oneOf:
+                - {$ref: "#/components/schemas/ReasonCode"}
+                - {type: "null"}
             episodes: {type: integer}
             steps: {type: integer}
     ClausesEvent:

@@ -18,6 +18,7 @@ use crate::count::Count;
 use crate::env;
 use crate::hub::idempotency::KeyScope;
 use crate::hub::job::Whole;
+use crate::hub::reason::{Reason, ReasonCode};
 use crate::hub::serving::{AgentDecision, PolicyChoice};
 use crate::hub::{Agent, AgentName, Hub, Once, StorageHealth, TrainRequest};
 use crate::rl::AgentConfig;
@@ -145,6 +146,8 @@ pub(super) struct AgentView {
     #[serde(skip_serializing_if = "Option::is_none")]
     remote: Option<Value>,
     reason: Option<String>,
+    /// The reason's code, for programs.
+    reason_code: Option<ReasonCode>,
     created_at: crate::timestamp::Timestamp,
     sweep: Option<crate::hub::sweep::SweepTag>,
     /// A summary of its compact policy, if one was built.
@@ -164,8 +167,17 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
     let state = agent.state();
     let reason = match storage.unsaved_checkpoints.get(agent.id()) {
         Some(error) => Some(match &state.reason {
-            Some(reason) => format!("{reason}; its latest checkpoint could not be stored: {error}"),
-            None => format!("its latest checkpoint could not be stored: {error}"),
+            Some(reason) => Reason::new(
+                reason.code,
+                format!(
+                    "{}; its latest checkpoint could not be stored: {error}",
+                    reason.message
+                ),
+            ),
+            None => Reason::new(
+                ReasonCode::CheckpointUnsaved,
+                format!("its latest checkpoint could not be stored: {error}"),
+            ),
         }),
         None => state.reason.clone(),
     };
@@ -181,7 +193,8 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         remote: agent
             .remote_link()
             .map(|link| json!({"connected": link.connected()})),
-        reason,
+        reason_code: reason.as_ref().map(|r| r.code),
+        reason: reason.map(|r| r.message),
         created_at: agent.created_at(),
         sweep: agent.sweep().cloned(),
         policy: agent.policy().map(|p| {

@@ -201,7 +201,7 @@ impl Recorder for Printer {
         &self,
         id: &str,
         status: Status,
-        reason: Option<&str>,
+        reason: Option<&clausal::hub::reason::Reason>,
         job: Option<&Job>,
         episodes: u64,
         steps: u64,
@@ -389,7 +389,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         return Err(format!(
             "training ended {}: {}",
             state.status.name(),
-            state.reason.unwrap_or_default()
+            state.reason.map(|r| r.message).unwrap_or_default()
         )
         .into());
     }

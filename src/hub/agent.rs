@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::prune::Derivation;
+use super::reason::Reason;
 use super::sweep::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
 use crate::rl::policy::CompactPolicy;
@@ -98,7 +99,7 @@ pub struct AgentState {
     /// Lifecycle status.
     pub status: Status,
     /// Why it failed, or why it was paused by the server.
-    pub reason: Option<String>,
+    pub reason: Option<Reason>,
     /// Training episodes completed.
     pub episodes: u64,
     /// Environment steps completed.
@@ -152,7 +153,7 @@ pub(super) struct AgentParts {
     pub created_at: Timestamp,
     pub trainer: Trainer,
     pub status: Status,
-    pub reason: Option<String>,
+    pub reason: Option<Reason>,
     pub job: Option<Job>,
     pub history: History,
     pub policy: Option<CompactPolicy>,
@@ -300,7 +301,7 @@ impl Agent {
     pub(super) fn apply(
         &self,
         trigger: Trigger,
-        reason: Option<String>,
+        reason: Option<Reason>,
         job: Option<Job>,
     ) -> Result<(Effect, AgentState), Refusal> {
         let mut state = self.lock_state();

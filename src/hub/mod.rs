@@ -15,6 +15,7 @@ pub mod idempotency;
 pub mod job;
 pub mod lifecycle;
 pub mod prune;
+pub mod reason;
 pub mod repository;
 pub mod serving;
 mod slots;
@@ -43,6 +44,7 @@ use crate::timestamp::Timestamp;
 use crate::tm::random::TmRng;
 use agent::{AgentParts, History};
 use lifecycle::Effect;
+use reason::{Reason, ReasonCode};
 
 /// Why a hub operation was refused.
 #[derive(Debug, thiserror::Error)]
@@ -642,7 +644,10 @@ impl Hub {
         let (status, reason, job) = match (status.has_job(), job) {
             (true, Some(job)) => (
                 Status::Paused,
-                Some("interrupted by a restart; resume to continue".to_string()),
+                Some(Reason::new(
+                    ReasonCode::InterruptedByRestart,
+                    "interrupted by a restart; resume to continue",
+                )),
                 Some(job),
             ),
             (true, None) => (Status::Finished, None, None),
@@ -678,7 +683,7 @@ impl Hub {
         self.inner.recorder.status(
             agent.id(),
             state.status,
-            state.reason.as_deref(),
+            state.reason.as_ref(),
             state.job.as_ref(),
             state.episodes,
             state.steps,
@@ -821,7 +826,10 @@ impl Hub {
             Err(e) => {
                 if let Ok((_, state)) = agent.apply(
                     Trigger::Crashed,
-                    Some(format!("cannot start a worker: {e}")),
+                    Some(Reason::new(
+                        ReasonCode::WorkerUnavailable,
+                        format!("cannot start a worker: {e}"),
+                    )),
                     None,
                 ) {
                     worker::announce(&self.inner, &agent, &state);

@@ -8,6 +8,7 @@ use super::idempotency::KeyRecord;
 use super::job::Job;
 use super::lifecycle::Status;
 use super::prune::Derivation;
+use super::reason::Reason;
 use super::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::rl::policy::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
@@ -45,7 +46,7 @@ pub struct AgentRecord {
     /// Last recorded status.
     pub status: Status,
     /// Reason for that status.
-    pub reason: Option<String>,
+    pub reason: Option<Reason>,
     /// The job recorded with that status: what a queued agent that never reached a checkpoint with
     /// its job still has to do.
     pub job: Option<Job>,
@@ -80,7 +81,7 @@ pub trait Recorder: Send + Sync {
         &self,
         id: &str,
         status: Status,
-        reason: Option<&str>,
+        reason: Option<&Reason>,
         job: Option<&Job>,
         episodes: u64,
         steps: u64,
@@ -191,7 +192,7 @@ impl Recorder for NullRecorder {
         _: Timestamp,
     ) {
     }
-    fn status(&self, _: &str, _: Status, _: Option<&str>, _: Option<&Job>, _: u64, _: u64) {}
+    fn status(&self, _: &str, _: Status, _: Option<&Reason>, _: Option<&Job>, _: u64, _: u64) {}
     fn episode(&self, _: &str, _: &EpisodeReport) {}
     fn evaluation(&self, _: &str, _: &EvaluationReport) {}
     fn policy(&self, _: &str, _: &CompactPolicy) {}

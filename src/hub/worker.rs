@@ -12,6 +12,7 @@ use super::HubInner;
 use super::agent::{Agent, AgentState, SavedCheckpoint, Snapshot};
 use super::job::Job;
 use super::lifecycle::{Command, Trigger};
+use super::reason::{Reason, ReasonCode};
 use crate::rl::interpret::{ClauseOrder, ClauseReport, clause_report};
 use crate::rl::{EvaluationReport, Trainer};
 
@@ -30,6 +31,7 @@ struct StatusEvent<'a> {
     /// The lifecycle commands the status allows.
     allowed: Vec<&'static str>,
     reason: Option<&'a str>,
+    reason_code: Option<ReasonCode>,
     episodes: u64,
     steps: u64,
 }
@@ -40,7 +42,7 @@ pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
     hub.recorder.status(
         agent.id(),
         state.status,
-        state.reason.as_deref(),
+        state.reason.as_ref(),
         state.job.as_ref(),
         state.episodes,
         state.steps,
@@ -51,7 +53,8 @@ pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
         &StatusEvent {
             status: state.status,
             allowed: state.status.allowed_commands(),
-            reason: state.reason.as_deref(),
+            reason: state.reason.as_ref().map(|r| r.message.as_str()),
+            reason_code: state.reason.as_ref().map(|r| r.code),
             episodes: state.episodes,
             steps: state.steps,
         },
@@ -59,7 +62,7 @@ pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
 }
 
 /// A worker's report: applies the trigger and announces the new state.
-fn report(hub: &HubInner, agent: &Agent, trigger: Trigger, reason: Option<String>) {
+fn report(hub: &HubInner, agent: &Agent, trigger: Trigger, reason: Option<Reason>) {
     match agent.apply(trigger, reason, None) {
         Ok((_, state)) => announce(hub, agent, &state),
         Err(refusal) => tracing::error!(agent = agent.id(), %refusal, "worker report refused"),
@@ -94,7 +97,8 @@ enum Ending {
 /// Runs the job of a queued agent on the calling thread.
 pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
     let Some(job) = agent.state().job else {
-        report(&hub, &agent, Trigger::Crashed, Some("no job".into()));
+        let reason = Reason::new(ReasonCode::Internal, "no job");
+        report(&hub, &agent, Trigger::Crashed, Some(reason));
         return;
     };
     let Some(_permit) = hub
@@ -104,7 +108,10 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
         let (trigger, reason) = if hub.shutting_down() {
             (
                 Trigger::Interrupted,
-                Some("server shut down while queued".to_string()),
+                Some(Reason::new(
+                    ReasonCode::ServerShutdown,
+                    "server shut down while queued",
+                )),
             )
         } else if agent.command() == Command::Stop {
             (Trigger::Halted, None)
@@ -119,7 +126,7 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
             &hub,
             &agent,
             Trigger::Crashed,
-            Some("trainer missing".into()),
+            Some(Reason::new(ReasonCode::Internal, "trainer missing")),
         );
         return;
     };
@@ -145,22 +152,28 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
                 Ending::Finished => (Trigger::BudgetSpent, None),
                 Ending::Solved => (
                     Trigger::BudgetSpent,
-                    Some(
-                        "solved: an evaluation reached the threshold (stop_when_solved)"
-                            .to_string(),
-                    ),
+                    Some(Reason::new(
+                        ReasonCode::Solved,
+                        "solved: an evaluation reached the threshold (stop_when_solved)",
+                    )),
                 ),
                 Ending::Stopped => (Trigger::Halted, None),
                 Ending::Paused => (Trigger::Parked, None),
                 Ending::Interrupted => (
                     Trigger::Interrupted,
-                    Some("server shut down during training".to_string()),
+                    Some(Reason::new(
+                        ReasonCode::ServerShutdown,
+                        "server shut down during training",
+                    )),
                 ),
                 Ending::EnvironmentLost(why) => (
                     Trigger::Parked,
-                    Some(format!(
-                        "environment lost: {why}; the unfinished episode was dropped; connect a \
-                         client and resume to continue"
+                    Some(Reason::new(
+                        ReasonCode::EnvironmentLost,
+                        format!(
+                            "environment lost: {why}; the unfinished episode was dropped; connect \
+                             a client and resume to continue"
+                        ),
                     )),
                 ),
             };
@@ -176,7 +189,10 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
                 &hub,
                 &agent,
                 Trigger::Crashed,
-                Some(format!("training panicked: {message}")),
+                Some(Reason::new(
+                    ReasonCode::TrainingPanicked,
+                    format!("training panicked: {message}"),
+                )),
             );
         }
     }

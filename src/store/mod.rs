@@ -19,6 +19,7 @@ use rusqlite::{Connection, OptionalExtension, params};
 
 use crate::hub::idempotency::{KeyRecord, KeyScope};
 use crate::hub::prune::Derivation;
+use crate::hub::reason::Reason;
 use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
 use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Repository, Status, TrainRequest};
@@ -445,7 +446,7 @@ impl Store {
                 sweep,
                 config,
                 status,
-                reason,
+                reason: reason.as_deref().map(Reason::from_stored),
                 job,
                 created_at: Timestamp::from_unix_seconds(created_at),
                 checkpoint,
@@ -631,7 +632,7 @@ impl Recorder for Store {
         &self,
         id: &str,
         status: Status,
-        reason: Option<&str>,
+        reason: Option<&Reason>,
         job: Option<&Job>,
         episodes: u64,
         steps: u64,
@@ -639,7 +640,7 @@ impl Recorder for Store {
         self.send(Write::Status {
             id: id.to_string(),
             status,
-            reason: reason.map(String::from),
+            reason: reason.map(Reason::to_stored),
             job: job.map(|j| serde_json::to_string(j).expect("jobs serialize")),
             episodes,
             steps,

@@ -484,7 +484,12 @@ async fn graceful_shutdown_closes_streams_and_parks_trainers_at_a_step_boundary(
     let agent = app.hub.get(&id).unwrap();
     let state = agent.state();
     assert_eq!(state.status, clausal::hub::Status::Paused);
-    assert!(state.reason.unwrap().contains("shut down"));
+    let reason = state.reason.unwrap();
+    assert_eq!(
+        reason.code,
+        clausal::hub::reason::ReasonCode::ServerShutdown
+    );
+    assert!(reason.message.contains("shut down"));
     assert!(
         agent.has_parked_trainer(),
         "the trainer is parked, not lost"

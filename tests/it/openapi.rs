@@ -169,3 +169,26 @@ fn the_error_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
         assert!(catalogue.contains(&row), "the catalogue gives {row}");
     }
 }
+
+#[test]
+fn the_reason_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
+    use clausal::hub::reason::ReasonCode;
+    let codes: BTreeSet<String> = ReasonCode::ALL
+        .iter()
+        .map(|c| c.as_str().to_string())
+        .collect();
+    assert_eq!(schema_enum("ReasonCode"), codes);
+    let docs =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md")).unwrap();
+    let start = docs.find("## Reason codes").expect("a catalogue");
+    let end = start
+        + docs[start..]
+            .find("## Error codes")
+            .expect("error codes after it");
+    let listed: BTreeSet<String> = docs[start..end]
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `")?.split('`').next())
+        .map(str::to_string)
+        .collect();
+    assert_eq!(listed, codes, "docs/api.md's reason catalogue");
+}

@@ -107,6 +107,7 @@ async fn a_graceful_restart_keeps_everything_and_resuming_matches_an_uninterrupt
     let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
     assert_eq!(agent["status"], "paused");
     assert!(agent["reason"].as_str().unwrap().contains("restart"));
+    assert_eq!(agent["reason_code"], "interrupted_by_restart");
     let stopped_at = agent["progress"]["episodes"].as_u64().unwrap();
     assert!(stopped_at >= 25, "stopped at {stopped_at}");
     let (episodes, evaluations) = history(&app, &id).await;

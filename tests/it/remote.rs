@@ -411,6 +411,7 @@ async fn a_lost_client_pauses_the_agent_without_recording_its_episode_and_a_new_
     let agent = wait_status(&app, &remote, "paused").await;
     let reason = agent["reason"].as_str().unwrap();
     assert!(reason.contains("environment lost"), "{reason}");
+    assert_eq!(agent["reason_code"], "environment_lost");
     let episodes = all_pages(&app, &format!("/v1/agents/{remote}/episodes")).await;
     let recorded: u64 = episodes.iter().map(|e| e["steps"].as_u64().unwrap()).sum();
     assert!(

@@ -42,7 +42,15 @@ impl Recorder for GatedStore {
         _: Timestamp,
     ) {
     }
-    fn status(&self, _: &str, _: Status, _: Option<&str>, _: Option<&Job>, _: u64, _: u64) {
+    fn status(
+        &self,
+        _: &str,
+        _: Status,
+        _: Option<&clausal::hub::reason::Reason>,
+        _: Option<&Job>,
+        _: u64,
+        _: u64,
+    ) {
         let mut closed = self.closed.lock().unwrap();
         while *closed {
             closed = self.opened.wait(closed).unwrap();

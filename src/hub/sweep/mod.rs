@@ -613,7 +613,7 @@ pub fn result_of(agent: &Agent, trial: &Trial) -> Option<TrialResult> {
         outcome,
         reason: match state.status {
             Status::Stopped => Some("stopped".into()),
-            _ => state.reason.clone(),
+            _ => state.reason.map(|r| r.message),
         },
         evaluation: (outcome == TrialOutcome::Finished)
             .then(|| state.last_evaluation.clone())
