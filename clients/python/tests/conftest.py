@@ -19,6 +19,7 @@ import httpx
 import pytest
 
 import clausal
+from spec_check import SpecCheckingTransport
 
 REPO = Path(__file__).resolve().parents[3]
 TOKEN = "secret"
@@ -48,7 +49,8 @@ class Server:
     log: Path
 
     def client(self, token: str | None = None) -> clausal.Client:
-        return clausal.Client(self.url, token)
+        """A client whose every HTTP exchange is checked against openapi.yaml."""
+        return clausal.Client(self.url, token, transport=SpecCheckingTransport())
 
     def stop(self) -> None:
         if self.process.poll() is None:
