@@ -981,25 +981,75 @@ components:
     Encoder:
       description: How observations become input bits, by kind.
       oneOf:
-        - {$ref: "#/components/schemas/RangedEncoder"}
+        - {$ref: "#/components/schemas/ThesisUnsignedEncoder"}
+        - {$ref: "#/components/schemas/ThesisSignedBinsEncoder"}
+        - {$ref: "#/components/schemas/ThesisGreaterThanEncoder"}
+        - {$ref: "#/components/schemas/ThesisLessThanEncoder"}
+        - {$ref: "#/components/schemas/OnehotEncoder"}
+        - {$ref: "#/components/schemas/ThermometerEncoder"}
         - {$ref: "#/components/schemas/QuantileThermometerEncoder"}
       discriminator:
         propertyName: kind
         mapping:
-          thesis_unsigned: "#/components/schemas/RangedEncoder"
-          thesis_signed_bins: "#/components/schemas/RangedEncoder"
-          thesis_greater_than: "#/components/schemas/RangedEncoder"
-          thesis_less_than: "#/components/schemas/RangedEncoder"
-          onehot: "#/components/schemas/RangedEncoder"
-          thermometer: "#/components/schemas/RangedEncoder"
+          thesis_unsigned: "#/components/schemas/ThesisUnsignedEncoder"
+          thesis_signed_bins: "#/components/schemas/ThesisSignedBinsEncoder"
+          thesis_greater_than: "#/components/schemas/ThesisGreaterThanEncoder"
+          thesis_less_than: "#/components/schemas/ThesisLessThanEncoder"
+          onehot: "#/components/schemas/OnehotEncoder"
+          thermometer: "#/components/schemas/ThermometerEncoder"
           quantile_thermometer: "#/components/schemas/QuantileThermometerEncoder"
-    RangedEncoder:
+    ThesisUnsignedEncoder:
       type: object
       additionalProperties: false
-      description: "A binarizer over per-feature ranges: the thesis's Algorithms 3–6, one-hot bins, or a thermometer (bits x ≥ tᵢ at evenly spaced thresholds)."
+      description: "The thesis's Algorithm 3: bins over |x|, closed on both sides."
       required: [kind, bins]
       properties:
-        kind: {type: string, enum: [thesis_unsigned, thesis_signed_bins, thesis_greater_than, thesis_less_than, onehot, thermometer]}
+        kind: {type: string, enum: [thesis_unsigned]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    ThesisSignedBinsEncoder:
+      type: object
+      additionalProperties: false
+      description: "The thesis's Algorithm 4: a sign bit, then bins over |x|."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [thesis_signed_bins]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    ThesisGreaterThanEncoder:
+      type: object
+      additionalProperties: false
+      description: "The thesis's Algorithm 5: a sign bit, then |x| ≥ threshold bits."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [thesis_greater_than]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    ThesisLessThanEncoder:
+      type: object
+      additionalProperties: false
+      description: "The thesis's Algorithm 6: x ≤ threshold bits."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [thesis_less_than]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    OnehotEncoder:
+      type: object
+      additionalProperties: false
+      description: "One bit per half-open bin [lo, hi) (the last bin closed): exactly one bit set per feature."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [onehot]}
+        bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
+        ranges: {$ref: "#/components/schemas/Ranges"}
+    ThermometerEncoder:
+      type: object
+      additionalProperties: false
+      description: "Bits x ≥ tᵢ for bins evenly spaced interior thresholds."
+      required: [kind, bins]
+      properties:
+        kind: {type: string, enum: [thermometer]}
         bins: {type: integer, minimum: 1, maximum: 256, description: Bits or thresholds per feature.}
         ranges: {$ref: "#/components/schemas/Ranges"}
     QuantileThermometerEncoder:
@@ -1539,11 +1589,12 @@ components:
         failed: {type: integer}
     SweepSummary:
       type: object
-      required: [id, name, status, created_at, progress, best]
+      required: [id, name, status, requested_status, created_at, progress, best]
       properties:
         id: {type: string}
         name: {type: string}
         status: {type: string, enum: [running, finished, cancelled]}
+        requested_status: {type: [string, "null"], enum: [cancelled, null], description: "Requested against observed: cancelled while an accepted cancel is being carried out (the scheduler stops the running trials, then status becomes cancelled); null otherwise."}
         created_at: {type: string, format: date-time}
         progress: {$ref: "#/components/schemas/SweepProgress"}
         best: {type: [integer, "null"], description: The best setting so far.}

@@ -35,6 +35,8 @@ struct SweepSummary<'a> {
     id: &'a str,
     name: &'a str,
     status: SweepStatus,
+    /// `cancelled` while an accepted cancel is being carried out.
+    requested_status: Option<SweepStatus>,
     created_at: crate::timestamp::Timestamp,
     progress: Progress,
     best: Option<usize>,
@@ -45,6 +47,7 @@ fn summary(sweep: &Sweep) -> SweepSummary<'_> {
         id: sweep.id(),
         name: &sweep.spec().name,
         status: sweep.status(),
+        requested_status: sweep.requested_status(),
         created_at: sweep.created_at(),
         progress: sweep.progress(),
         best: sweep.table().best,

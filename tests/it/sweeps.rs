@@ -249,8 +249,14 @@ async fn cancel_stops_running_trials_and_leaves_the_rest_unstarted() {
         .post(&format!("/v1/sweeps/{id}/cancel"), json!({}))
         .await;
     assert_eq!(status, 202, "{body}");
+    // The answer says where the sweep is going until its scheduler has got it there.
+    match body["status"].as_str().unwrap() {
+        "running" => assert_eq!(body["requested_status"], "cancelled", "{body}"),
+        _ => assert_eq!(body["requested_status"], serde_json::Value::Null, "{body}"),
+    }
     let sweep = wait_for_end(&app, &id).await;
     assert_eq!(sweep["status"], "cancelled");
+    assert_eq!(sweep["requested_status"], serde_json::Value::Null);
     let states: Vec<&str> = sweep["trials"]
         .as_array()
         .unwrap()

@@ -149,6 +149,13 @@ impl Sweep {
         self.lock().status
     }
 
+    /// `Cancelled` while an accepted cancel has not been carried out yet (the scheduler is stopping
+    /// the trials), beside the status observed; `None` otherwise.
+    pub fn requested_status(&self) -> Option<SweepStatus> {
+        let state = self.lock();
+        (state.cancelling && state.status == SweepStatus::Running).then_some(SweepStatus::Cancelled)
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, SweepState> {
         self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
