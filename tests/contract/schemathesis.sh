@@ -77,11 +77,38 @@ PY
   --max-examples 25 --seed 1 --phases examples,coverage,fuzzing \
   --no-color "$@"
 
-# Every route has been requested: the metrics as a scraper reads them.
+# Every route has been requested: the metrics as a scraper reads them. Schemathesis learns agent ids
+# from the answers it gets (Location, lists) and may have retrained or deleted the agents made above,
+# so one more is trained to the end first, for the finished count checked below.
+python3 - "$base" <<'PY'
+import json, sys, time, urllib.request
+base = sys.argv[1]
+def call(path, body=None):
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(base + path, data=data, headers={"content-type": "application/json"})
+    return json.load(urllib.request.urlopen(req, timeout=30))
+if not call("/v1/agents?status=finished")["items"]:
+    # Room for one more agent, in case the fuzzing filled the server.
+    for other in call("/v1/agents?limit=1")["items"]:
+        req = urllib.request.Request(f"{base}/v1/agents/{other['id']}", method="DELETE")
+        urllib.request.urlopen(req, timeout=30)
+    agent = call("/v1/agents", {"preset": "cartpole-dqn"})["id"]
+    call(f"/v1/agents/{agent}/train", {"episodes": 2})
+else:
+    agent = call("/v1/agents?status=finished")["items"][0]["id"]
+deadline = time.monotonic() + 300
+while call(f"/v1/agents/{agent}")["status"] != "finished":
+    if time.monotonic() > deadline:
+        sys.exit("the metrics agent did not finish its episodes")
+    time.sleep(0.1)
+PY
 curl -fsS "$base/metrics" | promtool check metrics
 curl -fsS -H 'Accept: application/openmetrics-text;version=1.0.0,text/plain;version=0.0.4;q=0.5' \
   -D "$data/headers" "$base/metrics" >"$data/openmetrics"
-grep -qi '^content-type: application/openmetrics-text' "$data/headers"
-[ "$(tail -n 1 "$data/openmetrics")" = "# EOF" ]
-grep -q '^clausal_agents{status="finished"} [1-9]' "$data/openmetrics"
+fail() { echo "metrics: $*" >&2; exit 1; }
+grep -qi '^content-type: application/openmetrics-text' "$data/headers" ||
+  fail "a scraper asking for OpenMetrics got $(grep -i '^content-type' "$data/headers")"
+[ "$(tail -n 1 "$data/openmetrics")" = "# EOF" ] || fail "the OpenMetrics page does not end with # EOF"
+grep -q '^clausal_agents{status="finished"} [1-9]' "$data/openmetrics" ||
+  fail "no finished agent counted: $(grep '^clausal_agents{' "$data/openmetrics" | tr '\n' ' ')"
 echo "metrics: promtool check metrics passed; OpenMetrics served to a scraper that asks for it"
