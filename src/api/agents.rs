@@ -12,7 +12,8 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::cursor::{PageParams, keyed_page, page};
-use super::errors::{ApiError, ApiJson, from_value, idempotency_key};
+use super::errors::{ApiError, ApiJson, from_value};
+use super::idempotent;
 use crate::api::errors::ErrorCode;
 use crate::count::Count;
 use crate::env;
@@ -237,8 +238,8 @@ pub(super) async fn create(
     headers: header::HeaderMap,
     ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
-    let key = idempotency_key(&headers)?;
-    let body: CreateAgent = from_value(document.clone())?;
+    let key = idempotent::key(&headers)?;
+    let body: CreateAgent = from_value(&document)?;
     let config = preset_list::resolve(body.preset.as_deref(), body.config.as_ref())?;
     let hub = state.hub.clone();
     let made = state
@@ -260,18 +261,9 @@ pub(super) async fn create(
                     "agent {id}, which this Idempotency-Key created, has been deleted since"
                 ))
             })?;
-            Ok(replayed(created(&state.hub, &agent)))
+            Ok(idempotent::replayed(created(&state.hub, &agent)))
         }
     }
-}
-
-/// Marks the answer to a create repeated under its idempotency key.
-pub(super) fn replayed(mut response: Response) -> Response {
-    response.headers_mut().insert(
-        header::HeaderName::from_static("idempotent-replayed"),
-        header::HeaderValue::from_static("true"),
-    );
-    response
 }
 
 pub(super) async fn list(

@@ -8,7 +8,6 @@
 //! (`--public-metrics`) or has no token at all.
 
 use axum::extract::{Request, State};
-
 use axum::http::header::AUTHORIZATION;
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};

@@ -124,7 +124,8 @@ impl From<HubError> for ApiError {
             HubError::InvalidInput(_) => Self::invalid(message),
             HubError::NotInterpretable { .. } => Self::new(ErrorCode::NotInterpretable, message),
             HubError::IdempotencyKeyReused(_) => {
-                Self::new(ErrorCode::IdempotencyKeyReused, message).at(IDEMPOTENCY_KEY)
+                Self::new(ErrorCode::IdempotencyKeyReused, message)
+                    .at(super::idempotent::IDEMPOTENCY_KEY)
             }
             HubError::RequestInFlight(_) => Self::new(ErrorCode::RequestInFlight, message),
         }
@@ -153,7 +154,7 @@ pub fn from_json<T: DeserializeOwned>(body: &[u8]) -> Result<T, ApiError> {
 
 /// A JSON document that must deserialize into `T`: 422 (with the path of the field that does not
 /// fit, when there is one) when it does not.
-pub fn from_value<T: DeserializeOwned>(value: serde_json::Value) -> Result<T, ApiError> {
+pub fn from_value<T: DeserializeOwned>(value: &serde_json::Value) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(mismatch)
 }
 
@@ -167,24 +168,6 @@ fn mismatch(e: serde_path_to_error::Error<serde_json::Error>) -> ApiError {
         ApiError::invalid(inner.to_string())
     } else {
         ApiError::invalid(format!("{path}: {inner}")).at(path)
-    }
-}
-
-/// The header that makes a create idempotent.
-pub const IDEMPOTENCY_KEY: &str = "Idempotency-Key";
-
-/// The request's `Idempotency-Key`, if it has one: 1 to 255 visible ASCII characters, else 422.
-pub fn idempotency_key(headers: &axum::http::HeaderMap) -> Result<Option<String>, ApiError> {
-    let Some(value) = headers.get(IDEMPOTENCY_KEY) else {
-        return Ok(None);
-    };
-    match value.to_str() {
-        Ok(key) if crate::hub::idempotency::is_valid_key(key) => Ok(Some(key.to_string())),
-        _ => Err(ApiError::invalid(format!(
-            "{IDEMPOTENCY_KEY} must be 1 to {} visible ASCII characters",
-            crate::hub::idempotency::MAX_KEY_LEN
-        ))
-        .at(IDEMPOTENCY_KEY)),
     }
 }
 

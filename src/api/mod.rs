@@ -11,6 +11,7 @@ mod cursor;
 pub mod dashboard;
 mod error_codes;
 pub mod errors;
+mod idempotent;
 mod metrics;
 mod policy;
 mod policy_map;

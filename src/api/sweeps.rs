@@ -11,7 +11,8 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::agents::ApiQuery;
 use super::cursor::{PageParams, keyed_page};
-use super::errors::{ApiError, ApiJson, from_value, idempotency_key};
+use super::errors::{ApiError, ApiJson, from_value};
+use super::idempotent;
 use crate::api::errors::ErrorCode;
 use crate::hub::Once;
 use crate::hub::idempotency::KeyScope;
@@ -94,8 +95,8 @@ pub(super) async fn create(
     headers: axum::http::HeaderMap,
     ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
-    let key = idempotency_key(&headers)?;
-    let spec: SweepSpec = from_value(document.clone())?;
+    let key = idempotent::key(&headers)?;
+    let spec: SweepSpec = from_value(&document)?;
     let hub = state.hub.clone();
     let made = state
         .blocking(move || {
@@ -116,7 +117,7 @@ pub(super) async fn create(
                     "sweep {id}, which this Idempotency-Key started, has been deleted since"
                 ))
             })?;
-            super::agents::replayed(accepted(&sweep))
+            idempotent::replayed(accepted(&sweep))
         }
     })
 }

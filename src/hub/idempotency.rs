@@ -65,49 +65,17 @@ pub fn is_valid_key(key: &str) -> bool {
     (1..=MAX_KEY_LEN).contains(&key.len()) && key.bytes().all(|b| b.is_ascii_graphic())
 }
 
-/// A stable digest of a JSON body (64-bit FNV-1a over its canonical form, object keys sorted), so
-/// that the same document sent with its keys in another order or other spacing is the same request.
+/// A stable digest of a JSON body (64-bit FNV-1a over its JSON text), so that the same document sent
+/// with its keys in another order or other spacing is the same request: serde_json's objects keep
+/// their keys sorted (its `preserve_order` feature is off), so the text is canonical.
 pub fn fingerprint(body: &Value) -> String {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut feed = |bytes: &[u8]| {
-        for &b in bytes {
-            hash ^= u64::from(b);
-            hash = hash.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
-    canonical(body, &mut feed);
+    let hash = body
+        .to_string()
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325_u64, |hash, b| {
+            (hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
     format!("{hash:016x}")
-}
-
-/// Feeds `value`'s canonical JSON text to `feed`.
-fn canonical(value: &Value, feed: &mut impl FnMut(&[u8])) {
-    match value {
-        Value::Object(map) => {
-            let mut keys: Vec<&String> = map.keys().collect();
-            keys.sort();
-            feed(b"{");
-            for (i, key) in keys.into_iter().enumerate() {
-                if i > 0 {
-                    feed(b",");
-                }
-                feed(Value::String(key.clone()).to_string().as_bytes());
-                feed(b":");
-                canonical(&map[key], feed);
-            }
-            feed(b"}");
-        }
-        Value::Array(items) => {
-            feed(b"[");
-            for (i, item) in items.iter().enumerate() {
-                if i > 0 {
-                    feed(b",");
-                }
-                canonical(item, feed);
-            }
-            feed(b"]");
-        }
-        scalar => feed(scalar.to_string().as_bytes()),
-    }
 }
 
 /// What a key allows the request that carries it.

@@ -40,21 +40,6 @@ impl ReasonCode {
         ReasonCode::CheckpointUnsaved,
         ReasonCode::Unspecified,
     ];
-
-    /// The code as clients read it.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ReasonCode::InterruptedByRestart => "interrupted_by_restart",
-            ReasonCode::ServerShutdown => "server_shutdown",
-            ReasonCode::Solved => "solved",
-            ReasonCode::EnvironmentLost => "environment_lost",
-            ReasonCode::TrainingPanicked => "training_panicked",
-            ReasonCode::WorkerUnavailable => "worker_unavailable",
-            ReasonCode::Internal => "internal",
-            ReasonCode::CheckpointUnsaved => "checkpoint_unsaved",
-            ReasonCode::Unspecified => "unspecified",
-        }
-    }
 }
 
 /// Why the server put an agent in its status: a code and what happened, for people.
@@ -101,8 +86,14 @@ mod tests {
                 "interrupted by a restart; resume to continue"
             )
         );
-        for code in ReasonCode::ALL {
-            assert_eq!(serde_json::to_value(code).unwrap(), code.as_str());
-        }
+        let names: std::collections::HashSet<_> = ReasonCode::ALL
+            .iter()
+            .map(|code| serde_json::to_value(code).unwrap())
+            .collect();
+        assert_eq!(
+            names.len(),
+            ReasonCode::ALL.len(),
+            "every code has a name of its own"
+        );
     }
 }

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The contract as client generators read it:
 #   1. openapi.yaml lints clean with Spectral (tests/contract/spectral.yaml: its OpenAPI rules, all of
-#      them, warnings failing too, but for three it names with the reason);
+#      them, warnings failing too, but for four it names with the reason);
 #   2. asyncapi.yaml (the WebSocket routes, its payloads referenced from openapi.yaml) validates with
 #      the AsyncAPI CLI, warnings failing too;
 #   3. a Python client generated with openapi-python-client type-checks with mypy --strict, and so

@@ -1,5 +1,5 @@
 # The ruleset openapi.yaml is linted with (tests/contract/generated.sh): every rule of Spectral's OpenAPI
-# set, as errors and warnings alike (the lint fails on either), but for the three below.
+# set, as errors and warnings alike (the lint fails on either), but for the four below.
 extends: [["spectral:oas", all]]
 rules:
   # Every operation has a one-line summary, and a description where the summary does not say enough

@@ -14,11 +14,22 @@ async fn post_with_key(
     key: &str,
     body: &Value,
 ) -> (u16, Option<String>, Value) {
+    post_text_with_key(app, path, key, body.to_string()).await
+}
+
+/// [`post_with_key`] with the body's JSON text as given.
+async fn post_text_with_key(
+    app: &TestApp,
+    path: &str,
+    key: &str,
+    text: String,
+) -> (u16, Option<String>, Value) {
     let response = app
         .http
         .post(format!("{}{path}", app.base))
         .header("Idempotency-Key", key)
-        .json(body)
+        .header("content-type", "application/json")
+        .body(text)
         .send()
         .await
         .unwrap();
@@ -92,9 +103,14 @@ async fn a_create_retried_with_its_idempotency_key_makes_one_agent_even_after_a_
     let body = small_agent("once");
     let (status, replayed, first) = post_with_key(&app, "/v1/agents", "create-1", &body).await;
     assert_eq!((status, replayed), (201, None), "{first}");
-    // The same document with its keys in another order is the same request.
-    let reordered: Value = serde_json::from_str(&body.to_string()).unwrap();
-    let (status, replayed, again) = post_with_key(&app, "/v1/agents", "create-1", &reordered).await;
+    // The same document with its keys in another order, and other spacing, is the same request.
+    let reordered = r#"{ "preset": "cartpole-tm", "name": "once",
+        "config": { "training": {"learning_starts": 100},
+                    "approximator": {"value": {"clauses": 40, "T": 80}, "tm": {"T": 80, "clauses": 40}} } }"#;
+    assert_eq!(serde_json::from_str::<Value>(reordered).unwrap(), body);
+    assert_ne!(reordered, body.to_string());
+    let (status, replayed, again) =
+        post_text_with_key(&app, "/v1/agents", "create-1", reordered.to_string()).await;
     assert_eq!(
         (status, replayed.as_deref()),
         (201, Some("true")),

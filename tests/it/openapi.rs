@@ -147,25 +147,41 @@ fn the_spec_names_exactly_the_presets_and_approximators_there_are() {
     }
 }
 
-#[test]
-fn the_error_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
-    use clausal::api::errors::ErrorCode;
-    let codes: BTreeSet<String> = ErrorCode::ALL
-        .iter()
-        .map(|c| c.as_str().to_string())
-        .collect();
-    assert_eq!(schema_enum("ErrorCode"), codes);
+/// A code's name as clients read it (its JSON string).
+fn name(code: &impl serde::Serialize) -> String {
+    serde_json::to_value(code)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .expect("codes serialize as strings")
+}
+
+/// The section of docs/api.md under `heading` (to the next `## ` heading) and the codes its table
+/// rows name.
+fn catalogue(heading: &str) -> (String, BTreeSet<String>) {
     let docs =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md")).unwrap();
-    let catalogue = &docs[docs.find("## Error codes").expect("a catalogue")..];
-    let listed: BTreeSet<String> = catalogue
+    let start = docs
+        .find(heading)
+        .unwrap_or_else(|| panic!("a {heading} section"));
+    let body = &docs[start + heading.len()..];
+    let section = &body[..body.find("\n## ").unwrap_or(body.len())];
+    let codes = section
         .lines()
         .filter_map(|l| l.strip_prefix("| `")?.split('`').next())
         .map(str::to_string)
         .collect();
+    (section.to_string(), codes)
+}
+
+#[test]
+fn the_error_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
+    use clausal::api::errors::ErrorCode;
+    let codes: BTreeSet<String> = ErrorCode::ALL.iter().map(name).collect();
+    assert_eq!(schema_enum("ErrorCode"), codes);
+    let (catalogue, listed) = catalogue("## Error codes");
     assert_eq!(listed, codes, "docs/api.md's catalogue");
     for code in ErrorCode::ALL {
-        let row = format!("| `{}` | {} |", code.as_str(), code.status().as_u16());
+        let row = format!("| `{}` | {} |", name(&code), code.status().as_u16());
         assert!(catalogue.contains(&row), "the catalogue gives {row}");
     }
 }
@@ -173,22 +189,8 @@ fn the_error_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
 #[test]
 fn the_reason_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
     use clausal::hub::reason::ReasonCode;
-    let codes: BTreeSet<String> = ReasonCode::ALL
-        .iter()
-        .map(|c| c.as_str().to_string())
-        .collect();
+    let codes: BTreeSet<String> = ReasonCode::ALL.iter().map(name).collect();
     assert_eq!(schema_enum("ReasonCode"), codes);
-    let docs =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md")).unwrap();
-    let start = docs.find("## Reason codes").expect("a catalogue");
-    let end = start
-        + docs[start..]
-            .find("## Error codes")
-            .expect("error codes after it");
-    let listed: BTreeSet<String> = docs[start..end]
-        .lines()
-        .filter_map(|l| l.strip_prefix("| `")?.split('`').next())
-        .map(str::to_string)
-        .collect();
+    let (_, listed) = catalogue("## Reason codes");
     assert_eq!(listed, codes, "docs/api.md's reason catalogue");
 }
