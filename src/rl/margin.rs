@@ -164,28 +164,33 @@ mod tests {
 
     #[test]
     fn the_parts_and_the_base_add_up_to_the_margin_for_every_kind_of_machine() {
-        // A dueling pair, per-action machines (mountaincar-tm counts down; auto-tm), and
-        // a shared bank (auto-tm's settings made multi-output).
-        for preset in ["cartpole-tm", "mountaincar-tm", "auto-tm", "multi-output"] {
-            let mut config = presets::get(preset).map_or_else(
-                || {
-                    let mut c = presets::get("auto-tm").unwrap().config;
-                    if let crate::rl::config::ApproximatorConfig::IwRtm {
-                        encoder,
-                        tm,
-                        q_range,
-                    } = c.approximator
-                    {
-                        c.approximator = crate::rl::config::ApproximatorConfig::MultiOutput {
-                            encoder,
-                            tm,
-                            q_range,
-                        };
-                    }
-                    c
-                },
-                |p| p.config,
-            );
+        use crate::rl::config::ApproximatorConfig;
+        let config_of = |preset: &str| presets::get(preset).unwrap().config;
+        // auto-tm's settings as one shared bank.
+        let mut shared = config_of("auto-tm");
+        if let ApproximatorConfig::IwRtm {
+            encoder,
+            tm,
+            q_range,
+        } = shared.approximator
+        {
+            shared.approximator = ApproximatorConfig::MultiOutput {
+                encoder,
+                tm,
+                q_range,
+            };
+        }
+        assert!(matches!(
+            shared.approximator,
+            ApproximatorConfig::MultiOutput { .. }
+        ));
+        // A dueling pair, per-action machines (mountaincar-tm counts down; auto-tm), and a shared bank.
+        for (preset, mut config) in [
+            ("cartpole-tm", config_of("cartpole-tm")),
+            ("mountaincar-tm", config_of("mountaincar-tm")),
+            ("auto-tm", config_of("auto-tm")),
+            ("auto-tm as multi_output", shared),
+        ] {
             config.approximator.tm_params_mut().unwrap().clauses = 40;
             config.training.learning_starts = 100;
             let mut trainer = Trainer::new(config).unwrap();
