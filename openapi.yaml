@@ -1169,6 +1169,7 @@ components:
         random_until_learning_starts: {type: boolean, default: false, description: Act uniformly at random until learning_starts steps (as Stable-Baselines3 does).}
         double_q: {type: boolean, default: false, description: "Double Q-learning: the online approximator picks the bootstrap action, the target values it."}
         q_learning_rate: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0, description: "α of the thesis's eq. 3.4: the target is Q + α·(y − Q)."}
+        action_gap: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0, description: "κ of advantage learning: the target is lowered by κ·(max_b Q_target(s, b) − Q_target(s, a)), widening the gap between the greedy action and the others (0: plain Q-learning)."}
         overlap_env_step: {type: boolean, default: false, description: Train a step's round before its environment step, so a remote client steps while the server learns.}
     RemoteDecl:
       type: object
@@ -1342,7 +1343,7 @@ components:
     PresetName:
       type: string
       description: "A preset's name (GET /v1/presets lists them with their configurations). auto-tm is derived from the environment the request's config names (env, and remote for a remote one; CartPole-v1 when it names none)."
-      enum: [auto-tm, cartpole-tm, mountaincar-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
+      enum: [auto-tm, cartpole-tm, mountaincar-tm, acrobot-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
       required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, reason_code, created_at, progress, derived_from]

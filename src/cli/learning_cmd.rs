@@ -3,7 +3,8 @@
 //! no training or selection used, optionally trains again as a second `train` request would and
 //! evaluates again, and prints one row per seed and a summary (solved k/n, mean, min). Stability is
 //! read from the agent's periodic evaluations: the share of evaluations after the first one at the
-//! solved threshold that stay at it, and the worst of them.
+//! solved threshold that stay at it, the worst of them, and the environment steps before that first
+//! one.
 
 use std::io::Write;
 use std::num::NonZeroU64;
@@ -81,6 +82,7 @@ struct SeedRow {
     wall_s: f64,
     stay_share: Option<f64>,
     worst_after_solved: Option<f64>,
+    first_solved_steps: Option<u64>,
 }
 
 pub fn run(args: LearningArgs) -> Result<(), CliError> {
@@ -153,8 +155,12 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
             }
             None => (None, first_s),
         };
-        let evaluations: Vec<f64> =
-            agent.read_history(|h| h.evaluations.iter().map(|e| e.mean_return).collect());
+        let (evaluations, eval_steps): (Vec<f64>, Vec<u64>) = agent.read_history(|h| {
+            h.evaluations
+                .iter()
+                .map(|e| (e.mean_return, e.total_steps))
+                .unzip()
+        });
         let solved_at = evaluations.iter().position(|&r| r >= threshold);
         let later = solved_at.map(|i| &evaluations[i + 1..]);
         rows.push(SeedRow {
@@ -166,10 +172,38 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
                 .filter(|l| !l.is_empty())
                 .map(|l| l.iter().filter(|&&r| r >= threshold).count() as f64 / l.len() as f64),
             worst_after_solved: later.and_then(|l| l.iter().copied().reduce(f64::min)),
+            first_solved_steps: solved_at.map(|i| eval_steps[i]),
         });
     }
     hub.shutdown();
     print_rows(&args, threshold, &rows, started.elapsed().as_secs_f64())
+}
+
+/// The median and the worst of the seeds' steps to their first evaluation at the threshold, and how
+/// many seeds never got there.
+fn first_solve_summary(rows: &[SeedRow]) -> Value {
+    let mut steps: Vec<u64> = rows.iter().filter_map(|r| r.first_solved_steps).collect();
+    steps.sort_unstable();
+    let median = match steps.len() {
+        0 => None,
+        n if n % 2 == 1 => Some(steps[n / 2] as f64),
+        n => Some((steps[n / 2 - 1] + steps[n / 2]) as f64 / 2.0),
+    };
+    json!({"median": median, "worst": steps.last(), "never": rows.len() - steps.len()})
+}
+
+/// [`first_solve_summary`] as the table's summary cell.
+fn first_solve_cell(first: &Value) -> String {
+    let never = first["never"].as_u64().unwrap_or(0);
+    let unreached = if never > 0 {
+        format!(", {never} never")
+    } else {
+        String::new()
+    };
+    match (first["median"].as_f64(), first["worst"].as_u64()) {
+        (Some(median), Some(worst)) => format!("median {median:.0}, worst {worst}{unreached}"),
+        _ => "never".to_string(),
+    }
 }
 
 fn summary(values: impl Iterator<Item = f64> + Clone, threshold: f64) -> Value {
@@ -192,13 +226,15 @@ fn print_rows(
         .iter()
         .all(|r| r.after_again.is_some())
         .then(|| summary(rows.iter().filter_map(|r| r.after_again), threshold));
+    let first_solved = first_solve_summary(rows);
     if args.json {
         for r in rows {
             writeln!(
                 out,
                 "{}",
                 json!({"type": "seed", "seed": r.seed, "after": r.after, "after_again": r.after_again,
-                       "wall_s": r.wall_s, "stay_share": r.stay_share, "worst_after_solved": r.worst_after_solved})
+                       "wall_s": r.wall_s, "stay_share": r.stay_share, "worst_after_solved": r.worst_after_solved,
+                       "first_solved_steps": r.first_solved_steps})
             )?;
         }
         writeln!(
@@ -206,14 +242,14 @@ fn print_rows(
             "{}",
             json!({"type": "summary", "preset": args.preset, "patch": args.patch, "steps": args.steps,
                    "again": args.again, "threshold": threshold, "after": first, "after_again": second,
-                   "wall_s": wall_s})
+                   "first_solved_steps": first_solved, "wall_s": wall_s})
         )?;
         return Ok(());
     }
     let again = args.again > 0;
     writeln!(
         out,
-        "| seed | after {} steps | {}wall s | evaluations staying ≥ {threshold} after the first | worst after it |",
+        "| seed | after {} steps | {}wall s | first evaluation ≥ {threshold} at step | evaluations staying ≥ {threshold} after it | worst after it |",
         args.steps,
         if again {
             format!("after {} more | ", args.again)
@@ -223,14 +259,14 @@ fn print_rows(
     )?;
     writeln!(
         out,
-        "|---|---|{}---|---|---|",
+        "|---|---|{}---|---|---|---|",
         if again { "---|" } else { "" }
     )?;
     let fmt = |x: Option<f64>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
     for r in rows {
         writeln!(
             out,
-            "| {} | {:.1} | {}{:.1} | {} | {} |",
+            "| {} | {:.1} | {}{:.1} | {} | {} | {} |",
             r.seed,
             r.after,
             if again {
@@ -239,6 +275,8 @@ fn print_rows(
                 String::new()
             },
             r.wall_s,
+            r.first_solved_steps
+                .map_or("–".to_string(), |s| s.to_string()),
             r.stay_share
                 .map_or("–".to_string(), |s| format!("{:.0} %", 100.0 * s)),
             fmt(r.worst_after_solved, 1),
@@ -255,12 +293,13 @@ fn print_rows(
     };
     writeln!(
         out,
-        "| **summary** | {} | {}{:.1} total | | |",
+        "| **summary** | {} | {}{:.1} total | {} | | |",
         line(&first),
         second
             .as_ref()
             .map_or(String::new(), |s| format!("{} | ", line(s))),
-        wall_s
+        wall_s,
+        first_solve_cell(&first_solved),
     )?;
     Ok(())
 }

@@ -297,6 +297,11 @@ pub struct TrainingConfig {
     pub double_q: bool,
     /// α of eq. 3.4: the target is Q + α·(y − Q); 1 regresses straight onto y.
     pub q_learning_rate: f64,
+    /// κ of advantage learning (Bellemare et al., 2016, "Increasing the action gap"): the target is
+    /// lowered by κ·(max_b Q_target(s, b) − Q_target(s, a)), so an action worse than the greedy one
+    /// settles 1/(1 − κ) times further below it and approximation noise flips fewer greedy choices.
+    /// 0 is plain Q-learning.
+    pub action_gap: f64,
     /// Train a step's round before its environment step instead of after it, so the round's batches
     /// cannot hold that step's transition (they are drawn from the memory as it was): a remote
     /// client then steps while the server learns, instead of one waiting for the other. The action
@@ -325,6 +330,7 @@ impl Default for TrainingConfig {
             random_until_learning_starts: false,
             double_q: false,
             q_learning_rate: 1.0,
+            action_gap: 0.0,
             overlap_env_step: false,
         }
     }
@@ -540,6 +546,12 @@ impl AgentConfig {
             return Err(error(
                 "training.q_learning_rate",
                 format!("must be in (0, 1], got {}", t.q_learning_rate),
+            ));
+        }
+        if !(0.0..1.0).contains(&t.action_gap) {
+            return Err(error(
+                "training.action_gap",
+                format!("must be in [0, 1), got {}", t.action_gap),
             ));
         }
         if t.target_sync_every > 0 && t.target_sync_steps > 0 {

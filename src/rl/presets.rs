@@ -333,6 +333,65 @@ fn mountaincar_tm() -> AgentConfig {
     }
 }
 
+/// Tuned on training seeds 1–8 only (`clausal bench learning auto-tm --patch '{"env":"Acrobot-v1", …}'`,
+/// see docs/learning.md): `auto-tm`'s derivation for Acrobot-v1 (1500 clauses per action, T = 7500,
+/// s = 3, linear feedback, optimistic, learning from predicted error, Q in [−99.3, 0], 20-step
+/// returns), with three changes: advantage learning (`action_gap` 0.9), which widens the small
+/// differences between the torques' Q-values that decide the action (seeds 1–4 at 100 000 steps:
+/// mean −105.2 and 0/4 at ≥ −100 before, −92.5 and 4/4 after); 48 thermometer bits per feature
+/// instead of 24 (−86.5, 4/4); and a target copy every 250 batches instead of 1000.
+fn acrobot_tm() -> AgentConfig {
+    AgentConfig {
+        env: "Acrobot-v1".into(),
+        remote: None,
+        seed: 1,
+        gamma: 0.99,
+        approximator: ApproximatorConfig::IwRtm {
+            encoder: EncoderConfig::Thermometer {
+                bins: 48,
+                ranges: RangeSpec::Default,
+            },
+            tm: TmParams {
+                clauses: 1500,
+                threshold: 7500,
+                s: 3.0,
+                feedback: crate::tm::FeedbackRule::Linear,
+                optimistic: true,
+                predicted_error: true,
+                ..TmParams::default()
+            },
+            q_range: Some(derived_q_range(
+                env::spec("Acrobot-v1").expect("embedded"),
+                0.99,
+            )),
+        },
+        replay: ReplayConfig::Uniform { capacity: 20_000 },
+        exploration: Schedule::Linear {
+            start: 0.1,
+            end: 0.01,
+            duration: 20_000,
+            per: Per::Step,
+        },
+        training: TrainingConfig {
+            learning_starts: 1000,
+            train_every: 1,
+            batch_size: 16,
+            updates_per_train: 1,
+            n_step: 20,
+            target_sync_every: 250,
+            action_gap: 0.9,
+            overlap_env_step: true,
+            ..TrainingConfig::default()
+        },
+        eval_seed: 1_000_000,
+        selection: Selection {
+            keep_best: true,
+            confirm_episodes: 100,
+            ..Selection::default()
+        },
+    }
+}
+
 /// The discount `auto-tm` uses.
 const AUTO_GAMMA: f64 = 0.99;
 
@@ -362,10 +421,13 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   (optimistic) and learning from the error of the value they predict — the two choices that
 ///   took `mountaincar-tm` from 2/10 to 9/10 on its tuning seeds.
 /// * Q range: [`derived_q_range`] for the discount (0.99 unless the request gives its own).
-/// * Learning: 20-step returns, replay of the last 20 000 transitions, batches of 16 every step, a
-///   target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000 steps (the optimistic machines
-///   explore the rest); each step's round trained before the step (`overlap_env_step`), so a remote
-///   client steps while the server learns; the best evaluated policy served.
+/// * Learning: 20-step returns, advantage learning with an action gap of 0.9 (targets lowered by
+///   0.9 × what an action loses against the greedy one, so the small differences between actions'
+///   Q-values that decide the action are widened tenfold), replay of the last 20 000 transitions,
+///   batches of 16 every step, a target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000
+///   steps (the optimistic machines explore the rest); each step's round trained before the step
+///   (`overlap_env_step`), so a remote client steps while the server learns; the best evaluated
+///   policy served.
 ///
 /// `gamma` is the discount the Q range is derived for (the configuration's own).
 pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
@@ -418,6 +480,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             updates_per_train: 1,
             n_step: 20,
             target_sync_every: 1000,
+            action_gap: 0.9,
             overlap_env_step: true,
             ..TrainingConfig::default()
         },
@@ -526,6 +589,11 @@ pub fn all() -> Vec<Preset> {
         name: "mountaincar-tm".into(),
         description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: mountaincar_tm(),
+    });
+    presets.push(Preset {
+        name: "acrobot-tm".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        config: acrobot_tm(),
     });
     presets.push(Preset {
         name: AUTO_TM.into(),

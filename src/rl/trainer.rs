@@ -5,7 +5,8 @@
 //! Targets: y = R + d · max_a Q_target(s′, a), where R is the (n-step) return and d the stored
 //! discount (0 after termination, γᵏ otherwise, so truncated episodes still bootstrap). With double Q
 //! the online approximator picks a and the target values it. With `q_learning_rate` α < 1 the target is
-//! softened to Q(s, a) + α·(y − Q(s, a)) as in the thesis's eq. 3.4.
+//! softened to Q(s, a) + α·(y − Q(s, a)) as in the thesis's eq. 3.4. With `action_gap` κ > 0 (advantage
+//! learning) y is first lowered by κ·(max_b Q_target(s, b) − Q_target(s, a)).
 //!
 //! Everything random is drawn from seeded generators, so the same configuration gives the same
 //! episodes, run after run.
@@ -636,6 +637,21 @@ impl Trainer {
             }
             targets.push(y);
         }
+        if training.action_gap > 0.0 {
+            // Advantage learning: an action is held below the greedy one by what the target
+            // approximator says it loses there.
+            bootstrap
+                .q_values_batch(
+                    sampled.iter().map(|s| replay.obs(s.index)),
+                    scratch,
+                    q_online,
+                )
+                .expect(valid);
+            for (k, (s, y)) in sampled.iter().zip(targets.iter_mut()).enumerate() {
+                let here = &q_online[k * n..(k + 1) * n];
+                *y = widen_action_gap(*y, here, replay.action(s.index), training.action_gap);
+            }
+        }
         if training.q_learning_rate < 1.0 {
             online
                 .q_values_batch(sampled.iter().map(|s| replay.obs(s.index)), scratch, q_next)
@@ -660,5 +676,40 @@ impl Trainer {
         if sync > 0 && self.updates.is_multiple_of(sync) {
             self.target = Some(self.online.clone());
         }
+    }
+}
+
+/// Advantage learning's target: `y` lowered by `kappa` times what `action` loses against the best
+/// action in `values` (the target approximator's values of the transition's state).
+fn widen_action_gap(y: f64, values: &[f64], action: usize, kappa: f64) -> f64 {
+    let best = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    y - kappa * (best - values[action])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::widen_action_gap;
+
+    #[test]
+    fn advantage_learning_lowers_only_what_the_greedy_action_beats() {
+        let values = [2.0, 5.0, 4.0];
+        // The greedy action's target is untouched; the others lose κ times their gap.
+        assert_eq!(widen_action_gap(7.0, &values, 1, 0.5), 7.0);
+        assert_eq!(widen_action_gap(7.0, &values, 0, 0.5), 5.5);
+        assert_eq!(widen_action_gap(7.0, &values, 2, 0.5), 6.5);
+        assert_eq!(widen_action_gap(7.0, &values, 0, 0.0), 7.0);
+    }
+
+    #[test]
+    fn at_its_fixed_point_a_worse_action_sits_one_over_one_minus_kappa_further_below() {
+        // Iterating Q(a) ← r(a) − κ·(max_b Q(b) − Q(a)) for a one-step bandit whose better action
+        // pays 1 more than the other: the gap settles at 1/(1 − κ) instead of 1.
+        let kappa = 0.8;
+        let rewards = [0.0, 1.0];
+        let mut q = [0.0, 0.0];
+        for _ in 0..500 {
+            q = [0, 1].map(|a| widen_action_gap(rewards[a], &q, a, kappa));
+        }
+        assert!((q[1] - q[0] - 1.0 / (1.0 - kappa)).abs() < 1e-9, "{q:?}");
     }
 }

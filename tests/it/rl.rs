@@ -194,6 +194,8 @@ fn configuration_errors_name_the_field() {
         ("/gamma", json!(1.5), "gamma"),
         ("/training/batch_size", json!(0), "training.batch_size"),
         ("/training/n_step", json!(0), "training.n_step"),
+        ("/training/action_gap", json!(1.0), "training.action_gap"),
+        ("/training/action_gap", json!(-0.1), "training.action_gap"),
         ("/env", json!("Pong-v5"), "env"),
         ("/exploration/end", json!(2.0), "exploration.end"),
         ("/replay/capacity", json!(0), "replay.capacity"),
