@@ -4,7 +4,8 @@
 //! evaluates again, and prints one row per seed and a summary (solved k/n, mean, min). Stability is
 //! read from the agent's periodic evaluations: the share of evaluations after the first one at the
 //! solved threshold that stay at it, the worst of them, and the environment steps before that first
-//! one.
+//! one. With a second request it also reports the share of the served policy's automata and clause
+//! weights that the second request changed (with `selection.keep_best` off, the learner's).
 
 use std::io::Write;
 use std::num::NonZeroU64;
@@ -13,6 +14,7 @@ use std::time::Instant;
 use clap::Args;
 use clausal::hub::serving::PolicyChoice;
 use clausal::hub::{Budget, Hub, HubOptions, TrainRequest};
+use clausal::rl::drift::{Drift, drift};
 use clausal::rl::{AgentConfig, ValidConfig, presets};
 use serde_json::{Value, json};
 
@@ -83,6 +85,7 @@ struct SeedRow {
     stay_share: Option<f64>,
     worst_after_solved: Option<f64>,
     first_solved_steps: Option<u64>,
+    changed_again: Option<Drift>,
 }
 
 pub fn run(args: LearningArgs) -> Result<(), CliError> {
@@ -141,19 +144,28 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         if state.status != clausal::hub::Status::Finished {
             return Err(format!("agent {} ended {}", agent.id(), state.status.name()).into());
         }
-        firsts.push((served_return(agent)?, state.train_s));
+        firsts.push((
+            served_return(agent)?,
+            state.train_s,
+            agent.snapshot().approximator.clone(),
+        ));
         if let Some(again) = again {
             hub.train(agent.id(), again)?;
         }
     }
     let mut rows = Vec::new();
-    for ((seed, agent), (after, first_s)) in agents.iter().zip(firsts) {
-        let (after_again, wall_s) = match again {
+    for ((seed, agent), (after, first_s, before_again)) in agents.iter().zip(firsts) {
+        let (after_again, wall_s, changed_again) = match again {
             Some(_) => {
                 let state = agent.wait_for_job_end();
-                (Some(served_return(agent)?), first_s + state.train_s)
+                let changed = drift(&before_again, &agent.snapshot().approximator);
+                (
+                    Some(served_return(agent)?),
+                    first_s + state.train_s,
+                    changed,
+                )
             }
-            None => (None, first_s),
+            None => (None, first_s, None),
         };
         let (evaluations, eval_steps): (Vec<f64>, Vec<u64>) = agent.read_history(|h| {
             h.evaluations
@@ -173,6 +185,7 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
                 .map(|l| l.iter().filter(|&&r| r >= threshold).count() as f64 / l.len() as f64),
             worst_after_solved: later.and_then(|l| l.iter().copied().reduce(f64::min)),
             first_solved_steps: solved_at.map(|i| eval_steps[i]),
+            changed_again,
         });
     }
     hub.shutdown();
@@ -234,7 +247,8 @@ fn print_rows(
                 "{}",
                 json!({"type": "seed", "seed": r.seed, "after": r.after, "after_again": r.after_again,
                        "wall_s": r.wall_s, "stay_share": r.stay_share, "worst_after_solved": r.worst_after_solved,
-                       "first_solved_steps": r.first_solved_steps})
+                       "first_solved_steps": r.first_solved_steps,
+                       "changed_again": r.changed_again.map(|d| json!({"automata": d.automata, "weights": d.weights}))})
             )?;
         }
         writeln!(
@@ -252,7 +266,10 @@ fn print_rows(
         "| seed | after {} steps | {}wall s | first evaluation ≥ {threshold} at step | evaluations staying ≥ {threshold} after it | worst after it |",
         args.steps,
         if again {
-            format!("after {} more | ", args.again)
+            format!(
+                "after {} more | automata, weights changed by it | ",
+                args.again
+            )
         } else {
             String::new()
         },
@@ -260,7 +277,7 @@ fn print_rows(
     writeln!(
         out,
         "|---|---|{}---|---|---|---|",
-        if again { "---|" } else { "" }
+        if again { "---|---|" } else { "" }
     )?;
     let fmt = |x: Option<f64>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
     for r in rows {
@@ -270,7 +287,15 @@ fn print_rows(
             r.seed,
             r.after,
             if again {
-                format!("{} | ", fmt(r.after_again, 1))
+                format!(
+                    "{} | {} | ",
+                    fmt(r.after_again, 1),
+                    r.changed_again.map_or("–".to_string(), |d| format!(
+                        "{:.1} %, {:.1} %",
+                        100.0 * d.automata,
+                        100.0 * d.weights
+                    ))
+                )
             } else {
                 String::new()
             },
@@ -297,7 +322,7 @@ fn print_rows(
         line(&first),
         second
             .as_ref()
-            .map_or(String::new(), |s| format!("{} | ", line(s))),
+            .map_or(String::new(), |s| format!("{} | | ", line(s))),
         wall_s,
         first_solve_cell(&first_solved),
     )?;

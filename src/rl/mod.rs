@@ -12,6 +12,7 @@
 //! * [`prune`]: a trained Tsetlin-machine agent cut to a clause budget, re-weighted to act alike.
 //! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
 //! * [`trainer`]: the training loop.
+//! * [`drift`]: the share of a Tsetlin-machine approximator's automata and weights that changed.
 //! * [`checkpoint`]: a trainer's checkpoint and its stored form.
 //! * [`eval`]: the episode runner behind every greedy episode: evaluations, confirmations, warm-up.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
@@ -19,6 +20,7 @@
 pub mod approximator;
 pub mod checkpoint;
 pub mod config;
+pub mod drift;
 pub mod eval;
 pub mod interpret;
 pub mod margin;

@@ -334,12 +334,13 @@ fn mountaincar_tm() -> AgentConfig {
 }
 
 /// Tuned on training seeds 1–8 only (`clausal bench learning auto-tm --patch '{"env":"Acrobot-v1", …}'`,
-/// see docs/learning.md): `auto-tm`'s derivation for Acrobot-v1 (1500 clauses per action, T = 7500,
-/// s = 3, linear feedback, optimistic, learning from predicted error, Q in [−99.3, 0], 20-step
-/// returns), with three changes: advantage learning (`action_gap` 0.9), which widens the small
-/// differences between the torques' Q-values that decide the action (seeds 1–4 at 100 000 steps:
-/// mean −105.2 and 0/4 at ≥ −100 before, −92.5 and 4/4 after); 48 thermometer bits per feature
-/// instead of 24 (−86.5, 4/4); and a target copy every 250 batches instead of 1000.
+/// see docs/learning.md): `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature,
+/// 1500 clauses per action, T = 7500, s = 3, linear feedback, optimistic, learning from predicted
+/// error, Q in [−99.3, 0], 20-step returns, advantage learning with κ = 0.9) with one change: a target
+/// copy every 250 batches instead of 1000. Advantage learning is what made Acrobot learnable: it widens
+/// the small differences between the torques' Q-values that decide the action (seeds 1–4 at 100 000
+/// steps, with a target every 250 batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it,
+/// −92.5 and 4/4 with it; with 48 bits −86.5, 4/4; seeds 5–8 −85.8, 4/4).
 fn acrobot_tm() -> AgentConfig {
     AgentConfig {
         env: "Acrobot-v1".into(),
@@ -414,7 +415,7 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 /// environment is named in it, so an environment nobody tuned for (a remote one) gets the same
 /// derivation as the embedded ones.
 ///
-/// * Encoder: 24 thermometer bits per feature over the declared bounds when every feature has
+/// * Encoder: 48 thermometer bits per feature over the declared bounds when every feature has
 ///   both; otherwise thresholds at the quantiles of 5000 warm-up observations.
 /// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (1000 to
 ///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
@@ -435,7 +436,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
         .observations
         .iter()
         .all(|f| f.low.is_some() && f.high.is_some());
-    let bins = 24;
+    let bins = 48;
     let encoder = if bounded {
         EncoderConfig::Thermometer {
             bins,

@@ -369,6 +369,26 @@ impl ClauseBank {
         (0..self.words).flat_map(move |k| BitIter(self.include_word(j, k)).map(move |b| 64 * k + b))
     }
 
+    /// How many automata hold a different state in `other`, a bank of the same shape (`None` when
+    /// the shapes differ).
+    pub fn changed_automata(&self, other: &ClauseBank) -> Option<usize> {
+        let same_shape = self.n_clauses == other.n_clauses
+            && self.n_features == other.n_features
+            && self.state_bits == other.state_bits;
+        if !same_shape {
+            return None;
+        }
+        let mut changed = 0;
+        for j in 0..self.n_clauses {
+            for k in 0..self.words {
+                let (a, b) = (self.cell(j, k), other.cell(j, k));
+                let moved = a.iter().zip(b).fold(0, |acc, (x, y)| acc | (x ^ y));
+                changed += (moved & valid_mask(self.n_features, k)).count_ones() as usize;
+            }
+        }
+        Some(changed)
+    }
+
     /// The state of the automaton of clause `j` for literal `l`.
     pub fn state(&self, j: usize, l: usize) -> u32 {
         let cell = self.cell(j, l / 64);
@@ -511,6 +531,21 @@ mod tests {
         let bank = ClauseBank::new(3, 5, 8);
         assert_eq!(bank.state(2, 9), 127);
         assert!((0..3).all(|j| bank.included_count(j) == 0));
+    }
+
+    #[test]
+    fn changed_automata_counts_every_state_that_moved_and_only_those() {
+        let before = ClauseBank::new(3, 40, 8);
+        let mut after = before.clone();
+        assert_eq!(before.changed_automata(&after), Some(0));
+        after.increment(0, 0, 0b101);
+        after.decrement(2, 1, 1 << 3);
+        after.set_state(1, 70, 127); // set to the state it already has: no change
+        assert_eq!(before.changed_automata(&after), Some(3));
+        // Moving a state away and back again leaves nothing changed.
+        after.decrement(0, 0, 0b101);
+        assert_eq!(before.changed_automata(&after), Some(1));
+        assert_eq!(before.changed_automata(&ClauseBank::new(4, 40, 8)), None);
     }
 
     #[test]

@@ -233,6 +233,30 @@ fn configuration_errors_name_the_field() {
 }
 
 #[test]
+fn drift_counts_what_training_changed_and_nothing_else() {
+    use clausal::rl::drift::drift;
+    let mut config = small_config();
+    config.training.learning_starts = 20;
+    config.training.action_gap = 0.5;
+    let mut trainer = Trainer::new(config).unwrap();
+    trainer.run_episode().unwrap();
+    let before = trainer.online().clone();
+    assert_eq!(
+        drift(&before, &before).map(|d| (d.automata, d.weights)),
+        Some((0.0, 0.0))
+    );
+    for _ in 0..5 {
+        trainer.run_episode().unwrap();
+    }
+    let moved = drift(&before, trainer.online()).expect("two copies of one machine");
+    assert!(moved.automata > 0.0 && moved.automata < 1.0, "{moved:?}");
+    assert!(moved.weights > 0.0 && moved.weights <= 1.0, "{moved:?}");
+    // A DQN has no automata to compare.
+    let dqn = Trainer::new(presets::get("cartpole-dqn").unwrap().config).unwrap();
+    assert_eq!(drift(dqn.online(), dqn.online()), None);
+}
+
+#[test]
 fn terminal_steps_do_not_bootstrap_but_truncated_ones_do() {
     // Learning is off, so replay holds exactly the episode's 1-step transitions.
     let mut config = small_config();
