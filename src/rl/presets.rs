@@ -341,56 +341,13 @@ fn mountaincar_tm() -> AgentConfig {
 /// the small differences between the torques' Q-values that decide the action (seeds 1–4 at 100 000
 /// steps, with a target every 250 batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it,
 /// −92.5 and 4/4 with it; with 48 bits −86.5, 4/4; seeds 5–8 −85.8, 4/4).
+///
+/// It is built from [`auto_tm`], so a change to the derivation changes this preset too: re-measure it.
 fn acrobot_tm() -> AgentConfig {
-    AgentConfig {
-        env: "Acrobot-v1".into(),
-        remote: None,
-        seed: 1,
-        gamma: 0.99,
-        approximator: ApproximatorConfig::IwRtm {
-            encoder: EncoderConfig::Thermometer {
-                bins: 48,
-                ranges: RangeSpec::Default,
-            },
-            tm: TmParams {
-                clauses: 1500,
-                threshold: 7500,
-                s: 3.0,
-                feedback: crate::tm::FeedbackRule::Linear,
-                optimistic: true,
-                predicted_error: true,
-                ..TmParams::default()
-            },
-            q_range: Some(derived_q_range(
-                env::spec("Acrobot-v1").expect("embedded"),
-                0.99,
-            )),
-        },
-        replay: ReplayConfig::Uniform { capacity: 20_000 },
-        exploration: Schedule::Linear {
-            start: 0.1,
-            end: 0.01,
-            duration: 20_000,
-            per: Per::Step,
-        },
-        training: TrainingConfig {
-            learning_starts: 1000,
-            train_every: 1,
-            batch_size: 16,
-            updates_per_train: 1,
-            n_step: 20,
-            target_sync_every: 250,
-            action_gap: 0.9,
-            overlap_env_step: true,
-            ..TrainingConfig::default()
-        },
-        eval_seed: 1_000_000,
-        selection: Selection {
-            keep_best: true,
-            confirm_episodes: 100,
-            ..Selection::default()
-        },
-    }
+    let spec = env::spec("Acrobot-v1").expect("embedded");
+    let mut config = auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA);
+    config.training.target_sync_every = 250;
+    config
 }
 
 /// The discount `auto-tm` uses.
@@ -593,7 +550,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation with a target every 250 batches: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
