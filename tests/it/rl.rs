@@ -250,7 +250,21 @@ fn drift_counts_what_training_changed_and_nothing_else() {
     }
     let moved = drift(&before, trainer.online()).expect("two copies of one machine");
     assert!(moved.automata > 0.0 && moved.automata < 1.0, "{moved:?}");
-    assert!(moved.weights > 0.0 && moved.weights <= 1.0, "{moved:?}");
+    assert!((0.0..=1.0).contains(&moved.weights), "{moved:?}");
+    // Every weight of the first of two machines raised by one, automata untouched: half the weights.
+    let mut reweighted = before.clone();
+    let clausal::rl::Approximator::PerAction { machines, .. } = &mut reweighted else {
+        panic!("small_config is per-action");
+    };
+    let first = &machines[0];
+    let raised: Vec<(usize, u32)> = (0..first.bank().n_clauses())
+        .map(|j| (j, first.weights()[j] + 1))
+        .collect();
+    machines[0] = first
+        .pruned(&raised, first.config().threshold, 1_000_000)
+        .unwrap();
+    let changed = drift(&before, &reweighted).unwrap();
+    assert_eq!((changed.automata, changed.weights), (0.0, 0.5));
     // A DQN has no automata to compare.
     let dqn = Trainer::new(presets::get("cartpole-dqn").unwrap().config).unwrap();
     assert_eq!(drift(dqn.online(), dqn.online()), None);
