@@ -144,21 +144,19 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         if state.status != clausal::hub::Status::Finished {
             return Err(format!("agent {} ended {}", agent.id(), state.status.name()).into());
         }
-        firsts.push((
-            served_return(agent)?,
-            state.train_s,
-            agent.snapshot().approximator.clone(),
-        ));
+        // The served policy before a second request, to compare with after it (a shared handle).
+        let before_again = again.map(|_| agent.snapshot());
+        firsts.push((served_return(agent)?, state.train_s, before_again));
         if let Some(again) = again {
             hub.train(agent.id(), again)?;
         }
     }
     let mut rows = Vec::new();
     for ((seed, agent), (after, first_s, before_again)) in agents.iter().zip(firsts) {
-        let (after_again, wall_s, changed_again) = match again {
-            Some(_) => {
+        let (after_again, wall_s, changed_again) = match before_again {
+            Some(before) => {
                 let state = agent.wait_for_job_end();
-                let changed = drift(&before_again, &agent.snapshot().approximator);
+                let changed = drift(&before.approximator, &agent.snapshot().approximator);
                 (
                     Some(served_return(agent)?),
                     first_s + state.train_s,
