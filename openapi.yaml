@@ -1170,6 +1170,8 @@ components:
         double_q: {type: boolean, default: false, description: "Double Q-learning: the online approximator picks the bootstrap action, the target values it."}
         q_learning_rate: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0, description: "α of the thesis's eq. 3.4: the target is Q + α·(y − Q)."}
         action_gap: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0, description: "κ of advantage learning: the target is lowered by κ·(max_b Q_target(s, b) − Q_target(s, a)), widening the gap between the greedy action and the others (0: plain Q-learning)."}
+        terminal_reservoir: {type: integer, minimum: 0, maximum: 10000000, default: 0, description: "Terminal transitions (their return ends in a termination) kept in a reservoir beside the replay memory after the main memory has overwritten them (0: none); set with terminal_share."}
+        terminal_share: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0, description: "Share of each batch drawn from the terminal reservoir once it holds any (rounded down, so at least one transition comes from the main memory); non-zero exactly when terminal_reservoir is."}
         overlap_env_step: {type: boolean, default: false, description: Train a step's round before its environment step, so a remote client steps while the server learns.}
     RemoteDecl:
       type: object

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::replay::ReplayConfig;
+use super::replay::{MAX_CAPACITY, ReplayConfig, TerminalReservoir};
 use super::schedule::Schedule;
 use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSource, EnvSpec, RemoteDecl, RemoteLink};
@@ -302,6 +302,11 @@ pub struct TrainingConfig {
     /// settles 1/(1 − κ) times further below it and approximation noise flips fewer greedy choices.
     /// 0 is plain Q-learning.
     pub action_gap: f64,
+    /// Terminal transitions (their return ends in a termination) kept in a reservoir beside the
+    /// replay memory, so they stay after the main memory has overwritten them (0: no reservoir).
+    pub terminal_reservoir: usize,
+    /// Share of each batch drawn from the terminal reservoir once it holds any, in [0, 1).
+    pub terminal_share: f64,
     /// Train a step's round before its environment step instead of after it, so the round's batches
     /// cannot hold that step's transition (they are drawn from the memory as it was): a remote
     /// client then steps while the server learns, instead of one waiting for the other. The action
@@ -310,6 +315,14 @@ pub struct TrainingConfig {
 }
 
 impl TrainingConfig {
+    /// The replay memory's terminal reservoir.
+    pub fn reservoir(&self) -> TerminalReservoir {
+        TerminalReservoir {
+            capacity: self.terminal_reservoir,
+            share: self.terminal_share,
+        }
+    }
+
     /// Whether targets come from a periodically synced target copy.
     pub fn has_target(&self) -> bool {
         self.target_sync_every > 0 || self.target_sync_steps > 0
@@ -331,6 +344,8 @@ impl Default for TrainingConfig {
             double_q: false,
             q_learning_rate: 1.0,
             action_gap: 0.0,
+            terminal_reservoir: 0,
+            terminal_share: 0.0,
             overlap_env_step: false,
         }
     }
@@ -552,6 +567,27 @@ impl AgentConfig {
             return Err(error(
                 "training.action_gap",
                 format!("must be in [0, 1), got {}", t.action_gap),
+            ));
+        }
+        if t.terminal_reservoir > MAX_CAPACITY {
+            return Err(error(
+                "training.terminal_reservoir",
+                format!(
+                    "must be at most {MAX_CAPACITY}, got {}",
+                    t.terminal_reservoir
+                ),
+            ));
+        }
+        if !(0.0..1.0).contains(&t.terminal_share) {
+            return Err(error(
+                "training.terminal_share",
+                format!("must be in [0, 1), got {}", t.terminal_share),
+            ));
+        }
+        if (t.terminal_reservoir > 0) != (t.terminal_share > 0.0) {
+            return Err(error(
+                "training.terminal_share",
+                "a terminal reservoir needs a share of each batch, and a share needs a reservoir: set both or neither",
             ));
         }
         if t.target_sync_every > 0 && t.target_sync_steps > 0 {

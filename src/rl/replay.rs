@@ -10,6 +10,12 @@
 //! equal slice of the total), importance weights wᵢ = (N·P(i))^−β normalised by the largest weight in
 //! the batch, β annealed linearly to 1. A Tsetlin machine has no gradient to scale, so its trainer
 //! multiplies each sample's feedback probability by wᵢ instead (see `rl::approximator`).
+//!
+//! **Terminal reservoir** (optional): a second, smaller ring keeps a copy of every transition whose
+//! return ends in a termination (discount 0), and a fixed share of each batch is drawn from it
+//! uniformly. Once an agent stops failing, its last failures would otherwise leave the memory, and
+//! nothing would hold the values of the states before them down (Lipton et al., "Combating RL's
+//! Sisyphean curse with intrinsic fear", 2016; de Bruin et al., JMLR 19, 2018).
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -186,6 +192,17 @@ pub struct Sampled {
     pub weight: f64,
 }
 
+/// The terminal reservoir of a memory: how many terminal transitions it keeps, and the share of each
+/// batch drawn from it. Capacity 0 is no reservoir.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TerminalReservoir {
+    /// Terminal transitions kept (the oldest overwritten first).
+    pub capacity: usize,
+    /// Share of each batch drawn from the reservoir once it holds any, in [0, 1); the count is rounded
+    /// down, so at least one transition of a batch comes from the main memory.
+    pub share: f64,
+}
+
 /// The replay memory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Replay {
@@ -193,6 +210,13 @@ pub struct Replay {
     dim: usize,
     len: usize,
     next: usize,
+    /// Slots `capacity..capacity + reservoir.capacity` of the arrays below.
+    #[serde(default)]
+    reservoir: TerminalReservoir,
+    #[serde(default)]
+    reservoir_len: usize,
+    #[serde(default)]
+    reservoir_next: usize,
     #[serde(with = "crate::tm::packed")]
     obs: Vec<f32>,
     #[serde(with = "crate::tm::packed")]
@@ -209,38 +233,52 @@ pub struct Replay {
 }
 
 impl Replay {
-    /// An empty memory for observations of `dim` values.
-    pub fn new(config: ReplayConfig, dim: usize) -> Self {
+    /// An empty memory for observations of `dim` values, with `reservoir` beside it.
+    pub fn new(config: ReplayConfig, dim: usize, reservoir: TerminalReservoir) -> Self {
         let capacity = config.capacity();
         let tree =
             matches!(config, ReplayConfig::Prioritized { .. }).then(|| SumTree::new(capacity));
+        let slots = capacity + reservoir.capacity;
         Self {
             config,
             dim,
             len: 0,
             next: 0,
-            obs: vec![0.0; capacity * dim],
-            next_obs: vec![0.0; capacity * dim],
-            actions: vec![0; capacity],
-            returns: vec![0.0; capacity],
-            discounts: vec![0.0; capacity],
+            reservoir,
+            reservoir_len: 0,
+            reservoir_next: 0,
+            obs: vec![0.0; slots * dim],
+            next_obs: vec![0.0; slots * dim],
+            actions: vec![0; slots],
+            returns: vec![0.0; slots],
+            discounts: vec![0.0; slots],
             tree,
             max_priority: 1.0,
         }
     }
 
-    /// Checks that a deserialized memory is consistent for observations of `dim` values.
-    pub fn check_integrity(&self, dim: usize) -> Result<(), ReplayError> {
+    /// Checks that a deserialized memory is consistent for observations of `dim` values and has the
+    /// configured `reservoir`.
+    pub fn check_integrity(
+        &self,
+        dim: usize,
+        reservoir: TerminalReservoir,
+    ) -> Result<(), ReplayError> {
         self.config.validate().map_err(ReplayError::Config)?;
         let capacity = self.config.capacity();
+        let slots = capacity + self.reservoir.capacity;
+        let reservoir_ok = self.reservoir == reservoir
+            && self.reservoir_len <= reservoir.capacity
+            && self.reservoir_next < reservoir.capacity.max(1);
         let sized = self.dim == dim
             && self.len <= capacity
             && self.next < capacity
-            && self.obs.len() == capacity * dim
-            && self.next_obs.len() == capacity * dim
-            && self.actions.len() == capacity
-            && self.returns.len() == capacity
-            && self.discounts.len() == capacity;
+            && reservoir_ok
+            && self.obs.len() == slots * dim
+            && self.next_obs.len() == slots * dim
+            && self.actions.len() == slots
+            && self.returns.len() == slots
+            && self.discounts.len() == slots;
         let tree_ok = match (&self.config, &self.tree) {
             (ReplayConfig::Prioritized { .. }, Some(t)) => {
                 t.leaves >= capacity && t.nodes.len() == 2 * t.leaves
@@ -265,20 +303,44 @@ impl Replay {
         self.len == 0
     }
 
-    /// Stores a transition, overwriting the oldest when full.
+    /// Stores a transition, overwriting the oldest when full; a terminal one (discount 0) is also
+    /// copied into the reservoir, when there is one.
     pub fn push(&mut self, obs: &[f32], action: usize, ret: f64, next_obs: &[f32], discount: f64) {
         let i = self.next;
-        let d = self.dim;
-        self.obs[i * d..(i + 1) * d].copy_from_slice(obs);
-        self.next_obs[i * d..(i + 1) * d].copy_from_slice(next_obs);
-        self.actions[i] = action as u32;
-        self.returns[i] = ret;
-        self.discounts[i] = discount;
+        self.write(i, obs, action, ret, next_obs, discount);
         if let Some(tree) = &mut self.tree {
             tree.set(i, self.max_priority);
         }
         self.next = (i + 1) % self.config.capacity();
         self.len = (self.len + 1).min(self.config.capacity());
+        if discount == 0.0 && self.reservoir.capacity > 0 {
+            let slot = self.config.capacity() + self.reservoir_next;
+            self.write(slot, obs, action, ret, next_obs, discount);
+            self.reservoir_next = (self.reservoir_next + 1) % self.reservoir.capacity;
+            self.reservoir_len = (self.reservoir_len + 1).min(self.reservoir.capacity);
+        }
+    }
+
+    fn write(
+        &mut self,
+        slot: usize,
+        obs: &[f32],
+        action: usize,
+        ret: f64,
+        next_obs: &[f32],
+        discount: f64,
+    ) {
+        let d = self.dim;
+        self.obs[slot * d..(slot + 1) * d].copy_from_slice(obs);
+        self.next_obs[slot * d..(slot + 1) * d].copy_from_slice(next_obs);
+        self.actions[slot] = action as u32;
+        self.returns[slot] = ret;
+        self.discounts[slot] = discount;
+    }
+
+    /// Terminal transitions the reservoir holds.
+    pub fn reservoir_len(&self) -> usize {
+        self.reservoir_len
     }
 
     /// The observations of the last `n` transitions pushed (fewer while the memory holds fewer), oldest
@@ -316,12 +378,28 @@ impl Replay {
         self.discounts[i]
     }
 
-    /// Samples `batch` transitions into `out` (cleared first). `step` drives β's annealing.
+    /// Samples `batch` transitions into `out` (cleared first): the reservoir's share of them
+    /// uniformly from the reservoir (weight 1), the rest from the main memory. `step` drives β's
+    /// annealing.
     pub fn sample(&self, rng: &mut TmRng, batch: usize, step: u64, out: &mut Vec<Sampled>) {
         out.clear();
         if self.len == 0 {
             return;
         }
+        let from_reservoir = if self.reservoir_len > 0 {
+            ((self.reservoir.share * batch as f64) as usize).min(batch.saturating_sub(1))
+        } else {
+            0
+        };
+        self.sample_main(rng, batch - from_reservoir, step, out);
+        let first = self.config.capacity();
+        for _ in 0..from_reservoir {
+            let index = first + rng.random_range(0..self.reservoir_len);
+            out.push(Sampled { index, weight: 1.0 });
+        }
+    }
+
+    fn sample_main(&self, rng: &mut TmRng, batch: usize, step: u64, out: &mut Vec<Sampled>) {
         match (&self.config, &self.tree) {
             (
                 ReplayConfig::Prioritized {
@@ -354,8 +432,12 @@ impl Replay {
         }
     }
 
-    /// Updates a sampled transition's priority from its TD error (no-op for uniform replay).
+    /// Updates a sampled transition's priority from its TD error (no-op for uniform replay and for
+    /// the reservoir's transitions).
     pub fn update_priority(&mut self, index: usize, td_error: f64) {
+        if index >= self.config.capacity() {
+            return;
+        }
         if let (ReplayConfig::Prioritized { alpha, epsilon, .. }, Some(tree)) =
             (&self.config, &mut self.tree)
         {
@@ -478,7 +560,11 @@ mod tests {
 
     #[test]
     fn recent_observations_are_the_last_pushed_even_after_the_ring_wraps() {
-        let mut replay = Replay::new(ReplayConfig::Uniform { capacity: 5 }, 1);
+        let mut replay = Replay::new(
+            ReplayConfig::Uniform { capacity: 5 },
+            1,
+            TerminalReservoir::default(),
+        );
         for i in 0..3 {
             replay.push(&[i as f32], 0, 0.0, &[0.0], 1.0);
         }
@@ -519,7 +605,7 @@ mod tests {
             beta_steps: 1,
             epsilon: 1e-9,
         };
-        let mut replay = Replay::new(config, 1);
+        let mut replay = Replay::new(config, 1, TerminalReservoir::default());
         for i in 0..4 {
             replay.push(&[i as f32], 0, 0.0, &[0.0], 0.0);
         }
@@ -553,7 +639,7 @@ mod tests {
             beta_steps: 1,
             epsilon: 1e-9,
         };
-        let mut replay = Replay::new(config, 1);
+        let mut replay = Replay::new(config, 1, TerminalReservoir::default());
         replay.push(&[0.0], 0, 0.0, &[0.0], 0.0);
         replay.push(&[1.0], 0, 0.0, &[0.0], 0.0);
         replay.update_priority(0, 1.0);
@@ -577,7 +663,7 @@ mod tests {
             beta_steps: 10,
             epsilon: 1e-9,
         };
-        let mut replay = Replay::new(config, 1);
+        let mut replay = Replay::new(config, 1, TerminalReservoir::default());
         replay.push(&[0.0], 0, 0.0, &[0.0], 0.0);
         replay.update_priority(0, 7.0);
         replay.push(&[1.0], 0, 0.0, &[0.0], 0.0);
@@ -586,13 +672,59 @@ mod tests {
 
     #[test]
     fn uniform_replay_overwrites_the_oldest() {
-        let mut replay = Replay::new(ReplayConfig::Uniform { capacity: 2 }, 1);
+        let mut replay = Replay::new(
+            ReplayConfig::Uniform { capacity: 2 },
+            1,
+            TerminalReservoir::default(),
+        );
         for i in 0..3 {
             replay.push(&[i as f32], i, i as f64, &[0.0], 1.0);
         }
         assert_eq!(replay.len(), 2);
         assert_eq!(replay.obs(0), &[2.0]);
         assert_eq!(replay.obs(1), &[1.0]);
+    }
+
+    #[test]
+    fn the_reservoir_keeps_terminal_transitions_and_serves_its_share_of_each_batch() {
+        let reservoir = TerminalReservoir {
+            capacity: 2,
+            share: 0.25,
+        };
+        let mut replay = Replay::new(ReplayConfig::Uniform { capacity: 4 }, 1, reservoir);
+        let mut rng = TmRng::seed_from_u64(3);
+        let mut out = Vec::new();
+        // No terminal transition yet: the whole batch comes from the main memory.
+        replay.push(&[0.5], 0, 1.0, &[0.0], 0.9);
+        replay.sample(&mut rng, 8, 0, &mut out);
+        assert!(out.iter().all(|s| s.index < 4));
+        // Three terminal transitions: the reservoir keeps the last two, the main ring all of them
+        // until ten ordinary ones overwrite them there.
+        for t in 1..=3 {
+            replay.push(&[-(t as f32)], 1, 0.0, &[0.0], 0.0);
+        }
+        assert_eq!(replay.reservoir_len(), 2);
+        for t in 0..10 {
+            replay.push(&[t as f32], 0, 1.0, &[0.0], 0.9);
+        }
+        assert!((0..4).all(|i| replay.discount(i) > 0.0));
+        replay.sample(&mut rng, 8, 0, &mut out);
+        assert_eq!(out.len(), 8);
+        let kept: Vec<&Sampled> = out.iter().filter(|s| s.index >= 4).collect();
+        assert_eq!(kept.len(), 2, "a quarter of 8, rounded down");
+        for s in kept {
+            assert_eq!(replay.discount(s.index), 0.0);
+            assert!([-2.0, -3.0].contains(&replay.obs(s.index)[0]));
+            assert_eq!(s.weight, 1.0);
+        }
+        // At least one transition of a batch comes from the main memory.
+        replay.sample(&mut rng, 1, 0, &mut out);
+        assert!(out[0].index < 4);
+        assert!(replay.check_integrity(1, reservoir).is_ok());
+        assert_eq!(
+            replay.check_integrity(1, TerminalReservoir::default()),
+            Err(ReplayError::Arrays)
+        );
     }
 
     fn collect(nstep: &mut NStep, steps: &[(f64, bool, bool)]) -> Vec<(f32, f64, f64)> {

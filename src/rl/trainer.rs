@@ -169,7 +169,11 @@ impl Trainer {
             target,
             config,
         };
-        let replay = Replay::new(fresh.config.replay.clone(), dim);
+        let replay = Replay::new(
+            fresh.config.replay.clone(),
+            dim,
+            fresh.config.training.reservoir(),
+        );
         let mut trainer = Self::assemble(spec, fresh, replay, env, source);
         trainer.needs_warmup = remote && trainer.fits_on_warmup();
         Ok(trainer)
@@ -252,10 +256,10 @@ impl Trainer {
         let dim = spec.obs_dim();
         let replay = match checkpoint.replay.take() {
             Some(replay) => {
-                replay.check_integrity(dim)?;
+                replay.check_integrity(dim, config.training.reservoir())?;
                 replay
             }
-            None => Replay::new(config.replay.clone(), dim),
+            None => Replay::new(config.replay.clone(), dim, config.training.reservoir()),
         };
         checkpoint
             .nstep

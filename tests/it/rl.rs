@@ -196,6 +196,21 @@ fn configuration_errors_name_the_field() {
         ("/training/n_step", json!(0), "training.n_step"),
         ("/training/action_gap", json!(1.0), "training.action_gap"),
         ("/training/action_gap", json!(-0.1), "training.action_gap"),
+        (
+            "/training/terminal_share",
+            json!(1.0),
+            "training.terminal_share",
+        ),
+        (
+            "/training/terminal_share",
+            json!(0.25),
+            "training.terminal_share",
+        ),
+        (
+            "/training/terminal_reservoir",
+            json!(10_000_001),
+            "training.terminal_reservoir",
+        ),
         ("/env", json!("Pong-v5"), "env"),
         ("/exploration/end", json!(2.0), "exploration.end"),
         ("/replay/capacity", json!(0), "replay.capacity"),
@@ -268,6 +283,45 @@ fn drift_counts_what_training_changed_and_nothing_else() {
     // A DQN has no automata to compare.
     let dqn = Trainer::new(presets::get("cartpole-dqn").unwrap().config).unwrap();
     assert_eq!(drift(dqn.online(), dqn.online()), None);
+}
+
+#[test]
+fn the_terminal_reservoir_keeps_falls_through_training_and_checkpoints() {
+    use clausal::rl::trainer::Checkpoint;
+    let mut config = small_config();
+    config.training.n_step = 3;
+    config.training.learning_starts = 50;
+    config.training.terminal_reservoir = 4;
+    config.training.terminal_share = 0.25;
+    let mut trainer = Trainer::new(config.clone()).unwrap();
+    // One fall: its last three transitions end in the termination.
+    let first = trainer.run_episode().unwrap();
+    assert!(!first.win);
+    assert_eq!(trainer.replay().reservoir_len(), 3);
+    for _ in 0..3 {
+        trainer.run_episode().unwrap();
+    }
+    assert_eq!(
+        trainer.replay().reservoir_len(),
+        4,
+        "full, oldest overwritten"
+    );
+    let saved = trainer.checkpoint(true);
+    let bytes = saved.to_bytes();
+    let mut resumed = Trainer::from_checkpoint(Checkpoint::from_bytes(&bytes).unwrap(), source())
+        .expect("a checkpoint with a reservoir restores");
+    assert_eq!(resumed.replay(), trainer.replay());
+    assert_eq!(
+        resumed.run_episode().unwrap().episode_return,
+        trainer.run_episode().unwrap().episode_return,
+        "resuming changes nothing"
+    );
+    // A stored memory whose reservoir is not the configured one is refused.
+    let mut v = serde_json::to_value(trainer.checkpoint(true)).unwrap();
+    *v.pointer_mut("/config/training/terminal_reservoir")
+        .unwrap() = json!(5);
+    let c: Checkpoint = serde_json::from_value(v).unwrap();
+    assert!(Trainer::from_checkpoint(c, source()).is_err());
 }
 
 #[test]
