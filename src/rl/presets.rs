@@ -333,21 +333,20 @@ fn mountaincar_tm() -> AgentConfig {
     }
 }
 
-/// Tuned on training seeds 1–8 only (`clausal bench learning auto-tm --patch '{"env":"Acrobot-v1", …}'`,
-/// see docs/learning.md): `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature,
+/// `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature over the declared bounds,
 /// 1500 clauses per action, T = 7500, s = 3, linear feedback, optimistic, learning from predicted
-/// error, Q in [−99.3, 0], 20-step returns, advantage learning with κ = 0.9) with one change: a target
-/// copy every 250 batches instead of 1000. Advantage learning is what made Acrobot learnable: it widens
-/// the small differences between the torques' Q-values that decide the action (seeds 1–4 at 100 000
-/// steps, with a target every 250 batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it,
-/// −92.5 and 4/4 with it; with 48 bits −86.5, 4/4; seeds 5–8 −85.8, 4/4).
+/// error, Q in [−99.3, 0], 20-step returns, advantage learning with κ = 0.9, a target copy every 250
+/// batches), found on training seeds 1–8 only (`clausal bench learning auto-tm --patch
+/// '{"env":"Acrobot-v1", …}'`, see docs/learning.md) before `auto-tm` took its target cadence.
+/// Advantage learning is what made Acrobot learnable: it widens the small differences between the
+/// torques' Q-values that decide the action (seeds 1–4 at 100 000 steps, with a target every 250
+/// batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it, −92.5 and 4/4 with it; with 48 bits
+/// −86.5, 4/4; seeds 5–8 −85.8, 4/4).
 ///
-/// It is built from [`auto_tm`], so a change to the derivation changes this preset too: re-measure it.
+/// It is [`auto_tm`] for Acrobot-v1, so a change to the derivation changes this preset too: re-measure it.
 fn acrobot_tm() -> AgentConfig {
     let spec = env::spec("Acrobot-v1").expect("embedded");
-    let mut config = auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA);
-    config.training.target_sync_every = 250;
-    config
+    auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA)
 }
 
 /// The discount `auto-tm` uses.
@@ -373,7 +372,10 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 /// derivation as the embedded ones.
 ///
 /// * Encoder: 48 thermometer bits per feature over the declared bounds when every feature has
-///   both; otherwise thresholds at the quantiles of 5000 warm-up observations.
+///   both; otherwise 24 bits per feature at the quantiles of 5000 warm-up observations. Bits spread
+///   evenly over declared bounds also cover what is never visited (Acrobot-v1's velocity bounds are
+///   far wider than its swings), so they get twice as many; quantile bits sit where the observations
+///   are (on CartPole-v1's tuning seeds 48 of them learned no better than 24, at half the speed).
 /// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (1000 to
 ///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
 ///   (optimistic) and learning from the error of the value they predict — the two choices that
@@ -382,7 +384,7 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 /// * Learning: 20-step returns, advantage learning with an action gap of 0.9 (targets lowered by
 ///   0.9 × what an action loses against the greedy one, so the small differences between actions'
 ///   Q-values that decide the action are widened tenfold), replay of the last 20 000 transitions,
-///   batches of 16 every step, a target synced every 1000 batches; ε from 0.1 to 0.01 over 20 000
+///   batches of 16 every step, a target synced every 250 batches; ε from 0.1 to 0.01 over 20 000
 ///   steps (the optimistic machines explore the rest); each step's round trained before the step
 ///   (`overlap_env_step`), so a remote client steps while the server learns; the best evaluated
 ///   policy served.
@@ -393,15 +395,14 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
         .observations
         .iter()
         .all(|f| f.low.is_some() && f.high.is_some());
-    let bins = 48;
     let encoder = if bounded {
         EncoderConfig::Thermometer {
-            bins,
+            bins: 48,
             ranges: RangeSpec::Default,
         }
     } else {
         EncoderConfig::QuantileThermometer {
-            bins,
+            bins: 24,
             warmup_steps: 5000,
         }
     };
@@ -437,7 +438,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             batch_size: 16,
             updates_per_train: 1,
             n_step: 20,
-            target_sync_every: 1000,
+            target_sync_every: 250,
             action_gap: 0.9,
             overlap_env_step: true,
             ..TrainingConfig::default()
@@ -550,7 +551,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation with a target every 250 batches: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
@@ -690,7 +691,10 @@ mod tests {
             panic!("auto-tm is an IW-RTM");
         };
         // Two of CartPole's features are unbounded: thresholds come from warm-up quantiles.
-        assert!(matches!(encoder, EncoderConfig::QuantileThermometer { .. }));
+        assert!(matches!(
+            encoder,
+            EncoderConfig::QuantileThermometer { bins: 24, .. }
+        ));
         let [lo, hi] = q_range.unwrap();
         assert_eq!(lo, 0.0);
         assert!((hi - (1.0 - 0.99_f64.powi(500)) / 0.01).abs() < 1e-9);
@@ -705,10 +709,21 @@ mod tests {
         else {
             panic!("auto-tm is an IW-RTM");
         };
-        assert!(matches!(encoder, EncoderConfig::Thermometer { .. }));
+        assert!(matches!(
+            encoder,
+            EncoderConfig::Thermometer { bins: 48, .. }
+        ));
         assert_eq!(q_range.unwrap()[1], 0.0);
         assert!(q_range.unwrap()[0] < -99.0);
         assert_eq!(tm.clauses, 1500);
+        // acrobot-tm is auto-tm's derivation for Acrobot-v1, seed aside.
+        assert_eq!(
+            AgentConfig {
+                seed: 1,
+                ..acrobot.clone()
+            },
+            get("acrobot-tm").unwrap().config
+        );
         // A discount given in the request is the one the Q range is derived for.
         let patient = auto(serde_json::json!({"env": "Acrobot-v1", "gamma": 0.995}));
         let ApproximatorConfig::IwRtm { q_range, .. } = &patient.approximator else {
