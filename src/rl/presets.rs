@@ -720,7 +720,7 @@ mod tests {
         assert_eq!(
             AgentConfig {
                 seed: 1,
-                ..acrobot.clone()
+                ..acrobot.clone().into()
             },
             get("acrobot-tm").unwrap().config
         );
