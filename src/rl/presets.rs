@@ -375,7 +375,8 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   both; otherwise 24 bits per feature at the quantiles of 5000 warm-up observations. Bits spread
 ///   evenly over declared bounds also cover what is never visited (Acrobot-v1's velocity bounds are
 ///   far wider than its swings), so they get twice as many; quantile bits sit where the observations
-///   are (on CartPole-v1's tuning seeds 48 of them learned no better than 24, at half the speed).
+///   are (on CartPole-v1's tuning seeds 48 of them first solved no sooner than 24 — a median of
+///   65 000 steps against 64 000 — at twice the time per step).
 /// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (1000 to
 ///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
 ///   (optimistic) and learning from the error of the value they predict — the two choices that

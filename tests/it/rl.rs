@@ -322,6 +322,13 @@ fn the_terminal_reservoir_keeps_falls_through_training_and_checkpoints() {
         .unwrap() = json!(5);
     let c: Checkpoint = serde_json::from_value(v).unwrap();
     assert!(Trainer::from_checkpoint(c, source()).is_err());
+    // A truncated episode's last steps bootstrap and stay out of it: a random MountainCar episode
+    // runs into the 200-step limit.
+    config.env = "MountainCar-v0".into();
+    config.training.learning_starts = u64::MAX;
+    let mut car = Trainer::new(config).unwrap();
+    assert_eq!(car.run_episode().unwrap().steps, 200);
+    assert_eq!(car.replay().reservoir_len(), 0);
 }
 
 #[test]
