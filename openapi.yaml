@@ -878,6 +878,8 @@ components:
         threshold: {type: [number, "null"], description: The mean return that counts as solved (default the environment's).}
         eval_every: {type: integer, minimum: 1, default: 10, description: "With keep_best or stop_when_solved, evaluate every this many episodes (of the request's eval_episodes each) when a training request sets no eval_every of its own."}
         confirm_episodes: {type: integer, minimum: 0, maximum: 1000, default: 0, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (0: none)."}
+        average_snapshots: {type: integer, minimum: 0, maximum: 16, default: 0, description: "Act greedily (evaluate, confirm, serve) with one approximator pooling the clauses of the learner's last this many snapshots, its value that of their mean vote sum (0 or 1: the learner alone). Tsetlin machines only; training and exploration still use the learner."}
+        snapshot_every: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 5, description: Episodes between the snapshots average_snapshots pools (at least 1 when it pools more than one).}
     Approximator:
       description: The Q-function approximator, by kind.
       oneOf:

@@ -202,6 +202,60 @@ impl Approximator {
         }
     }
 
+    /// One approximator whose machines vote with the clauses of all of `members` (snapshots of one
+    /// Tsetlin-machine approximator): each action's value is that of the members' mean vote sum (see
+    /// [`Regressor::pooled`]). `None` for the MLP, for no members, or for members of other shapes.
+    pub fn pooled(members: &[&Approximator]) -> Option<Approximator> {
+        let pool = |get: &dyn Fn(&Approximator) -> Option<&Regressor>| {
+            let machines: Option<Vec<&Regressor>> = members.iter().map(|m| get(m)).collect();
+            Regressor::pooled(&machines?).ok()
+        };
+        let pool_multi = |get: &dyn Fn(&Approximator) -> Option<&MultiOutputRegressor>| {
+            let machines: Option<Vec<&MultiOutputRegressor>> =
+                members.iter().map(|m| get(m)).collect();
+            MultiOutputRegressor::pooled(&machines?).ok()
+        };
+        let first = members.first()?;
+        if members.iter().any(|m| m.encoder() != first.encoder()) {
+            return None;
+        }
+        match first {
+            Approximator::PerAction { encoder, machines } => {
+                let pooled = (0..machines.len())
+                    .map(|a| {
+                        pool(&|m| match m {
+                            Approximator::PerAction { machines, .. } => machines.get(a),
+                            _ => None,
+                        })
+                    })
+                    .collect::<Option<Vec<_>>>()?;
+                Some(Approximator::PerAction {
+                    encoder: encoder.clone(),
+                    machines: pooled,
+                })
+            }
+            Approximator::Shared { encoder, .. } => Some(Approximator::Shared {
+                encoder: encoder.clone(),
+                machine: Box::new(pool_multi(&|m| match m {
+                    Approximator::Shared { machine, .. } => Some(machine),
+                    _ => None,
+                })?),
+            }),
+            Approximator::Dueling { encoder, .. } => Some(Approximator::Dueling {
+                encoder: encoder.clone(),
+                value: Box::new(pool(&|m| match m {
+                    Approximator::Dueling { value, .. } => Some(value),
+                    _ => None,
+                })?),
+                advantage: Box::new(pool_multi(&|m| match m {
+                    Approximator::Dueling { advantage, .. } => Some(advantage),
+                    _ => None,
+                })?),
+            }),
+            Approximator::Mlp(_) => None,
+        }
+    }
+
     /// Whether every Tsetlin machine has the hyperparameters `config` gives it (always true for the
     /// MLP).
     pub fn machines_match(&self, config: &ApproximatorConfig) -> bool {

@@ -22,6 +22,12 @@ pub enum CheckpointError {
     /// The best kept policy is inconsistent.
     #[error("best policy: {0}")]
     Best(IntegrityError),
+    /// A snapshot pooled for acting is inconsistent or not of the configured machines.
+    #[error("policy snapshot: {0}")]
+    Snapshot(IntegrityError),
+    /// A snapshot pooled for acting is not of the machines being trained.
+    #[error("a policy snapshot is not of the configured machines")]
+    SnapshotMachines,
     /// The approximator is of another kind than the configuration names.
     #[error("the approximator is not of the configured kind")]
     Kind,
@@ -87,6 +93,10 @@ pub struct Checkpoint {
     /// The best evaluated policy so far (kept with `selection.keep_best`).
     #[serde(default)]
     pub best: Option<BestPolicy>,
+    /// The learner's last snapshots, oldest first, that the acting policy pools (with
+    /// `selection.average_snapshots`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub snapshots: Vec<Approximator>,
 }
 
 /// Why stored checkpoint bytes are not a checkpoint.

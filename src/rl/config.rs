@@ -409,12 +409,22 @@ pub struct Selection {
     /// it can no longer beat it. Periodic evaluations reuse the same start states, so the best of many
     /// of them overrates its policy; the confirmation does not.
     pub confirm_episodes: u32,
+    /// Act greedily (evaluate, confirm, serve) with the pooled votes of the Tsetlin machines as they
+    /// were at the last this many snapshots, one taken every `snapshot_every` episodes, instead of
+    /// the machine being trained alone (0 or 1: the machine being trained). Training and its
+    /// exploration still use the machine being trained; only the policy acting on its behalf is the
+    /// pool, whose moves from one snapshot to the next are smaller than the learner's.
+    pub average_snapshots: u32,
+    /// Episodes between the snapshots that `average_snapshots` pools.
+    pub snapshot_every: u64,
 }
 
 /// How far the seeds of keep-best confirmations are from the agent's `eval_seed`.
 pub const CONFIRM_SEED_OFFSET: u64 = 2_000_000;
 /// Most episodes a keep-best confirmation runs.
 pub const MAX_CONFIRM_EPISODES: u32 = 1000;
+/// Most snapshots `selection.average_snapshots` may pool.
+pub const MAX_AVERAGE_SNAPSHOTS: u32 = 16;
 
 impl Default for Selection {
     fn default() -> Self {
@@ -424,6 +434,8 @@ impl Default for Selection {
             threshold: None,
             eval_every: 10,
             confirm_episodes: 0,
+            average_snapshots: 0,
+            snapshot_every: 5,
         }
     }
 }
@@ -528,6 +540,7 @@ impl AgentConfig {
         if self.selection.eval_every == 0 {
             return Err(error("selection.eval_every", "must be at least 1"));
         }
+        self.validate_averaging()?;
         if self.selection.confirm_episodes > MAX_CONFIRM_EPISODES {
             return Err(error(
                 "selection.confirm_episodes",
@@ -670,6 +683,54 @@ impl AgentConfig {
                     ));
                 }
             }
+        }
+        Ok(())
+    }
+}
+
+impl AgentConfig {
+    /// Checks `selection.average_snapshots` and `selection.snapshot_every`: the pool must be of
+    /// Tsetlin machines and no larger than one agent's machines may be.
+    fn validate_averaging(&self) -> Result<(), ConfigError> {
+        let selection = &self.selection;
+        let k = selection.average_snapshots;
+        if k > MAX_AVERAGE_SNAPSHOTS {
+            return Err(error(
+                "selection.average_snapshots",
+                format!("must be at most {MAX_AVERAGE_SNAPSHOTS}, got {k}"),
+            ));
+        }
+        if k <= 1 {
+            return Ok(());
+        }
+        if selection.snapshot_every == 0 {
+            return Err(error("selection.snapshot_every", "must be at least 1"));
+        }
+        let Some((_, tm, _)) = self.approximator.tm_parts() else {
+            return Err(error(
+                "selection.average_snapshots",
+                "pools Tsetlin machines; the MLP has none",
+            ));
+        };
+        let k = k as usize;
+        let machines = match &self.approximator {
+            ApproximatorConfig::MultiOutput { .. } => vec![tm],
+            ApproximatorConfig::Dueling { value, .. } => vec![tm, value],
+            _ => vec![tm; self.spec()?.n_actions()],
+        };
+        let total: usize = machines.iter().map(|m| m.clauses).sum();
+        let too_large = machines.iter().any(|m| {
+            m.clauses * k > crate::tm::MAX_CLAUSES || u64::from(m.threshold) * k as u64 > 1 << 30
+        }) || total * k > MAX_CLAUSES_TIMES_ACTIONS;
+        if too_large {
+            return Err(error(
+                "selection.average_snapshots",
+                format!(
+                    "pooling {k} snapshots makes machines too large: at most {} clauses and T ≤ 2^30 \
+                     per machine, {MAX_CLAUSES_TIMES_ACTIONS} clauses in all",
+                    crate::tm::MAX_CLAUSES
+                ),
+            ));
         }
         Ok(())
     }

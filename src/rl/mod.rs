@@ -34,6 +34,7 @@ pub mod prune;
 pub mod replay;
 pub mod rollout;
 pub mod schedule;
+pub mod snapshots;
 pub mod trainer;
 
 pub use approximator::Approximator;

@@ -21,6 +21,7 @@ pub use super::checkpoint::{BestPolicy, Checkpoint, CheckpointDecodeError, Check
 use super::config::{AgentConfig, CONFIRM_SEED_OFFSET, ConfigError, ValidConfig};
 use super::eval::{self, EvaluationReport, confirm, warmup_observations};
 use super::replay::{NStep, Replay, Sampled};
+use super::snapshots::SnapshotPool;
 use crate::encode::EncoderConfig;
 use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, Slot};
 use crate::timestamp::Timestamp;
@@ -98,6 +99,8 @@ pub struct Trainer {
     online: Approximator,
     target: Option<Approximator>,
     best: Option<BestPolicy>,
+    /// The learner's snapshots the acting policy pools (`selection.average_snapshots`).
+    snapshots: SnapshotPool,
     replay: Replay,
     nstep: NStep,
     rng: TmRng,
@@ -164,6 +167,7 @@ impl Trainer {
             obs: vec![0.0; dim],
             env: env.snapshot(),
             best: None,
+            snapshots: Vec::new(),
             replay: None,
             online,
             target,
@@ -214,6 +218,7 @@ impl Trainer {
             obs: self.obs.clone(),
             env: self.env.snapshot(),
             best: self.best.clone(),
+            snapshots: self.snapshots.members().to_vec(),
         }
     }
 
@@ -252,6 +257,17 @@ impl Trainer {
             best.approximator
                 .check_integrity(spec)
                 .map_err(CheckpointError::Best)?;
+        }
+        for snapshot in &checkpoint.snapshots {
+            snapshot
+                .check_integrity(spec)
+                .map_err(CheckpointError::Snapshot)?;
+            if snapshot.kind() != config.approximator.kind()
+                || !snapshot.machines_match(&config.approximator)
+                || snapshot.encoder() != checkpoint.online.encoder()
+            {
+                return Err(CheckpointError::SnapshotMachines);
+            }
         }
         let dim = spec.obs_dim();
         let replay = match checkpoint.replay.take() {
@@ -318,6 +334,7 @@ impl Trainer {
             online: state.online,
             target: state.target,
             best: state.best,
+            snapshots: SnapshotPool::restore(state.snapshots, &state.config.selection),
             spec,
             config: state.config,
         }
@@ -343,8 +360,15 @@ impl Trainer {
     pub fn served(&self) -> &Approximator {
         match (&self.best, self.config.selection.keep_best) {
             (Some(best), true) => &best.approximator,
-            _ => &self.online,
+            _ => self.acting(),
         }
+    }
+
+    /// The policy acting greedily on the learner's behalf (evaluated, confirmed and, without a kept
+    /// best, served): the pool of its last snapshots with `selection.average_snapshots`, else the
+    /// approximator being trained.
+    pub fn acting(&self) -> &Approximator {
+        self.snapshots.acting(&self.online)
     }
 
     /// The best evaluation so far, when the agent keeps its best policy.
@@ -383,7 +407,7 @@ impl Trainer {
             0 => None,
             episodes => {
                 let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
-                let Some(confirmed) = confirm(&self.online, &self.source, episodes, seed, bar)?
+                let Some(confirmed) = confirm(self.acting(), &self.source, episodes, seed, bar)?
                 else {
                     return Ok(false);
                 };
@@ -391,7 +415,7 @@ impl Trainer {
             }
         };
         self.best = Some(BestPolicy {
-            approximator: self.online.clone(),
+            approximator: self.acting().clone(),
             evaluation: evaluation.clone(),
             confirmed_return,
         });
@@ -418,10 +442,10 @@ impl Trainer {
         self.config.exploration.epsilon(self.episodes, self.steps)
     }
 
-    /// Greedy evaluation of the current approximator on the configured evaluation seeds.
+    /// Greedy evaluation of the acting policy ([`Self::acting`]) on the configured evaluation seeds.
     pub fn evaluate(&self, episodes: u32) -> Result<EvaluationReport, EnvError> {
         let seed = self.config.eval_seed;
-        let evaluation = eval::evaluate(&self.online, &self.source, episodes, seed, &|| false)?;
+        let evaluation = eval::evaluate(self.acting(), &self.source, episodes, seed, &|| false)?;
         Ok(evaluation.report(self.episodes, self.steps))
     }
 
@@ -555,6 +579,8 @@ impl Trainer {
             self.train_round();
         }
         report.learning = self.learning_stats();
+        self.snapshots
+            .after_episode(self.episodes, &self.online, &self.config.selection);
         self.episode_return = 0.0;
         self.episode_steps = 0;
         self.next_reset = Some(None);

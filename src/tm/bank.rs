@@ -184,6 +184,31 @@ impl ClauseBank {
         .expect("a selection of a valid bank is valid")
     }
 
+    /// The clauses of several banks one after another, their automata as they are (the pooling of
+    /// snapshots of one machine); `None` when the banks differ in input bits or state bits, or
+    /// there are none.
+    pub fn concat(banks: &[&ClauseBank]) -> Option<ClauseBank> {
+        let first = banks.first()?;
+        if banks
+            .iter()
+            .any(|b| b.n_features != first.n_features || b.state_bits != first.state_bits)
+        {
+            return None;
+        }
+        let cell = first.words * first.state_bits as usize;
+        let mut planes = Vec::with_capacity(banks.iter().map(|b| b.n_clauses * cell).sum());
+        for bank in banks {
+            planes.extend_from_slice(&bank.planes[..bank.n_clauses * cell]);
+        }
+        ClauseBank::try_from(BankData {
+            n_clauses: banks.iter().map(|b| b.n_clauses).sum(),
+            n_features: first.n_features,
+            state_bits: first.state_bits,
+            planes,
+        })
+        .ok()
+    }
+
     /// Number of clauses.
     pub fn n_clauses(&self) -> usize {
         self.n_clauses

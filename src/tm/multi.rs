@@ -23,7 +23,7 @@ use super::explain::Explanation;
 use super::feedback::{TypeI, type_i, type_ii};
 use super::literals::Literals;
 use super::random::{Streams, select_clauses};
-use super::regressor::{check_bank, check_input, corrupt, type_i_params};
+use super::regressor::{check_bank, check_input, corrupt, pool_parts, type_i_params};
 
 /// A regression Tsetlin machine with `outputs` outputs over one shared clause bank.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,6 +86,32 @@ impl MultiOutputRegressor {
             bank: self.bank.select(clauses),
             outputs: self.outputs,
             weights: padded,
+            rng: Streams::new(config.seed),
+            config,
+        })
+    }
+
+    /// One machine voting with all the clauses of `members` (snapshots of one machine, equal in
+    /// configuration and outputs), as [`Regressor::pooled`](super::Regressor::pooled) does.
+    pub fn pooled(members: &[&MultiOutputRegressor]) -> Result<Self, TmError> {
+        let first = members.first().ok_or_else(|| corrupt("nothing to pool"))?;
+        if members
+            .iter()
+            .any(|m| m.config != first.config || m.outputs != first.outputs)
+        {
+            return Err(corrupt("pooled machines must share one configuration"));
+        }
+        let banks: Vec<&ClauseBank> = members.iter().map(|m| &m.bank).collect();
+        let (config, bank) = pool_parts(&first.config, &banks)?;
+        let mut weights = vec![0; blocks_for(config.clauses) * LANES * first.outputs];
+        let per_member = first.config.clauses * first.outputs;
+        for (chunk, m) in weights.chunks_mut(per_member).zip(members) {
+            chunk.copy_from_slice(&m.weights[..per_member]);
+        }
+        Ok(Self {
+            bank,
+            outputs: first.outputs,
+            weights,
             rng: Streams::new(config.seed),
             config,
         })

@@ -78,6 +78,32 @@ impl Regressor {
         })
     }
 
+    /// One machine voting with all the clauses of `members` (snapshots of one machine, equal in
+    /// configuration): its threshold is the sum of theirs, so its output is that of their mean vote
+    /// sum (the mean of their outputs wherever no member's sum passes its own threshold). Fails when
+    /// there are no members, they differ, or the pooled machine would be too large.
+    pub fn pooled(members: &[&Regressor]) -> Result<Self, TmError> {
+        let first = members.first().ok_or_else(|| corrupt("nothing to pool"))?;
+        if members.iter().any(|m| m.config != first.config) {
+            return Err(corrupt("pooled machines must share one configuration"));
+        }
+        let banks: Vec<&ClauseBank> = members.iter().map(|m| &m.bank).collect();
+        let (config, bank) = pool_parts(&first.config, &banks)?;
+        let mut weights = padded_weights(config.clauses, 0);
+        for (slot, w) in weights
+            .iter_mut()
+            .zip(members.iter().flat_map(|m| m.weights()))
+        {
+            *slot = *w;
+        }
+        Ok(Self {
+            bank,
+            weights,
+            rng: Streams::new(config.seed),
+            config,
+        })
+    }
+
     /// The hyperparameters.
     pub fn config(&self) -> &TmConfig {
         &self.config
@@ -212,6 +238,27 @@ pub(super) fn type_i_params(config: &TmConfig) -> TypeIParams {
     }
 }
 
+/// The configuration and clause bank of a machine pooling `banks`, snapshots of one machine configured
+/// as `config`: all their clauses, and the sum of their thresholds.
+pub(super) fn pool_parts(
+    config: &TmConfig,
+    banks: &[&ClauseBank],
+) -> Result<(TmConfig, ClauseBank), TmError> {
+    let k = banks.len();
+    let threshold = u32::try_from(k)
+        .ok()
+        .and_then(|k| config.threshold.checked_mul(k))
+        .ok_or_else(|| corrupt("the pooled threshold is too large"))?;
+    let pooled = TmConfig {
+        clauses: config.clauses * k,
+        threshold,
+        ..config.clone()
+    };
+    pooled.validate()?;
+    let bank = ClauseBank::concat(banks).ok_or_else(|| corrupt("banks differ in shape"))?;
+    Ok((pooled, bank))
+}
+
 /// An integrity error.
 pub(super) fn corrupt(message: &str) -> TmError {
     TmError::InvalidConfig {
@@ -276,6 +323,61 @@ mod tests {
         }
         assert_eq!(m.weights(), &[1]);
         assert_eq!(m.predict(&x), 0.0);
+    }
+
+    #[test]
+    fn a_pooled_machine_predicts_the_mean_of_its_members_below_their_thresholds() {
+        let config = TmConfig {
+            clauses: 8,
+            threshold: 1000,
+            weighted: true,
+            y_min: 0.0,
+            y_max: 10.0,
+            ..TmConfig::default()
+        };
+        let inputs = [
+            [true, false, true],
+            [false, true, true],
+            [false, false, false],
+        ];
+        let members: Vec<Regressor> = (0..3u64)
+            .map(|seed| {
+                let mut m = Regressor::new(
+                    TmConfig {
+                        seed,
+                        ..config.clone()
+                    },
+                    3,
+                )
+                .unwrap();
+                for (i, x) in inputs.iter().cycle().take(300).enumerate() {
+                    m.fit(&Literals::from_bits(x), (i % 7) as f64);
+                }
+                m
+            })
+            .collect();
+        // Seeds are part of the configuration: members must share one, as snapshots do.
+        assert!(Regressor::pooled(&members.iter().collect::<Vec<_>>()).is_err());
+        let members: Vec<Regressor> = members
+            .into_iter()
+            .map(|mut m| {
+                m.config.seed = 0;
+                m
+            })
+            .collect();
+        let refs: Vec<&Regressor> = members.iter().collect();
+        let pooled = Regressor::pooled(&refs).unwrap();
+        assert_eq!(pooled.config().clauses, 24);
+        assert_eq!(pooled.config().threshold, 3000);
+        for x in &inputs {
+            let x = Literals::from_bits(x);
+            let votes: Vec<i64> = members.iter().map(|m| m.votes(&x)).collect();
+            assert!(votes.iter().all(|&v| v < 1000));
+            assert_eq!(pooled.votes(&x), votes.iter().sum::<i64>());
+            let mean = members.iter().map(|m| m.predict(&x)).sum::<f64>() / 3.0;
+            assert!((pooled.predict(&x) - mean).abs() < 1e-9);
+        }
+        assert!(Regressor::pooled(&[]).is_err());
     }
 
     #[test]

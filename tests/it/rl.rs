@@ -212,6 +212,11 @@ fn configuration_errors_name_the_field() {
             "training.terminal_reservoir",
         ),
         ("/env", json!("Pong-v5"), "env"),
+        (
+            "/selection/average_snapshots",
+            json!(17),
+            "selection.average_snapshots",
+        ),
         ("/exploration/end", json!(2.0), "exploration.end"),
         ("/replay/capacity", json!(0), "replay.capacity"),
         (
@@ -237,6 +242,35 @@ fn configuration_errors_name_the_field() {
         .validate()
         .unwrap_err();
     assert!(err.message.contains("clauses × machines"), "{err}");
+    // Policy averaging: snapshots at some cadence, pooled within the machine limits, of Tsetlin
+    // machines only.
+    let averaging = |mut config: AgentConfig, k: u32, every: u64| {
+        config.selection.average_snapshots = k;
+        config.selection.snapshot_every = every;
+        config.validate().map_err(|e| e.field)
+    };
+    assert_eq!(averaging(small_config(), 16, 1), Ok(()));
+    assert_eq!(
+        averaging(small_config(), 2, 0),
+        Err("selection.snapshot_every".to_string())
+    );
+    assert_eq!(averaging(small_config(), 1, 0), Ok(()), "1 snapshot: off");
+    let mut large = small_config();
+    large.approximator = serde_json::from_value(json!({
+        "kind": "iw_rtm",
+        "encoder": {"kind": "thermometer", "bins": 8},
+        "tm": {"clauses": 20_000, "T": 100}
+    }))
+    .unwrap();
+    assert_eq!(
+        averaging(large, 6, 5),
+        Err("selection.average_snapshots".to_string())
+    );
+    let dqn = presets::get("cartpole-dqn").unwrap().config;
+    assert_eq!(
+        averaging(dqn, 2, 5),
+        Err("selection.average_snapshots".to_string())
+    );
     let mut v = base.clone();
     v["surprise"] = json!(1);
     assert!(
@@ -329,6 +363,117 @@ fn the_terminal_reservoir_keeps_falls_through_training_and_checkpoints() {
     let mut car = Trainer::new(config).unwrap();
     assert_eq!(car.run_episode().unwrap().steps, 200);
     assert_eq!(car.replay().reservoir_len(), 0);
+}
+
+#[test]
+fn policy_averaging_acts_with_the_pool_of_the_last_snapshots_across_checkpoints() {
+    use clausal::rl::Approximator;
+    use clausal::rl::eval;
+    use clausal::rl::trainer::Checkpoint;
+    let clauses = |a: &Approximator| match a {
+        Approximator::PerAction { machines, .. } => machines
+            .iter()
+            .map(|m| m.config().clauses)
+            .collect::<Vec<_>>(),
+        other => panic!("per-action machines, got {}", other.kind()),
+    };
+    let mut config = small_config();
+    config.selection.average_snapshots = 3;
+    config.selection.snapshot_every = 2;
+    let mut trainer = Trainer::new(config).unwrap();
+    trainer.run_episode().unwrap();
+    assert_eq!(trainer.acting(), trainer.online(), "no snapshot yet");
+    trainer.run_episode().unwrap();
+    assert_eq!(clauses(trainer.acting()), [50, 50], "one snapshot");
+    for _ in 0..6 {
+        trainer.run_episode().unwrap();
+    }
+    // Snapshots after episodes 2, 4, 6 and 8: the last three are pooled.
+    let saved = trainer.checkpoint(true);
+    assert_eq!(saved.snapshots.len(), 3);
+    assert_eq!(clauses(trainer.acting()), [150, 150]);
+    let members: Vec<&Approximator> = saved.snapshots.iter().collect();
+    assert_eq!(
+        Approximator::pooled(&members).as_ref(),
+        Some(trainer.acting())
+    );
+    assert_ne!(trainer.acting(), trainer.online());
+    assert_eq!(
+        trainer.served(),
+        trainer.acting(),
+        "served without keep_best"
+    );
+    // What is evaluated is the pool, not the learner.
+    let pooled = eval::evaluate(trainer.acting(), trainer.source(), 3, 1_000_000, &|| false)
+        .unwrap()
+        .mean();
+    assert_eq!(trainer.evaluate(3).unwrap().mean_return, pooled);
+    // A checkpoint keeps the snapshots: resuming acts with the same pool and goes on identically.
+    let bytes = saved.to_bytes();
+    let mut resumed = Trainer::from_checkpoint(Checkpoint::from_bytes(&bytes).unwrap(), source())
+        .expect("a checkpoint with snapshots restores");
+    assert_eq!(resumed.acting(), trainer.acting());
+    for _ in 0..2 {
+        assert_eq!(
+            resumed.run_episode().unwrap().episode_return,
+            trainer.run_episode().unwrap().episode_return
+        );
+    }
+    assert_eq!(resumed.acting(), trainer.acting());
+    // A snapshot of other machines is refused.
+    let mut other = small_config();
+    other.approximator = serde_json::from_value(json!({
+        "kind": "iw_rtm",
+        "encoder": {"kind": "thermometer", "bins": 8},
+        "tm": {"clauses": 40, "T": 100}
+    }))
+    .unwrap();
+    let mut stray = saved.clone();
+    stray.snapshots[0] = Trainer::new(other).unwrap().online().clone();
+    assert!(Trainer::from_checkpoint(stray, source()).is_err());
+}
+
+#[test]
+fn a_pool_of_copies_of_one_approximator_acts_as_it_does_for_every_machine_kind() {
+    use clausal::rl::Approximator;
+    let mut shared = presets::get("auto-tm").unwrap().config;
+    shared.approximator = serde_json::from_value(json!({
+        "kind": "multi_output",
+        "encoder": {"kind": "thermometer", "bins": 8},
+        "tm": {"clauses": 40, "T": 200}
+    }))
+    .unwrap();
+    for (name, mut config) in [
+        ("cartpole-tm", presets::get("cartpole-tm").unwrap().config),
+        (
+            "mountaincar-tm",
+            presets::get("mountaincar-tm").unwrap().config,
+        ),
+        ("multi_output", shared),
+    ] {
+        config.approximator.tm_params_mut().unwrap().clauses = 40;
+        config.training.learning_starts = 100;
+        let mut trainer = Trainer::new(config).unwrap();
+        while trainer.steps() < 800 {
+            trainer.step().unwrap();
+        }
+        let one = trainer.online();
+        let pooled = Approximator::pooled(&[one, one, one]).expect(name);
+        assert_eq!(pooled.kind(), one.kind());
+        assert_eq!(pooled.inference_cost(), 3 * one.inference_cost(), "{name}");
+        for obs in trainer.replay().recent_obs(50) {
+            let (a, b) = (one.q_values(obs).unwrap(), pooled.q_values(obs).unwrap());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9),
+                "{name}: {a:?} {b:?}"
+            );
+        }
+    }
+    let dqn = Trainer::new(presets::get("cartpole-dqn").unwrap().config).unwrap();
+    assert!(
+        Approximator::pooled(&[dqn.online()]).is_none(),
+        "an MLP has no clauses to pool"
+    );
 }
 
 #[test]
