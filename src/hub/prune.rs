@@ -112,7 +112,7 @@ impl Hub {
 
 /// The trainer of a pruned agent: the parent's checkpoint with the pruned approximator as the one
 /// trained, its target and (with keep-best) its served best, its configuration resized to the pruned
-/// machines, and an empty replay memory (the parent's transitions were valued by the full machines).
+/// machines, no policy snapshots, and an empty replay memory (the parent's transitions were valued by the full machines).
 fn derived_trainer(
     mut state: Checkpoint,
     pruned: &Approximator,
@@ -130,6 +130,8 @@ fn derived_trainer(
         confirmed_return: None,
     });
     state.online = pruned.clone();
+    // A pooled policy's snapshots are of the parent's machines; the pruned agent pools its own.
+    state.snapshots.clear();
     state.replay = None;
     state.config = config;
     // Its own source: a remote environment gets its own endpoint, as an imported agent does.

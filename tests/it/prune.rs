@@ -241,6 +241,16 @@ fn train_prune_reports_the_pruned_agent() {
     config["approximator"]["tm"]["clauses"] = json!(30);
     config["training"]["learning_starts"] = json!(100);
     let dir = TempDir::new("prune-cli");
+    // Without policy averaging the served machines are the learner's 3 × 30 clauses; with it, the
+    // pool of its last 3 snapshots, 3 × 90, whose pruned agent pools snapshots of its own.
+    for (snapshots, full_clauses) in [(0, 90), (3, 270)] {
+        config["selection"]["average_snapshots"] = json!(snapshots);
+        config["selection"]["snapshot_every"] = json!(2);
+        prune_from_cli(&dir, &config, full_clauses);
+    }
+}
+
+fn prune_from_cli(dir: &TempDir, config: &Value, full_clauses: u64) {
     let path = dir.0.join("config.json");
     std::fs::write(&path, config.to_string()).unwrap();
     let out = clausal(
@@ -267,6 +277,6 @@ fn train_prune_reports_the_pruned_agent() {
         .find(|l| l["type"] == "pruned")
         .expect("a pruned line");
     assert!(pruned["clauses"].as_u64().unwrap() <= 12, "{pruned}");
-    assert_eq!(pruned["full_clauses"], json!(90));
+    assert_eq!(pruned["full_clauses"], json!(full_clauses));
     assert!(pruned["seconds"].as_f64().unwrap() >= 0.0);
 }
