@@ -20,7 +20,11 @@ pub struct SnapshotPool {
 impl SnapshotPool {
     /// A pool of stored snapshots (a checkpoint's), keeping the newest `selection` allows.
     pub fn restore(mut members: Vec<Approximator>, selection: &Selection) -> Self {
-        let keep = selection.average_snapshots as usize;
+        // One snapshot or none is no averaging: the learner acts itself.
+        let keep = match selection.average_snapshots as usize {
+            0 | 1 => 0,
+            k => k,
+        };
         if members.len() > keep {
             members.drain(..members.len() - keep);
         }

@@ -420,6 +420,14 @@ fn policy_averaging_acts_with_the_pool_of_the_last_snapshots_across_checkpoints(
         );
     }
     assert_eq!(resumed.acting(), trainer.acting());
+    // Restored with averaging turned off (1 snapshot), the learner acts itself, not its last
+    // snapshot (an episode old after an odd episode).
+    trainer.run_episode().unwrap();
+    let mut v = serde_json::to_value(trainer.checkpoint(false)).unwrap();
+    *v.pointer_mut("/config/selection/average_snapshots")
+        .unwrap() = json!(1);
+    let off = Trainer::from_checkpoint(serde_json::from_value(v).unwrap(), source()).unwrap();
+    assert_eq!(off.acting(), off.online());
     // A snapshot of other machines is refused.
     let mut other = small_config();
     other.approximator = serde_json::from_value(json!({
