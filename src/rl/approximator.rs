@@ -206,54 +206,43 @@ impl Approximator {
     /// Tsetlin-machine approximator): each action's value is that of the members' mean vote sum (see
     /// [`Regressor::pooled`]). `None` for the MLP, for no members, or for members of other shapes.
     pub fn pooled(members: &[&Approximator]) -> Option<Approximator> {
-        let pool = |get: &dyn Fn(&Approximator) -> Option<&Regressor>| {
-            let machines: Option<Vec<&Regressor>> = members.iter().map(|m| get(m)).collect();
-            Regressor::pooled(&machines?).ok()
-        };
-        let pool_multi = |get: &dyn Fn(&Approximator) -> Option<&MultiOutputRegressor>| {
-            let machines: Option<Vec<&MultiOutputRegressor>> =
-                members.iter().map(|m| get(m)).collect();
-            MultiOutputRegressor::pooled(&machines?).ok()
-        };
         let first = members.first()?;
         if members.iter().any(|m| m.encoder() != first.encoder()) {
             return None;
         }
-        match first {
-            Approximator::PerAction { encoder, machines } => {
-                let pooled = (0..machines.len())
+        let encoder = first.encoder()?.clone();
+        Some(match first {
+            Approximator::PerAction { machines, .. } => Approximator::PerAction {
+                encoder,
+                machines: (0..machines.len())
                     .map(|a| {
-                        pool(&|m| match m {
+                        pool_regressors(members, |m| match m {
                             Approximator::PerAction { machines, .. } => machines.get(a),
                             _ => None,
                         })
                     })
-                    .collect::<Option<Vec<_>>>()?;
-                Some(Approximator::PerAction {
-                    encoder: encoder.clone(),
-                    machines: pooled,
-                })
-            }
-            Approximator::Shared { encoder, .. } => Some(Approximator::Shared {
-                encoder: encoder.clone(),
-                machine: Box::new(pool_multi(&|m| match m {
+                    .collect::<Option<_>>()?,
+            },
+            Approximator::Shared { .. } => Approximator::Shared {
+                encoder,
+                machine: Box::new(pool_multi(members, |m| match m {
                     Approximator::Shared { machine, .. } => Some(machine),
                     _ => None,
                 })?),
-            }),
-            Approximator::Dueling { encoder, .. } => Some(Approximator::Dueling {
-                encoder: encoder.clone(),
-                value: Box::new(pool(&|m| match m {
+            },
+            Approximator::Dueling { .. } => Approximator::Dueling {
+                encoder,
+                value: Box::new(pool_regressors(members, |m| match m {
                     Approximator::Dueling { value, .. } => Some(value),
                     _ => None,
                 })?),
-                advantage: Box::new(pool_multi(&|m| match m {
+                advantage: Box::new(pool_multi(members, |m| match m {
                     Approximator::Dueling { advantage, .. } => Some(advantage),
                     _ => None,
                 })?),
-            }),
-            Approximator::Mlp(_) => None,
-        }
+            },
+            Approximator::Mlp(_) => return None,
+        })
     }
 
     /// Whether every Tsetlin machine has the hyperparameters `config` gives it (always true for the
@@ -523,6 +512,25 @@ impl Approximator {
             Approximator::Mlp(_) => None,
         })
     }
+}
+
+/// The pool of one machine of every member (`part` picks it), `None` when a member lacks it.
+fn pool_regressors<'a>(
+    members: &[&'a Approximator],
+    part: impl Fn(&'a Approximator) -> Option<&'a Regressor>,
+) -> Option<Regressor> {
+    let machines: Vec<&Regressor> = members.iter().map(|m| part(m)).collect::<Option<_>>()?;
+    Regressor::pooled(&machines).ok()
+}
+
+/// [`pool_regressors`] for multi-output machines.
+fn pool_multi<'a>(
+    members: &[&'a Approximator],
+    part: impl Fn(&'a Approximator) -> Option<&'a MultiOutputRegressor>,
+) -> Option<MultiOutputRegressor> {
+    let machines: Vec<&MultiOutputRegressor> =
+        members.iter().map(|m| part(m)).collect::<Option<_>>()?;
+    MultiOutputRegressor::pooled(&machines).ok()
 }
 
 /// The greedy action: the largest Q-value, lowest index on ties.

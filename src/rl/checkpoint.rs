@@ -22,7 +22,7 @@ pub enum CheckpointError {
     /// The best kept policy is inconsistent.
     #[error("best policy: {0}")]
     Best(IntegrityError),
-    /// A snapshot pooled for acting is inconsistent or not of the configured machines.
+    /// A snapshot pooled for acting is inconsistent.
     #[error("policy snapshot: {0}")]
     Snapshot(IntegrityError),
     /// A snapshot pooled for acting is not of the machines being trained.

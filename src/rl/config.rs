@@ -12,7 +12,7 @@ use super::replay::{MAX_CAPACITY, ReplayConfig, TerminalReservoir};
 use super::schedule::Schedule;
 use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSource, EnvSpec, RemoteDecl, RemoteLink};
-use crate::tm::{FeedbackRule, TmConfig};
+use crate::tm::{FeedbackRule, MAX_CLAUSES, MAX_THRESHOLD, TmConfig};
 
 /// A configuration error: the field (as a JSON path) and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -225,6 +225,19 @@ impl ApproximatorConfig {
                 ..
             } => Some((value, *advantage_range)),
             _ => None,
+        }
+    }
+
+    /// The hyperparameters of each Tsetlin machine an agent of `n_actions` actions builds (one per
+    /// action, one shared bank, or the value and advantage machines); none for the MLP.
+    pub fn machine_params(&self, n_actions: usize) -> Vec<&TmParams> {
+        match self {
+            ApproximatorConfig::Rtm { tm, .. } | ApproximatorConfig::IwRtm { tm, .. } => {
+                vec![tm; n_actions]
+            }
+            ApproximatorConfig::MultiOutput { tm, .. } => vec![tm],
+            ApproximatorConfig::Dueling { tm, value, .. } => vec![tm, value],
+            ApproximatorConfig::Mlp { .. } => Vec::new(),
         }
     }
 
@@ -444,6 +457,15 @@ impl Selection {
     /// Whether evaluations decide anything (which policy is served, or when training stops).
     pub fn is_active(&self) -> bool {
         self.keep_best || self.stop_when_solved
+    }
+
+    /// How many snapshots the acting policy pools: `average_snapshots`, or 0 when it is 0 or 1 (a
+    /// single snapshot is no averaging: the learner acts itself).
+    pub fn pooled_snapshots(&self) -> usize {
+        match self.average_snapshots {
+            0 | 1 => 0,
+            k => k as usize,
+        }
     }
 }
 
@@ -669,11 +691,11 @@ impl AgentConfig {
                         ));
                     }
                 }
-                let total = match approximator {
-                    ApproximatorConfig::MultiOutput { .. } => tm.clauses,
-                    ApproximatorConfig::Dueling { value, .. } => tm.clauses + value.clauses,
-                    _ => tm.clauses * spec.n_actions(),
-                };
+                let total: usize = approximator
+                    .machine_params(spec.n_actions())
+                    .iter()
+                    .map(|m| m.clauses)
+                    .sum();
                 if total > MAX_CLAUSES_TIMES_ACTIONS {
                     return Err(error(
                         "approximator.tm.clauses",
@@ -700,35 +722,31 @@ impl AgentConfig {
                 format!("must be at most {MAX_AVERAGE_SNAPSHOTS}, got {k}"),
             ));
         }
-        if k <= 1 {
+        let k = selection.pooled_snapshots();
+        if k == 0 {
             return Ok(());
         }
         if selection.snapshot_every == 0 {
             return Err(error("selection.snapshot_every", "must be at least 1"));
         }
-        let Some((_, tm, _)) = self.approximator.tm_parts() else {
+        let machines = self.approximator.machine_params(self.spec()?.n_actions());
+        if machines.is_empty() {
             return Err(error(
                 "selection.average_snapshots",
                 "pools Tsetlin machines; the MLP has none",
             ));
-        };
-        let k = k as usize;
-        let machines = match &self.approximator {
-            ApproximatorConfig::MultiOutput { .. } => vec![tm],
-            ApproximatorConfig::Dueling { value, .. } => vec![tm, value],
-            _ => vec![tm; self.spec()?.n_actions()],
-        };
+        }
         let total: usize = machines.iter().map(|m| m.clauses).sum();
         let too_large = machines.iter().any(|m| {
-            m.clauses * k > crate::tm::MAX_CLAUSES || u64::from(m.threshold) * k as u64 > 1 << 30
+            m.clauses * k > MAX_CLAUSES
+                || u64::from(m.threshold) * k as u64 > u64::from(MAX_THRESHOLD)
         }) || total * k > MAX_CLAUSES_TIMES_ACTIONS;
         if too_large {
             return Err(error(
                 "selection.average_snapshots",
                 format!(
-                    "pooling {k} snapshots makes machines too large: at most {} clauses and T ≤ 2^30 \
-                     per machine, {MAX_CLAUSES_TIMES_ACTIONS} clauses in all",
-                    crate::tm::MAX_CLAUSES
+                    "pooling {k} snapshots makes machines too large: at most {MAX_CLAUSES} clauses \
+                     and T ≤ {MAX_THRESHOLD} per machine, {MAX_CLAUSES_TIMES_ACTIONS} clauses in all"
                 ),
             ));
         }

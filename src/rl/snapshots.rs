@@ -11,7 +11,7 @@ use super::config::Selection;
 /// The last snapshots of the learner and the approximator pooling them.
 #[derive(Debug, Clone, Default)]
 pub struct SnapshotPool {
-    /// Oldest first, at most `selection.average_snapshots`.
+    /// Oldest first, at most `selection.pooled_snapshots()`.
     members: Vec<Approximator>,
     /// The pool of `members`, when there are any.
     pooled: Option<Approximator>,
@@ -20,11 +20,7 @@ pub struct SnapshotPool {
 impl SnapshotPool {
     /// A pool of stored snapshots (a checkpoint's), keeping the newest `selection` allows.
     pub fn restore(mut members: Vec<Approximator>, selection: &Selection) -> Self {
-        // One snapshot or none is no averaging: the learner acts itself.
-        let keep = match selection.average_snapshots as usize {
-            0 | 1 => 0,
-            k => k,
-        };
+        let keep = selection.pooled_snapshots();
         if members.len() > keep {
             members.drain(..members.len() - keep);
         }
@@ -35,8 +31,8 @@ impl SnapshotPool {
     /// After episode `episode`: takes a snapshot of `online` when one is due, dropping the oldest
     /// beyond the configured number, and pools them afresh.
     pub fn after_episode(&mut self, episode: u64, online: &Approximator, selection: &Selection) {
-        let keep = selection.average_snapshots as usize;
-        if keep <= 1 || !episode.is_multiple_of(selection.snapshot_every.max(1)) {
+        let keep = selection.pooled_snapshots();
+        if keep == 0 || !episode.is_multiple_of(selection.snapshot_every) {
             return;
         }
         if self.members.len() >= keep {

@@ -44,6 +44,8 @@ pub enum FeedbackRule {
 
 /// Upper bound on the number of clauses (the server's limit too).
 pub const MAX_CLAUSES: usize = 100_000;
+/// Largest vote threshold T (and weight cap) of a machine.
+pub const MAX_THRESHOLD: u32 = 1 << 30;
 
 /// Hyperparameters of a regression Tsetlin machine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,7 +122,7 @@ impl TmConfig {
                 format!("must be in 1..={MAX_CLAUSES}, got {}", self.clauses),
             ));
         }
-        if !(1..=1 << 30).contains(&self.threshold) {
+        if !(1..=MAX_THRESHOLD).contains(&self.threshold) {
             return Err(invalid(
                 "T",
                 format!("must be in 1..=2^30, got {}", self.threshold),

@@ -20,7 +20,7 @@ pub mod random;
 mod regressor;
 
 pub use bank::{ClauseBank, Kernel};
-pub use config::{FeedbackRule, MAX_CLAUSES, TmConfig, TmError};
+pub use config::{FeedbackRule, MAX_CLAUSES, MAX_THRESHOLD, TmConfig, TmError};
 pub use explain::{Explanation, FiredClause, LiteralRef};
 pub use literals::Literals;
 pub use multi::MultiOutputRegressor;

@@ -242,7 +242,8 @@ fn train_prune_reports_the_pruned_agent() {
     config["training"]["learning_starts"] = json!(100);
     let dir = TempDir::new("prune-cli");
     // Without policy averaging the served machines are the learner's 3 × 30 clauses; with it, the
-    // pool of its last 3 snapshots, 3 × 90, whose pruned agent pools snapshots of its own.
+    // pool of its last 3 snapshots, 3 × 90, and the pruned agent starts without the parent's
+    // snapshots (they are not of its machines).
     for (snapshots, full_clauses) in [(0, 90), (3, 270)] {
         config["selection"]["average_snapshots"] = json!(snapshots);
         config["selection"]["snapshot_every"] = json!(2);

@@ -256,12 +256,7 @@ fn configuration_errors_name_the_field() {
     );
     assert_eq!(averaging(small_config(), 1, 0), Ok(()), "1 snapshot: off");
     let mut large = small_config();
-    large.approximator = serde_json::from_value(json!({
-        "kind": "iw_rtm",
-        "encoder": {"kind": "thermometer", "bins": 8},
-        "tm": {"clauses": 20_000, "T": 100}
-    }))
-    .unwrap();
+    large.approximator.tm_params_mut().unwrap().clauses = 20_000;
     assert_eq!(
         averaging(large, 6, 5),
         Err("selection.average_snapshots".to_string())
@@ -430,12 +425,7 @@ fn policy_averaging_acts_with_the_pool_of_the_last_snapshots_across_checkpoints(
     assert_eq!(off.acting(), off.online());
     // A snapshot of other machines is refused.
     let mut other = small_config();
-    other.approximator = serde_json::from_value(json!({
-        "kind": "iw_rtm",
-        "encoder": {"kind": "thermometer", "bins": 8},
-        "tm": {"clauses": 40, "T": 100}
-    }))
-    .unwrap();
+    other.approximator.tm_params_mut().unwrap().clauses = 40;
     let mut stray = saved.clone();
     stray.snapshots[0] = Trainer::new(other).unwrap().online().clone();
     assert!(Trainer::from_checkpoint(stray, source()).is_err());
