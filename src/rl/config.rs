@@ -422,11 +422,14 @@ pub struct Selection {
     /// it can no longer beat it. Periodic evaluations reuse the same start states, so the best of many
     /// of them overrates its policy; the confirmation does not.
     pub confirm_episodes: u32,
-    /// Act greedily (evaluate, confirm, serve) with the pooled votes of the Tsetlin machines as they
-    /// were at the last this many snapshots, one taken every `snapshot_every` episodes, instead of
-    /// the machine being trained alone (0 or 1: the machine being trained). Training and its
-    /// exploration still use the machine being trained; only the policy acting on its behalf is the
-    /// pool, whose moves from one snapshot to the next are smaller than the learner's.
+    /// Without `keep_best`: act greedily (evaluate and serve) with the pooled votes of the Tsetlin
+    /// machines as they were at the last this many snapshots, one taken every `snapshot_every`
+    /// episodes, instead of the machine being trained alone (0 or 1: the machine being trained).
+    /// Training and its exploration still use the machine being trained; only the policy acting on
+    /// its behalf is the pool, whose moves from one snapshot to the next are smaller than the
+    /// learner's. With `keep_best` the agent serves its best evaluated machine instead (one
+    /// machine, not K times its clauses) and takes no snapshots, so this applies only once
+    /// `keep_best` is off.
     pub average_snapshots: u32,
     /// Episodes between the snapshots that `average_snapshots` pools.
     pub snapshot_every: u64,
@@ -460,9 +463,11 @@ impl Selection {
     }
 
     /// How many snapshots the acting policy pools: `average_snapshots`, or 0 when it is 0 or 1 (a
-    /// single snapshot is no averaging: the learner acts itself).
+    /// single snapshot is no averaging: the learner acts itself) or when `keep_best` serves the best
+    /// evaluated machine instead.
     pub fn pooled_snapshots(&self) -> usize {
         match self.average_snapshots {
+            _ if self.keep_best => 0,
             0 | 1 => 0,
             k => k as usize,
         }

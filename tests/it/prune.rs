@@ -241,10 +241,11 @@ fn train_prune_reports_the_pruned_agent() {
     config["approximator"]["tm"]["clauses"] = json!(30);
     config["training"]["learning_starts"] = json!(100);
     let dir = TempDir::new("prune-cli");
-    // Without policy averaging the served machines are the learner's 3 × 30 clauses; with it, the
-    // pool of its last 3 snapshots, 3 × 90, and the pruned agent starts without the parent's
-    // snapshots (they are not of its machines).
-    for (snapshots, full_clauses) in [(0, 90), (3, 270)] {
+    // With its best kept (the preset) the served machines are 3 × 30 clauses, averaging or not;
+    // without it, averaging serves the pool of the learner's last 3 snapshots, 3 × 90, and the
+    // pruned agent starts without the parent's snapshots (they are not of its machines).
+    for (keep_best, snapshots, full_clauses) in [(true, 3, 90), (false, 3, 270)] {
+        config["selection"]["keep_best"] = json!(keep_best);
         config["selection"]["average_snapshots"] = json!(snapshots);
         config["selection"]["snapshot_every"] = json!(2);
         prune_from_cli(&dir, &config, full_clauses);

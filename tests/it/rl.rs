@@ -245,6 +245,7 @@ fn configuration_errors_name_the_field() {
     // Policy averaging: snapshots at some cadence, pooled within the machine limits, of Tsetlin
     // machines only.
     let averaging = |mut config: AgentConfig, k: u32, every: u64| {
+        config.selection.keep_best = false;
         config.selection.average_snapshots = k;
         config.selection.snapshot_every = every;
         config.validate().map_err(|e| e.field)
@@ -255,6 +256,10 @@ fn configuration_errors_name_the_field() {
         Err("selection.snapshot_every".to_string())
     );
     assert_eq!(averaging(small_config(), 1, 0), Ok(()), "1 snapshot: off");
+    let mut kept = presets::get("cartpole-dqn").unwrap().config;
+    kept.selection.keep_best = true;
+    kept.selection.average_snapshots = 10;
+    assert!(kept.validate().is_ok(), "a kept best pools nothing");
     let mut large = small_config();
     large.approximator.tm_params_mut().unwrap().clauses = 20_000;
     assert_eq!(
@@ -429,6 +434,43 @@ fn policy_averaging_acts_with_the_pool_of_the_last_snapshots_across_checkpoints(
     let mut stray = saved.clone();
     stray.snapshots[0] = Trainer::new(other).unwrap().online().clone();
     assert!(Trainer::from_checkpoint(stray, source()).is_err());
+}
+
+#[test]
+fn a_kept_best_agent_takes_no_snapshots_and_learns_and_serves_as_without_averaging() {
+    let mut plain = small_config();
+    plain.selection.keep_best = true;
+    plain.selection.eval_every = 2;
+    let mut averaged = plain.clone();
+    averaged.selection.average_snapshots = 3;
+    averaged.selection.snapshot_every = 2;
+    let (mut a, mut b) = (
+        Trainer::new(plain).unwrap(),
+        Trainer::new(averaged).unwrap(),
+    );
+    for episode in 1..=8 {
+        let (ra, rb) = (a.run_episode().unwrap(), b.run_episode().unwrap());
+        assert_eq!((ra.episode_return, ra.steps), (rb.episode_return, rb.steps));
+        if episode % 2 == 0 {
+            let (ea, eb) = (a.evaluate(3).unwrap(), b.evaluate(3).unwrap());
+            assert_eq!(ea.mean_return, eb.mean_return);
+            assert_eq!(a.consider(&ea).unwrap(), b.consider(&eb).unwrap());
+        }
+        assert_eq!(b.acting(), b.online(), "the learner acts");
+        assert_eq!(a.served(), b.served());
+    }
+    assert!(b.best().is_some());
+    let saved = b.checkpoint(true);
+    assert!(saved.snapshots.is_empty(), "a kept best takes no snapshots");
+    // Turned off on a restore, averaging starts from the learner and pools from the next snapshot.
+    let mut v = serde_json::to_value(saved).unwrap();
+    *v.pointer_mut("/config/selection/keep_best").unwrap() = json!(false);
+    let mut off = Trainer::from_checkpoint(serde_json::from_value(v).unwrap(), source()).unwrap();
+    assert_eq!(off.served(), off.online());
+    off.run_episode().unwrap();
+    off.run_episode().unwrap();
+    assert_ne!(off.acting(), off.online(), "a snapshot after episode 10");
+    assert_eq!(off.served(), off.acting());
 }
 
 #[test]
