@@ -551,12 +551,12 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "cartpole-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "Clausal's Tsetlin-machine agent for CartPole-v1: a dueling pair (value machine and advantage bank, 500 clauses each), 32 thermometer bits per feature, 5-step returns, serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: cartpole_tm(),
     });
     presets.push(Preset {
         name: "mountaincar-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "Clausal's Tsetlin-machine agent for MountainCar-v0: an IW-RTM of 2000 clauses per action, 24 thermometer bits per feature, 20-step returns, Q in [-300, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: mountaincar_tm(),
     });
     presets.push(Preset {
