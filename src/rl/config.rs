@@ -466,10 +466,10 @@ impl Selection {
     /// single snapshot is no averaging: the learner acts itself) or when `keep_best` serves the best
     /// evaluated machine instead.
     pub fn pooled_snapshots(&self) -> usize {
-        match self.average_snapshots {
-            _ if self.keep_best => 0,
-            0 | 1 => 0,
-            k => k as usize,
+        if self.keep_best || self.average_snapshots <= 1 {
+            0
+        } else {
+            self.average_snapshots as usize
         }
     }
 }

@@ -328,9 +328,9 @@ fn mountaincar_tm() -> AgentConfig {
 /// The best evaluated policy served, confirmed over 100 episodes, and, once `keep_best` is turned
 /// off, the learner acting with the pool of its last 10 snapshots, one every 10 episodes (chosen on
 /// `cartpole-tm`'s tuning seeds 1–20 and `mountaincar-tm`'s 1–10, see docs/learning.md: with
-/// `keep_best` off, `cartpole-tm` solved 10/10 after 50 000 and 100 000 steps on seeds 1–10 with
-/// 93–100 % of the evaluations after the first at 475 staying there, against 4/10, 3/10 and 23–36 %
-/// without it). A kept-best agent takes no snapshots, so its served policy is the one it would be
+/// `keep_best` off, `cartpole-tm` solved 10/10 after 50 000 and 100 000 steps on seeds 1–10, and on
+/// every seed at least 93 % of the evaluations after the first at 475 stayed there, against 4/10,
+/// 3/10 and at least 23 % without it). A kept-best agent takes no snapshots, so its served policy is the one it would be
 /// without them.
 fn averaged_keep_best() -> Selection {
     Selection {
