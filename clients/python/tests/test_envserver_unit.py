@@ -222,6 +222,39 @@ def test_factory_makes_the_slots(fakes: list[Fake]) -> None:
     assert not server.running and server.failure is None
 
 
+def test_close_while_answering_is_a_clean_stop(fakes: list[Fake]) -> None:
+    """A reply the environment finishes after close() is dropped.
+
+    The environment closes the server in the middle of a reset (as a
+    caller's close() can land while a step is being computed): the reply
+    cannot be sent, and that is the connection ending, not a failure.
+    """
+    holder: dict[str, clausal.EnvServer] = {}
+
+    class ClosesOnReset(gymnasium.Wrapper[Any, Any, Any, Any]):
+        def reset(self, **kwargs: Any) -> Any:
+            holder["server"].close()
+            return self.env.reset(**kwargs)
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        c.send(json.dumps({"type": "reset", "id": 1, "env": 0, "seed": 1}))
+        until_closed(c)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    server = clausal.EnvServer(
+        clausal.Client(fake.url), "a1",
+        ClosesOnReset(gymnasium.make("CartPole-v1")))
+    holder["server"] = server
+    server.start()
+    assert server.wait(lambda: False, timeout=10) is False
+    assert server.finished and server.failure is None
+    assert server.close_reason is not None
+    assert server.close_reason.startswith("closed by the client")
+    server.raise_if_failed()
+
+
 def test_environment_failure_is_raised_in_the_caller(
     fakes: list[Fake],
 ) -> None:

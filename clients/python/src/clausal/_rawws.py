@@ -168,10 +168,21 @@ class BlockingSocket:
         raise failure
 
     def send(self, text: str) -> None:
-        """Sends a text message."""
+        """Sends a text message.
+
+        Once the connection is closing (:meth:`close` was called, from any
+        thread, or the peer went away) the message cannot arrive and is
+        dropped; the owner's next :meth:`recv` raises ``ConnectionClosed``.
+        """
         with self._lock:
+            if self._protocol.state is not State.OPEN:
+                return
             self._protocol.send_text(text.encode())
-            self._sock.sendall(b"".join(self._protocol.data_to_send()))
+            try:
+                self._sock.sendall(b"".join(self._protocol.data_to_send()))
+            except OSError:
+                # The peer is gone: recv sees the end and says how.
+                pass
 
     def close(self, code: int = 1000, reason: str = "") -> None:
         """Starts the closing handshake and stops the reader.
