@@ -14,13 +14,14 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, Selection, TmParams,
-    TrainingConfig, ValidConfig, env_spec,
+    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, MAX_CLAUSES_TIMES_ACTIONS,
+    Selection, TmParams, TrainingConfig, ValidConfig, env_spec,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
 use crate::encode::{EncoderConfig, RangeSpec};
 use crate::env::{self, EnvSpec, RemoteDecl};
+use crate::tm::{MAX_CLAUSES, MAX_THRESHOLD};
 
 /// The name of the preset derived from the environment's description.
 pub const AUTO_TM: &str = "auto-tm";
@@ -336,10 +337,23 @@ fn averaged_keep_best() -> Selection {
     Selection {
         keep_best: true,
         confirm_episodes: 100,
-        average_snapshots: 10,
+        average_snapshots: AVERAGED_SNAPSHOTS,
         snapshot_every: 10,
         ..Selection::default()
     }
+}
+
+/// The snapshots [`averaged_keep_best`] pools.
+const AVERAGED_SNAPSHOTS: u32 = 10;
+
+/// How many snapshots of `n_actions` machines of `clauses` clauses and threshold `threshold` `auto-tm`
+/// pools once `keep_best` is off: [`AVERAGED_SNAPSHOTS`], or fewer when the pool would outgrow what
+/// one agent's machines may hold (an environment with many actions; 1 or 0 is no averaging).
+fn snapshots_that_fit(clauses: usize, threshold: u32, n_actions: usize) -> u32 {
+    let fit = (MAX_CLAUSES_TIMES_ACTIONS / (clauses * n_actions.max(1)))
+        .min(MAX_CLAUSES / clauses)
+        .min((MAX_THRESHOLD / threshold.max(1)) as usize);
+    AVERAGED_SNAPSHOTS.min(u32::try_from(fit).unwrap_or(u32::MAX))
 }
 
 /// `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature over the declared bounds,
@@ -396,8 +410,13 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   Q-values that decide the action are widened tenfold), replay of the last 20 000 transitions,
 ///   batches of 16 every step, a target synced every 250 batches; ε from 0.1 to 0.01 over 20 000
 ///   steps (the optimistic machines explore the rest); each step's round trained before the step
-///   (`overlap_env_step`), so a remote client steps while the server learns; the best evaluated
-///   policy served.
+///   (`overlap_env_step`), so a remote client steps while the server learns.
+/// * Selection: the best evaluated policy served (a new best confirmed over 100 more episodes); once
+///   `keep_best` is off, the learner acts with the pool of its last 10 snapshots, one every 10
+///   episodes, as `cartpole-tm` and `mountaincar-tm` do (fewer when ten would outgrow an agent's
+///   clause limit: [`snapshots_that_fit`]). On the tuning seeds 1–10 with `keep_best` off that
+///   held 54–100 % of the evaluations after the first at the threshold there on every seed of all
+///   three embedded environments, where the learner alone collapses (docs/learning.md).
 ///
 /// `gamma` is the discount the Q range is derived for (the configuration's own).
 pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
@@ -417,6 +436,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
         }
     };
     let clauses = (250 * spec.obs_dim()).clamp(1000, 2000);
+    let threshold = 5 * clauses as u32;
     AgentConfig {
         env: env.to_string(),
         remote,
@@ -426,7 +446,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             encoder,
             tm: TmParams {
                 clauses,
-                threshold: 5 * clauses as u32,
+                threshold,
                 s: 3.0,
                 feedback: crate::tm::FeedbackRule::Linear,
                 optimistic: true,
@@ -455,9 +475,8 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
         },
         eval_seed: 1_000_000,
         selection: Selection {
-            keep_best: true,
-            confirm_episodes: 100,
-            ..Selection::default()
+            average_snapshots: snapshots_that_fit(clauses, threshold, spec.n_actions()),
+            ..averaged_keep_best()
         },
     }
 }
@@ -561,12 +580,12 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes)".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
         name: AUTO_TM.into(),
-        description: "A Tsetlin-machine agent derived from the environment's description alone (bounds or warm-up quantiles for the encoder, Q range from reward, discount and limit, clauses from the observation size): for any environment, embedded or remote; the configuration shown is the one derived for CartPole-v1".into(),
+        description: "A Tsetlin-machine agent derived from the environment's description alone (bounds or warm-up quantiles for the encoder, Q range from reward, discount and limit, clauses from the observation size), serving its best evaluated policy or, with keep_best off, the pool of its last 10 snapshots: for any environment, embedded or remote; the configuration shown is the one derived for CartPole-v1".into(),
         config: auto_tm(
             "CartPole-v1",
             None,
@@ -757,6 +776,31 @@ mod tests {
         let [lo, hi] = q_range.unwrap();
         assert!((hi - 100.0).abs() < 1e-6 && lo == -hi, "{lo} {hi}");
         assert_eq!(tm.clauses, 1000);
+        assert!(config.selection.keep_best);
+        assert_eq!(config.selection.average_snapshots, 10);
+    }
+
+    #[test]
+    fn auto_tm_pools_only_as_many_snapshots_as_fit_an_agent() {
+        // 8 features make 2000 clauses per action; 60 actions hold 120 000 of the 200 000 an agent
+        // may have, so a pool of two would not fit: with keep_best off the learner acts alone.
+        let remote = |actions: usize| {
+            let observations: Vec<Value> = (0..8)
+                .map(|i| serde_json::json!({"name": format!("x{i}")}))
+                .collect();
+            let actions: Vec<String> = (0..actions).map(|a| format!("a{a}")).collect();
+            serde_json::json!({
+                "env": "Wide-v0",
+                "remote": {"observations": observations, "actions": actions},
+                "selection": {"keep_best": false}
+            })
+        };
+        let wide = auto(remote(60));
+        assert_eq!(wide.selection.average_snapshots, 1);
+        assert_eq!(wide.selection.pooled_snapshots(), 0);
+        // 20 actions: 40 000 clauses, a pool of five fits.
+        let five = auto(remote(20));
+        assert_eq!(five.selection.pooled_snapshots(), 5);
     }
 
     #[test]
