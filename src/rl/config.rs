@@ -241,6 +241,25 @@ impl ApproximatorConfig {
         }
     }
 
+    /// The most snapshots of this approximator's machines one pool may hold
+    /// (`selection.average_snapshots`): K copies keep each machine within [`MAX_CLAUSES`] clauses
+    /// and T ≤ [`MAX_THRESHOLD`], and the agent within [`MAX_CLAUSES_TIMES_ACTIONS`] clauses in all;
+    /// none for the MLP, which has no clauses to pool.
+    pub fn max_pooled_snapshots(&self, n_actions: usize) -> Option<usize> {
+        let machines = self.machine_params(n_actions);
+        if machines.is_empty() {
+            return None;
+        }
+        let total: usize = machines.iter().map(|m| m.clauses).sum();
+        machines
+            .iter()
+            .map(|m| {
+                (MAX_CLAUSES / m.clauses.max(1)).min((MAX_THRESHOLD / m.threshold.max(1)) as usize)
+            })
+            .fold(MAX_CLAUSES_TIMES_ACTIONS / total.max(1), usize::min)
+            .into()
+    }
+
     /// The Tsetlin-machine hyperparameters, mutable, when this is a Tsetlin machine.
     pub fn tm_params_mut(&mut self) -> Option<&mut TmParams> {
         match self {
@@ -734,19 +753,16 @@ impl AgentConfig {
         if selection.snapshot_every == 0 {
             return Err(error("selection.snapshot_every", "must be at least 1"));
         }
-        let machines = self.approximator.machine_params(self.spec()?.n_actions());
-        if machines.is_empty() {
+        let Some(most) = self
+            .approximator
+            .max_pooled_snapshots(self.spec()?.n_actions())
+        else {
             return Err(error(
                 "selection.average_snapshots",
                 "pools Tsetlin machines; the MLP has none",
             ));
-        }
-        let total: usize = machines.iter().map(|m| m.clauses).sum();
-        let too_large = machines.iter().any(|m| {
-            m.clauses * k > MAX_CLAUSES
-                || u64::from(m.threshold) * k as u64 > u64::from(MAX_THRESHOLD)
-        }) || total * k > MAX_CLAUSES_TIMES_ACTIONS;
-        if too_large {
+        };
+        if k > most {
             return Err(error(
                 "selection.average_snapshots",
                 format!(

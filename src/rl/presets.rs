@@ -14,14 +14,13 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, MAX_CLAUSES_TIMES_ACTIONS,
-    Selection, TmParams, TrainingConfig, ValidConfig, env_spec,
+    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, Selection, TmParams,
+    TrainingConfig, ValidConfig, env_spec,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
 use crate::encode::{EncoderConfig, RangeSpec};
 use crate::env::{self, EnvSpec, RemoteDecl};
-use crate::tm::{MAX_CLAUSES, MAX_THRESHOLD};
 
 /// The name of the preset derived from the environment's description.
 pub const AUTO_TM: &str = "auto-tm";
@@ -331,8 +330,8 @@ fn mountaincar_tm() -> AgentConfig {
 /// `cartpole-tm`'s tuning seeds 1–20 and `mountaincar-tm`'s 1–10, see docs/learning.md: with
 /// `keep_best` off, `cartpole-tm` solved 10/10 after 50 000 and 100 000 steps on seeds 1–10, and on
 /// every seed at least 93 % of the evaluations after the first at 475 stayed there, against 4/10,
-/// 3/10 and at least 23 % without it). A kept-best agent takes no snapshots, so its served policy is the one it would be
-/// without them.
+/// 3/10 and at least 23 % without it). A kept-best agent takes no snapshots, so its served policy
+/// is the one it would be without them.
 fn averaged_keep_best() -> Selection {
     Selection {
         keep_best: true,
@@ -345,16 +344,6 @@ fn averaged_keep_best() -> Selection {
 
 /// The snapshots [`averaged_keep_best`] pools.
 const AVERAGED_SNAPSHOTS: u32 = 10;
-
-/// How many snapshots of `n_actions` machines of `clauses` clauses and threshold `threshold` `auto-tm`
-/// pools once `keep_best` is off: [`AVERAGED_SNAPSHOTS`], or fewer when the pool would outgrow what
-/// one agent's machines may hold (an environment with many actions; 1 or 0 is no averaging).
-fn snapshots_that_fit(clauses: usize, threshold: u32, n_actions: usize) -> u32 {
-    let fit = (MAX_CLAUSES_TIMES_ACTIONS / (clauses * n_actions.max(1)))
-        .min(MAX_CLAUSES / clauses)
-        .min((MAX_THRESHOLD / threshold.max(1)) as usize);
-    AVERAGED_SNAPSHOTS.min(u32::try_from(fit).unwrap_or(u32::MAX))
-}
 
 /// `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature over the declared bounds,
 /// 1500 clauses per action, T = 7500, s = 3, linear feedback, optimistic, learning from predicted
@@ -414,7 +403,8 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 /// * Selection: the best evaluated policy served (a new best confirmed over 100 more episodes); once
 ///   `keep_best` is off, the learner acts with the pool of its last 10 snapshots, one every 10
 ///   episodes, as `cartpole-tm` and `mountaincar-tm` do (fewer when ten would outgrow an agent's
-///   clause limit: [`snapshots_that_fit`]). On the tuning seeds 1–10 with `keep_best` off that
+///   clause limits, [`ApproximatorConfig::max_pooled_snapshots`]: an environment with many actions;
+///   1 is no averaging). On the tuning seeds 1–10 with `keep_best` off that
 ///   held 54–100 % of the evaluations after the first at the threshold there on every seed of all
 ///   three embedded environments, where the learner alone collapses (docs/learning.md).
 ///
@@ -436,8 +426,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
         }
     };
     let clauses = (250 * spec.obs_dim()).clamp(1000, 2000);
-    let threshold = 5 * clauses as u32;
-    AgentConfig {
+    let mut config = AgentConfig {
         env: env.to_string(),
         remote,
         seed: 1,
@@ -446,7 +435,7 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             encoder,
             tm: TmParams {
                 clauses,
-                threshold,
+                threshold: 5 * clauses as u32,
                 s: 3.0,
                 feedback: crate::tm::FeedbackRule::Linear,
                 optimistic: true,
@@ -474,11 +463,15 @@ pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64
             ..TrainingConfig::default()
         },
         eval_seed: 1_000_000,
-        selection: Selection {
-            average_snapshots: snapshots_that_fit(clauses, threshold, spec.n_actions()),
-            ..averaged_keep_best()
-        },
-    }
+        selection: averaged_keep_best(),
+    };
+    let fit = config
+        .approximator
+        .max_pooled_snapshots(spec.n_actions())
+        .unwrap_or(0);
+    config.selection.average_snapshots =
+        AVERAGED_SNAPSHOTS.min(u32::try_from(fit).unwrap_or(u32::MAX));
+    config
 }
 
 /// `auto-tm` for the environment a creation request's configuration names: its `env` and, for a

@@ -262,6 +262,8 @@ fn configuration_errors_name_the_field() {
     assert!(kept.validate().is_ok(), "a kept best pools nothing");
     let mut large = small_config();
     large.approximator.tm_params_mut().unwrap().clauses = 20_000;
+    // Two machines of 20 000 clauses: five copies are the 200 000 an agent may hold, six are more.
+    assert_eq!(averaging(large.clone(), 5, 5), Ok(()));
     assert_eq!(
         averaging(large, 6, 5),
         Err("selection.average_snapshots".to_string())
