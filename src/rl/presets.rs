@@ -345,21 +345,45 @@ fn averaged_keep_best() -> Selection {
 /// The snapshots [`averaged_keep_best`] pools.
 const AVERAGED_SNAPSHOTS: u32 = 10;
 
-/// `auto-tm`'s derivation for Acrobot-v1 (48 thermometer bits per feature over the declared bounds,
-/// 1500 clauses per action, T = 7500, s = 3, linear feedback, optimistic, learning from predicted
-/// error, Q in [−99.3, 0], 20-step returns, advantage learning with κ = 0.9, a target copy every 250
-/// batches), found on training seeds 1–8 only (`clausal bench learning auto-tm --patch
-/// '{"env":"Acrobot-v1", …}'`, see docs/learning.md) before `auto-tm` took its target cadence.
+/// `acrobot-tm`: [`auto_tm`]'s derivation for Acrobot-v1 (1500 clauses per action, T = 7500, s = 3,
+/// linear feedback, optimistic, learning from predicted error, Q in [−99.3, 0], 20-step returns,
+/// advantage learning with κ = 0.9, a target copy every 250 batches), with two changes found on
+/// training seeds 1–8 only (docs/learning.md):
+///
+/// * its 48 thermometer bits per velocity span [`ACROBOT_TM_VELOCITY_RANGES`], the swings a
+///   swinging-up policy makes, instead of the declared ±4π and ±9π, so the bits sit where the
+///   decisions are (the angles keep their declared [−1, 1]);
+/// * exploration ends at ε = 0.05 instead of 0.01.
+///
 /// Advantage learning is what made Acrobot learnable: it widens the small differences between the
 /// torques' Q-values that decide the action (seeds 1–4 at 100 000 steps, with a target every 250
 /// batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it, −92.5 and 4/4 with it; with 48 bits
-/// −86.5, 4/4; seeds 5–8 −85.8, 4/4).
+/// −86.5, 4/4). The two changes took seeds 1–8 from −86.2 to −84.2 (8/8 at ≥ −100).
 ///
-/// It is [`auto_tm`] for Acrobot-v1, so a change to the derivation changes this preset too: re-measure it.
+/// Everything else is [`auto_tm`]'s, so a change to the derivation changes this preset too: re-measure it.
 fn acrobot_tm() -> AgentConfig {
     let spec = env::spec("Acrobot-v1").expect("embedded");
-    auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA)
+    let mut config = auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA);
+    if let ApproximatorConfig::IwRtm { encoder, .. } = &mut config.approximator {
+        let angles = [[-1.0, 1.0]; 4];
+        *encoder = EncoderConfig::Thermometer {
+            bins: 48,
+            ranges: RangeSpec::Explicit([&angles[..], &ACROBOT_TM_VELOCITY_RANGES].concat()),
+        };
+    }
+    config.exploration = Schedule::Linear {
+        start: 0.1,
+        end: 0.05,
+        duration: 20_000,
+        per: Per::Step,
+    };
+    config
 }
+
+/// The ranges of `acrobot-tm`'s thermometer bits for θ̇1 and θ̇2: the 5 % and 95 % quantiles of
+/// each velocity, rounded out, over 200 Gymnasium episodes of the one-rule policy torque = −sign(θ̇1)
+/// (reset seeds 0–199; the script is in docs/learning.md). Faster swings read as the range's ends.
+const ACROBOT_TM_VELOCITY_RANGES: [[f64; 2]; 2] = [[-4.0, 4.0], [-6.0, 6.0]];
 
 /// The discount `auto-tm` uses.
 const AUTO_GAMMA: f64 = 0.99;
@@ -573,7 +597,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it with the velocities' 48 thermometer bits over the swings a swing-up makes (|θ̇1| ≤ 4, |θ̇2| ≤ 6) and exploration ending at ε 0.05: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
@@ -738,14 +762,27 @@ mod tests {
         assert_eq!(q_range.unwrap()[1], 0.0);
         assert!(q_range.unwrap()[0] < -99.0);
         assert_eq!(tm.clauses, 1500);
-        // acrobot-tm is auto-tm's derivation for Acrobot-v1, seed aside.
-        assert_eq!(
-            AgentConfig {
-                seed: 1,
-                ..acrobot.clone().into()
-            },
-            get("acrobot-tm").unwrap().config
-        );
+        // acrobot-tm is auto-tm's derivation for Acrobot-v1, seed aside, with its own velocity
+        // ranges and final exploration rate.
+        let mut derived = AgentConfig {
+            seed: 1,
+            ..acrobot.clone().into()
+        };
+        let preset = get("acrobot-tm").unwrap().config;
+        assert!(matches!(
+            &preset.approximator,
+            ApproximatorConfig::IwRtm {
+                encoder: EncoderConfig::Thermometer {
+                    bins: 48,
+                    ranges: RangeSpec::Explicit(ranges),
+                },
+                ..
+            } if ranges[..4] == [[-1.0, 1.0]; 4] && ranges[4..] == ACROBOT_TM_VELOCITY_RANGES
+        ));
+        assert!((preset.exploration.epsilon(0, u64::MAX) - 0.05).abs() < 1e-12);
+        derived.approximator = preset.approximator.clone();
+        derived.exploration = preset.exploration.clone();
+        assert_eq!(derived, preset);
         // A discount given in the request is the one the Q range is derived for.
         let patient = auto(serde_json::json!({"env": "Acrobot-v1", "gamma": 0.995}));
         let ApproximatorConfig::IwRtm { q_range, .. } = &patient.approximator else {
