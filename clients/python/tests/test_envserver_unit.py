@@ -19,10 +19,12 @@ import httpx
 import numpy as np
 import pytest
 from websockets.exceptions import ConnectionClosed
+from websockets.frames import Close
 from websockets.http11 import Request, Response
 from websockets.sync.server import Server, ServerConnection, serve
 
 import clausal
+from clausal.envserver import _describe
 
 Script = Callable[[ServerConnection], None]
 
@@ -253,6 +255,21 @@ def test_close_while_answering_is_a_clean_stop(fakes: list[Fake]) -> None:
     assert server.close_reason is not None
     assert server.close_reason.startswith("closed by the client")
     server.raise_if_failed()
+
+
+def test_the_close_reason_names_who_sent_the_first_close_frame() -> None:
+    """The peer's echo of our close frame does not make it the closer."""
+    ours, theirs = Close(1000, ""), Close(1001, "going away")
+    assert _describe(ConnectionClosed(ours, ours, False)) == (
+        "closed by the client with code 1000")
+    assert _describe(ConnectionClosed(theirs, theirs, True)) == (
+        "closed by the server with code 1001: going away")
+    assert _describe(ConnectionClosed(theirs, None)) == (
+        "closed by the server with code 1001: going away")
+    assert _describe(ConnectionClosed(None, ours)) == (
+        "closed by the client with code 1000")
+    assert _describe(ConnectionClosed(None, None)) == (
+        "the connection was lost")
 
 
 def test_environment_failure_is_raised_in_the_caller(

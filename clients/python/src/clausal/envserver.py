@@ -407,9 +407,15 @@ def _whole(value: Any) -> TypeGuard[int]:
 
 
 def _describe(e: ConnectionClosed) -> str:
-    frame = e.rcvd or e.sent
+    """Who closed the connection, with the code and reason they gave.
+
+    The side that sent the first close frame closed it: when both frames
+    went, the peer's echo of our close does not make the server the closer.
+    """
+    we_closed = e.sent is not None and (e.rcvd is None
+                                        or e.rcvd_then_sent is False)
+    side, frame = ("client", e.sent) if we_closed else ("server", e.rcvd)
     if frame is None:
         return "the connection was lost"
-    side = "server" if e.rcvd is not None else "client"
     text = f"closed by the {side} with code {frame.code}"
     return f"{text}: {frame.reason}" if frame.reason else text
