@@ -364,19 +364,23 @@ const AVERAGED_SNAPSHOTS: u32 = 10;
 fn acrobot_tm() -> AgentConfig {
     let spec = env::spec("Acrobot-v1").expect("embedded");
     let mut config = auto_tm("Acrobot-v1", None, spec, AUTO_GAMMA);
-    if let ApproximatorConfig::IwRtm { encoder, .. } = &mut config.approximator {
-        let angles = [[-1.0, 1.0]; 4];
-        *encoder = EncoderConfig::Thermometer {
-            bins: 48,
-            ranges: RangeSpec::Explicit([&angles[..], &ACROBOT_TM_VELOCITY_RANGES].concat()),
-        };
-    }
-    config.exploration = Schedule::Linear {
-        start: 0.1,
-        end: 0.05,
-        duration: 20_000,
-        per: Per::Step,
+    let ApproximatorConfig::IwRtm {
+        encoder: EncoderConfig::Thermometer { ranges, .. },
+        ..
+    } = &mut config.approximator
+    else {
+        unreachable!("auto-tm gives Acrobot-v1, whose features are all bounded, a thermometer RTM");
     };
+    let mut explicit = RangeSpec::Default
+        .resolve(spec)
+        .expect("Acrobot-v1 declares every bound");
+    // θ̇1 and θ̇2 are the last two of its six features.
+    explicit[4..].copy_from_slice(&ACROBOT_TM_VELOCITY_RANGES);
+    *ranges = RangeSpec::Explicit(explicit);
+    let Schedule::Linear { end, .. } = &mut config.exploration else {
+        unreachable!("auto-tm explores on a linear schedule");
+    };
+    *end = 0.05;
     config
 }
 
@@ -597,7 +601,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it with the velocities' 48 thermometer bits over the swings a swing-up makes (|θ̇1| ≤ 4, |θ̇2| ≤ 6) and exploration ending at ε 0.05: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature, 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it with exploration ending at ε 0.05: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature (the velocities' over the swings a swing-up makes, |θ̇1| ≤ 4 and |θ̇2| ≤ 6), 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
