@@ -281,7 +281,7 @@ paths:
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "200":
-          description: The decision of the full agent, or of its compact policy (policy = compact).
+          description: The decision of the policy asked for (by default the one the agent serves): its machine (policy full) or its compact policy (policy compact).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/ActResponse"}
@@ -430,7 +430,7 @@ paths:
       operationId: policyMap
       tags: [decisions]
       summary: >-
-        A policy map as an SVG image: the action the served (or compact) policy chooses over a grid of
+        A policy map as an SVG image: the action the served (full or compact) policy chooses over a grid of
         two observation features, every other feature held at its median along one greedy episode,
         with that episode's trajectory drawn over it. Without x and y, the two features the policy is
         most sensitive to (the share of values across a feature's range that change its action at
@@ -438,7 +438,7 @@ paths:
       parameters:
         - {name: x, in: query, description: The horizontal feature's name (with y)., schema: {type: string}}
         - {name: y, in: query, description: The vertical feature's name (with x)., schema: {type: string}}
-        - {name: policy, in: query, description: The served policy or the compact one., schema: {type: string, enum: [full, compact], default: full}}
+        - {name: policy, in: query, description: "The policy the agent serves, its machine (full) or its compact policy.", schema: {type: string, enum: [served, full, compact], default: served}}
         - {name: resolution, in: query, description: Grid cells per axis., schema: {type: integer, minimum: 2, maximum: 128, default: 48}}
         - {name: seed, in: query, description: The episode's seed (default the agent's first evaluation seed)., schema: {type: integer, minimum: 0, maximum: 18446744073709551615}}
       responses:
@@ -880,6 +880,19 @@ components:
         confirm_episodes: {type: integer, minimum: 0, maximum: 1000, default: 0, description: "With keep_best, an evaluation that beats the best is confirmed over this many more episodes on seeds of their own (eval_seed + 2000000 on) and replaces the best only if its confirmation beats the best's; a confirmation stops as soon as it can no longer beat it (0: none)."}
         average_snapshots: {type: integer, minimum: 0, maximum: 16, default: 0, description: "Without keep_best: act greedily (evaluate, serve) with one approximator pooling the clauses of the learner's last this many snapshots, its value that of their mean vote sum (0 or 1: the learner alone). With keep_best the best evaluated machine is served instead and no snapshots are taken. Tsetlin machines only (checked when it applies); training and exploration still use the learner."}
         snapshot_every: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 5, description: Episodes between the snapshots average_snapshots pools (at least 1 when it pools more than one).}
+        distill:
+          description: "Serve a compact rule policy instead of the machine when it plays at least as well: after every training request that spends its budget (or ends solved) the served machine is distilled within these limits (as POST …/policy does, seeded by the agent's seed) and both are evaluated over the same 100 greedy episodes from eval_seed + 3000000. The agent then acts with the rules (policy served, the default everywhere) while they come from the machine it serves and scored at least as well as it; otherwise with the machine. null: always the machine."
+          oneOf:
+            - {$ref: "#/components/schemas/Distill"}
+            - {type: "null"}
+    Distill:
+      type: object
+      additionalProperties: false
+      description: The limits of selection.distill's compact policy.
+      properties:
+        max_rules_per_action: {type: integer, minimum: 1, maximum: 1000, default: 10}
+        max_conditions: {type: integer, minimum: 1, maximum: 1000, default: 4}
+        min_interval_share: {type: number, minimum: 0, exclusiveMaximum: 0.5, default: 0.02, description: "The narrowest interval a rule may give a feature, as a share of its range over the machine's rollouts."}
     Approximator:
       description: The Q-function approximator, by kind.
       oneOf:
@@ -1350,7 +1363,7 @@ components:
       enum: [auto-tm, cartpole-tm, mountaincar-tm, acrobot-tm, cartpole-dqn, mountaincar-dqn, acrobot-dqn, cartpole-thesis-rtm-er, cartpole-thesis-rtm-per, cartpole-thesis-iwrtm-er, cartpole-thesis-iwrtm-per, mountaincar-thesis-rtm-er, mountaincar-thesis-rtm-per, mountaincar-thesis-iwrtm-er, mountaincar-thesis-iwrtm-per]
     Agent:
       type: object
-      required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, reason_code, created_at, progress, derived_from]
+      required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, reason_code, created_at, progress, derived_from, serves]
       properties:
         id: {type: string}
         name: {type: [string, "null"]}
@@ -1380,6 +1393,7 @@ components:
           oneOf:
             - {$ref: "#/components/schemas/PolicySummary"}
             - {type: "null"}
+        serves: {type: string, enum: [full, compact], description: "The policy it acts with by default (policy served): full, its machine, or compact, its compact policy (selection.distill)."}
         derived_from: {type: [string, "null"], description: "The agent this one was pruned from (POST …/prune), if it was."}
         pruning: {$ref: "#/components/schemas/PruneReport"}
         sweep:
@@ -1798,7 +1812,7 @@ components:
           items: {type: number, minimum: -3.4028234663852886e38, maximum: 3.4028234663852886e38}
         explain: {type: boolean, default: false}
         explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
-        policy: {type: string, enum: [full, compact], default: full}
+        policy: {type: string, enum: [served, full, compact], default: served, description: "served: the policy the agent serves (its compact policy with selection.distill, see the agent's serves), full: its machine, compact: its compact policy."}
     BuildPolicyRequest:
       type: object
       additionalProperties: false
@@ -2102,7 +2116,7 @@ components:
       properties:
         episodes: {type: integer, minimum: 1, maximum: 1000}
         seed: {type: integer, minimum: 0, maximum: 18446744073709551615}
-        policy: {type: string, enum: [full, compact], default: full, description: The agent's served policy, or its compact rule policy.}
+        policy: {type: string, enum: [served, full, compact], default: served, description: "served: the policy the agent serves (its compact policy with selection.distill, see the agent's serves), full: its machine, compact: its compact policy."}
     EvaluationResult:
       description: An evaluation with every episode's return.
       allOf:
@@ -2114,4 +2128,4 @@ components:
       properties:
         returns: {type: array, items: {type: number}}
         seed: {type: integer}
-        policy: {type: string, enum: [full, compact]}
+        policy: {type: string, enum: [full, compact], description: The policy evaluated (served resolved to the one the agent serves).}

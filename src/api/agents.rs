@@ -153,6 +153,8 @@ pub(super) struct AgentView {
     sweep: Option<crate::hub::sweep::SweepTag>,
     /// A summary of its compact policy, if one was built.
     policy: Option<Value>,
+    /// The policy it acts with by default: `full` (its machine) or `compact` (`selection.distill`).
+    serves: PolicyChoice,
     /// The agent it was pruned from, if it was.
     derived_from: Option<String>,
     /// What the pruning that made it did (pruned agents).
@@ -201,6 +203,7 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         policy: agent.policy().map(|p| {
             json!({"built_at_episode": p.built_at_episode, "rules": p.rule_count(), "fidelity": p.fidelity})
         }),
+        serves: agent.resolve(PolicyChoice::Served),
         derived_from: agent.derivation().map(|d| d.derived_from.clone()),
         pruning: agent.derivation().map(|d| d.pruning.clone()),
         progress: json!({
@@ -439,7 +442,7 @@ pub(super) async fn act(
         Some(Whole(k)) => count("explain_top", k)?,
     };
     let explain = body.explain.then_some(top);
-    let inline = body.policy == PolicyChoice::Compact
+    let inline = agent.resolve(body.policy) == PolicyChoice::Compact
         || (explain.is_none() && agent.inference_cost() <= INLINE_INFERENCE);
     let decision = if inline {
         agent.act(&body.observation, explain, body.policy)?

@@ -1,4 +1,4 @@
-//! `GET /v1/agents/{id}/policy-map.svg`: a policy map of the served or compact policy as an SVG
+//! `GET /v1/agents/{id}/policy-map.svg`: a policy map of the served, full or compact policy as an SVG
 //! image (for papers, notebooks and the dashboard), computed on the blocking pool.
 
 use axum::extract::{Path, State};
@@ -36,9 +36,9 @@ pub(super) async fn svg(
     let title = format!(
         "{} · {} policy of {}",
         agent.name().unwrap_or(id.as_str()),
-        match query.policy {
-            PolicyChoice::Full => "served",
+        match agent.resolve(query.policy) {
             PolicyChoice::Compact => "compact",
+            _ => "full",
         },
         agent.spec().name
     );

@@ -5,7 +5,9 @@
 //! read from the agent's periodic evaluations: the share of evaluations after the first one at the
 //! solved threshold that stay at it, the worst of them, and the environment steps before that first
 //! one. With a second request it also reports the share of the served policy's automata and clause
-//! weights that the second request changed (with `selection.keep_best` off, the learner's).
+//! weights that the second request changed (with `selection.keep_best` off, the learner's). When the
+//! agent may serve a compact policy (`selection.distill`), each row also says which policy it served
+//! and what its machine alone scores on the same episodes.
 
 use std::io::Write;
 use std::num::NonZeroU64;
@@ -80,6 +82,8 @@ fn parse_seeds(text: &str) -> Result<Vec<u64>, CliError> {
 struct SeedRow {
     seed: u64,
     after: f64,
+    /// With `selection.distill`: the policy served after the first request, and its machine's return.
+    distilled: Option<(PolicyChoice, f64)>,
     after_again: Option<f64>,
     wall_s: f64,
     stay_share: Option<f64>,
@@ -128,16 +132,12 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         .ok_or("give at least one seed")?;
     let threshold = spec.solved_threshold;
     let started = Instant::now();
-    let served_return = |agent: &clausal::hub::Agent| {
-        agent
-            .evaluate(
-                args.final_episodes,
-                Some(args.eval_seed),
-                PolicyChoice::Full,
-                &|| false,
-            )
-            .map(|e| e.report.mean_return)
+    let final_evaluation = |agent: &clausal::hub::Agent, policy| {
+        agent.evaluate(args.final_episodes, Some(args.eval_seed), policy, &|| false)
     };
+    let served_return =
+        |agent| final_evaluation(agent, PolicyChoice::Served).map(|e| e.report.mean_return);
+    let distills = base.selection.distill.is_some();
     let mut firsts = Vec::new();
     for (_, agent) in &agents {
         let state = agent.wait_for_job_end();
@@ -146,13 +146,21 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         }
         // The served policy before a second request, to compare with after it (a shared handle).
         let before_again = again.map(|_| agent.snapshot());
-        firsts.push((served_return(agent)?, state.train_s, before_again));
+        let served = final_evaluation(agent, PolicyChoice::Served)?;
+        let distilled = if distills {
+            let machine = final_evaluation(agent, PolicyChoice::Full)?;
+            Some((served.policy, machine.report.mean_return))
+        } else {
+            None
+        };
+        let after = served.report.mean_return;
+        firsts.push((after, distilled, state.train_s, before_again));
         if let Some(again) = again {
             hub.train(agent.id(), again)?;
         }
     }
     let mut rows = Vec::new();
-    for ((seed, agent), (after, first_s, before_again)) in agents.iter().zip(firsts) {
+    for ((seed, agent), (after, distilled, first_s, before_again)) in agents.iter().zip(firsts) {
         let (after_again, wall_s, changed_again) = match before_again {
             Some(before) => {
                 let state = agent.wait_for_job_end();
@@ -176,6 +184,7 @@ pub fn run(args: LearningArgs) -> Result<(), CliError> {
         rows.push(SeedRow {
             seed: *seed,
             after,
+            distilled,
             after_again,
             wall_s,
             stay_share: later
@@ -238,12 +247,19 @@ fn print_rows(
         .all(|r| r.after_again.is_some())
         .then(|| summary(rows.iter().filter_map(|r| r.after_again), threshold));
     let first_solved = first_solve_summary(rows);
+    let machine = rows.iter().all(|r| r.distilled.is_some()).then(|| {
+        summary(
+            rows.iter().filter_map(|r| r.distilled.map(|d| d.1)),
+            threshold,
+        )
+    });
     if args.json {
         for r in rows {
             writeln!(
                 out,
                 "{}",
                 json!({"type": "seed", "seed": r.seed, "after": r.after, "after_again": r.after_again,
+                       "served": r.distilled.map(|d| d.0), "machine": r.distilled.map(|d| d.1),
                        "wall_s": r.wall_s, "stay_share": r.stay_share, "worst_after_solved": r.worst_after_solved,
                        "first_solved_steps": r.first_solved_steps,
                        "changed_again": r.changed_again.map(|d| json!({"automata": d.automata, "weights": d.weights}))})
@@ -254,15 +270,22 @@ fn print_rows(
             "{}",
             json!({"type": "summary", "preset": args.preset, "patch": args.patch, "steps": args.steps,
                    "again": args.again, "threshold": threshold, "after": first, "after_again": second,
+                   "machine": machine,
                    "first_solved_steps": first_solved, "wall_s": wall_s})
         )?;
         return Ok(());
     }
     let again = args.again > 0;
+    let distilled = machine.is_some();
     writeln!(
         out,
-        "| seed | after {} steps | {}wall s | first evaluation ≥ {threshold} at step | evaluations staying ≥ {threshold} after it | worst after it |",
+        "| seed | after {} steps | {}{}wall s | first evaluation ≥ {threshold} at step | evaluations staying ≥ {threshold} after it | worst after it |",
         args.steps,
+        if distilled {
+            "served | machine alone | "
+        } else {
+            ""
+        },
         if again {
             format!(
                 "after {} more | automata, weights changed by it | ",
@@ -274,16 +297,25 @@ fn print_rows(
     )?;
     writeln!(
         out,
-        "|---|---|{}---|---|---|---|",
+        "|---|---|{}{}---|---|---|---|",
+        if distilled { "---|---|" } else { "" },
         if again { "---|---|" } else { "" }
     )?;
     let fmt = |x: Option<f64>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
     for r in rows {
         writeln!(
             out,
-            "| {} | {:.1} | {}{:.1} | {} | {} | {} |",
+            "| {} | {:.1} | {}{}{:.1} | {} | {} | {} |",
             r.seed,
             r.after,
+            r.distilled.map_or(String::new(), |(served, machine)| {
+                let served = if served == PolicyChoice::Compact {
+                    "compact"
+                } else {
+                    "full"
+                };
+                format!("{served} | {machine:.1} | ")
+            }),
             if again {
                 format!(
                     "{} | {} | ",
@@ -316,8 +348,11 @@ fn print_rows(
     };
     writeln!(
         out,
-        "| **summary** | {} | {}{:.1} total | {} | | |",
+        "| **summary** | {} | {}{}{:.1} total | {} | | |",
         line(&first),
+        machine
+            .as_ref()
+            .map_or(String::new(), |s| format!(" | {} | ", line(s))),
         second
             .as_ref()
             .map_or(String::new(), |s| format!("{} | | ", line(s))),

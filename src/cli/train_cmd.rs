@@ -12,6 +12,7 @@ use clap::{ArgGroup, Args};
 use clausal::env;
 use clausal::hub::prune::{Derivation, PruneRequest};
 use clausal::hub::repository::RepositoryError;
+use clausal::hub::serving::PolicyChoice;
 use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
@@ -413,6 +414,8 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         "final_evaluation": state.last_evaluation,
         "served_evaluation": state.best_evaluation.as_ref().or(state.last_evaluation.as_ref()),
         "serves_best": state.best_evaluation.is_some(),
+        // `compact` when `selection.distill` has it act with its compact policy.
+        "serves": agent.resolve(PolicyChoice::Served),
         "agent": recorded.then(|| agent.id().to_string()),
     });
     if terminal {

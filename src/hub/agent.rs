@@ -542,6 +542,26 @@ impl Agent {
     }
 }
 
+/// A new agent `a1` of `config`, for unit tests.
+#[cfg(test)]
+pub(super) fn test_agent(config: crate::rl::ValidConfig) -> Agent {
+    let source = config.new_env_source();
+    Agent::from_parts(AgentParts {
+        id: "a1".into(),
+        name: None,
+        preset: None,
+        sweep: None,
+        created_at: Timestamp::now(),
+        trainer: Trainer::build(config, source).unwrap(),
+        status: Status::Created,
+        reason: None,
+        job: None,
+        history: History::default(),
+        policy: None,
+        derivation: None,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -549,21 +569,7 @@ mod tests {
     #[test]
     fn a_panic_while_a_lock_is_held_leaves_the_agent_usable() {
         let config = crate::rl::presets::resolve(Some("cartpole-dqn"), None).unwrap();
-        let source = config.new_env_source();
-        let agent = Arc::new(Agent::from_parts(AgentParts {
-            id: "a1".into(),
-            name: None,
-            preset: None,
-            sweep: None,
-            created_at: Timestamp::now(),
-            trainer: Trainer::build(config, source).unwrap(),
-            status: Status::Created,
-            reason: None,
-            job: None,
-            history: History::default(),
-            policy: None,
-            derivation: None,
-        }));
+        let agent = Arc::new(test_agent(config));
         let poisoner = agent.clone();
         let panicked = std::thread::spawn(move || {
             let _state = poisoner.lock_state();

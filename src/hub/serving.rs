@@ -1,7 +1,8 @@
 //! What an agent answers between and during training: greedy evaluations, decisions (with their
-//! clauses), clause summaries and rollouts, of its served policy or its compact one. Each reads the
-//! latest policy snapshot, so it never waits for training; episodes run on the agent's environment
-//! source, so a remote agent's run through its client. The API only parses and renders.
+//! clauses), clause summaries and rollouts, of the policy it serves, its machine or its compact one.
+//! Each reads the latest policy snapshot, so it never waits for training; episodes run on the
+//! agent's environment source, so a remote agent's run through its client. The API only parses and
+//! renders.
 
 use std::sync::Arc;
 
@@ -20,8 +21,11 @@ use crate::rl::rollout::{Rollout, greedy_rollout};
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PolicyChoice {
-    /// The agent's served policy (its approximator).
+    /// The one the agent serves: its compact policy when `selection.distill` has it serve one
+    /// ([`Agent::served_compact`]), otherwise its machine.
     #[default]
+    Served,
+    /// Its machine (the approximator: the best evaluated one with `selection.keep_best`).
     Full,
     /// Its compact rule policy.
     Compact,
@@ -37,14 +41,14 @@ pub struct AgentEvaluation {
     pub returns: Vec<f64>,
     /// The first episode's seed.
     pub seed: u64,
-    /// The policy evaluated.
+    /// The policy evaluated: `full` or `compact`, never `served`.
     pub policy: PolicyChoice,
 }
 
 /// A decision for one observation.
 #[derive(Debug, Clone, PartialEq)]
 pub enum AgentDecision {
-    /// The served policy's decision, with the snapshot's training episode.
+    /// The machine's decision, with the snapshot's training episode.
     Full {
         /// The decision.
         decision: Decision,
@@ -97,6 +101,35 @@ impl Agent {
             .ok_or_else(|| HubError::NoPolicy(self.id().to_string()))
     }
 
+    /// The compact policy it serves in place of its machine: with `selection.distill`, its compact
+    /// policy while that was distilled from the machine it serves now and scored at least as well
+    /// as that machine over the build's evaluation episodes.
+    pub fn served_compact(&self) -> Option<Arc<CompactPolicy>> {
+        self.config().selection.distill?;
+        let policy = self.policy()?;
+        let evaluation = &policy.evaluation;
+        let current = policy.built_at_episode == self.snapshot().episodes;
+        (current && evaluation.compact.mean_return >= evaluation.full.mean_return).then_some(policy)
+    }
+
+    /// `policy` as the one it names now: [`PolicyChoice::Served`] becomes `Full` or `Compact`.
+    pub fn resolve(&self, policy: PolicyChoice) -> PolicyChoice {
+        match policy {
+            PolicyChoice::Served if self.served_compact().is_some() => PolicyChoice::Compact,
+            PolicyChoice::Served => PolicyChoice::Full,
+            chosen => chosen,
+        }
+    }
+
+    /// The compact policy that `policy` names, `None` for the machine (or [`HubError::NoPolicy`]).
+    fn chosen_compact(&self, policy: PolicyChoice) -> Result<Option<Arc<CompactPolicy>>, HubError> {
+        match policy {
+            PolicyChoice::Served => Ok(self.served_compact()),
+            PolicyChoice::Full => Ok(None),
+            PolicyChoice::Compact => self.compact_policy().map(Some),
+        }
+    }
+
     /// Refuses episodes while a remote environment has no client.
     pub fn check_environment(&self) -> Result<(), HubError> {
         if self.source().available() {
@@ -138,10 +171,7 @@ impl Agent {
         cancelled: &dyn Fn() -> bool,
     ) -> Result<AgentEvaluation, HubError> {
         let seed = seed.unwrap_or(self.config().eval_seed);
-        let compact = match policy {
-            PolicyChoice::Full => None,
-            PolicyChoice::Compact => Some(self.compact_policy()?),
-        };
+        let compact = self.chosen_compact(policy)?;
         self.check_environment()?;
         let snapshot = self.snapshot();
         let (evaluation, at): (Evaluation, u64) = match &compact {
@@ -164,7 +194,11 @@ impl Agent {
             report: evaluation.report(at, snapshot.steps),
             returns: evaluation.returns,
             seed,
-            policy,
+            policy: if compact.is_some() {
+                PolicyChoice::Compact
+            } else {
+                PolicyChoice::Full
+            },
         })
     }
 
@@ -174,7 +208,8 @@ impl Agent {
     }
 
     /// The decision of a policy for an observation, with the top `explain` clauses per action when
-    /// asked (the served policy only). Needs no environment.
+    /// asked (the machine only: a compact policy's decision lists the rules that fired). Needs no
+    /// environment.
     pub fn act(
         &self,
         observation: &[f64],
@@ -183,8 +218,7 @@ impl Agent {
     ) -> Result<AgentDecision, HubError> {
         let spec = self.spec();
         let obs = parse_observation(spec, observation)?;
-        if policy == PolicyChoice::Compact {
-            let compact = self.compact_policy()?;
+        if let Some(compact) = self.chosen_compact(policy)? {
             return Ok(AgentDecision::Compact {
                 decision: compact.decide(&obs),
                 built_at_episode: compact.built_at_episode,
@@ -257,10 +291,7 @@ impl Agent {
                 ));
             }
         };
-        let compact = match policy {
-            PolicyChoice::Full => None,
-            PolicyChoice::Compact => Some(self.compact_policy()?),
-        };
+        let compact = self.chosen_compact(policy)?;
         self.check_environment()?;
         let snapshot = self.snapshot();
         let decide = |obs: &[f32]| match &compact {
@@ -279,8 +310,8 @@ impl Agent {
         })
     }
 
-    /// One greedy episode of the served policy from `seed` (default: its first evaluation seed), frame
-    /// by frame, beside what its compact policy would do. CPU work: call it off the async runtime.
+    /// One greedy episode of its machine from `seed` (default: its first evaluation seed), frame by
+    /// frame, beside what its compact policy would do. CPU work: call it off the async runtime.
     pub fn rollout(
         &self,
         seed: Option<u64>,
@@ -298,5 +329,94 @@ impl Agent {
             cancelled,
         )?;
         Ok((rollout, seed))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+    use crate::hub::agent::test_agent;
+    use crate::rl::policy::{ActionRules, Condition, Limits, PolicyEvaluation, Rule};
+
+    /// A one-rule CartPole policy (push right when the pole leans right) built at `episode`, whose
+    /// evaluation scored `compact` against the machine's `full`.
+    fn policy(episode: u64, compact: f64, full: f64) -> Arc<CompactPolicy> {
+        let report = |mean_return| EvaluationReport {
+            mean_return,
+            ..EvaluationReport::empty()
+        };
+        Arc::new(CompactPolicy {
+            env: "CartPole-v1".into(),
+            actions: vec![ActionRules {
+                action: 1,
+                action_name: "push_right".into(),
+                rules: vec![Rule {
+                    rule: "pole_angle ≥ 0".into(),
+                    conditions: vec![Condition {
+                        feature: "pole_angle".into(),
+                        index: 2,
+                        low: Some(0.0),
+                        high: None,
+                    }],
+                    weight: 1.0,
+                }],
+            }],
+            default_action: 0,
+            default_action_name: "push_left".into(),
+            fidelity: 1.0,
+            evaluation: PolicyEvaluation {
+                compact: report(compact),
+                full: report(full),
+                seed: 0,
+            },
+            limits: Limits::default(),
+            built_at_episode: episode,
+            seed: 0,
+        })
+    }
+
+    fn agent(distill: bool) -> Agent {
+        let patch =
+            json!({"selection": {"distill": if distill { json!({}) } else { json!(null) }}});
+        test_agent(crate::rl::presets::resolve(Some("cartpole-tm"), Some(&patch)).unwrap())
+    }
+
+    #[test]
+    fn an_agent_serves_its_compact_policy_only_as_distill_has_it() {
+        let leaning_right = [0.0, 0.0, 0.1, 0.0];
+        let acted = |agent: &Agent| match agent.act(&leaning_right, None, PolicyChoice::Served) {
+            Ok(AgentDecision::Compact { decision, .. }) => Some(decision.action),
+            Ok(AgentDecision::Full { .. }) => None,
+            Err(e) => panic!("{e}"),
+        };
+        let distilling = agent(true);
+        assert_eq!(distilling.resolve(PolicyChoice::Served), PolicyChoice::Full);
+        // Distilled from the machine it serves (episode 0) and as good as it: served.
+        distilling.keep_policy(policy(0, 9.5, 9.5));
+        assert_eq!(
+            distilling.resolve(PolicyChoice::Served),
+            PolicyChoice::Compact
+        );
+        assert_eq!(acted(&distilling), Some(1));
+        // Worse than the machine: the machine.
+        distilling.keep_policy(policy(0, 9.0, 9.5));
+        assert_eq!(distilling.resolve(PolicyChoice::Served), PolicyChoice::Full);
+        assert_eq!(acted(&distilling), None);
+        // Of another machine than the one served now: the machine.
+        distilling.keep_policy(policy(3, 10.0, 9.5));
+        assert_eq!(distilling.resolve(PolicyChoice::Served), PolicyChoice::Full);
+        // Asked for by name, each policy is what it names.
+        assert_eq!(
+            distilling.resolve(PolicyChoice::Compact),
+            PolicyChoice::Compact
+        );
+        assert_eq!(distilling.resolve(PolicyChoice::Full), PolicyChoice::Full);
+        // Without `selection.distill`, never served, however good.
+        let plain = agent(false);
+        plain.keep_policy(policy(0, 10.0, 9.5));
+        assert_eq!(plain.resolve(PolicyChoice::Served), PolicyChoice::Full);
+        assert_eq!(acted(&plain), None);
     }
 }

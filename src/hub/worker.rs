@@ -1,7 +1,8 @@
 //! The worker loop, the one place agents are trained, for `clausal serve` and `clausal train` alike:
 //! wait for a slot, take the parked trainer, step it until the job's budget is spent or a command ends
 //! it, publish and record episodes, evaluations, clause summaries, snapshots and checkpoints, then park
-//! the trainer again and report how the job ended. Commands take effect at the next step boundary.
+//! the trainer again, distil the served policy when `selection.distill` asks (a job that spent its
+//! budget), and report how the job ended. Commands take effect at the next step boundary.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -148,6 +149,10 @@ pub(super) fn run(hub: Arc<HubInner>, agent: Arc<Agent>) {
             save_checkpoint(&hub, &agent, &trainer, continues.then_some(&job));
             agent.publish_snapshot(Snapshot::of(&trainer));
             agent.park_trainer(trainer, clock.seconds());
+            if matches!(ending, Ending::Finished | Ending::Solved) {
+                let cancelled = || hub.shutting_down() || agent.command() != Command::Run;
+                super::compact::distil_after_training(&hub, &agent, &cancelled);
+            }
             let (trigger, reason) = match ending {
                 Ending::Finished => (Trigger::BudgetSpent, None),
                 Ending::Solved => (

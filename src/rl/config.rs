@@ -452,6 +452,26 @@ pub struct Selection {
     pub average_snapshots: u32,
     /// Episodes between the snapshots that `average_snapshots` pools.
     pub snapshot_every: u64,
+    /// Serve a compact rule policy instead of the machine when it plays at least as well: after
+    /// every training request that spends its budget (or ends solved), the served machine is
+    /// distilled within these limits (as `POST …/policy` does, seeded by the agent's `seed`) and
+    /// both are evaluated over the same 100 greedy episodes from `eval_seed` + 3 000 000. The agent
+    /// then acts with the rules while they come from the machine it serves and scored at least as
+    /// well as it there; otherwise with the machine. Absent: always the machine.
+    pub distill: Option<Distill>,
+}
+
+/// The limits of `selection.distill`'s compact policy (each field defaults as `POST …/policy`'s; its
+/// defaults, checks and [`crate::rl::policy::Limits`] live with the compact policies).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Distill {
+    /// Rules listed for each action, in 1..=1000.
+    pub max_rules_per_action: usize,
+    /// Interval conditions in each rule, in 1..=1000.
+    pub max_conditions: usize,
+    /// The narrowest interval a rule may give a feature, as a share of its range, in [0, 0.5).
+    pub min_interval_share: f64,
 }
 
 /// How far the seeds of keep-best confirmations are from the agent's `eval_seed`.
@@ -471,6 +491,7 @@ impl Default for Selection {
             confirm_episodes: 0,
             average_snapshots: 0,
             snapshot_every: 5,
+            distill: None,
         }
     }
 }
@@ -587,6 +608,9 @@ impl AgentConfig {
             return Err(error("selection.eval_every", "must be at least 1"));
         }
         self.validate_averaging()?;
+        if let Some(distill) = &self.selection.distill {
+            distill.validate()?;
+        }
         if self.selection.confirm_episodes > MAX_CONFIRM_EPISODES {
             return Err(error(
                 "selection.confirm_episodes",

@@ -14,7 +14,7 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, InputScaling, Selection, TmParams,
+    AgentConfig, ApproximatorConfig, ConfigError, Distill, InputScaling, Selection, TmParams,
     TrainingConfig, ValidConfig, env_spec,
 };
 use super::replay::ReplayConfig;
@@ -381,6 +381,10 @@ fn acrobot_tm() -> AgentConfig {
         unreachable!("auto-tm explores on a linear schedule");
     };
     *end = 0.05;
+    config.selection.distill = Some(Distill {
+        max_rules_per_action: 4,
+        ..Distill::default()
+    });
     config
 }
 
@@ -767,7 +771,7 @@ mod tests {
         assert!(q_range.unwrap()[0] < -99.0);
         assert_eq!(tm.clauses, 1500);
         // acrobot-tm is auto-tm's derivation for Acrobot-v1, seed aside, with its own velocity
-        // ranges and final exploration rate.
+        // ranges, final exploration rate and compact policy of 4 rules per action.
         let mut derived = AgentConfig {
             seed: 1,
             ..acrobot.clone().into()
@@ -784,8 +788,15 @@ mod tests {
             } if ranges[..4] == [[-1.0, 1.0]; 4] && ranges[4..] == ACROBOT_TM_VELOCITY_RANGES
         ));
         assert!((preset.exploration.epsilon(0, u64::MAX) - 0.05).abs() < 1e-12);
+        let distill = preset
+            .selection
+            .distill
+            .expect("acrobot-tm serves its rules");
+        assert_eq!(distill.max_rules_per_action, 4);
+        assert_eq!(distill.max_conditions, Distill::default().max_conditions);
         derived.approximator = preset.approximator.clone();
         derived.exploration = preset.exploration.clone();
+        derived.selection.distill = Some(distill);
         assert_eq!(derived, preset);
         // A discount given in the request is the one the Q range is derived for.
         let patient = auto(serde_json::json!({"env": "Acrobot-v1", "gamma": 0.995}));

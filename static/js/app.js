@@ -334,7 +334,7 @@ async function agentView(id, current) {
       el("section", { class: "panel" }, el("h2", {}, "Literals per clause"), literalsBox),
       el("section", { class: "panel" }, el("h2", {}, "Share of clauses firing"), firingBox)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
-    policyPanel(id, Boolean(agent.policy), () => { rollout = null; }),
+    policyPanel(id, Boolean(agent.policy), agent.serves === "compact", () => { rollout = null; }),
     ...[prunePanel(agent)].filter(Boolean),
     policyMapPanel(id, observationNames));
 

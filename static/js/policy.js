@@ -5,8 +5,11 @@
 import { call } from "./api.js";
 import { attempt, el, fmt } from "./dom.js";
 
-/** The card; `onBuilt(policy)` is called after a build (the replay uses it). */
-export function policyPanel(agentId, hasPolicy, onBuilt) {
+/**
+ * The card; `servesCompact` says the agent acts with these rules (`selection.distill`), and
+ * `onBuilt(policy)` is called after a build (the replay uses it).
+ */
+export function policyPanel(agentId, hasPolicy, servesCompact, onBuilt) {
   const body = el("div", { id: "policy-body" }, el("p", { class: "muted" }, "Loading…"));
   const rules = el("input", { type: "number", min: "1", max: "1000", value: "10", id: "policy-rules", style: "width:5rem" });
   const conditions = el("input", { type: "number", min: "1", max: "1000", value: "4", id: "policy-conditions", style: "width:5rem" });
@@ -18,6 +21,7 @@ export function policyPanel(agentId, hasPolicy, onBuilt) {
     }
     const e = policy.evaluation;
     body.replaceChildren(
+      ...(servesCompact ? [el("p", { id: "policy-served" }, "Served: the agent acts with these rules (selection.distill).")] : []),
       el("p", {}, `${policy.actions.reduce((n, a) => n + a.rules.length, 0)} rules · fidelity ${fmt(100 * policy.fidelity)} % · `,
         el("strong", {}, `compact ${fmt(e.compact.mean_return)} ± ${fmt(e.compact.std_return)}`),
         ` vs full agent ${fmt(e.full.mean_return)} ± ${fmt(e.full.std_return)} (${e.compact.episodes} greedy episodes) · built at episode ${policy.built_at_episode}`),

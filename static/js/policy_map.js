@@ -12,7 +12,8 @@ export function policyMapPanel(agentId, features) {
   const xSelect = el("select", { id: "map-x", "aria-label": "horizontal feature" }, option(""), features.map(option));
   const ySelect = el("select", { id: "map-y", "aria-label": "vertical feature" }, option(""), features.map(option));
   const policySelect = el("select", { id: "map-policy", "aria-label": "policy" },
-    el("option", { value: "full" }, "served policy"), el("option", { value: "compact" }, "compact policy"));
+    el("option", { value: "served" }, "served policy"), el("option", { value: "full" }, "machine"),
+    el("option", { value: "compact" }, "compact policy"));
   const seed = el("input", { type: "number", min: "0", value: "7", id: "map-seed", "aria-label": "episode seed", style: "width:6rem" });
   const image = el("div", { id: "policy-map", class: "policy-map" },
     el("p", { class: "muted" }, "Draw the map: by default over the two features the policy is most sensitive to."));

@@ -92,6 +92,7 @@ const WORDS: &[&str] = &[
     "episode",
     "compact",
     "full",
+    "served",
     "clausal-agent",
     "",
     "\u{0}",

@@ -1,6 +1,8 @@
 //! Compact policies over HTTP: limits enforced and bad ones refused, the policy served, acted and
 //! evaluated with, exported as Python and Rust that agree with the server, and kept across restarts
-//! and export/import; the full agent's explanations list only the clauses that carry its vote.
+//! and export/import; with `selection.distill`, training ends with one that the agent serves when it
+//! plays as well as the machine; the full agent's explanations list only the clauses that carry its
+//! vote.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -21,17 +23,26 @@ fn options() -> clausal::hub::HubOptions {
     }
 }
 
+/// A small `cartpole-tm` configuration with `selection` merged in.
+fn small_config(selection: Value) -> Value {
+    json!({
+        "preset": "cartpole-tm",
+        "config": {
+            "approximator": {"tm": {"clauses": 60, "T": 120}, "value": {"clauses": 60, "T": 120}},
+            "training": {"learning_starts": 100},
+            "replay": {"kind": "uniform", "capacity": 5000},
+            "selection": selection
+        }
+    })
+}
+
 async fn trained_agent(app: &TestApp) -> String {
-    let id = app
-        .create(json!({
-            "preset": "cartpole-tm",
-            "config": {
-                "approximator": {"tm": {"clauses": 60, "T": 120}, "value": {"clauses": 60, "T": 120}},
-                "training": {"learning_starts": 100},
-                "replay": {"kind": "uniform", "capacity": 5000}
-            }
-        }))
-        .await;
+    trained_agent_with(app, json!({})).await
+}
+
+/// A small agent, created with `selection` merged into its configuration and trained 4000 steps.
+async fn trained_agent_with(app: &TestApp, selection: Value) -> String {
+    let id = app.create(small_config(selection)).await;
     let (status, body) = app
         .post(&format!("/v1/agents/{id}/policy"), json!({}))
         .await;
@@ -247,6 +258,114 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     assert_eq!(
         app.get(&format!("/v1/agents/{copy}/policy")).await.1,
         policy
+    );
+    app.stop().await;
+    store.close();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_selection_distill_training_ends_with_a_compact_policy_served_when_it_plays_as_well() {
+    let dir = TempDir::new("distill");
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    for (bad, field) in [
+        (
+            json!({"max_rules_per_action": 0}),
+            "config.selection.distill.max_rules_per_action",
+        ),
+        (
+            json!({"max_conditions": 1001}),
+            "config.selection.distill.max_conditions",
+        ),
+        (
+            json!({"min_interval_share": 0.5}),
+            "config.selection.distill.min_interval_share",
+        ),
+    ] {
+        let (status, body) = app
+            .post("/v1/agents", small_config(json!({"distill": bad})))
+            .await;
+        assert_eq!(status, 422, "{bad}: {body}");
+        assert_eq!(body["error"]["field"], field, "{body}");
+    }
+    let (status, body) = app
+        .post("/v1/agents", small_config(json!({"distill": {"rules": 3}})))
+        .await;
+    assert_eq!(status, 422, "an unknown limit: {body}");
+    assert_eq!(
+        app.get("/v1/agents").await.1["items"],
+        json!([]),
+        "nothing created"
+    );
+
+    let id = trained_agent_with(&app, json!({"distill": {"max_rules_per_action": 3}})).await;
+    let (status, policy) = app.get(&format!("/v1/agents/{id}/policy")).await;
+    assert_eq!(status, 200, "the finished request built one: {policy}");
+    assert_eq!(policy["limits"]["max_rules_per_action"], 3);
+    assert_eq!(policy["seed"], 1, "seeded by the agent's seed");
+    let (_, view) = app.get(&format!("/v1/agents/{id}")).await;
+    let served_episode = match &view["progress"]["best_evaluation"] {
+        Value::Null => &view["progress"]["episodes"],
+        best => &best["after_episode"],
+    };
+    assert_eq!(
+        &policy["built_at_episode"], served_episode,
+        "of the served machine"
+    );
+    let evaluation = &policy["evaluation"];
+    let as_good = evaluation["compact"]["mean_return"].as_f64().unwrap()
+        >= evaluation["full"]["mean_return"].as_f64().unwrap();
+    let serves = if as_good { "compact" } else { "full" };
+    assert_eq!(view["serves"], serves, "{evaluation}");
+
+    // Acting and evaluating by default use the served policy; by name, the one named.
+    let compact = app.hub.get(&id).unwrap().policy().unwrap();
+    let act = |policy: Value, o: [f32; 4]| {
+        let mut body = json!({"observation": o});
+        if !policy.is_null() {
+            body["policy"] = policy;
+        }
+        let (app, path) = (&app, format!("/v1/agents/{id}/act"));
+        async move { app.post(&path, body).await }
+    };
+    for o in observations(20) {
+        let (status, served) = act(Value::Null, o).await;
+        assert_eq!(status, 200, "{served}");
+        assert_eq!(served["policy"], serves);
+        assert_eq!(act(json!("served"), o).await.1, served);
+        let (_, named) = act(json!(serves), o).await;
+        assert_eq!(named["action"], served["action"]);
+        if as_good {
+            assert_eq!(served["action"], compact.act(&o));
+        }
+        assert_eq!(act(json!("full"), o).await.1["policy"], "full");
+    }
+    let evaluate = |policy: &str| {
+        let body = json!({"episodes": 10, "policy": policy});
+        let (app, path) = (&app, format!("/v1/agents/{id}/evaluate"));
+        async move { app.post(&path, body).await }
+    };
+    let (status, mut served) = evaluate("served").await;
+    assert_eq!(status, 200, "{served}");
+    assert_eq!(served["policy"], serves, "named as the policy it ran");
+    let (_, mut named) = evaluate(serves).await;
+    for evaluation in [&mut served, &mut named] {
+        evaluation.as_object_mut().unwrap().remove("time");
+    }
+    assert_eq!(named, served, "the same episodes");
+
+    // Kept across a restart and carried by export/import.
+    app.stop().await;
+    store.close();
+    drop(store);
+    let (app, store) = spawn_persistent_app(&dir.0, options()).await;
+    assert_eq!(
+        app.get(&format!("/v1/agents/{id}")).await.1["serves"],
+        serves
+    );
+    let copy = app.export_import(&id).await;
+    assert_eq!(
+        app.get(&format!("/v1/agents/{copy}")).await.1["serves"],
+        serves
     );
     app.stop().await;
     store.close();

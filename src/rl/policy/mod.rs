@@ -31,7 +31,9 @@ pub use text::text;
 
 use serde::{Deserialize, Serialize};
 
+use super::config::{ConfigError, Distill};
 use super::eval::EvaluationReport;
+use crate::count::{Count, MAX_COUNT};
 use crate::env::EnvSpec;
 
 /// The size limits of a compact policy.
@@ -67,6 +69,48 @@ impl Default for Limits {
             max_conditions: 4,
             min_interval_share: DEFAULT_MIN_INTERVAL_SHARE,
         }
+    }
+}
+
+impl Default for Distill {
+    fn default() -> Self {
+        let limits = Limits::default();
+        Self {
+            max_rules_per_action: limits.max_rules_per_action,
+            max_conditions: limits.max_conditions,
+            min_interval_share: limits.min_interval_share,
+        }
+    }
+}
+
+impl Distill {
+    /// The compact policy's limits.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_rules_per_action: self.max_rules_per_action,
+            max_conditions: self.max_conditions,
+            min_interval_share: self.min_interval_share,
+        }
+    }
+
+    /// Checks every limit, naming the first one that is wrong.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let field = |name: &str| format!("selection.distill.{name}");
+        for (name, n) in [
+            ("max_rules_per_action", self.max_rules_per_action),
+            ("max_conditions", self.max_conditions),
+        ] {
+            if Count::parse(name, n as u64).is_err() {
+                return Err(ConfigError {
+                    field: field(name),
+                    message: format!("must be in 1..={MAX_COUNT}, got {n}"),
+                });
+            }
+        }
+        check_min_interval_share(self.min_interval_share).map_err(|message| ConfigError {
+            field: field("min_interval_share"),
+            message,
+        })
     }
 }
 

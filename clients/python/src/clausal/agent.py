@@ -282,10 +282,11 @@ class Agent:
         env: EnvLike | None = None,
         episodes: int = 100,
         seed: int | None = None,
-        policy: str = "full",
+        policy: str = "served",
     ) -> dict[str, Any]:
-        """``POST …/evaluate``: greedy episodes of the ``full`` or ``compact``
-        policy, with every episode's return."""
+        """``POST …/evaluate``: greedy episodes of the policy the agent serves
+        (``served``), of its machine (``full``) or of its compact policy
+        (``compact``), with every episode's return."""
         body: dict[str, Any] = {"episodes": episodes, "policy": policy}
         if seed is not None:
             body["seed"] = seed
@@ -301,9 +302,10 @@ class Agent:
         explain_top: int | None = None,
         policy: str | None = None,
     ) -> dict[str, Any]:
-        """``POST …/act``: the greedy action, every Q-value and, with
-        ``explain``, the clauses behind them. ``policy="compact"`` asks the
-        compact rule policy."""
+        """``POST …/act``: the greedy action of the policy the agent serves
+        (its machine: every Q-value and, with ``explain``, the clauses behind
+        them; its compact policy: the rules that fired). ``policy="full"`` or
+        ``policy="compact"`` asks for one of the two."""
         body: dict[str, Any] = {"observation": float32_list(observation),
                                 "explain": explain}
         if explain_top is not None:
@@ -371,7 +373,7 @@ class Agent:
                                    params={"format": format})
 
     def policy_map_svg(self, x: str | None = None, y: str | None = None,
-                       policy: str = "full", resolution: int | None = None,
+                       policy: str = "served", resolution: int | None = None,
                        seed: int | None = None,
                        env: EnvLike | None = None) -> str:
         """``GET …/policy-map.svg``: the action the policy chooses over two
