@@ -347,18 +347,21 @@ const AVERAGED_SNAPSHOTS: u32 = 10;
 
 /// `acrobot-tm`: [`auto_tm`]'s derivation for Acrobot-v1 (1500 clauses per action, T = 7500, s = 3,
 /// linear feedback, optimistic, learning from predicted error, Q in [−99.3, 0], 20-step returns,
-/// advantage learning with κ = 0.9, a target copy every 250 batches), with two changes found on
+/// advantage learning with κ = 0.9, a target copy every 250 batches), with three changes found on
 /// training seeds 1–8 only (docs/learning.md):
 ///
 /// * its 48 thermometer bits per velocity span [`ACROBOT_TM_VELOCITY_RANGES`], the swings a
 ///   swinging-up policy makes, instead of the declared ±4π and ±9π, so the bits sit where the
 ///   decisions are (the angles keep their declared [−1, 1]);
-/// * exploration ends at ε = 0.05 instead of 0.01.
+/// * exploration ends at ε = 0.05 instead of 0.01;
+/// * it serves a compact policy of at most 4 rules per action (`selection.distill`) when that plays
+///   at least as well as its machine: on seeds 1–8 the rules beat the machine on 5 of 8, mean −82.5
+///   against −85.3 over the builds' 100 evaluation episodes.
 ///
 /// Advantage learning is what made Acrobot learnable: it widens the small differences between the
 /// torques' Q-values that decide the action (seeds 1–4 at 100 000 steps, with a target every 250
 /// batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it, −92.5 and 4/4 with it; with 48 bits
-/// −86.5, 4/4). The two changes took seeds 1–8 from −86.2 to −84.2 (8/8 at ≥ −100).
+/// −86.5, 4/4). The first two changes took seeds 1–8 from −86.2 to −84.2 (8/8 at ≥ −100).
 ///
 /// Everything else is [`auto_tm`]'s, so a change to the derivation changes this preset too: re-measure it.
 fn acrobot_tm() -> AgentConfig {
@@ -605,7 +608,7 @@ pub fn all() -> Vec<Preset> {
     });
     presets.push(Preset {
         name: "acrobot-tm".into(),
-        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it with exploration ending at ε 0.05: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature (the velocities' over the swings a swing-up makes, |θ̇1| ≤ 4 and |θ̇2| ≤ 6), 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes); with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
+        description: "Clausal's Tsetlin-machine agent for Acrobot-v1: auto-tm's derivation for it with exploration ending at ε 0.05: an IW-RTM of 1500 clauses per action, 48 thermometer bits per feature (the velocities' over the swings a swing-up makes, |θ̇1| ≤ 4 and |θ̇2| ≤ 6), 20-step returns, advantage learning (action gap 0.9), a target every 250 batches, Q in [-99.3, 0] counted down from 0 (optimistic), serves its best evaluated policy (a new best confirmed over 100 more episodes), or the compact policy of at most 4 rules per action distilled from it after training when that plays at least as well; with keep_best off, acts with the pool of its last 10 snapshots, one every 10 episodes".into(),
         config: acrobot_tm(),
     });
     presets.push(Preset {
