@@ -353,6 +353,46 @@ async fn with_selection_distill_training_ends_with_a_compact_policy_served_when_
     }
     assert_eq!(named, served, "the same episodes");
 
+    // A MountainCar agent that has learned nothing yet: its machine and its rules never reach the
+    // flag (-200 on every episode), a tie, so it serves the rules.
+    let idle = app
+        .create(json!({
+            "preset": "mountaincar-tm",
+            "config": {
+                "approximator": {"tm": {"clauses": 40, "T": 80}},
+                "training": {"learning_starts": 200},
+                "selection": {"distill": {"max_rules_per_action": 2}}
+            }
+        }))
+        .await;
+    let (status, _) = app
+        .post(&format!("/v1/agents/{idle}/train"), json!({"steps": 1000}))
+        .await;
+    assert_eq!(status, 202);
+    let agent = app.hub.get(&idle).unwrap();
+    let waited = agent.clone();
+    tokio::task::spawn_blocking(move || waited.wait_for_job_end())
+        .await
+        .unwrap();
+    let rules = agent.policy().expect("built when the request finished");
+    assert_eq!(rules.evaluation.compact.mean_return, -200.0);
+    assert_eq!(rules.evaluation.full.mean_return, -200.0);
+    assert_eq!(
+        app.get(&format!("/v1/agents/{idle}")).await.1["serves"],
+        "compact"
+    );
+    for o in [[-0.5f32, 0.0], [-1.1, 0.05], [0.3, -0.04]] {
+        let path = format!("/v1/agents/{idle}/act");
+        let (status, served) = app.post(&path, json!({"observation": o})).await;
+        assert_eq!(status, 200, "{served}");
+        assert_eq!(served["policy"], "compact");
+        assert_eq!(served["action"], rules.act(&o));
+        let (_, machine) = app
+            .post(&path, json!({"observation": o, "policy": "full"}))
+            .await;
+        assert_eq!(machine["policy"], "full");
+    }
+
     // Kept across a restart and carried by export/import.
     app.stop().await;
     store.close();
@@ -361,6 +401,10 @@ async fn with_selection_distill_training_ends_with_a_compact_policy_served_when_
     assert_eq!(
         app.get(&format!("/v1/agents/{id}")).await.1["serves"],
         serves
+    );
+    assert_eq!(
+        app.get(&format!("/v1/agents/{idle}")).await.1["serves"],
+        "compact"
     );
     let copy = app.export_import(&id).await;
     assert_eq!(
