@@ -281,7 +281,7 @@ paths:
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "200":
-          description: The decision of the policy asked for (by default the one the agent serves): its machine (policy full) or its compact policy (policy compact).
+          description: "The decision of the policy asked for (by default the one the agent serves): its machine (policy full) or its compact policy (policy compact)."
           content:
             application/json:
               schema: {$ref: "#/components/schemas/ActResponse"}
