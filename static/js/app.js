@@ -318,6 +318,7 @@ async function agentView(id, current) {
       el("button", { onclick: () => clearInterval(timer) }, "Pause"),
       frameSlider),
     canvas, frameInfo);
+  const policyCard = policyPanel(agent, () => { rollout = null; });
 
   view.replaceChildren(
     title,
@@ -334,7 +335,7 @@ async function agentView(id, current) {
       el("section", { class: "panel" }, el("h2", {}, "Literals per clause"), literalsBox),
       el("section", { class: "panel" }, el("h2", {}, "Share of clauses firing"), firingBox)),
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
-    policyPanel(id, Boolean(agent.policy), agent.serves === "compact", () => { rollout = null; }),
+    policyCard.panel,
     ...[prunePanel(agent)].filter(Boolean),
     policyMapPanel(id, observationNames));
 
@@ -434,7 +435,11 @@ async function agentView(id, current) {
   // sends the evaluation: the agent's next episode reads the agent's record afresh.
   let servedStale = false;
   const refreshServed = () => {
-    call("GET", `/v1/agents/${id}`).then((fresh) => { if (current()) mergeAgent(fresh); }).catch(() => {});
+    call("GET", `/v1/agents/${id}`).then((fresh) => {
+      if (!current()) return;
+      mergeAgent(fresh);
+      policyCard.follow(fresh);
+    }).catch(() => {});
   };
   apply = (event) => {
     if (servedStale && event.type === "episode" && current()) {

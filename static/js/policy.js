@@ -6,10 +6,14 @@ import { call } from "./api.js";
 import { attempt, el, fmt } from "./dom.js";
 
 /**
- * The card; `servesCompact` says the agent acts with these rules (`selection.distill`), and
- * `onBuilt(policy)` is called after a build (the replay uses it).
+ * The card of `agent` (its record); `onBuilt(policy)` is called after a build (the replay uses it).
+ * Returns the card and `follow(agent)`, which shows a fresher record's policy (one that training
+ * built with `selection.distill`) and whether the agent serves it.
  */
-export function policyPanel(agentId, hasPolicy, servesCompact, onBuilt) {
+export function policyPanel(agent, onBuilt) {
+  const agentId = agent.id;
+  let servesCompact = agent.serves === "compact";
+  let shownBuild = agent.policy ? agent.policy.built_at_episode : null;
   const body = el("div", { id: "policy-body" }, el("p", { class: "muted" }, "Loading…"));
   const rules = el("input", { type: "number", min: "1", max: "1000", value: "10", id: "policy-rules", style: "width:5rem" });
   const conditions = el("input", { type: "number", min: "1", max: "1000", value: "4", id: "policy-conditions", style: "width:5rem" });
@@ -41,6 +45,8 @@ export function policyPanel(agentId, hasPolicy, servesCompact, onBuilt) {
         max_rules_per_action: Number(rules.value),
         max_conditions: Number(conditions.value),
       });
+      shownBuild = policy.built_at_episode;
+      servesCompact = (await call("GET", `/v1/agents/${agentId}`)).serves === "compact";
       show(policy);
       onBuilt(policy);
       status.textContent = "";
@@ -48,15 +54,28 @@ export function policyPanel(agentId, hasPolicy, servesCompact, onBuilt) {
       status.textContent = e.message;
     }
   });
-  if (hasPolicy) call("GET", `/v1/agents/${agentId}/policy`).then(show).catch(() => show(null));
+  const load = () => call("GET", `/v1/agents/${agentId}/policy`)
+    .then((policy) => { show(policy); return policy; })
+    .catch(() => { show(null); return null; });
+  if (agent.policy) load();
   else show(null);
-  return el("section", { class: "panel", id: "policy-panel" },
+  const follow = (fresh) => {
+    const built = fresh.policy ? fresh.policy.built_at_episode : null;
+    const serves = fresh.serves === "compact";
+    if (built === shownBuild && serves === servesCompact) return;
+    shownBuild = built;
+    servesCompact = serves;
+    if (built === null) show(null);
+    else load().then((policy) => { if (policy) onBuilt(policy); });
+  };
+  const panel = el("section", { class: "panel", id: "policy-panel" },
     el("h2", {}, "Compact policy"),
     el("div", { class: "controls" },
       el("label", {}, "rules per action ", rules),
       el("label", {}, "conditions per rule ", conditions),
       el("button", { id: "build-policy", class: "primary", onclick: build }, "Build"), status),
     body);
+  return { panel, follow };
 }
 
 /** The frame text for a compact decision: the action and the rule that fired (or the default). */

@@ -1,6 +1,7 @@
 // Drives the dashboard in headless Chromium: create an agent, train it, watch the chart fill from the
-// WebSocket, open the clause panel, the rollout replay and the policy map, check the console stays
-// clean, and save screenshots of each view (laptop and phone widths).
+// WebSocket, open the clause panel, the rollout replay and the policy map, see the compact-policy card
+// follow the policy that training distils, check the console stays clean, and save screenshots of
+// each view (laptop and phone widths).
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
@@ -66,7 +67,7 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     errors.length = 0;
 
     await page.fill("#agent-name", "browser-agent");
-    await page.fill("#agent-config", '{"approximator": {"tm": {"clauses": 200}}}');
+    await page.fill("#agent-config", '{"approximator": {"tm": {"clauses": 200}}, "selection": {"distill": {"max_rules_per_action": 4}}}');
     await page.click("#create");
     await page.waitForSelector("tr[data-agent]");
     await page.screenshot({ path: join(artifacts, "agents.png"), fullPage: true });
@@ -90,6 +91,19 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.screenshot({ path: join(artifacts, "agent.png"), fullPage: true });
     await page.evaluate(() => window.scrollTo(0, 0));
     await page.screenshot({ path: join(artifacts, "agent-top.png"), clip: { x: 0, y: 0, width: 1280, height: 720 } });
+
+    // With selection.distill the finished request distils the served machine, and the card follows
+    // the agent's record: the policy it now holds, and whether it serves it.
+    // The page's status badge turns on the stream's status event, which the worker sends once the
+    // distillation is done.
+    await page.waitForFunction(() => document.querySelector(".status")?.textContent === "finished", null, { timeout: 300000 });
+    const record = await (await fetch(`http://127.0.0.1:${port}/v1/agents/${page.url().split("/").pop()}`)).json();
+    assert.equal(record.status, "finished");
+    assert.ok(record.policy, "the finished request built a compact policy");
+    await page.waitForFunction(({ built, served }) => {
+      const shown = document.getElementById("policy-body")?.textContent || "";
+      return shown.includes(`built at episode ${built}`) && served === Boolean(document.getElementById("policy-served"));
+    }, { built: record.policy.built_at_episode, served: record.serves === "compact" }, { timeout: 30000 });
 
     // Build a compact policy from the card; the replay then names the compact rule of each frame.
     await page.locator("#policy-panel").scrollIntoViewIfNeeded();
