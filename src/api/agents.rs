@@ -442,13 +442,14 @@ pub(super) async fn act(
         Some(Whole(k)) => count("explain_top", k)?,
     };
     let explain = body.explain.then_some(top);
-    let inline = agent.resolve(body.policy) == PolicyChoice::Compact
+    let policy = agent.resolve(body.policy);
+    let inline = policy == PolicyChoice::Compact
         || (explain.is_none() && agent.inference_cost() <= INLINE_INFERENCE);
     let decision = if inline {
-        agent.act(&body.observation, explain, body.policy)?
+        agent.act(&body.observation, explain, policy)?
     } else {
         state
-            .blocking(move || agent.act(&body.observation, explain, body.policy))
+            .blocking(move || agent.act(&body.observation, explain, policy))
             .await??
     };
     Ok(Json(match decision {

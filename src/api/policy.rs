@@ -56,8 +56,9 @@ pub(super) async fn build(
             .min_interval_share
             .unwrap_or(defaults.min_interval_share),
     };
-    crate::rl::policy::check_min_interval_share(limits.min_interval_share)
-        .map_err(|e| ApiError::invalid(format!("min_interval_share: {e}")))?;
+    limits
+        .check()
+        .map_err(|(field, message)| ApiError::invalid(format!("{field}: {message}")))?;
     let agent = state.hub.get(&id)?;
     let seed = body.seed.map_or(agent.config().seed, |s| s.0);
     let hub = state.hub.clone();

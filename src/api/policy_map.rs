@@ -36,10 +36,7 @@ pub(super) async fn svg(
     let title = format!(
         "{} · {} policy of {}",
         agent.name().unwrap_or(id.as_str()),
-        match agent.resolve(query.policy) {
-            PolicyChoice::Compact => "compact",
-            _ => "full",
-        },
+        agent.resolve(query.policy).name(),
         agent.spec().name
     );
     let (map, spec) = state

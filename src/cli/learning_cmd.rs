@@ -309,12 +309,7 @@ fn print_rows(
             r.seed,
             r.after,
             r.distilled.map_or(String::new(), |(served, machine)| {
-                let served = if served == PolicyChoice::Compact {
-                    "compact"
-                } else {
-                    "full"
-                };
-                format!("{served} | {machine:.1} | ")
+                format!("{} | {machine:.1} | ", served.name())
             }),
             if again {
                 format!(

@@ -450,12 +450,14 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Limits must be counts (whole numbers in 1..=1000).
+/// [`Limits::check`], naming the flag of the first limit that is wrong.
 fn check_limits(limits: Limits) -> Result<(), CliError> {
-    use clausal::count::Count;
-    Count::parse("--max-rules", limits.max_rules_per_action as u64)?;
-    Count::parse("--max-conditions", limits.max_conditions as u64)?;
-    clausal::rl::policy::check_min_interval_share(limits.min_interval_share)
-        .map_err(|e| format!("--min-interval-share: {e}"))?;
-    Ok(())
+    limits.check().map_err(|(field, message)| {
+        let flag = match field {
+            "max_rules_per_action" => "--max-rules",
+            "max_conditions" => "--max-conditions",
+            _ => "--min-interval-share",
+        };
+        format!("{flag}: {message}").into()
+    })
 }

@@ -31,6 +31,17 @@ pub enum PolicyChoice {
     Compact,
 }
 
+impl PolicyChoice {
+    /// Its name in the API: `served`, `full` or `compact`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyChoice::Served => "served",
+            PolicyChoice::Full => "full",
+            PolicyChoice::Compact => "compact",
+        }
+    }
+}
+
 /// Greedy episodes of one of an agent's policies.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AgentEvaluation {

@@ -355,8 +355,8 @@ const AVERAGED_SNAPSHOTS: u32 = 10;
 ///   decisions are (the angles keep their declared [−1, 1]);
 /// * exploration ends at ε = 0.05 instead of 0.01;
 /// * it serves a compact policy of at most 4 rules per action (`selection.distill`) when that plays
-///   at least as well as its machine: on seeds 1–8 the rules beat the machine on 5 of 8, mean −82.5
-///   against −85.3 over the builds' 100 evaluation episodes.
+///   at least as well as its machine: on tuning seeds 1–8 the rules beat the machine on 5 of 8, mean
+///   −82.5 against −85.3 over the builds' 100 evaluation episodes.
 ///
 /// Advantage learning is what made Acrobot learnable: it widens the small differences between the
 /// torques' Q-values that decide the action (seeds 1–4 at 100 000 steps, with a target every 250

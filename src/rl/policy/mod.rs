@@ -52,13 +52,25 @@ pub struct Limits {
 /// The default [`Limits::min_interval_share`]: no interval narrower than 2 % of the range seen.
 pub const DEFAULT_MIN_INTERVAL_SHARE: f64 = 0.02;
 
-/// Checks a [`Limits::min_interval_share`]: a number in [0, 0.5) (half the range would leave a
-/// feature no split at all).
-pub fn check_min_interval_share(share: f64) -> Result<(), String> {
-    if (0.0..0.5).contains(&share) {
+impl Limits {
+    /// Checks every limit: the rule and condition limits are counts in 1..=[`MAX_COUNT`], the
+    /// interval share a number in [0, 0.5) (half the range would leave a feature no split at all).
+    /// The error names the first limit that is wrong (its field name) and what is allowed.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        for (field, n) in [
+            ("max_rules_per_action", self.max_rules_per_action),
+            ("max_conditions", self.max_conditions),
+        ] {
+            if Count::parse(field, n as u64).is_err() {
+                return Err((field, format!("must be in 1..={MAX_COUNT}, got {n}")));
+            }
+        }
+        let share = self.min_interval_share;
+        if !(0.0..0.5).contains(&share) {
+            let message = format!("must be at least 0 and below 0.5, got {share}");
+            return Err(("min_interval_share", message));
+        }
         Ok(())
-    } else {
-        Err(format!("must be at least 0 and below 0.5, got {share}"))
     }
 }
 
@@ -93,24 +105,14 @@ impl Distill {
         }
     }
 
-    /// Checks every limit, naming the first one that is wrong.
+    /// Checks every limit ([`Limits::check`]), naming the first one that is wrong.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let field = |name: &str| format!("selection.distill.{name}");
-        for (name, n) in [
-            ("max_rules_per_action", self.max_rules_per_action),
-            ("max_conditions", self.max_conditions),
-        ] {
-            if Count::parse(name, n as u64).is_err() {
-                return Err(ConfigError {
-                    field: field(name),
-                    message: format!("must be in 1..={MAX_COUNT}, got {n}"),
-                });
-            }
-        }
-        check_min_interval_share(self.min_interval_share).map_err(|message| ConfigError {
-            field: field("min_interval_share"),
-            message,
-        })
+        self.limits()
+            .check()
+            .map_err(|(field, message)| ConfigError {
+                field: format!("selection.distill.{field}"),
+                message,
+            })
     }
 }
 
