@@ -985,7 +985,7 @@ components:
         optimistic: {type: boolean, description: Votes count down from the top of the Q range, so an untrained machine predicts the highest Q-value.}
         predicted_error: {type: boolean, description: The feedback error is the one of the predicted value (empty clauses vote 0).}
     Ranges:
-      description: "Where an encoder's per-feature ranges come from: Clausal's defaults, the thesis's tables, or one [low, high] per observation feature."
+      description: "Where an encoder's per-feature ranges come from: Clausal's defaults, the thesis's tables, one [low, high] per observation feature, or the default ranges of the embedded environment named (for a remote environment of its shape; a preset used with a remote environment that declares an embedded one's id and shape takes them)."
       oneOf:
         - {type: string, enum: [default, thesis]}
         - type: object
@@ -993,6 +993,11 @@ components:
           required: [explicit]
           properties:
             explicit: {type: array, items: {type: array, minItems: 2, maxItems: 2, items: {type: number}}}
+        - type: object
+          additionalProperties: false
+          required: [embedded]
+          properties:
+            embedded: {type: string, description: "An embedded environment's name, e.g. CartPole-v1."}
     Encoder:
       description: How observations become input bits, by kind.
       oneOf:

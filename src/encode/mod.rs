@@ -126,6 +126,20 @@ impl EncoderConfig {
         }
     }
 
+    /// Where the per-feature ranges come from, mutable; none for a quantile thermometer, which
+    /// places its thresholds from warm-up observations.
+    pub fn ranges_mut(&mut self) -> Option<&mut RangeSpec> {
+        match self {
+            EncoderConfig::ThesisUnsigned { ranges, .. }
+            | EncoderConfig::ThesisSignedBins { ranges, .. }
+            | EncoderConfig::ThesisGreaterThan { ranges, .. }
+            | EncoderConfig::ThesisLessThan { ranges, .. }
+            | EncoderConfig::Onehot { ranges, .. }
+            | EncoderConfig::Thermometer { ranges, .. } => Some(ranges),
+            EncoderConfig::QuantileThermometer { .. } => None,
+        }
+    }
+
     /// Checks the configuration against an environment.
     pub fn validate(&self, spec: &EnvSpec) -> Result<(), EncodeError> {
         let bins = self.bins();

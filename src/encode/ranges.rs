@@ -17,6 +17,9 @@ pub enum RangeSpec {
     Thesis,
     /// One `[low, high]` per observation feature.
     Explicit(Vec<[f64; 2]>),
+    /// The default ranges of the embedded environment of this name, for a remote environment of the
+    /// same shape (a preset used with a remote environment declaring an embedded one's id takes them).
+    Embedded(String),
 }
 
 impl RangeSpec {
@@ -26,6 +29,7 @@ impl RangeSpec {
             RangeSpec::Default => default_ranges(spec)?,
             RangeSpec::Thesis => thesis_ranges(spec)?,
             RangeSpec::Explicit(r) => r.clone(),
+            RangeSpec::Embedded(name) => embedded_default_ranges(name, spec)?,
         };
         if ranges.len() != spec.obs_dim() {
             return Err(EncodeError::InvalidConfig(format!(
@@ -45,6 +49,25 @@ impl RangeSpec {
         }
         Ok(ranges)
     }
+}
+
+/// The default ranges of the embedded environment `name`, checked to have `spec`'s features.
+fn embedded_default_ranges(name: &str, spec: &EnvSpec) -> Result<Vec<[f64; 2]>, EncodeError> {
+    let embedded = crate::env::spec(name)
+        .ok()
+        .filter(|e| e.kind != EnvKind::Remote)
+        .ok_or_else(|| {
+            EncodeError::InvalidConfig(format!("no embedded environment is named {name:?}"))
+        })?;
+    if embedded.obs_dim() != spec.obs_dim() {
+        return Err(EncodeError::InvalidConfig(format!(
+            "{name} has {} observation features, {} has {}",
+            embedded.obs_dim(),
+            spec.name,
+            spec.obs_dim()
+        )));
+    }
+    default_ranges(embedded)
 }
 
 /// Clausal's default ranges: CartPole's termination bounds for position and angle and the speeds a

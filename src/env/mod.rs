@@ -159,17 +159,24 @@ impl PartialEq for EnvSpec {
     }
 }
 
+/// The most an episode of at most `max_steps` steps, each rewarded `reward_per_step`, can return:
+/// every step until the limit when rewards are positive, a single step when they are costs; unbounded
+/// when the reward is not known.
+pub(crate) fn best_return(reward_per_step: f64, max_steps: u32) -> f64 {
+    if !reward_per_step.is_finite() {
+        f64::INFINITY
+    } else if reward_per_step > 0.0 {
+        reward_per_step * f64::from(max_steps)
+    } else {
+        reward_per_step
+    }
+}
+
 impl EnvSpec {
     /// The most an episode can return: every step rewarded until the time limit when rewards are
     /// positive, a single step when they are costs; unbounded when the reward is not known.
     pub fn best_episode_return(&self) -> f64 {
-        if !self.reward_per_step.is_finite() {
-            f64::INFINITY
-        } else if self.reward_per_step > 0.0 {
-            self.reward_per_step * f64::from(self.max_episode_steps)
-        } else {
-            self.reward_per_step
-        }
+        best_return(self.reward_per_step, self.max_episode_steps)
     }
 
     /// Number of actions.

@@ -193,6 +193,22 @@ impl RemoteDecl {
                 return Err(decl_error(field, "must be a finite number"));
             }
         }
+        if let (Some(threshold), Some(steps), Some(reward)) = (
+            self.solved_threshold,
+            self.max_episode_steps,
+            self.reward_per_step,
+        ) {
+            let best = super::best_return(reward, steps);
+            if threshold > best {
+                return Err(decl_error(
+                    "solved_threshold",
+                    format!(
+                        "{threshold} can never be reached: {steps} steps rewarded {reward} each \
+                         return at most {best}"
+                    ),
+                ));
+            }
+        }
         if self.win == Some(WinRule::ReachThreshold) && self.solved_threshold.is_none() {
             return Err(decl_error(
                 "win",
@@ -406,6 +422,11 @@ impl RemoteLink {
         self.lock().attached.is_some()
     }
 
+    /// The number of the attached client's connection, if one is attached.
+    fn attached_connection(&self) -> Option<u64> {
+        self.lock().attached.as_ref().map(|a| a.connection)
+    }
+
     /// Attaches a client, or `None` when one is attached already.
     pub fn attach(self: &Arc<Self>) -> Option<Attachment> {
         let mut state = self.lock();
@@ -585,7 +606,7 @@ impl Environment for RemoteEnv {
 
     fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
         self.running = false;
-        let current = self.link.lock().attached.as_ref().map(|a| a.connection);
+        let current = self.link.attached_connection();
         let seed = match seed {
             None if self.connection.is_none() || self.connection != current => {
                 Some(FALLBACK_SEED.wrapping_add(self.resets))
@@ -682,7 +703,11 @@ impl Environment for RemoteEnv {
         Ok(())
     }
 
+    /// Running only while the client that reset the episode is still the attached one: a client
+    /// that connects later never saw the episode, so it cannot be continued.
     fn is_running(&self) -> bool {
         self.running
+            && self.connection.is_some()
+            && self.connection == self.link.attached_connection()
     }
 }

@@ -187,7 +187,7 @@ pub enum Effect {
 
 /// A trigger the status does not allow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("cannot {} an agent that is {}{}", trigger.verb(), status.name(), hint(*trigger))]
+#[error("cannot {} an agent that is {}{}", trigger.verb(), status.name(), hint(*trigger, *status))]
 pub struct Refusal {
     /// The status at the time.
     pub status: Status,
@@ -195,8 +195,12 @@ pub struct Refusal {
     pub trigger: Trigger,
 }
 
-fn hint(trigger: Trigger) -> &'static str {
+fn hint(trigger: Trigger, status: Status) -> &'static str {
     match trigger {
+        Trigger::Train if status == Status::Paused => {
+            "; a paused agent goes on with its job through POST …/resume (a remote agent with its \
+             environment's client connected again: the Python client's agent.resume(env))"
+        }
         Trigger::Train => "; training can start from created, finished or stopped",
         Trigger::Pause => "; only queued or training agents can be paused",
         Trigger::Resume => "; only paused agents can be resumed",

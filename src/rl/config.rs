@@ -260,6 +260,17 @@ impl ApproximatorConfig {
             .into()
     }
 
+    /// The encoder, mutable, when this is a Tsetlin machine.
+    pub fn encoder_mut(&mut self) -> Option<&mut EncoderConfig> {
+        match self {
+            ApproximatorConfig::Rtm { encoder, .. }
+            | ApproximatorConfig::IwRtm { encoder, .. }
+            | ApproximatorConfig::MultiOutput { encoder, .. }
+            | ApproximatorConfig::Dueling { encoder, .. } => Some(encoder),
+            ApproximatorConfig::Mlp { .. } => None,
+        }
+    }
+
     /// The Tsetlin-machine hyperparameters, mutable, when this is a Tsetlin machine.
     pub fn tm_params_mut(&mut self) -> Option<&mut TmParams> {
         match self {

@@ -691,7 +691,7 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
         }
         (None, Some(config)) => config.clone(),
     };
-    let config: AgentConfig = serde_path_to_error::deserialize(value).map_err(|e| {
+    let mut config: AgentConfig = serde_path_to_error::deserialize(value).map_err(|e| {
         let field = e.path().to_string();
         let message = e.into_inner().to_string();
         if field == "." {
@@ -700,7 +700,34 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
             ResolveError::Mistyped { field, message }
         }
     })?;
+    if preset.is_some() {
+        adopt_embedded_ranges(&mut config);
+    }
     Ok(ValidConfig::parse(config)?)
+}
+
+/// A remote environment that declares an embedded one's id and shape (a Gymnasium `CartPole-v1`
+/// through the client) encodes with that environment's default ranges where the configuration leaves
+/// them at their default (its declared bounds, often unbounded): the preset then works as it was
+/// made, and the configuration says so (`"ranges": {"embedded": "CartPole-v1"}`).
+fn adopt_embedded_ranges(config: &mut AgentConfig) {
+    let Some(decl) = &config.remote else { return };
+    let same_shape = env::spec(&config.env).is_ok_and(|embedded| {
+        embedded.kind != crate::env::EnvKind::Remote
+            && embedded.obs_dim() == decl.observations.len()
+            && embedded.n_actions() == decl.actions.len()
+    });
+    if !same_shape {
+        return;
+    }
+    if let Some(ranges) = config
+        .approximator
+        .encoder_mut()
+        .and_then(EncoderConfig::ranges_mut)
+        .filter(|r| **r == RangeSpec::Default)
+    {
+        *ranges = RangeSpec::Embedded(config.env.clone());
+    }
 }
 
 #[cfg(test)]

@@ -487,6 +487,11 @@ impl Trainer {
     /// when this step ended it. An environment that fails (a remote client that left or stopped
     /// answering) ends the episode under way unrecorded; the next step starts a new one.
     pub fn step(&mut self) -> Result<Option<EpisodeReport>, EnvError> {
+        if self.next_reset.is_none() && !self.env.is_running() {
+            // The episode under way cannot go on (its remote client left, and a job on a new
+            // connection starts here): it ends unrecorded, as a lost client's does.
+            self.abandon_episode();
+        }
         // A reset that failed leaves the pending one as it was (the first episode keeps its seed).
         self.ensure_episode()?;
         let training = &self.config.training;

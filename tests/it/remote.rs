@@ -422,6 +422,16 @@ async fn a_lost_client_pauses_the_agent_without_recording_its_episode_and_a_new_
         agent["progress"]["episodes"].as_u64().unwrap(),
         episodes.len() as u64
     );
+    // Training it again is refused with a word on how to go on.
+    let (status, refusal) = app
+        .post(&format!("/v1/agents/{remote}/train"), json!({"steps": 10}))
+        .await;
+    assert_eq!(status, 409, "{refusal}");
+    let message = refusal["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("resume") && message.contains("agent.resume(env)"),
+        "{message}"
+    );
 
     let mut ws = connect(&app, &remote).await;
     let (status, body) = app
@@ -433,6 +443,77 @@ async fn a_lost_client_pauses_the_agent_without_recording_its_episode_and_a_new_
     let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
     assert_eq!(agent["status"], "finished", "{agent}");
     assert!(agent["progress"]["steps"].as_u64().unwrap() >= 600);
+    app.stop().await;
+}
+
+/// Starts a `steps` training job on agent `id` through a new connection and a new client (as each
+/// `agent.train(env, ...)` of the Python client is), serves it to the end, and closes the connection;
+/// returns the first request the job sent.
+async fn train_on_a_new_connection(app: &TestApp, id: &str, steps: u64) -> Value {
+    let mut ws = connect(app, id).await;
+    let (status, body) = app
+        .post(&format!("/v1/agents/{id}/train"), json!({"steps": steps}))
+        .await;
+    assert_eq!(status, 202, "{body}");
+    let first = loop {
+        let frame = next_json(&mut ws).await;
+        if frame["type"] != "status" {
+            break frame;
+        }
+    };
+    let mut client = CartPoleClient::default();
+    let answer = client.answer(&first);
+    send(&mut ws, answer).await;
+    client.serve(&mut ws, "finished", None).await;
+    first
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_job_on_a_new_connection_starts_with_a_reset_and_spends_its_whole_budget() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 8, 30_000).await;
+    // 333 steps end mid-episode (CartPole episodes of a new agent last tens of steps).
+    let first = train_on_a_new_connection(&app, &remote, 333).await;
+    assert_eq!(
+        (first["type"].as_str(), first["seed"].as_u64()),
+        (Some("reset"), Some(8))
+    );
+    let episodes = all_pages(&app, &format!("/v1/agents/{remote}/episodes")).await;
+    let recorded: u64 = episodes.iter().map(|e| e["steps"].as_u64().unwrap()).sum();
+    assert!(recorded < 333, "the first job ends mid-episode: {recorded}");
+
+    // An evaluation on a connection of its own between the two jobs.
+    let mut ws = connect(&app, &remote).await;
+    let mut client = CartPoleClient::default();
+    let server = tokio::spawn(async move {
+        client.serve(&mut ws, "never", None).await;
+    });
+    let (status, body) = app
+        .post(
+            &format!("/v1/agents/{remote}/evaluate"),
+            json!({"episodes": 2}),
+        )
+        .await;
+    assert_eq!(status, 200, "{body}");
+    server.abort();
+    let _ = server.await;
+
+    // A fresh client never saw the unfinished episode: the job resets it first, and spends its budget.
+    let first = train_on_a_new_connection(&app, &remote, 333).await;
+    assert_eq!(first["type"], "reset", "{first}");
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["status"], "finished", "{agent}");
+    assert_eq!(agent["progress"]["steps"], 666, "{agent}");
+    let after = all_pages(&app, &format!("/v1/agents/{remote}/episodes")).await;
+    let recorded_after: u64 = after.iter().map(|e| e["steps"].as_u64().unwrap()).sum();
+    assert!(
+        after.len() > episodes.len() && recorded_after < 666,
+        "{recorded_after}"
+    );
+    assert_eq!(
+        agent["progress"]["episodes"].as_u64().unwrap(),
+        after.len() as u64
+    );
     app.stop().await;
 }
 
@@ -724,5 +805,65 @@ async fn a_job_started_before_any_client_still_resets_its_first_episode_with_the
         (Some(0), Some(13)),
         "{first}"
     );
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_preset_takes_the_embedded_ranges_of_a_remote_environment_of_its_id_and_shape() {
+    let app = spawn_app().await;
+    // Gymnasium's CartPole-v1 as the Python client declares it: its velocities unbounded.
+    let mut decl = cartpole_decl(&app, 30_000).await;
+    for feature in [1, 3] {
+        decl["observations"][feature]["low"] = Value::Null;
+        decl["observations"][feature]["high"] = Value::Null;
+    }
+    let body = json!({"preset": "cartpole-tm", "config": {"env": "CartPole-v1", "remote": decl}});
+    let (status, agent) = app.post("/v1/agents", body).await;
+    assert_eq!(status, 201, "{agent}");
+    let ranges = &agent["config"]["approximator"]["encoder"]["ranges"];
+    assert_eq!(ranges, &json!({"embedded": "CartPole-v1"}), "{agent}");
+
+    // Another id, or the id with another shape, keeps the declared bounds, so unbounded ones refuse.
+    let mut renamed = decl.clone();
+    renamed["observations"][0]["name"] = json!("cart_x");
+    for (env, decl) in [("MyCartPole-v0", decl.clone()), ("Acrobot-v1", decl)] {
+        let body = json!({"preset": "cartpole-tm", "config": {"env": env, "remote": decl}});
+        let (status, refusal) = app.post("/v1/agents", body).await;
+        assert_eq!(status, 422, "{env}: {refusal}");
+        assert!(
+            refusal["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("unbounded"),
+            "{refusal}"
+        );
+    }
+    let (_, page) = app.get("/v1/agents").await;
+    assert_eq!(page["items"].as_array().unwrap().len(), 1, "{page}");
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_solved_threshold_that_the_step_limit_and_reward_cannot_reach_is_refused() {
+    let app = spawn_app().await;
+    let mut decl = cartpole_decl(&app, 30_000).await;
+    decl["max_episode_steps"] = json!(200);
+    let body =
+        json!({"preset": "cartpole-tm", "config": {"env": "CartPole-v1", "remote": decl.clone()}});
+    let (status, refusal) = app.post("/v1/agents", body).await;
+    assert_eq!(status, 422, "{refusal}");
+    let field = refusal["error"]["field"].as_str().unwrap_or_default();
+    assert!(field.ends_with("remote.solved_threshold"), "{refusal}");
+    assert!(
+        refusal["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("at most 200"),
+        "{refusal}"
+    );
+    decl["solved_threshold"] = json!(195);
+    let body = json!({"preset": "cartpole-tm", "config": {"env": "CartPole-v1", "remote": decl}});
+    let (status, agent) = app.post("/v1/agents", body).await;
+    assert_eq!(status, 201, "{agent}");
     app.stop().await;
 }
