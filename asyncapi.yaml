@@ -108,7 +108,7 @@ components:
     event:
       name: Event
       title: A stream event
-      summary: "episode, evaluation, status, clauses, solved, sweep_progress, sweep_finished or lagged, by `type`."
+      summary: "episode, evaluation, status, clauses, solved, remote, sweep_progress, sweep_finished or lagged, by `type`."
       payload:
         schemaFormat: application/schema+json;version=draft-07
         schema: {$ref: "openapi.yaml#/components/schemas/Event"}

@@ -1690,6 +1690,7 @@ components:
         - {$ref: "#/components/schemas/StatusEvent"}
         - {$ref: "#/components/schemas/ClausesEvent"}
         - {$ref: "#/components/schemas/SolvedEvent"}
+        - {$ref: "#/components/schemas/RemoteEvent"}
         - {$ref: "#/components/schemas/SweepProgressEvent"}
         - {$ref: "#/components/schemas/SweepFinishedEvent"}
         - {$ref: "#/components/schemas/LaggedEvent"}
@@ -1701,6 +1702,7 @@ components:
           status: "#/components/schemas/StatusEvent"
           clauses: "#/components/schemas/ClausesEvent"
           solved: "#/components/schemas/SolvedEvent"
+          remote: "#/components/schemas/RemoteEvent"
           sweep_progress: "#/components/schemas/SweepProgressEvent"
           sweep_finished: "#/components/schemas/SweepFinishedEvent"
           lagged: "#/components/schemas/LaggedEvent"
@@ -1752,6 +1754,16 @@ components:
             episode: {type: integer}
             actions: {type: array, items: {$ref: "#/components/schemas/ActionClauses"}}
             literal_importance: {type: array, items: {$ref: "#/components/schemas/FeatureImportance"}}
+    RemoteEvent:
+      description: A remote environment's client attached to GET /v1/agents/{id}/env (connected true) or left it (false).
+      allOf:
+        - {$ref: "#/components/schemas/EventMeta"}
+        - type: object
+          required: [type, agent, connected]
+          properties:
+            type: {type: string, enum: [remote]}
+            agent: {type: string}
+            connected: {type: boolean}
     SolvedEvent:
       description: An evaluation reached the solved threshold for the first time.
       allOf:
@@ -1841,10 +1853,15 @@ components:
       description: A lifecycle command (POST /v1/agents/{id}/{command}).
     RemoteConnection:
       type: object
-      description: Present for an agent of a remote environment.
-      required: [connected]
+      description: Present for an agent of a remote environment; what its configuration declares, and whether a client is attached.
+      required: [connected, env, observations, actions, max_episode_steps, solved_threshold]
       properties:
         connected: {type: boolean, description: "Whether a client is attached to GET /v1/agents/{id}/env now."}
+        env: {type: string, description: The declared environment's name (its Gymnasium id).}
+        observations: {type: array, items: {type: string}, description: The declared features' names.}
+        actions: {type: array, items: {type: string}, description: The declared actions' names.}
+        max_episode_steps: {type: [integer, "null"], description: The declared step limit, if any.}
+        solved_threshold: {type: [number, "null"], description: The declared solved threshold, if any.}
     PolicySummary:
       type: object
       required: [built_at_episode, rules, fidelity]

@@ -143,7 +143,8 @@ pub(super) struct AgentView {
     requested_status: Option<crate::hub::Status>,
     /// The lifecycle commands its status allows now.
     allowed: Vec<&'static str>,
-    /// For a remote environment, whether a client is connected to its WebSocket now.
+    /// For a remote environment, what it declares and whether a client is connected to its WebSocket
+    /// now.
     #[serde(skip_serializing_if = "Option::is_none")]
     remote: Option<Value>,
     reason: Option<String>,
@@ -193,9 +194,19 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         status: state.status,
         requested_status: agent.requested_status(),
         allowed: state.status.allowed_commands(),
-        remote: agent
-            .remote_link()
-            .map(|link| json!({"connected": link.connected()})),
+        remote: agent.remote_link().map(|link| {
+            let spec = link.spec();
+            let limit = (spec.max_episode_steps != u32::MAX).then_some(spec.max_episode_steps);
+            let threshold = spec.solved_threshold.is_finite().then_some(spec.solved_threshold);
+            json!({
+                "connected": link.connected(),
+                "env": spec.name,
+                "observations": spec.observations.iter().map(|f| f.name).collect::<Vec<_>>(),
+                "actions": spec.actions,
+                "max_episode_steps": limit,
+                "solved_threshold": threshold,
+            })
+        }),
         reason_code: reason.as_ref().map(|r| r.code),
         reason: reason.map(|r| r.message),
         created_at: agent.created_at(),

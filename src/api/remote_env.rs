@@ -69,7 +69,18 @@ pub(super) async fn env_socket(
     Ok(upgrade
         .max_message_size(limit)
         .max_frame_size(limit)
-        .on_upgrade(move |socket| serve(socket, state, id, link, attachment, hello)))
+        .on_upgrade(move |socket| async move {
+            let bus = state.hub.bus().clone();
+            announce_connection(&bus, &id, true);
+            serve(socket, state, id.clone(), link, attachment, hello).await;
+            // `serve` has dropped the attachment: the link is free again.
+            announce_connection(&bus, &id, false);
+        }))
+}
+
+/// Publishes that agent `id`'s client attached (`connected`) or left, for dashboards to follow.
+fn announce_connection(bus: &crate::hub::EventBus, id: &str, connected: bool) {
+    bus.publish(id, "remote", &json!({"connected": connected}));
 }
 
 /// The frame the engine's call becomes.

@@ -554,8 +554,17 @@ impl Store {
         Ok(ids)
     }
 
-    /// Commits everything queued so far, then stops the writer thread.
+    /// Commits everything queued so far, then stops the writer thread; closing a closed store does
+    /// nothing (the server closes it, and dropping it closes it again).
     pub fn close(&self) {
+        let closed = self
+            .sender
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .is_none();
+        if closed {
+            return;
+        }
         if let Err(e) = self.flush() {
             tracing::error!(error = %e, "store: not everything was stored before closing");
         }

@@ -280,6 +280,65 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
     assert!(server.wait().success());
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_sigterm_logs_no_error_and_keeps_every_episode_and_status_written_before_it() {
+    let dir = TempDir::new("sigterm");
+    let mut server = start_server(&dir.0, &[]);
+    let base = server.base.clone();
+    let http = reqwest::Client::new();
+    let create = |name: &'static str| {
+        let http = &http;
+        let base = &base;
+        async move {
+            let agent: Value = http
+                .post(format!("{base}/v1/agents"))
+                .json(&small_agent(name))
+                .send()
+                .await
+                .unwrap()
+                .json()
+                .await
+                .unwrap();
+            agent["id"].as_str().unwrap().to_string()
+        }
+    };
+    let idle = create("idle").await;
+    let busy = create("busy").await;
+    http.post(format!("{base}/v1/agents/{busy}/train"))
+        .json(&json!({"episodes": 10_000_000}))
+        .send()
+        .await
+        .unwrap();
+    wait_for_count(&http, &base, &busy, 20).await;
+    send_sigterm(server.child());
+    assert!(server.wait().success());
+    let log = std::fs::read_to_string(dir.0.join(crate::support::ServerProcess::LOG)).unwrap();
+    assert!(log.contains("shut down cleanly"), "{log}");
+    assert!(
+        !log.contains("ERROR"),
+        "a clean shutdown logs no error:\n{log}"
+    );
+
+    let mut server = start_server(&dir.0, &[]);
+    let base = server.base.clone();
+    let a = get_json(&http, format!("{base}/v1/agents/{busy}")).await;
+    assert_eq!(a["status"], "paused", "{a}");
+    assert!(a["reason"].as_str().unwrap().contains("resume"), "{a}");
+    let at = a["progress"]["episodes"].as_u64().unwrap();
+    assert!(
+        at >= 20,
+        "every episode seen before the signal is kept: {at}"
+    );
+    assert_eq!(
+        episode_numbers(&http, &base, &busy).await,
+        (1..=at).collect::<Vec<_>>()
+    );
+    let i = get_json(&http, format!("{base}/v1/agents/{idle}")).await;
+    assert_eq!(i["status"], "created", "{i}");
+    send_sigterm(server.child());
+    assert!(server.wait().success());
+}
+
 /// `GET url` as JSON.
 async fn get_json(http: &reqwest::Client, url: String) -> Value {
     http.get(url).send().await.unwrap().json().await.unwrap()

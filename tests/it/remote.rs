@@ -867,3 +867,45 @@ async fn a_solved_threshold_that_the_step_limit_and_reward_cannot_reach_is_refus
     assert_eq!(status, 201, "{agent}");
     app.stop().await;
 }
+
+/// The next event of `kind` on an agent's event stream.
+async fn next_event(events: &mut Ws, kind: &str) -> Value {
+    loop {
+        let event = next_json(events).await;
+        if event["type"] == kind {
+            return event;
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_agent_view_shows_the_declaration_and_the_stream_tells_when_a_client_comes_and_goes() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 3, 30_000).await;
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(
+        agent["remote"],
+        json!({"connected": false, "env": "CartPole-v1",
+               "observations": ["cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"],
+               "actions": ["push_left", "push_right"], "max_episode_steps": 500, "solved_threshold": 475.0}),
+        "{agent}"
+    );
+    let (mut events, _) =
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{remote}/stream", app.ws_base))
+            .await
+            .unwrap();
+    let ws = connect(&app, &remote).await;
+    let event = next_event(&mut events, "remote").await;
+    assert_eq!(
+        (event["agent"].as_str(), &event["connected"]),
+        (Some(remote.as_str()), &json!(true))
+    );
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["remote"]["connected"], true, "{agent}");
+    drop(ws);
+    let event = next_event(&mut events, "remote").await;
+    assert_eq!(event["connected"], false, "{event}");
+    let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
+    assert_eq!(agent["remote"]["connected"], false, "{agent}");
+    app.stop().await;
+}

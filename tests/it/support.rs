@@ -281,16 +281,25 @@ pub struct ServerProcess {
 }
 
 impl ServerProcess {
+    /// The file in the server's folder that its log goes to.
+    pub const LOG: &'static str = "server-stderr.log";
+
     /// Starts `clausal serve --addr 127.0.0.1:0` with `args`, in `dir`, and reads the address it
-    /// printed (its listener is bound then: requests wait in its backlog until it serves).
+    /// printed (its listener is bound then: requests wait in its backlog until it serves). Its log
+    /// (stderr) is appended to [`Self::LOG`] in `dir`.
     pub fn start(dir: &std::path::Path, args: &[&std::ffi::OsStr]) -> Self {
         use std::io::BufRead;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(dir.join(Self::LOG))
+            .expect("the server's log file opens");
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_clausal"))
             .args(["serve", "--addr", "127.0.0.1:0"])
             .args(args)
             .current_dir(dir)
             .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::null())
+            .stderr(log)
             .spawn()
             .expect("clausal serve starts");
         let stdout = child.stdout.take().expect("piped stdout");
