@@ -1,16 +1,38 @@
-// REST client for the Clausal API: adds the saved bearer token and turns error bodies into Errors
-// that carry the server's code and message.
+// REST client for the Clausal API: adds the saved bearer token, turns error bodies into Errors
+// that carry the server's code and message, and tells listeners when the server starts or stops
+// refusing the token (401).
 
 const TOKEN_KEY = "clausal.token";
+const refusalListeners = new Set();
+let refused = false;
 
 export function token() {
   return localStorage.getItem(TOKEN_KEY) || "";
 }
 
+/** Saves the token; the server has not refused this one yet. */
 export function setToken(value) {
   if (value) localStorage.setItem(TOKEN_KEY, value);
   else localStorage.removeItem(TOKEN_KEY);
+  setRefused(false);
 }
+
+/** Calls `listener(refused)` whenever the server starts refusing the token (401) or stops. */
+export function onTokenRefusal(listener) {
+  refusalListeners.add(listener);
+}
+
+/** Whether the server's last answer was 401: it needs a token, or another one. */
+export const tokenRefused = () => refused;
+
+function setRefused(value) {
+  if (value === refused) return;
+  refused = value;
+  refusalListeners.forEach((l) => l(refused));
+}
+
+/** Notes whether an answer's status says the server refuses the token. */
+const noteStatus = (status) => setRefused(status === 401);
 
 /** An API error: HTTP status, machine-readable code, message. */
 export class ApiError extends Error {
@@ -30,6 +52,7 @@ export async function call(method, path, body) {
   const headers = authorization();
   if (body !== undefined) headers["Content-Type"] = "application/json";
   const response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  noteStatus(response.status);
   if (response.status === 204) return null;
   const text = await response.text();
   let data;
@@ -48,6 +71,7 @@ export async function call(method, path, body) {
 /** GETs a resource that is not JSON (an SVG image) as text; errors as `call` reports them. */
 export async function getText(path) {
   const response = await fetch(path, { headers: authorization() });
+  noteStatus(response.status);
   const text = await response.text();
   if (!response.ok) {
     let error = null;

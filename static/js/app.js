@@ -3,26 +3,31 @@
 // Live events arrive over one WebSocket; a view subscribes to them before it fetches its history from
 // the REST API, then applies the events the history does not hold yet.
 
-import { all, call, setToken, token } from "./api.js";
+import { all, call, onTokenRefusal, setToken, token, tokenRefused } from "./api.js";
 import { attempt, el, fmt, label, toast } from "./dom.js";
 import { compactFrameText, policyPanel } from "./policy.js";
 import { policyMapPanel } from "./policy_map.js";
 import { prunePanel } from "./prune.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
-import { drawFrame } from "./replay.js";
+import { drawFrame, drawMessage } from "./replay.js";
+import { CLIENT_NOTE, drawnThreshold, needsClient, remoteSpec, REPLAY_NOTE, showRemote, thresholdUnreachable, unreachableText } from "./remote.js";
 import { connect, onConnection, onEvent, opened, reconnect } from "./stream.js";
 
 const view = document.getElementById("view");
 const state = { agents: new Map(), presets: [], envs: new Map(), cleanup: [] };
 
-/** Which lifecycle buttons the agent's status allows, as the server says (`allowed`). */
+/**
+ * Which lifecycle buttons the agent's status allows, as the server says (`allowed`); train and resume
+ * also wait for a remote agent's client, without which the agent would pause at its first step.
+ */
 function allowed(agent) {
   const commands = new Set(agent.allowed || []);
+  const steps = !needsClient(agent);
   return {
-    train: commands.has("train"),
+    train: commands.has("train") && steps,
     pause: commands.has("pause"),
-    resume: commands.has("resume"),
+    resume: commands.has("resume") && steps,
     stop: commands.has("stop"),
   };
 }
@@ -53,6 +58,33 @@ function lifecycleButtons(agent, episodesInput) {
         }),
     }, "Delete"),
   );
+}
+
+/** What the lifecycle controls depend on: they are rebuilt when it changes, not on every episode. */
+const controlsKey = (agent) => `${agent.status} ${needsClient(agent)}`;
+
+/**
+ * Rebuilds the agent's lifecycle buttons in `buttonsSlot`; for a remote agent with no client, disables
+ * the episodes input and says in `noteSlot` what training needs.
+ */
+function showControls(agent, episodesInput, buttonsSlot, noteSlot) {
+  const waiting = needsClient(agent);
+  episodesInput.disabled = waiting;
+  buttonsSlot.replaceChildren(lifecycleButtons(agent, episodesInput));
+  noteSlot.replaceChildren(...(waiting ? [el("p", { class: "muted client-note" }, CLIENT_NOTE)] : []));
+}
+
+/** "— environment_lost: environment lost: …": why the server put the agent where it is, if it said. */
+function reasonText(agent) {
+  if (!agent.reason) return "";
+  return `— ${agent.reason_code ? `${agent.reason_code}: ` : ""}${agent.reason}`;
+}
+
+/** Shows the agent's status in `badge` and the server's reason for it in `reasonNode`. */
+function showStatus(agent, badge, reasonNode) {
+  badge.className = `status ${agent.status}`;
+  setText(badge, agent.status);
+  setText(reasonNode, reasonText(agent));
 }
 
 function mergeAgent(agent) {
@@ -106,18 +138,22 @@ function agentsView() {
     const episodes = el("input", { type: "number", min: "1", value: "300", "aria-label": `episodes to train ${label(a)}`, style: "width:6rem" });
     const cells = {
       link: el("a", { href: `#/agent/${a.id}` }),
-      env: el("td"),
+      env: el("span"),
+      remote: el("div", { class: "remote" }),
       approximator: el("td"),
       status: el("span"),
+      reason: el("span", { class: "reason" }),
       episodes: el("td", { "data-field": "episodes" }),
       evaluation: el("td"),
       rate: el("td"),
+      note: el("div"),
       buttons: el("td"),
     };
     const tr = el("tr", { "data-agent": a.id },
-      el("td", {}, cells.link), cells.env, cells.approximator, el("td", {}, cells.status),
-      cells.episodes, cells.evaluation, cells.rate, el("td", {}, episodes), cells.buttons);
-    return { tr, cells, episodes, status: null };
+      el("td", {}, cells.link), el("td", {}, cells.env, cells.remote), cells.approximator,
+      el("td", {}, cells.status, " ", cells.reason),
+      cells.episodes, cells.evaluation, cells.rate, el("td", {}, episodes, cells.note), cells.buttons);
+    return { tr, cells, episodes, controls: null };
   };
   const render = () => {
     for (const [id, row] of rows) {
@@ -136,18 +172,19 @@ function agentsView() {
       const { cells } = row;
       setText(cells.link, label(a));
       setText(cells.env, a.env);
+      showRemote(cells.remote, a);
       setText(cells.approximator, a.approximator);
+      showStatus(a, cells.status, cells.reason);
       setText(cells.episodes, a.progress ? a.progress.episodes : 0);
       setText(cells.evaluation, evaluationsText(a.progress));
       setText(cells.rate, a.progress ? fmt(a.progress.steps_per_s, 0) : "–");
-      if (row.status !== a.status) {
-        row.status = a.status;
-        cells.status.className = `status ${a.status}`;
-        cells.status.textContent = a.status;
-        cells.buttons.replaceChildren(lifecycleButtons(a, row.episodes));
+      if (row.controls !== controlsKey(a)) {
+        row.controls = controlsKey(a);
+        showControls(a, row.episodes, cells.buttons, cells.note);
       }
     }
-    if (state.agents.size) empty.remove();
+    // A server that refuses the token lists nothing: the token banner says why, not "no agents".
+    if (state.agents.size || tokenRefused()) empty.remove();
     else if (!empty.isConnected) tbody.append(empty);
   };
   renderCurrent = render;
@@ -233,13 +270,18 @@ async function agentView(id, current) {
   const observationNames = featureNames.length ? featureNames : (embedded?.observations || []).map((f) => f.name);
   if (!current()) return; // the user has moved on: paint nothing
   mergeAgent(agent);
-  const spec = state.envs.get(agent.env);
+  // A remote agent's threshold is the one it declares (its env may share an embedded one's name).
+  const remote = remoteSpec(agent);
+  const solved = remote ? drawnThreshold(remote) : state.envs.get(agent.env)?.solved_threshold ?? null;
   let episodes = firstEpisodes;
   let evaluations = firstEvaluations;
 
   const title = el("h1", {}, `${label(agent)} `, el("span", { class: "muted" }, `${agent.env} · ${agent.approximator}`));
   const statusBadge = el("span", { class: "status" });
+  const reasonLine = el("span", { class: "reason", id: "status-reason" });
+  const remoteBox = el("div", { class: "remote", id: "remote" });
   const buttonsSlot = el("div");
+  const noteSlot = el("div");
   const episodesInput = el("input", { type: "number", min: "1", value: "300", "aria-label": "episodes to train", style: "width:6rem" });
   const statEls = {};
   const statBoxes = {};
@@ -250,6 +292,7 @@ async function agentView(id, current) {
   }));
 
   const chartBox = el("div", { class: "chart", id: "returns-chart" });
+  const thresholdNote = remote && thresholdUnreachable(remote) ? [el("p", { class: "muted", id: "threshold-note" }, unreachableText(remote))] : [];
   const smoothing = el("input", { id: "smoothing", type: "range", min: "0", max: "0.99", step: "0.01", value: "0.9" });
   const smoothingValue = el("output", { for: "smoothing" }, "0.90");
   const epsBox = el("div", { class: "chart" });
@@ -304,16 +347,28 @@ async function agentView(id, current) {
   };
   cleanup.push(() => clearInterval(timer));
   frameSlider.addEventListener("input", () => showFrame(Number(frameSlider.value)));
+  const loadRollout = el("button", { id: "load-rollout", class: "primary", onclick: () => attempt(async () => {
+    rollout = await call("GET", `/v1/agents/${id}/rollout?seed=${Number(seedInput.value) || 0}`);
+    frameSlider.max = String(rollout.frames.length - 1);
+    canvas.dataset.frames = String(rollout.frames.length);
+    canvas.setAttribute("aria-label", "rollout replay");
+    showFrame(0);
+    play();
+  }) }, "Replay greedy episode");
+  // A remote agent rolls out through its client: without one the canvas says so, and nothing loads.
+  let replayBlocked = null;
+  const showReplayState = (a) => {
+    if (needsClient(a) === replayBlocked) return;
+    replayBlocked = needsClient(a);
+    loadRollout.disabled = replayBlocked;
+    if (rollout) return; // the episode shown stays playable
+    drawMessage(canvas, replayBlocked ? REPLAY_NOTE : "");
+    canvas.setAttribute("aria-label", replayBlocked ? REPLAY_NOTE : "rollout replay");
+  };
   const replayPanel = el("section", { class: "panel", id: "replay-panel" }, el("h2", {}, "Greedy rollout replay"),
     el("div", { class: "controls" },
       el("label", {}, "seed ", seedInput),
-      el("button", { id: "load-rollout", class: "primary", onclick: () => attempt(async () => {
-        rollout = await call("GET", `/v1/agents/${id}/rollout?seed=${Number(seedInput.value) || 0}`);
-        frameSlider.max = String(rollout.frames.length - 1);
-        canvas.dataset.frames = String(rollout.frames.length);
-        showFrame(0);
-        play();
-      }) }, "Replay greedy episode"),
+      loadRollout,
       el("button", { onclick: play }, "Play"),
       el("button", { onclick: () => clearInterval(timer) }, "Pause"),
       frameSlider),
@@ -322,9 +377,10 @@ async function agentView(id, current) {
 
   view.replaceChildren(
     title,
-    el("section", { class: "panel" }, el("div", { class: "controls" }, statusBadge, el("label", {}, "episodes ", episodesInput), buttonsSlot), stats),
+    el("section", { class: "panel" }, remoteBox,
+      el("div", { class: "controls" }, statusBadge, reasonLine), el("div", { class: "controls" }, el("label", {}, "episodes ", episodesInput), buttonsSlot, noteSlot), stats),
     el("section", { class: "panel" }, el("h2", {}, "Return per episode"),
-      el("div", { class: "controls" }, el("label", { for: "smoothing" }, "smoothing"), smoothing, smoothingValue, axisSelect), chartBox),
+      el("div", { class: "controls" }, el("label", { for: "smoothing" }, "smoothing"), smoothing, smoothingValue, axisSelect), chartBox, ...thresholdNote),
     el("div", { class: "grid two" },
       el("section", { class: "panel" }, el("h2", {}, "Exploration ε"), epsBox),
       el("section", { class: "panel" }, el("h2", {}, "Training speed (steps/s)"), rateBox, rateNote)),
@@ -348,7 +404,7 @@ async function agentView(id, current) {
   cleanup.push(destroyCharts);
   const rebuildCharts = () => {
     destroyCharts();
-    chart = new ReturnChart(chartBox, spec ? spec.solved_threshold : null, mode);
+    chart = new ReturnChart(chartBox, solved, mode);
     chart.smoothing = Number(smoothing.value);
     epsChart = lineChart(epsBox, "ε", "#9a6700", xLabel(mode));
     rateChart = lineChart(rateBox, "steps/s", "#1a7f37", xLabel(mode));
@@ -391,16 +447,16 @@ async function agentView(id, current) {
   });
   loadClauses();
 
-  let shownStatus = null;
+  let shownControls = null;
   const render = () => {
     const a = state.agents.get(id);
     if (!a) return;
-    if (a.status !== shownStatus) {
-      // Buttons are rebuilt only when the status changes, not on every episode.
-      shownStatus = a.status;
-      statusBadge.className = `status ${a.status}`;
-      statusBadge.textContent = a.status;
-      buttonsSlot.replaceChildren(lifecycleButtons(a, episodesInput));
+    showRemote(remoteBox, a);
+    showStatus(a, statusBadge, reasonLine);
+    showReplayState(a);
+    if (controlsKey(a) !== shownControls) {
+      shownControls = controlsKey(a);
+      showControls(a, episodesInput, buttonsSlot, noteSlot);
     }
     const last = episodes[episodes.length - 1];
     statEls.episodes.textContent = a.progress.episodes;
@@ -544,7 +600,8 @@ async function route() {
 async function load() {
   await attempt(async () => {
     const [agents, presets, envs] = await Promise.all([all("/v1/agents"), all("/v1/presets"), all("/v1/environments")]);
-    state.agents = new Map(agents.map((a) => [a.id, a]));
+    // A listed agent keeps what its page fetched (its config); agents gone from the list are dropped.
+    state.agents = new Map(agents.map((a) => [a.id, { ...state.agents.get(a.id), ...a }]));
     state.presets = presets;
     state.envs = new Map(envs.map((e) => [e.name, e]));
   });
@@ -557,6 +614,7 @@ onEvent((event) => {
       a.status = event.status;
       a.allowed = event.allowed;
       a.reason = event.reason;
+      a.reason_code = event.reason_code;
       a.progress = { ...a.progress, episodes: event.episodes, steps: event.steps };
       scheduleRender();
     } else {
@@ -568,10 +626,27 @@ onEvent((event) => {
       a.progress = { ...a.progress, last_evaluation: event };
       scheduleRender();
     }
+  } else if (event.type === "remote") {
+    // A client attached to a remote agent's environment, or left it.
+    const a = state.agents.get(event.agent);
+    if (a) {
+      a.remote = { ...a.remote, connected: event.connected };
+      scheduleRender();
+    }
   } else if (event.type === "lagged") {
     load().then(scheduleRender);
   }
 });
+
+/** Says beside the token field that the server refuses the token (none, or a wrong one), or clears it. */
+function showTokenRefusal(refused) {
+  const message = document.getElementById("token-refused");
+  message.hidden = !refused;
+  message.textContent = !refused ? "" : token() ? "The server refused this token: enter the right one above." : "This server needs a token: enter it above.";
+  document.getElementById("token").setAttribute("aria-invalid", String(refused));
+  scheduleRender();
+}
+onTokenRefusal(showTokenRefusal);
 
 onConnection((live) => {
   const c = document.getElementById("connection");

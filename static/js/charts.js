@@ -1,5 +1,6 @@
 // Learning curves with uPlot: episode returns (raw and EMA-smoothed, as TensorBoard smooths), greedy
-// evaluations on top, and the environment's solved threshold as a line.
+// evaluations on top, and the environment's solved threshold as a line (none when it has none an
+// episode can reach).
 
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 
@@ -84,6 +85,7 @@ export class ReturnChart {
     this.element.dataset.served = served ? String(served.after_episode) : "";
     this.element.dataset.episodes = String(x.length);
     this.element.dataset.mode = this.mode;
+    this.element.dataset.solved = this.solved == null ? "" : String(this.solved);
   }
 
   destroy() {

@@ -21,11 +21,12 @@ export function toast(message) {
   toast.timer = setTimeout(() => (t.hidden = true), 6000);
 }
 
+/** Runs `work`, toasting what it throws; a refused token (401) is not toasted: the token banner says it. */
 export async function attempt(work) {
   try {
     return await work();
   } catch (e) {
-    toast(e.message || String(e));
+    if (e.status !== 401) toast(e.message || String(e));
     return undefined;
   }
 }

@@ -3,9 +3,11 @@
 // (CartPole track ±2.4 m, half-pole 0.5 m; MountainCar hill y = sin(3x)·0.45 + 0.55 over
 // x ∈ [−1.2, 0.6], flag at 0.5; Acrobot links of 1 m from a fixed pivot, θ1 from straight down and
 // θ2 relative to the first link, the bar 1 m above the pivot). Any other environment (a remote one)
-// is drawn as one bar per observation feature, labelled with the names it declared.
+// is drawn as one bar per observation feature, labelled with the names it declared. With no frame to
+// draw, the canvas can say why instead.
 
-export function drawFrame(canvas, env, state, names = []) {
+/** The canvas's 2D context, sized to its box at the device's pixel ratio and cleared. */
+function blank(canvas) {
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 640;
   const height = width / 2;
@@ -14,6 +16,34 @@ export function drawFrame(canvas, env, state, names = []) {
   const g = canvas.getContext("2d");
   g.setTransform(ratio, 0, 0, ratio, 0, 0);
   g.clearRect(0, 0, width, height);
+  return { g, width, height };
+}
+
+/** `text` cut at spaces into lines no wider than `maxWidth` in the context's font. */
+function wrap(g, text, maxWidth) {
+  const lines = [];
+  for (const word of text.split(" ").filter(Boolean)) {
+    const last = lines.length ? `${lines[lines.length - 1]} ${word}` : word;
+    if (lines.length && g.measureText(last).width <= maxWidth) lines[lines.length - 1] = last;
+    else lines.push(word);
+  }
+  return lines;
+}
+
+/** Clears the canvas and writes `text` in its middle, wrapped to its width (nothing for ""). */
+export function drawMessage(canvas, text) {
+  const { g, width, height } = blank(canvas);
+  const size = 15;
+  g.font = `${size}px sans-serif`;
+  g.fillStyle = "#5d6875";
+  g.textAlign = "center";
+  g.textBaseline = "middle";
+  const lines = wrap(g, text, width - 32);
+  lines.forEach((line, i) => g.fillText(line, width / 2, height / 2 + (i - (lines.length - 1) / 2) * size * 1.4));
+}
+
+export function drawFrame(canvas, env, state, names = []) {
+  const { g, width, height } = blank(canvas);
   if (env.startsWith("CartPole") && state.length === 4) drawCartPole(g, width, height, state);
   else if (env.startsWith("MountainCar") && state.length === 2) drawMountainCar(g, width, height, state);
   else if (env.startsWith("Acrobot") && state.length === 4) drawAcrobot(g, width, height, state);

@@ -1,7 +1,12 @@
 // Drives the dashboard in headless Chromium: create an agent, train it, watch the chart fill from the
 // WebSocket, open the clause panel, the rollout replay and the policy map, see the compact-policy card
 // follow the policy that training distils, check the console stays clean, and save screenshots of
-// each view (laptop and phone widths).
+// each view (laptop and phone widths). Then a remote agent: its badge (client connected or not, the
+// declared environment), its pause reason, the training and replay controls it has without a client,
+// a threshold it can never reach; and a server with a token, which the page says it needs.
+//
+// The dashboard under test is the one embedded in CLAUSAL_BIN; CLAUSAL_STATIC_DIR, when set, serves
+// the files of that folder instead (`--static-dir`), to test a dashboard edited since the build.
 import { test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
@@ -25,10 +30,10 @@ function freePort() {
   });
 }
 
-async function startServer(port, dataDir) {
-  // No --static-dir: the dashboard under test is the one embedded in the binary.
+async function startServer(port, dataDir, args) {
+  const staticDir = process.env.CLAUSAL_STATIC_DIR ? ["--static-dir", process.env.CLAUSAL_STATIC_DIR] : [];
   const child = spawn(process.env.CLAUSAL_BIN, ["serve", "--addr", `127.0.0.1:${port}`, "--workers", "1",
-    "--data-dir", dataDir], { stdio: "ignore" });
+    "--data-dir", dataDir, ...staticDir, ...args], { stdio: "ignore" });
   for (let i = 0; i < 300; i++) {
     try {
       const r = await fetch(`http://127.0.0.1:${port}/v1/health`);
@@ -40,21 +45,52 @@ async function startServer(port, dataDir) {
   throw new Error("server did not start");
 }
 
-test("the dashboard creates, trains, charts, explains and replays an agent", async () => {
+/**
+ * Runs `work({ browser, page, base, errors })` against a fresh server (started with `args`) and a
+ * laptop-sized page whose console errors collect in `errors`; then closes both.
+ */
+async function withDashboard(args, work) {
   const port = await freePort();
   const dataDir = mkdtempSync(join(tmpdir(), "clausal-browser-"));
-  const server = await startServer(port, dataDir);
+  const server = await startServer(port, dataDir, args);
   const browser = await chromium.launch({
     executablePath: "/usr/bin/chromium",
     args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
       "--disable-background-networking", "--disable-component-update", "--disable-sync"],
   });
-  const errors = [];
   try {
     const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+    const errors = [];
     page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
     page.on("pageerror", (e) => errors.push(String(e)));
-    await page.goto(`http://127.0.0.1:${port}/`);
+    await work({ browser, page, base: `http://127.0.0.1:${port}`, errors });
+  } finally {
+    await browser.close();
+    server.kill("SIGTERM");
+    rmSync(dataDir, { recursive: true, force: true });
+  }
+}
+
+/** Waits until the element `selector` holds `text`. */
+function waitForText(page, selector, text, timeout = 30000) {
+  return page.waitForFunction(([s, t]) => document.querySelector(s)?.textContent.includes(t), [selector, text], { timeout });
+}
+
+/** Calls the server's API (no token) and returns the JSON answer; throws on an error status. */
+async function api(base, method, path, body) {
+  const response = await fetch(`${base}${path}`, {
+    method,
+    headers: body === undefined ? {} : { "content-type": "application/json" },
+    body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const data = await response.json();
+  if (!response.ok) throw new Error(`${method} ${path}: ${response.status} ${JSON.stringify(data)}`);
+  return data;
+}
+
+test("the dashboard creates, trains, charts, explains and replays an agent", async () => {
+  await withDashboard([], async ({ page, base, errors }) => {
+    await page.goto(`${base}/`);
     await page.waitForSelector("#create-form");
 
     // A bad config shows the server's validation error next to the field and creates nothing.
@@ -97,7 +133,7 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     // The page's status badge turns on the stream's status event, which the worker sends once the
     // distillation is done.
     await page.waitForFunction(() => document.querySelector(".status")?.textContent === "finished", null, { timeout: 300000 });
-    const record = await (await fetch(`http://127.0.0.1:${port}/v1/agents/${page.url().split("/").pop()}`)).json();
+    const record = await (await fetch(`${base}/v1/agents/${page.url().split("/").pop()}`)).json();
     assert.equal(record.status, "finished");
     assert.ok(record.policy, "the finished request built a compact policy");
     await page.waitForFunction(({ built, served }) => {
@@ -138,13 +174,13 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     const agentPage = page.url();
 
     // Keyboard alone: tab to the compare link and follow it.
-    await page.goto(`http://127.0.0.1:${port}/#/compare`);
+    await page.goto(`${base}/#/compare`);
     await page.waitForFunction(() => document.getElementById("compare-chart").dataset.series === "1");
     assert.equal(await page.locator("#compare-chart").getAttribute("data-mode"), "steps");
     await page.screenshot({ path: join(artifacts, "compare.png"), fullPage: true });
 
     // A sweep started from the form runs to its end; the table and the best setting's curves show.
-    await page.goto(`http://127.0.0.1:${port}/#/sweeps`);
+    await page.goto(`${base}/#/sweeps`);
     await page.waitForSelector("#sweep-form");
     await page.fill("#sweep-spec", JSON.stringify({
       name: "browser-sweep",
@@ -179,7 +215,7 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.locator("#policy-map-panel").screenshot({ path: join(artifacts, "pruned-policy-map.png") });
 
     await page.setViewportSize({ width: 390, height: 844 });
-    await page.goto(`http://127.0.0.1:${port}/#/agents`);
+    await page.goto(`${base}/#/agents`);
     await page.waitForSelector("tr[data-agent]");
     await page.keyboard.press("Tab");
     const focused = await page.evaluate(() => document.activeElement && document.activeElement.tagName);
@@ -187,9 +223,161 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.screenshot({ path: join(artifacts, "phone.png"), fullPage: true });
 
     assert.deepEqual(errors, [], "no console errors");
-  } finally {
-    await browser.close();
-    server.kill("SIGTERM");
-    rmSync(dataDir, { recursive: true, force: true });
-  }
+  });
+});
+
+// The remote environment of docs/remote-environments.md, declared with a reward of 1 per step: two
+// bounded features, two actions, a time limit and a threshold within its reach.
+const DRIFT = {
+  env: "Drift-v0",
+  remote: {
+    observations: [{ name: "x", low: -1, high: 1 }, { name: "v", low: -0.2, high: 0.2 }],
+    actions: ["left", "right"],
+    max_episode_steps: 200,
+    solved_threshold: 195,
+    reward_per_step: 1,
+  },
+};
+const DRIFT_SPEC = "2 features · 2 actions · ≤ 200 steps · solved at 195";
+const CLIENT_NOTE = "connect a client to train (agent.train(env, ...))";
+
+/** A remote Drift agent, created through the API; its id. */
+async function createRemote(base) {
+  return (await api(base, "POST", "/v1/agents", { name: "drift", preset: "auto-tm", config: DRIFT })).id;
+}
+
+/**
+ * Attaches an environment client to agent `id`: a page of its own holding the agent's /env WebSocket
+ * (which answers the server's pings, as every WebSocket does). Resolves with the server's hello frame
+ * and `detach()`, which closes the page and so the connection.
+ */
+async function attachClient(browser, base, id) {
+  const client = await browser.newPage();
+  await client.goto(`${base}/v1/health`);
+  const hello = await client.evaluate((url) => new Promise((resolve, reject) => {
+    const socket = new WebSocket(url);
+    socket.onmessage = (message) => resolve(JSON.parse(message.data));
+    socket.onerror = () => reject(new Error(`${url} refused the client`));
+  }), `${base.replace("http", "ws")}/v1/agents/${id}/env`);
+  assert.equal(hello.type, "hello");
+  return { hello, detach: () => client.close() };
+}
+
+/** The text of the remote badge in `scope`. */
+function badgeText(page, scope) {
+  return page.locator(`${scope} .remote-badge`).textContent();
+}
+
+test("a remote agent shows its badge, its pause reason, and that training and replays need a client", async () => {
+  await withDashboard([], async ({ browser, page, base, errors }) => {
+    const id = await createRemote(base);
+    const row = `tr[data-agent="${id}"]`;
+    await page.goto(`${base}/`);
+    await page.waitForSelector(`${row} .remote-badge`);
+    assert.equal(await badgeText(page, row), "remote · disconnected");
+    // Without a client the row cannot train: its episodes input and Train button are disabled, and
+    // it says what training needs.
+    assert.ok(await page.locator(`${row} input[type=number]`).isDisabled());
+    assert.ok(await page.locator(`${row} button:has-text('Train')`).isDisabled());
+    assert.equal(await page.locator(`${row} .client-note`).textContent(), CLIENT_NOTE);
+
+    // Training started anyway (through the API) pauses at once; the row says why, from the stream.
+    await api(base, "POST", `/v1/agents/${id}/train`, { episodes: 10 });
+    await waitForText(page, `${row} .reason`, "— environment_lost: environment lost: no environment client is connected");
+    assert.equal(await page.locator(`${row} .status`).textContent(), "paused");
+    await page.screenshot({ path: join(artifacts, "remote-agents.png"), fullPage: true });
+
+    // The agent's page: the declaration (from its config), the reason, no Train nor Resume, a replay
+    // canvas that says a client is needed, and the declared threshold on the returns chart.
+    await page.click(`${row} a`);
+    await page.waitForSelector("#remote .remote-badge");
+    assert.equal(await badgeText(page, "#remote"), "remote · disconnected");
+    assert.equal(await page.locator("#remote .remote-spec").textContent(), DRIFT_SPEC);
+    assert.equal(await page.locator("#remote .remote-spec").getAttribute("title"), "features: x, v; actions: left, right");
+    await waitForText(page, "#status-reason", "environment_lost: environment lost: no environment client is connected");
+    assert.ok(await page.locator("button:has-text('Train')").isDisabled());
+    assert.ok(await page.locator("button:has-text('Resume')").isDisabled());
+    await waitForText(page, ".client-note", CLIENT_NOTE);
+    assert.ok(await page.locator("#load-rollout").isDisabled());
+    assert.match(await page.locator("#replay-canvas").getAttribute("aria-label"), /Connect a client to replay/);
+    assert.equal(await page.locator("#returns-chart").getAttribute("data-solved"), "195");
+    await page.screenshot({ path: join(artifacts, "remote-agent.png"), fullPage: true });
+    await page.locator("#replay-panel").screenshot({ path: join(artifacts, "remote-replay.png") });
+
+    // With a client attached, the page (read afresh) says so and can resume and replay.
+    const client = await attachClient(browser, base, id);
+    assert.deepEqual(client.hello.spec.actions, ["left", "right"]);
+    await page.reload();
+    await page.waitForSelector("#remote .remote-badge.connected");
+    assert.equal(await badgeText(page, "#remote"), "remote · connected");
+    assert.ok(await page.locator("button:has-text('Resume')").isEnabled());
+    assert.equal(await page.locator(".client-note").count(), 0);
+    assert.ok(await page.locator("#load-rollout").isEnabled());
+    await client.detach();
+
+    // An old agent may declare a threshold its time limit never allows: it is not drawn, and the
+    // page says why (its record is rewritten here, as such an agent's would read).
+    const record = `${base}/v1/agents/${id}`;
+    await page.route(record, async (route) => {
+      const response = await route.fetch();
+      const agent = await response.json();
+      for (const declared of [agent.config.remote, agent.remote]) {
+        if ("solved_threshold" in declared) declared.solved_threshold = 1000;
+      }
+      await route.fulfill({ response, json: agent });
+    });
+    await page.reload();
+    await waitForText(page, "#threshold-note", "The declared solved threshold 1000 is not drawn");
+    assert.equal(await page.locator("#returns-chart").getAttribute("data-solved"), "");
+    assert.match(await page.locator("#remote .remote-spec").textContent(), /solved at 1000 \(unreachable\)/);
+    await page.unroute(record);
+
+    assert.deepEqual(errors, [], "no console errors");
+  });
+});
+
+test("a remote agent's badge follows its client live, and the list shows its declaration", async () => {
+  // Both need the server's newer agent record: the stream's `remote` events, and `remote` carrying
+  // the declaration (observations, actions, max_episode_steps, solved_threshold) in the list.
+  await withDashboard([], async ({ browser, page, base }) => {
+    const id = await createRemote(base);
+    await page.goto(`${base}/#/agent/${id}`);
+    await page.waitForSelector("#remote .remote-badge.disconnected");
+    const client = await attachClient(browser, base, id);
+    await page.waitForSelector("#remote .remote-badge.connected", { timeout: 10000 });
+    assert.equal(await page.locator(".client-note").count(), 0);
+    assert.ok(await page.locator("#load-rollout").isEnabled());
+    await client.detach();
+    await page.waitForSelector("#remote .remote-badge.disconnected", { timeout: 10000 });
+    await waitForText(page, ".client-note", CLIENT_NOTE);
+    assert.ok(await page.locator("#load-rollout").isDisabled());
+
+    // A fresh list (no agent page visited) reads the declaration from the agents' records.
+    await page.goto(`${base}/`);
+    await page.reload();
+    await waitForText(page, `tr[data-agent="${id}"] .remote-spec`, DRIFT_SPEC, 10000);
+  });
+});
+
+test("a server with a token says it needs one, not that there are no agents", async () => {
+  await withDashboard(["--token", "s3cret"], async ({ page, base }) => {
+    await page.goto(`${base}/`);
+    await waitForText(page, "#token-refused", "This server needs a token: enter it above");
+    await page.waitForSelector("#create-form");
+    assert.ok(await page.locator("#token-refused").isVisible());
+    assert.equal(await page.locator("#token").getAttribute("aria-invalid"), "true");
+    assert.equal(await page.getByText("No agents yet").count(), 0);
+    assert.ok(await page.locator("#toast").isHidden(), "the 401 is no toast");
+    await page.screenshot({ path: join(artifacts, "token.png") });
+
+    await page.fill("#token", "wrong");
+    await page.click("#token-form button");
+    await waitForText(page, "#token-refused", "The server refused this token");
+
+    await page.fill("#token", "s3cret");
+    await page.click("#token-form button");
+    await waitForText(page, "#view", "No agents yet: create one below.");
+    assert.ok(await page.locator("#token-refused").isHidden());
+    assert.equal(await page.locator("#token").getAttribute("aria-invalid"), "false");
+  });
 });
