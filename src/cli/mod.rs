@@ -8,6 +8,7 @@ mod learning_cmd;
 mod serve_cmd;
 mod sweep_cmd;
 mod train_cmd;
+mod train_output;
 mod watch_cmd;
 
 use clap::{Parser, Subcommand};

@@ -1,5 +1,5 @@
 //! `clausal train`: a headless training run from a preset or a JSON configuration, with a progress
-//! line on a terminal or JSON lines for scripts. It runs on the same hub and worker loop as the
+//! bar and a short summary for a person at a terminal, or JSON lines for scripts. It runs on the same hub and worker loop as the
 //! server (one worker, no HTTP), so `--data-dir` records exactly what a server would. A greedy
 //! evaluation always runs at the end.
 
@@ -25,6 +25,7 @@ use clausal::timestamp::Timestamp;
 use serde_json::json;
 
 use super::CliError;
+use super::train_output::{Progress, human_pruning, human_summary};
 
 #[derive(Debug, Args)]
 #[command(group(ArgGroup::new("source").args(["preset", "config", "list_presets"]).required(true)))]
@@ -128,33 +129,7 @@ fn load_config(args: &TrainArgs) -> Result<ValidConfig, CliError> {
     Ok(ValidConfig::parse(config)?)
 }
 
-/// Prints a progress line on a terminal.
-struct Progress {
-    last: Instant,
-    recent: std::collections::VecDeque<f64>,
-}
-
-impl Progress {
-    fn update(&mut self, report: &EpisodeReport) {
-        self.recent.push_back(report.episode_return);
-        if self.recent.len() > 100 {
-            self.recent.pop_front();
-        }
-        if self.last.elapsed().as_millis() < 100 {
-            return;
-        }
-        self.last = Instant::now();
-        let avg = self.recent.iter().sum::<f64>() / self.recent.len() as f64;
-        let rate = report.total_steps as f64 / report.wall_s.max(1e-9);
-        eprint!(
-            "\repisode {:>6}  return {:>8.1}  avg100 {:>8.1}  ε {:.3}  {:>9.0} steps/s ",
-            report.episode, report.episode_return, avg, report.epsilon, rate
-        );
-        let _ = std::io::stderr().flush();
-    }
-}
-
-/// What the run prints as it goes: JSON lines, or a progress line on a terminal.
+/// What the run prints as it goes: JSON lines, or a progress bar on a terminal.
 enum Output {
     Json,
     Progress(Mutex<Progress>),
@@ -320,13 +295,12 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let request = TrainRequest::new(budget, args.eval_every, args.eval_episodes)?;
     let name = args.name.clone().map(AgentName::parse).transpose()?;
     let terminal = !args.json && std::io::stderr().is_terminal();
+    // A person reads the end of the run; a script or a pipe gets the JSON summary.
+    let human = !args.json && std::io::stdout().is_terminal();
     let output = if args.json {
         Output::Json
     } else if terminal {
-        Output::Progress(Mutex::new(Progress {
-            last: Instant::now(),
-            recent: Default::default(),
-        }))
+        Output::Progress(Mutex::new(Progress::new(budget)))
     } else {
         Output::Quiet
     };
@@ -346,11 +320,17 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         max_agents: if args.prune.is_some() { 2 } else { 1 },
         ..HubOptions::default()
     };
-    let hub = Hub::attach(options, printer).map_err(|e| e as CliError)?;
+    let hub = Hub::attach(options, printer.clone()).map_err(|e| e as CliError)?;
     let started = Instant::now();
     let agent = hub.create(name, args.preset.clone(), config)?;
     hub.train(agent.id(), request)?;
     let state = agent.wait_for_job_end();
+    if let Output::Progress(progress) = &printer.output {
+        progress
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .finish();
+    }
     let policy = if args.compact && state.status == Status::Finished {
         let limits = Limits {
             max_rules_per_action: args.max_rules,
@@ -418,9 +398,6 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         "serves": agent.resolve(PolicyChoice::Served),
         "agent": recorded.then(|| agent.id().to_string()),
     });
-    if terminal {
-        eprintln!();
-    }
     let mut stdout = std::io::stdout().lock();
     if let Some((policy, build_s)) = &policy {
         if args.json {
@@ -438,12 +415,16 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         line["type"] = json!("pruned");
         if args.json {
             writeln!(stdout, "{line}")?;
+        } else if human {
+            write!(stdout, "{}", human_pruning(&derivation.pruning))?;
         } else {
             writeln!(stdout, "{}", serde_json::to_string_pretty(&line)?)?;
         }
     }
     if args.json {
         writeln!(stdout, "{summary}")?;
+    } else if human {
+        write!(stdout, "{}", human_summary(&summary))?;
     } else {
         writeln!(stdout, "{}", serde_json::to_string_pretty(&summary)?)?;
     }
