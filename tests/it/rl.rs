@@ -616,6 +616,26 @@ fn train_cli_prints_json_lines_and_a_final_evaluation() {
         summary["final_evaluation"]["mean_return"].is_f64(),
         "{summary}"
     );
+    // Without --json, a stdout that is not a terminal (this pipe) still gets the summary as JSON.
+    let piped = clausal(
+        &[
+            "train",
+            "--preset",
+            "cartpole-tm",
+            "--episodes",
+            "3",
+            "--eval-episodes",
+            "2",
+        ],
+        None,
+    );
+    assert!(piped.status.success());
+    let piped: serde_json::Value = serde_json::from_slice(&piped.stdout).expect("a JSON summary");
+    assert_eq!(
+        (&piped["type"], &piped["episodes"]),
+        (&json!("summary"), &json!(3)),
+        "{piped}"
+    );
     let list = clausal(&["train", "--list-presets"], None);
     let text = String::from_utf8_lossy(&list.stdout);
     assert!(text.lines().all(|l| l.split('\t').count() == 2));
