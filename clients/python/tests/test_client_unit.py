@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import socket
+import threading
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium
@@ -302,3 +305,156 @@ def test_cli_arguments() -> None:
         )
     with pytest.raises(SystemExit):
         parser().parse_args(["train", "--gym-id", "X"])
+
+
+@pytest.mark.parametrize(
+    "url",
+    ["localhost:8080", "127.0.0.1:8080", "ftp://h/", "http://", "//h:1"],
+)
+def test_a_url_that_is_not_http_is_refused_at_once(url: str) -> None:
+    with pytest.raises(clausal.ClausalError) as raised:
+        clausal.Client(url)
+    assert (raised.value.status, raised.value.code) == (0, "invalid_url")
+    assert repr(url) in raised.value.message
+
+
+def test_a_malformed_url_keeps_its_cause() -> None:
+    with pytest.raises(clausal.ClausalError) as raised:
+        clausal.Client("http://[::1")
+    assert raised.value.code == "invalid_url"
+    assert isinstance(raised.value.__cause__, httpx.InvalidURL)
+
+
+@pytest.fixture
+def dead_url() -> str:
+    """The URL of a port nothing listens on (it was free a moment ago)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    return f"http://127.0.0.1:{port}"
+
+
+@pytest.fixture
+def silent_url() -> Iterator[str]:
+    """The URL of a server that accepts connections and never answers."""
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        yield f"http://127.0.0.1:{listener.getsockname()[1]}"
+
+
+def test_a_dead_port_is_unreachable(dead_url: str) -> None:
+    client = clausal.Client(dead_url)
+    agent = clausal.Agent(client, AGENT)
+    calls = [client.health, client.agents, lambda: agent.evaluate(),
+             lambda: agent.connect("CartPole-v1"), agent.events]
+    for call in calls:
+        with pytest.raises(clausal.ClausalError) as raised:
+            call()
+        error = raised.value
+        assert (error.status, error.code) == (0, "unreachable"), error
+        assert dead_url.replace("http", "ws") in error.message or (
+            dead_url in error.message)
+        assert isinstance(error.__cause__, (httpx.ConnectError, OSError))
+
+
+def test_an_unknown_host_is_unreachable() -> None:
+    with pytest.raises(clausal.ClausalError) as raised:
+        clausal.Client("http://no-such-host.invalid").health()
+    assert raised.value.code == "unreachable"
+    assert isinstance(raised.value.__cause__, httpx.ConnectError)
+
+
+def test_a_silent_server_times_out(silent_url: str) -> None:
+    with pytest.raises(clausal.ClausalError) as raised:
+        clausal.Client(silent_url, timeout=0.2).health()
+    assert (raised.value.status, raised.value.code) == (0, "timeout")
+    assert isinstance(raised.value.__cause__, httpx.ReadTimeout)
+    server = clausal.EnvServer(
+        clausal.Client(silent_url), "a1", "CartPole-v1", open_timeout=0.2)
+    with pytest.raises(clausal.ClausalError) as raised:
+        server.start()
+    assert raised.value.code == "timeout"
+    assert isinstance(raised.value.__cause__, TimeoutError)
+
+
+def test_an_answer_that_is_not_http_fails_the_handshake() -> None:
+    """Both WebSocket clients (the event streams' and the environment's)."""
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+
+        def answer() -> None:
+            for _ in range(2):
+                connection, _ = listener.accept()
+                with connection:
+                    connection.recv(4096)
+                    connection.sendall(b"garbage\r\n\r\n")
+
+        thread = threading.Thread(target=answer, daemon=True)
+        thread.start()
+        agent = clausal.Agent(
+            clausal.Client(f"http://127.0.0.1:{listener.getsockname()[1]}"),
+            AGENT,
+        )
+        for call in (agent.events, lambda: agent.connect("CartPole-v1")):
+            with pytest.raises(clausal.ClausalError) as raised:
+                call()
+            assert raised.value.code == "handshake_failed"
+            assert raised.value.__cause__ is not None
+        thread.join(5)
+
+
+def remote_agent(connected: bool) -> dict[str, Any]:
+    return {**AGENT, "status": "paused", "remote": {"connected": connected}}
+
+
+def test_train_without_env_needs_a_connected_client() -> None:
+    path = "/v1/agents/a1"
+    state = {"connected": False}
+
+    def agent_json(request: httpx.Request) -> httpx.Response:
+        return httpx.Response(200, json=remote_agent(state["connected"]))
+
+    def accepted(request: httpx.Request) -> httpx.Response:
+        return httpx.Response(
+            202, json={**remote_agent(True), "status": "queued"})
+
+    recorder = Recorder({("GET", path): agent_json,
+                         ("POST", path + "/train"): accepted,
+                         ("POST", path + "/resume"): accepted})
+    agent = clausal.Agent(client_for(recorder), remote_agent(True))
+    calls = [(lambda: agent.train(steps=10), "train(env, steps=...)"),
+             (lambda: agent.train(episodes=2), "train(env, episodes=...)"),
+             (agent.resume, "resume(env)")]
+    for call, hint in calls:
+        with pytest.raises(clausal.ClausalError) as raised:
+            call()
+        error = raised.value
+        assert (error.status, error.code) == (0, "no_environment")
+        assert hint in error.message
+    # Nothing but looks at the agent was sent.
+    assert {r.method for r in recorder.requests} == {"GET"}
+
+    # A client connected elsewhere steps the environment.
+    state["connected"] = True
+    assert agent.train(steps=10)["status"] == "queued"
+    assert [(r.method, r.url.path) for r in recorder.requests[-2:]] == [
+        ("GET", path), ("POST", path + "/train")]
+    agent.resume()
+    assert recorder.requests[-1].url.path == path + "/resume"
+
+
+def test_train_without_env_of_an_embedded_agent_is_sent_at_once() -> None:
+    recorder = Recorder({("POST", "/v1/agents/a1/train"): AGENT})
+    agent = clausal.Agent(client_for(recorder), AGENT)
+    agent.train(steps=10)
+    assert [r.method for r in recorder.requests] == ["POST"]
+
+
+def test_the_reason_code_is_optional_and_shown() -> None:
+    old = clausal.ClausalError(409, "invalid_state", "not now")
+    assert old.reason_code is None and str(old) == "409 invalid_state: not now"
+    new = clausal.ClausalError(0, "job_paused", "lost", "environment_lost")
+    assert new.reason_code == "environment_lost"
+    assert str(new) == "job_paused (environment_lost): lost"

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from collections.abc import Callable, Iterator
 from http import HTTPStatus
 from typing import Any
@@ -129,16 +130,6 @@ def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
         )
         c.send(json.dumps({"type": "something_new", "id": 99}))
         c.send("not json")
-        c.send(
-            json.dumps(
-                {
-                    "type": "error",
-                    "code": "bad_reply",
-                    "message": "nope",
-                    "id": 2,
-                }
-            )
-        )
         seen["reset1"] = ask(
             c, {"type": "reset", "id": 3, "env": 1, "seed": 5}
         )
@@ -196,9 +187,9 @@ def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
     # random stream.
     assert seen["reset1"]["observation"] == floats(first)
     assert seen["reset0b"]["observation"] == floats(second)
-    assert server.errors[0]["code"] == "bad_reply"
-    assert any("bad_reply" in r.getMessage() for r in caplog.records)
+    assert any("not a JSON object" in r.getMessage() for r in caplog.records)
     assert server.statuses[0]["status"] == "finished"
+    assert server.errors == [] and server.failure is None
 
 
 def test_factory_makes_the_slots(fakes: list[Fake]) -> None:
@@ -316,39 +307,37 @@ def test_refusal_raises_clausal_error(fakes: list[Fake]) -> None:
     )
 
 
-def test_train_serves_until_the_job_ends(fakes: list[Fake]) -> None:
-    started = threading.Event()
-    agent_json = {"id": "a1", "status": "created"}
-    steps = 30
+def status_frame(status: str, **fields: Any) -> str:
+    """A status frame."""
+    return json.dumps({"type": "status", "status": status, "reason": None,
+                       "reason_code": None, "episodes": 0, "steps": 0,
+                       **fields})
 
-    def script(c: ServerConnection) -> None:
+
+class Job:
+    """A fake server's training job of ``steps`` steps.
+
+    ``POST …/train`` starts it; the WebSocket script steps the environment
+    that many times, then ends the job as ``end`` says (the agent's status,
+    reason and reason code) and waits for the client to leave. Every other
+    HTTP request gets the agent's JSON.
+    """
+
+    def __init__(self, steps: int, end: dict[str, Any]) -> None:
+        self.steps = steps
+        self.end = end
+        self.started = threading.Event()
+        self.agent: dict[str, Any] = {"id": "a1", "status": "created",
+                                      "reason": None, "reason_code": None}
+
+    def script(self, c: ServerConnection) -> None:
         hello(c)
         # A status from before the request: it must not end train().
-        c.send(
-            json.dumps(
-                {
-                    "type": "status",
-                    "status": "created",
-                    "reason": None,
-                    "episodes": 0,
-                    "steps": 0,
-                }
-            )
-        )
-        assert started.wait(10)
-        c.send(
-            json.dumps(
-                {
-                    "type": "status",
-                    "status": "training",
-                    "reason": None,
-                    "episodes": 0,
-                    "steps": 0,
-                }
-            )
-        )
+        c.send(status_frame("created"))
+        assert self.started.wait(10)
+        c.send(status_frame("training"))
         ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 0})
-        for i in range(steps):
+        for i in range(self.steps):
             answer = ask(
                 c, {"type": "step", "id": i + 2, "env": 0, "action": i % 2}
             )
@@ -357,37 +346,162 @@ def test_train_serves_until_the_job_ends(fakes: list[Fake]) -> None:
                     c,
                     {"type": "reset", "id": 1000 + i, "env": 0, "seed": None},
                 )
-        agent_json["status"] = "finished"
-        c.send(
-            json.dumps(
-                {
-                    "type": "status",
-                    "status": "finished",
-                    "reason": None,
-                    "episodes": 1,
-                    "steps": steps,
-                }
-            )
-        )
+        self.agent.update(self.end)
+        c.send(status_frame(**self.end, steps=self.steps))
         until_closed(c)
 
-    def http(request: httpx.Request) -> httpx.Response:
+    def http(self, request: httpx.Request) -> httpx.Response:
         if (
             request.method == "POST"
             and request.url.path == "/v1/agents/a1/train"
         ):
-            assert json.loads(request.content) == {"steps": steps}
-            agent_json["status"] = "queued"
-            started.set()
-            return httpx.Response(202, json=dict(agent_json))
-        return httpx.Response(200, json=dict(agent_json))
+            assert json.loads(request.content) == {"steps": self.steps}
+            self.agent["status"] = "queued"
+            self.started.set()
+            return httpx.Response(202, json=dict(self.agent))
+        return httpx.Response(200, json=dict(self.agent))
+
+    def agent_of(self, fake: Fake) -> clausal.Agent:
+        """The agent, on a client of ``fake`` and of this job's HTTP."""
+        client = clausal.Client(
+            fake.url, transport=httpx.MockTransport(self.http))
+        return clausal.Agent(client, {"id": "a1", "status": "created"})
+
+
+def run_job(fakes: list[Fake], end: dict[str, Any]) -> clausal.AgentInfo:
+    """Trains on a fake server whose job ends as ``end`` says."""
+    job = Job(30, end)
+    fake = Fake(job.script)
+    fakes.append(fake)
+    try:
+        return job.agent_of(fake).train(
+            "CartPole-v1", steps=job.steps, progress=True)
+    finally:
+        fake.done.wait(10)
+        assert not fake.errors, fake.errors
+
+
+def test_train_serves_until_the_job_ends(fakes: list[Fake]) -> None:
+    summary = run_job(fakes, {"status": "finished"})
+    assert summary["status"] == "finished"
+
+
+def test_a_job_stopped_early_because_solved_is_a_success(
+    fakes: list[Fake],
+) -> None:
+    end = {"status": "finished", "reason": "solved: mean 500 ≥ 475",
+           "reason_code": "solved"}
+    summary = run_job(fakes, end)
+    assert (summary["status"], summary["reason_code"]) == (
+        "finished", "solved")
+
+
+@pytest.mark.parametrize(
+    "end, code, words",
+    [
+        (
+            {
+                "status": "paused",
+                "reason": "environment lost: the environment client "
+                "disconnected",
+                "reason_code": "environment_lost",
+            },
+            "job_paused",
+            ["environment lost: the environment client disconnected",
+             "agent.resume(env)"],
+        ),
+        ({"status": "stopped"}, "job_stopped", ["was stopped"]),
+        (
+            {
+                "status": "failed",
+                "reason": "training panicked: index out of bounds",
+                "reason_code": "training_panicked",
+            },
+            "job_failed",
+            ["training panicked: index out of bounds"],
+        ),
+    ],
+)
+def test_a_job_that_does_not_finish_raises(
+    fakes: list[Fake], end: dict[str, Any], code: str, words: list[str]
+) -> None:
+    with pytest.raises(clausal.ClausalError) as raised:
+        run_job(fakes, end)
+    error = raised.value
+    assert (error.status, error.code, error.reason_code) == (
+        0, code, end.get("reason_code"))
+    for word in words:
+        assert word in error.message
+    assert str(error).startswith(
+        f"{code} ({error.reason_code}): " if error.reason_code
+        else f"{code}: ")
+
+
+REFUSAL = {
+    "type": "error",
+    "code": "invalid_observation",
+    "message": "expected 4 observation values, got 3",
+    "id": 1,
+}
+
+
+def test_an_error_frame_ends_the_connection(fakes: list[Fake]) -> None:
+    """A refused reply is the serving's failure: the request it answered
+    would wait for ever for another, so the client leaves at once and
+    answers nothing more."""
+    seen: dict[str, Any] = {}
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 1})
+        c.send(json.dumps(REFUSAL))
+        c.send(json.dumps({"type": "reset", "id": 2, "env": 0, "seed": 1}))
+        try:
+            seen["answer"] = c.recv(timeout=10)
+        except ConnectionClosed as e:
+            seen["close"] = e.rcvd
 
     fake = Fake(script)
     fakes.append(fake)
-    client = clausal.Client(fake.url, transport=httpx.MockTransport(http))
-    agent = clausal.Agent(client, {"id": "a1", "status": "created"})
-    summary = agent.train("CartPole-v1", steps=steps, progress=True)
-    assert summary["status"] == "finished"
+    with pytest.raises(clausal.ClausalError) as raised:
+        with clausal.EnvServer(
+            clausal.Client(fake.url), "a1", "CartPole-v1"
+        ) as server:
+            assert server.wait(lambda: False, timeout=10) is False
+    fake.done.wait(10)
+    assert not fake.errors, fake.errors
+    assert "answer" not in seen, seen
+    assert seen["close"].code == 1002
+    assert "invalid_observation" in seen["close"].reason
+    error = raised.value
+    assert server.failure is error and server.errors == [REFUSAL]
+    assert (error.status, error.code) == (0, "invalid_observation")
+    assert error.message == (
+        "the server refused the reply to request 1: "
+        "expected 4 observation values, got 3")
+    assert server.close_reason == str(error)
+
+
+def test_an_error_frame_ends_train_at_once(fakes: list[Fake]) -> None:
+    """train() raises the refusal as soon as it comes, not after the
+    server's reply timeout (the job stays queued here: the fake never ends
+    it)."""
+    job = Job(5, {})
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        assert job.started.wait(10)
+        ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 1})
+        c.send(json.dumps(REFUSAL))
+        until_closed(c)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    began = time.monotonic()
+    with pytest.raises(clausal.ClausalError) as raised:
+        job.agent_of(fake).train("CartPole-v1", steps=5, progress=False)
+    assert time.monotonic() - began < 5
+    assert raised.value.code == "invalid_observation"
     fake.done.wait(10)
     assert not fake.errors, fake.errors
 

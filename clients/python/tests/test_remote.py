@@ -11,6 +11,7 @@ from typing import Any
 
 import gymnasium
 import httpx
+import numpy as np
 import pytest
 from websockets.sync.client import ClientConnection, connect
 
@@ -29,7 +30,7 @@ def remote_cartpole(client: clausal.Client, seed: int) -> clausal.Agent:
 
 def wait_for(
     agent: clausal.Agent, status: str, timeout: float = 60
-) -> dict[str, Any]:
+) -> clausal.AgentInfo:
     deadline = time.monotonic() + timeout
     while True:
         info = agent.refresh()
@@ -87,6 +88,152 @@ def test_disconnect_mid_episode_then_resume(client: clausal.Client) -> None:
             == summary["progress"]["episodes"]
             > flaky.finished_episodes
         )
+    finally:
+        agent.delete()
+
+
+class ExtraValue(gymnasium.ObservationWrapper[Any, Any, Any]):
+    """Observes one value more than the environment declares."""
+
+    def observation(self, observation: Any) -> Any:
+        return np.append(observation, np.float32(0.5))
+
+
+def test_a_refused_reply_fails_at_once_and_the_agent_pauses(
+    client: clausal.Client,
+) -> None:
+    """MountainCar declares 2 features and this env observes 3: the server
+    refuses the first reset's reply with an error frame, and train() raises
+    it at once, not after the server's 30 s reply timeout. The agent is
+    paused, not lost: resume() with the right env does the whole job."""
+    agent = client.create_agent(config={"seed": 12}, env="MountainCar-v0")
+    try:
+        assert agent.info["remote"]["observations"] == ["x0", "x1"]
+        began = time.monotonic()
+        with pytest.raises(clausal.ClausalError) as raised:
+            agent.train(ExtraValue(gymnasium.make("MountainCar-v0")),
+                        steps=200, progress=False)
+        assert time.monotonic() - began < 10
+        assert (raised.value.status, raised.value.code) == (
+            0, "invalid_observation")
+        assert "3" in raised.value.message, raised.value.message
+        paused = wait_for(agent, "paused")
+        assert paused["reason_code"] == "environment_lost", paused
+        summary = agent.resume("MountainCar-v0", progress=False)
+        assert summary["status"] == "finished", summary
+        assert summary["progress"]["steps"] == 200
+    finally:
+        agent.delete()
+
+
+def test_train_without_an_env_needs_a_client(client: clausal.Client) -> None:
+    agent = remote_cartpole(client, seed=9)
+    try:
+        with pytest.raises(clausal.ClausalError) as raised:
+            agent.train(steps=100)
+        assert (raised.value.status, raised.value.code) == (
+            0, "no_environment")
+        assert "agent.train(env, steps=...)" in raised.value.message
+        # Nothing was asked of the server.
+        assert agent.refresh()["status"] == "created"
+        # A client connected elsewhere (here, on another thread) serves it.
+        with agent.connect("CartPole-v1"):
+            assert agent.train(steps=100)["status"] in ("queued", "training")
+            summary = agent.wait(timeout=60)
+        assert summary["status"] == "finished", summary
+        assert summary["progress"]["steps"] == 100
+    finally:
+        agent.delete()
+
+
+@pytest.mark.parametrize("kind", ["instance", "registered id"])
+def test_train_twice_with_an_env(client: clausal.Client, kind: str) -> None:
+    """Each call's job starts afresh on its own connection, where the
+    previous one ended mid-episode."""
+    agent = remote_cartpole(client, seed=13)
+    env: Any = gymnasium.make("CartPole-v1") if kind == "instance" else (
+        "CartPole-v1")
+    try:
+        first = agent.train(env, steps=300, progress=False)
+        assert first["status"] == "finished", first
+        assert first["progress"]["steps"] == 300
+        second = agent.train(env, steps=200, progress=False)
+        assert second["status"] == "finished", second
+        assert second["progress"]["steps"] == 500
+    finally:
+        agent.delete()
+
+
+def test_train_evaluate_train(client: clausal.Client) -> None:
+    agent = remote_cartpole(client, seed=14)
+    env = gymnasium.make("CartPole-v1")
+    try:
+        assert agent.train(env, steps=300, progress=False)["status"] == (
+            "finished")
+        assert len(agent.evaluate(env, episodes=2, seed=1)["returns"]) == 2
+        summary = agent.train(env, steps=200, progress=False)
+        assert summary["status"] == "finished", summary
+        assert summary["progress"]["steps"] == 500
+    finally:
+        agent.delete()
+
+
+def test_train_after_a_lost_client_then_resume(client: clausal.Client) -> None:
+    """A paused agent resumes; train() on it is refused with the server's
+    word for it, with an env (409) or without (no client to serve it)."""
+    agent = remote_cartpole(client, seed=15)
+    try:
+        flaky = FailsMidEpisode(gymnasium.make("CartPole-v1"), after=150)
+        with pytest.raises(RuntimeError, match="simulator crashed"):
+            agent.train(flaky, steps=400, progress=False)
+        wait_for(agent, "paused")
+        with pytest.raises(clausal.ClausalError) as raised:
+            agent.train("CartPole-v1", steps=100, progress=False)
+        assert raised.value.status == 409, raised.value
+        assert "resume" in raised.value.message, raised.value
+        with pytest.raises(clausal.ClausalError) as raised:
+            agent.train(steps=100)
+        assert raised.value.code == "no_environment"
+
+        summary = agent.resume("CartPole-v1", progress=False)
+        assert summary["status"] == "finished", summary
+        steps = summary["progress"]["steps"]
+        again = agent.train("CartPole-v1", steps=100, progress=False)
+        assert again["status"] == "finished", again
+        assert again["progress"]["steps"] == steps + 100
+    finally:
+        agent.delete()
+
+
+class StopsAfter(gymnasium.Wrapper[Any, Any, Any, Any]):
+    """Stops its agent (as its user might, elsewhere) after ``after``
+    steps."""
+
+    def __init__(self, env: gymnasium.Env[Any, Any], agent: clausal.Agent,
+                 after: int) -> None:
+        super().__init__(env)
+        self.agent = agent
+        self.after = after
+        self.steps = 0
+
+    def step(self, action: Any) -> Any:
+        self.steps += 1
+        if self.steps == self.after:
+            self.agent.stop()
+        return self.env.step(action)
+
+
+def test_a_job_stopped_elsewhere_raises(client: clausal.Client) -> None:
+    agent = remote_cartpole(client, seed=16)
+    try:
+        env = StopsAfter(gymnasium.make("CartPole-v1"), agent, after=50)
+        with pytest.raises(clausal.ClausalError) as raised:
+            agent.train(env, steps=5000, progress=False)
+        error = raised.value
+        assert (error.status, error.code, error.reason_code) == (
+            0, "job_stopped", None)
+        assert agent.refresh()["status"] == "stopped"
+        assert agent.info["progress"]["steps"] < 5000
     finally:
         agent.delete()
 

@@ -20,7 +20,7 @@ import threading
 from typing import TYPE_CHECKING
 
 from websockets.client import ClientProtocol
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import InvalidHandshake, InvalidStatus, InvalidURI
 from websockets.frames import Frame, Opcode
 from websockets.http11 import Response
 from websockets.protocol import State
@@ -54,10 +54,20 @@ class BlockingSocket:
 
         The token goes in the handshake's ``Authorization`` header. A
         refused handshake (401, 404, 409, ...) raises
-        :class:`ClausalError` built from the server's error body; a server
-        that does not answer within ``timeout`` raises ``TimeoutError``.
+        :class:`ClausalError` built from the server's error body, and so
+        does a connection that cannot be made or a server that does not
+        answer within ``timeout`` (see :meth:`ClausalError.from_transport`).
         """
-        uri = parse_uri(client.ws_url(path))
+        url = client.ws_url(path)
+        try:
+            return cls._open(client, url, timeout)
+        except (OSError, InvalidHandshake, InvalidURI) as e:
+            raise ClausalError.from_transport(e, url) from e
+
+    @classmethod
+    def _open(cls, client: Client, url: str,
+              timeout: float | None) -> BlockingSocket:
+        uri = parse_uri(url)
         sock = socket.create_connection((uri.host, uri.port), timeout=timeout)
         try:
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -93,16 +103,22 @@ class BlockingSocket:
                 raise ClausalError(0, "environment_disconnected",
                                    "the server closed the connection during "
                                    "the WebSocket handshake")
+        # An answer that is not HTTP gives no Response, only the failure
+        # (which ``open`` wraps).
+        failure = self._protocol.handshake_exc
+        if failure is not None:
+            raise failure
 
     def _refused(self, response: Response) -> None:
+        """Raises what is wrong with the handshake's response, if anything:
+        the server's refusal (a status other than 101), a bad header."""
         failure = self._protocol.handshake_exc
-        if failure is None:
-            return
         if isinstance(failure, InvalidStatus):
             raise ClausalError.from_body(
                 response.status_code, bytes(response.body or b""),
                 response.reason_phrase) from None
-        raise failure
+        if failure is not None:
+            raise failure
 
     def _flush(self) -> None:
         with self._lock:

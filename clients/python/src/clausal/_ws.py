@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import InvalidHandshake, InvalidStatus, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
 from .errors import ClausalError
@@ -19,11 +19,13 @@ def open_socket(client: Client, path: str,
 
     The token goes in the handshake's ``Authorization`` header. A refused
     handshake (401, 404, 409, ...) raises :class:`ClausalError` built from
-    the server's error body.
+    the server's error body, and so does a connection that cannot be made
+    (see :meth:`ClausalError.from_transport`).
     """
+    url = client.ws_url(path)
     try:
         connection = connect(
-            client.ws_url(path),
+            url,
             additional_headers=client.auth_headers(),
             open_timeout=open_timeout,
             compression=None,
@@ -34,6 +36,8 @@ def open_socket(client: Client, path: str,
             response.status_code, bytes(response.body or b""),
             response.reason_phrase
         ) from None
+    except (OSError, InvalidHandshake, InvalidURI) as e:
+        raise ClausalError.from_transport(e, url) from e
     # The connection is closed by its owner (EventStream, EnvServer), not by a
     # with block; entering it says so (websockets 17 warns otherwise).
     connection.__enter__()

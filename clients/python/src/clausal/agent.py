@@ -3,27 +3,43 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast, overload
 
+from ._progress import progress_bar
 from .envserver import EnvServer
 from .errors import ClausalError
 from .events import EventStream
 from .spec import float32_list
 
 if TYPE_CHECKING:
-    from tqdm import tqdm
-
     from .client import Client
     from .spec import EnvLike
+    from .types import (
+        ActResponse,
+        AgentInfo,
+        ClauseReport,
+        CompactDecision,
+        CompactPolicy,
+        Decision,
+        Episode,
+        Evaluation,
+        EvaluationResult,
+        ExportFile,
+        Rollout,
+        Status,
+    )
 
 #: Statuses of an agent whose training request is under way.
 ACTIVE = frozenset({"queued", "training"})
 
 #: Longest time between two looks at the agent while a job runs.
 POLL_S = 5.0
+
+#: The policy a call uses: the one the agent serves, its machine or its
+#: compact policy.
+PolicyChoice = Literal["served", "full", "compact"]
 
 T = TypeVar("T")
 
@@ -36,10 +52,10 @@ class Agent:
     :class:`EnvServer` on a background thread) for the length of the call;
     a remote agent needs that to train, evaluate, roll out or build a
     policy. ``env`` is a ``gymnasium.Env``, a zero-argument factory or a
-    registered id.
+    registered id. Every answer is typed (see :mod:`clausal.types`).
     """
 
-    def __init__(self, client: Client, info: dict[str, Any]) -> None:
+    def __init__(self, client: Client, info: AgentInfo) -> None:
         self.client = client
         self.id: str = info["id"]
         self._info = info
@@ -48,32 +64,31 @@ class Agent:
         return f"Agent({self.id!r}, status={self.status!r})"
 
     @property
-    def info(self) -> dict[str, Any]:
+    def info(self) -> AgentInfo:
         """The agent's JSON as last received (see :meth:`refresh`)."""
         return self._info
 
     @property
-    def status(self) -> str | None:
+    def status(self) -> Status | None:
         """The status as last received."""
-        status = self._info.get("status")
-        return status if isinstance(status, str) else None
+        return self._info.get("status")
 
     def _path(self, tail: str = "") -> str:
         return f"/v1/agents/{self.id}{tail}"
 
     def _update(self, body: Any) -> Any:
         if isinstance(body, dict) and body.get("id") == self.id:
-            self._info = body
+            self._info = cast("AgentInfo", body)
         return body
 
-    def refresh(self) -> dict[str, Any]:
+    def refresh(self) -> AgentInfo:
         """``GET /v1/agents/{id}``: configuration, status and progress."""
-        body: dict[str, Any] = self._update(
+        body: AgentInfo = self._update(
             self.client.request("GET", self._path()))
         return body
 
     def wait(self, timeout: float | None = None,
-             interval: float = 0.25) -> dict[str, Any]:
+             interval: float = 0.25) -> AgentInfo:
         """Polls until the agent is neither queued nor training.
 
         Returns its JSON; raises :class:`TimeoutError` after ``timeout``
@@ -83,11 +98,11 @@ class Agent:
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             info = self.refresh()
-            if info.get("status") not in ACTIVE:
+            if info["status"] not in ACTIVE:
                 return info
             if deadline is not None and time.monotonic() >= deadline:
                 raise TimeoutError(
-                    f"agent {self.id} still {info.get('status')} "
+                    f"agent {self.id} still {info['status']} "
                     f"after {timeout} s")
             time.sleep(interval)
 
@@ -122,9 +137,10 @@ class Agent:
 
     def _serve_job(self, env: EnvLike, start: Callable[[], Any],
                    total: int | None, unit: str,
-                   progress: bool | None) -> dict[str, Any]:
-        """Serves ``env`` while ``start()`` launches a job, until it ends."""
-        bar = _bar(progress, total, unit, self.id)
+                   progress: bool | None) -> AgentInfo:
+        """Serves ``env`` while ``start()`` launches a job, until it ends;
+        returns the agent's JSON if it finished, else raises."""
+        bar = progress_bar(progress, total, unit, self.id)
         returns = {"episodes": 0, "return": 0.0}
 
         def on_step(slot: int, reward: float, terminated: bool,
@@ -159,7 +175,7 @@ class Agent:
             if bar is not None:
                 bar.close()
         server.raise_if_failed()
-        return self.refresh()
+        return _finished(self.refresh())
 
     def _until_job_ends(self, server: EnvServer, seen: int) -> None:
         """Waits for a status frame (confirmed by the agent's JSON) that says
@@ -169,7 +185,7 @@ class Agent:
             server.wait(lambda: len(server.statuses) > seen, timeout=POLL_S)
             server.raise_if_failed()
             statuses = server.statuses
-            ended = any(s.get("status") not in ACTIVE for s in statuses[seen:])
+            ended = any(s["status"] not in ACTIVE for s in statuses[seen:])
             seen = len(statuses)
             stale = time.monotonic() - last_look >= POLL_S
             if ended or server.finished or stale:
@@ -177,7 +193,7 @@ class Agent:
                 # read after the request was accepted, cannot.
                 last_look = time.monotonic()
                 info = self.refresh()
-                if info.get("status") not in ACTIVE:
+                if info["status"] not in ACTIVE:
                     return
                 if server.finished:
                     server.raise_if_failed()
@@ -185,7 +201,24 @@ class Agent:
                         0, "environment_disconnected",
                         "the environment connection ended "
                         f"({server.close_reason}) while agent {self.id} "
-                        f"was {info.get('status')}")
+                        f"was {info['status']}")
+
+    def _check_served(self, call: str) -> None:
+        """Raises :class:`ClausalError` (``no_environment``) for a remote
+        agent that no client serves, before a job is asked of it.
+
+        An embedded agent (JSON without ``remote``) needs no look; a remote
+        one is read afresh, since a client may have connected since.
+        """
+        if "env" in self._info and "remote" not in self._info:
+            return
+        remote = self.refresh().get("remote")
+        if remote is not None and not remote["connected"]:
+            raise ClausalError(
+                0, "no_environment",
+                f"agent {self.id} has a remote environment and no client "
+                f"is connected to step it: pass the environment, "
+                f"agent.{call}")
 
     # -- training ------------------------------------------------------------
 
@@ -197,15 +230,24 @@ class Agent:
         eval_every: int | None = None,
         eval_episodes: int | None = None,
         progress: bool | None = None,
-    ) -> dict[str, Any]:
+    ) -> AgentInfo:
         """``POST …/train``: this many more steps or episodes (exactly one).
 
-        With ``env``, serves it until the job ends (a status frame whose
-        status is neither queued nor training, e.g. finished, paused,
-        stopped or failed) and returns the agent's JSON; a progress bar is
-        drawn on stderr when it is a terminal (``progress=None``) or when
-        ``progress`` is true. Without ``env``, returns the accepted agent at
-        once (see :meth:`wait`). ``eval_every`` is in episodes.
+        With ``env``, serves it until the job ends and returns the agent's
+        JSON, once its status is ``finished`` (also when it stopped early,
+        solved); a job that ends otherwise (paused, say because the
+        environment connection was lost, stopped or failed) raises
+        :class:`ClausalError` with code ``job_paused``, ``job_stopped`` or
+        ``job_failed``, the server's ``reason_code`` and its reason as the
+        message. A progress bar is drawn when stderr is a terminal or in a
+        Jupyter kernel (``progress=None``), always with ``progress=True``,
+        never with ``False``.
+
+        Without ``env``, returns the accepted agent at once (see
+        :meth:`wait`); a remote agent then needs a client connected
+        elsewhere (another process, or :meth:`connect`), else
+        :class:`ClausalError` (``no_environment``) is raised before the
+        request is sent. ``eval_every`` is in episodes.
         """
         if (steps is None) == (episodes is None):
             raise ValueError("give steps or episodes, not both or neither")
@@ -220,36 +262,42 @@ class Agent:
             return self.client.request("POST", self._path("/train"), json=body)
 
         if env is None:
-            accepted: dict[str, Any] = self._update(start())
+            budget = "steps" if steps is not None else "episodes"
+            self._check_served(f"train(env, {budget}=...)")
+            accepted: AgentInfo = self._update(start())
             return accepted
         return self._serve_job(
             env, start, steps if steps is not None else episodes,
             "step" if steps is not None else "episode", progress)
 
-    def pause(self) -> dict[str, Any]:
+    def pause(self) -> AgentInfo:
         """``POST …/pause``: pause at the next step boundary."""
-        body: dict[str, Any] = self._update(
+        body: AgentInfo = self._update(
             self.client.request("POST", self._path("/pause")))
         return body
 
     def resume(self, env: EnvLike | None = None,
-               progress: bool | None = None) -> dict[str, Any]:
+               progress: bool | None = None) -> AgentInfo:
         """``POST …/resume``: resume a paused agent.
 
-        With ``env``, serves it until the job ends, as :meth:`train` does,
-        and returns the agent's JSON.
+        With ``env``, serves it until the job ends, as :meth:`train` does
+        (returning the agent's JSON once it finished, raising
+        :class:`ClausalError` otherwise). Without, returns the accepted
+        agent at once; a remote agent then needs a client connected
+        elsewhere (else :class:`ClausalError`, ``no_environment``).
         """
         def start() -> Any:
             return self.client.request("POST", self._path("/resume"))
 
         if env is None:
-            accepted: dict[str, Any] = self._update(start())
+            self._check_served("resume(env)")
+            accepted: AgentInfo = self._update(start())
             return accepted
         return self._serve_job(env, start, None, "step", progress)
 
-    def stop(self) -> dict[str, Any]:
+    def stop(self) -> AgentInfo:
         """``POST …/stop``: stop a queued, training or paused agent."""
-        body: dict[str, Any] = self._update(
+        body: AgentInfo = self._update(
             self.client.request("POST", self._path("/stop")))
         return body
 
@@ -259,16 +307,17 @@ class Agent:
 
     # -- history -------------------------------------------------------------
 
-    def episodes(self) -> list[dict[str, Any]]:
+    def episodes(self) -> list[Episode]:
         """Every training episode, oldest first (all pages)."""
         return list(self.client.pages(self._path("/episodes")))
 
-    def evaluations(self) -> list[dict[str, Any]]:
+    def evaluations(self) -> list[Evaluation]:
         """Every evaluation made during training, oldest first (all pages)."""
         return list(self.client.pages(self._path("/evaluations")))
 
     def events(self, timeout: float | None = None) -> EventStream:
-        """This agent's events (WebSocket ``…/stream``), as dicts.
+        """This agent's events (WebSocket ``…/stream``), typed
+        :data:`clausal.types.Event` dicts.
 
         The connection opens at once; iterate in a ``with`` block or call
         ``close()``. See :class:`EventStream`.
@@ -282,29 +331,46 @@ class Agent:
         env: EnvLike | None = None,
         episodes: int = 100,
         seed: int | None = None,
-        policy: str = "served",
-    ) -> dict[str, Any]:
+        policy: PolicyChoice = "served",
+    ) -> EvaluationResult:
         """``POST …/evaluate``: greedy episodes of the policy the agent serves
         (``served``), of its machine (``full``) or of its compact policy
         (``compact``), with every episode's return."""
         body: dict[str, Any] = {"episodes": episodes, "policy": policy}
         if seed is not None:
             body["seed"] = seed
-        result: dict[str, Any] = self._with_env(
+        result: EvaluationResult = self._with_env(
             env, lambda: self.client.request(
                 "POST", self._path("/evaluate"), json=body))
         return result
+
+    @overload
+    def act(self, observation: Sequence[float] | Any, explain: bool = ...,
+            explain_top: int | None = ..., *,
+            policy: Literal["full"]) -> Decision: ...
+
+    @overload
+    def act(self, observation: Sequence[float] | Any, explain: bool = ...,
+            explain_top: int | None = ..., *,
+            policy: Literal["compact"]) -> CompactDecision: ...
+
+    @overload
+    def act(self, observation: Sequence[float] | Any, explain: bool = ...,
+            explain_top: int | None = ...,
+            policy: PolicyChoice | None = ...) -> ActResponse: ...
 
     def act(
         self,
         observation: Sequence[float] | Any,
         explain: bool = False,
         explain_top: int | None = None,
-        policy: str | None = None,
-    ) -> dict[str, Any]:
+        policy: PolicyChoice | None = None,
+    ) -> ActResponse:
         """``POST …/act``: the greedy action of the policy the agent serves
-        (its machine: every Q-value and, with ``explain``, the clauses behind
-        them; its compact policy: the rules that fired). ``policy="full"`` or
+        (its machine: a :class:`~clausal.types.Decision` with every Q-value
+        and, with ``explain``, the clauses behind them; its compact policy:
+        a :class:`~clausal.types.CompactDecision` with the rules that
+        fired; ``["policy"]`` tells which). ``policy="full"`` or
         ``policy="compact"`` asks for one of the two."""
         body: dict[str, Any] = {"observation": float32_list(observation),
                                 "explain": explain}
@@ -312,37 +378,38 @@ class Agent:
             body["explain_top"] = explain_top
         if policy is not None:
             body["policy"] = policy
-        decision: dict[str, Any] = self.client.request(
+        decision: ActResponse = self.client.request(
             "POST", self._path("/act"), json=body)
         return decision
 
     def rollout(self, env: EnvLike | None = None,
-                seed: int | None = None) -> dict[str, Any]:
+                seed: int | None = None) -> Rollout:
         """``GET …/rollout``: one greedy episode's frames (the agent's eval
         seed unless ``seed`` is given)."""
-        result: dict[str, Any] = self._with_env(
+        result: Rollout = self._with_env(
             env, lambda: self.client.request(
                 "GET", self._path("/rollout"), params={"seed": seed}))
         return result
 
     def clauses(self, action: int | str | None = None,
                 limit: int | None = None,
-                sort: str | None = None) -> dict[str, Any]:
+                sort: Literal["weight", "fired"] | None = None
+                ) -> ClauseReport:
         """``GET …/clauses``: clause summaries per action, and literal
         importance."""
-        report: dict[str, Any] = self.client.request(
+        report: ClauseReport = self.client.request(
             "GET", self._path("/clauses"),
             params={"action": action, "limit": limit, "sort": sort})
         return report
 
     def build_policy(self, env: EnvLike | None = None,
-                     **options: Any) -> dict[str, Any]:
+                     **options: Any) -> CompactPolicy:
         """``POST …/policy``: distil a compact rule policy.
 
         ``options``: ``max_rules_per_action``, ``max_conditions``,
         ``min_interval_share``, ``seed``.
         """
-        result: dict[str, Any] = self._with_env(
+        result: CompactPolicy = self._with_env(
             env, lambda: self.client.request(
                 "POST", self._path("/policy"), json=options))
         return result
@@ -352,7 +419,8 @@ class Agent:
               env: EnvLike | None = None) -> Agent:
         """``POST …/prune``: a new agent, derived from this one, whose
         machines keep at most ``max_clauses`` clauses in all, re-weighted to
-        act as this one does (its ``info["pruning"]`` says how well);
+        act as this one does (its ``info["pruning"]``, a
+        :class:`~clausal.types.PruneReport`, says how well);
         ``fine_tune_steps`` starts a training job on it at once."""
         body: dict[str, Any] = {"max_clauses": max_clauses}
         if seed is not None:
@@ -361,19 +429,31 @@ class Agent:
             body["name"] = name
         if fine_tune_steps is not None:
             body["fine_tune_steps"] = fine_tune_steps
-        info: dict[str, Any] = self._with_env(
+        info: AgentInfo = self._with_env(
             env, lambda: self.client.request(
                 "POST", self._path("/prune"), json=body))
         return Agent(self.client, info)
 
-    def policy(self, format: str = "json") -> Any:
-        """``GET …/policy``: the compact policy as JSON (a dict), or as
-        source code (a string) with ``format="python"`` or ``"rust"``."""
-        return self.client.request("GET", self._path("/policy"),
-                                   params={"format": format})
+    @overload
+    def policy(self, format: Literal["json"] = ...) -> CompactPolicy: ...
+
+    @overload
+    def policy(self, format: Literal["python", "rust"]) -> str: ...
+
+    @overload
+    def policy(self, format: str) -> CompactPolicy | str: ...
+
+    def policy(self, format: str = "json") -> CompactPolicy | str:
+        """``GET …/policy``: the compact policy as JSON (a
+        :class:`~clausal.types.CompactPolicy`), or as source code (a string)
+        with ``format="python"`` or ``"rust"``."""
+        answer: CompactPolicy | str = self.client.request(
+            "GET", self._path("/policy"), params={"format": format})
+        return answer
 
     def policy_map_svg(self, x: str | None = None, y: str | None = None,
-                       policy: str = "served", resolution: int | None = None,
+                       policy: PolicyChoice = "served",
+                       resolution: int | None = None,
                        seed: int | None = None,
                        env: EnvLike | None = None) -> str:
         """``GET …/policy-map.svg``: the action the policy chooses over two
@@ -386,21 +466,27 @@ class Agent:
                     "resolution": resolution, "seed": seed}))
         return svg
 
-    def export(self) -> dict[str, Any]:
+    def export(self) -> ExportFile:
         """``GET …/export``: the self-contained export file, parsed."""
         body = self.client.request("GET", self._path("/export"))
         if isinstance(body, str):  # served as an attachment, whatever its type
             body = json.loads(body)
-        export: dict[str, Any] = body
+        export: ExportFile = body
         return export
 
 
-def _bar(progress: bool | None, total: int | None, unit: str,
-         agent_id: str) -> tqdm[Any] | None:
-    show = sys.stderr.isatty() if progress is None else progress
-    if not show:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit=unit, desc=f"agent {agent_id}",
-                dynamic_ncols=True)
+def _finished(info: AgentInfo) -> AgentInfo:
+    """``info`` of an agent whose job finished; else raises the job's end as
+    a :class:`ClausalError` (``job_paused``, ``job_stopped``, ...) with the
+    server's reason and reason code."""
+    status = info["status"]
+    if status == "finished":
+        return info
+    reason = info.get("reason")
+    if reason:
+        message = f"agent {info['id']} is {status}: {reason}"
+    else:
+        message = f"agent {info['id']} was {status} before its job ended"
+    if status == "paused":
+        message += "; agent.resume(env) goes on"
+    raise ClausalError(0, f"job_{status}", message, info.get("reason_code"))

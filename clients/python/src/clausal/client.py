@@ -16,6 +16,7 @@ from .spec import env_name, remote_spec, resolve_env
 
 if TYPE_CHECKING:
     from .spec import EnvLike
+    from .types import Environment, ExportFile, Health, Preset
 
 #: Items asked for per page when a list is followed to its end.
 PAGE_SIZE = 1000
@@ -24,13 +25,17 @@ PAGE_SIZE = 1000
 class Client:
     """A connection to the Clausal server at ``url``.
 
-    ``url`` is the server's address, e.g. ``http://127.0.0.1:8080``.
+    ``url`` is the server's address, e.g. ``http://127.0.0.1:8080``; one
+    that is not an ``http://`` or ``https://`` URL with a host (such as
+    ``localhost:8080``) raises :class:`ClausalError` (code
+    ``invalid_url``).
 
     With a ``token``, every request (and every WebSocket handshake) sends
     ``Authorization: Bearer <token>``. ``timeout`` bounds each HTTP request
     in seconds (evaluations and policy builds can take a while; the server
     has its own limit, 60 s by default). ``transport`` replaces httpx's
-    (for tests). Every refusal raises :class:`ClausalError`.
+    (for tests). Every refusal raises :class:`ClausalError`, and so does a
+    server that cannot be reached or does not answer in time.
     """
 
     def __init__(
@@ -41,7 +46,7 @@ class Client:
         timeout: float | None = 120.0,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
-        self.url = url.rstrip("/")
+        self.url = _checked_url(url)
         self.token = token or None
         self._http = httpx.Client(
             base_url=self.url,
@@ -77,11 +82,18 @@ class Client:
 
         A text body (``GET …/policy?format=python``) is returned as a string,
         an empty one as ``None``. A response of status 400 or more raises
-        :class:`ClausalError`. Useful for routes without a method here.
+        :class:`ClausalError`, and so does a transport failure (an
+        unreachable server, a timeout; see
+        :meth:`ClausalError.from_transport`). Useful for routes without a
+        method here.
         """
         query = {k: v for k, v in (params or {}).items() if v is not None}
-        response = self._http.request(
-            method, path, json=json, params=_query(query) or None)
+        try:
+            response = self._http.request(
+                method, path, json=json, params=_query(query) or None)
+        except (httpx.HTTPError, httpx.InvalidURL) as e:
+            raise ClausalError.from_transport(
+                e, f"{method} {self.url}{path}") from e
         if response.is_error:
             raise ClausalError.from_body(
                 response.status_code, response.content, response.reason_phrase)
@@ -120,16 +132,16 @@ class Client:
 
     # -- the server --------------------------------------------------------
 
-    def health(self) -> dict[str, Any]:
+    def health(self) -> Health:
         """``GET /v1/health``: status, version and the number of agents."""
-        body: dict[str, Any] = self.request("GET", "/v1/health")
+        body: Health = self.request("GET", "/v1/health")
         return body
 
-    def environments(self) -> list[dict[str, Any]]:
+    def environments(self) -> list[Environment]:
         """The embedded environments, each with its features and actions."""
         return list(self.pages("/v1/environments"))
 
-    def presets(self) -> list[dict[str, Any]]:
+    def presets(self) -> list[Preset]:
         """The named configurations, each with its whole config."""
         return list(self.pages("/v1/presets"))
 
@@ -189,9 +201,9 @@ class Client:
                 merged.setdefault("env", env_name(instance))
                 declared = remote_spec(instance, feature_names, action_names)
                 extra = merged.get("remote")
-                if isinstance(extra, Mapping):
-                    declared.update(extra)
-                merged["remote"] = declared
+                merged["remote"] = (
+                    {**declared, **extra} if isinstance(extra, Mapping)
+                    else declared)
             finally:
                 if owned:
                     instance.close()
@@ -201,10 +213,27 @@ class Client:
             body["config"] = merged
         return Agent(self, self.request("POST", "/v1/agents", json=body))
 
-    def import_agent(self, export: Mapping[str, Any]) -> Agent:
+    def import_agent(self, export: ExportFile | Mapping[str, Any]) -> Agent:
         """A new agent from an export file (see :meth:`Agent.export`)."""
         return Agent(self, self.request("POST", "/v1/agents/import",
                                         json=dict(export)))
+
+
+def _checked_url(url: str) -> str:
+    """``url`` without a trailing slash, once it is an HTTP(S) URL with a
+    host; else raises :class:`ClausalError` (``invalid_url``)."""
+    stripped = url.rstrip("/")
+    try:
+        parsed = httpx.URL(stripped)
+    except httpx.InvalidURL as e:
+        raise ClausalError(
+            0, "invalid_url", f"{url!r} is not a URL: {e}") from e
+    if parsed.scheme not in ("http", "https") or not parsed.host:
+        raise ClausalError(
+            0, "invalid_url",
+            f"{url!r} is not an http:// or https:// URL with a host, "
+            "such as http://127.0.0.1:8080")
+    return stripped
 
 
 def _query(params: Mapping[str, Any]) -> dict[str, str]:

@@ -16,7 +16,7 @@ import threading
 import time
 from collections.abc import Callable
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, TypeGuard
+from typing import TYPE_CHECKING, Any, TypeGuard, cast
 
 from websockets.exceptions import ConnectionClosed
 
@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 
     from .client import Client
     from .spec import EnvLike
+    from .types import RemoteDecl, RemoteError, RemoteHello, RemoteStatus
 
 log = logging.getLogger("clausal.env")
 
@@ -39,6 +40,23 @@ StepCallback = Callable[[int, float, bool, bool], None]
 
 class _ProtocolError(Exception):
     """A server request this client cannot read (logged and skipped)."""
+
+
+class _Refused(Exception):
+    """An ``error`` frame: the server refused one of this client's replies,
+    so the request it awaits can never be answered. Ends the serving with
+    :attr:`error`, the caller's :class:`ClausalError`."""
+
+    def __init__(self, frame: dict[str, Any]) -> None:
+        code = frame.get("code")
+        request = frame.get("id")
+        what = ("gave up waiting for the reply" if code == "timeout"
+                else "refused the reply")
+        about = "" if request is None else f" to request {request}"
+        self.error = ClausalError(
+            0, code if isinstance(code, str) else "refused",
+            f"the server {what}{about}: {frame.get('message')}")
+        super().__init__(self.error.message)
 
 
 class EnvServer:
@@ -54,7 +72,11 @@ class EnvServer:
     An exception raised by the environment stops the server (the socket is
     closed, so the server pauses the agent) and is re-raised in the
     caller's thread by :meth:`raise_if_failed`, and on leaving the
-    ``with`` block.
+    ``with`` block. So does an ``error`` frame, the server's refusal of a
+    reply (an observation of the wrong length, a non-finite value), as a
+    :class:`ClausalError` with the server's code and message: the server
+    would wait for a valid reply this client cannot give until its
+    timeout.
     """
 
     def __init__(
@@ -77,22 +99,23 @@ class EnvServer:
         self._thread: threading.Thread | None = None
         self._first: str | bytes | None = None
         self._cond = threading.Condition()
-        self._statuses: list[dict[str, Any]] = []
-        self._errors: list[dict[str, Any]] = []
+        self._statuses: list[RemoteStatus] = []
+        self._errors: list[RemoteError] = []
         self._failure: BaseException | None = None
         self._finished = False
         self._close_reason: str | None = None
         #: The server's hello frame (its ``spec`` and ``timeout_ms``).
-        self.hello: dict[str, Any] | None = None
+        self.hello: RemoteHello | None = None
 
     # -- lifecycle ---------------------------------------------------------
 
-    def start(self) -> dict[str, Any]:
+    def start(self) -> RemoteHello | None:
         """Connects, waits for the server's hello and starts answering.
 
-        Returns the hello frame. A refused connection (404 unknown agent,
-        409 ``not_remote`` or ``environment_connected``, 401) raises
-        :class:`ClausalError`.
+        Returns the hello frame (``None`` if the server's first frame was
+        another). A refused connection (404 unknown agent, 409
+        ``not_remote`` or ``environment_connected``, 401) or one that could
+        not be made raises :class:`ClausalError`.
         """
         if self._conn is not None:
             raise RuntimeError("this EnvServer was already started")
@@ -121,13 +144,13 @@ class EnvServer:
             ) from None
         message = _parse(first)
         if message is not None and message.get("type") == "hello":
-            self.hello = message
+            self.hello = cast("RemoteHello", message)
         else:
             self._first = first
         self._thread = threading.Thread(
             target=self._run, name=f"clausal-env-{self.agent_id}", daemon=True)
         self._thread.start()
-        return self.hello or {}
+        return self.hello
 
     def close(self, timeout: float = 10.0) -> None:
         """Closes the connection and waits for the thread to end.
@@ -162,12 +185,11 @@ class EnvServer:
     # -- state -------------------------------------------------------------
 
     @property
-    def spec(self) -> dict[str, Any] | None:
+    def spec(self) -> RemoteDecl | None:
         """The declaration the server holds for this agent (from hello)."""
         if self.hello is None:
             return None
-        spec = self.hello.get("spec")
-        return spec if isinstance(spec, dict) else None
+        return self.hello["spec"]
 
     @property
     def running(self) -> bool:
@@ -189,24 +211,27 @@ class EnvServer:
 
     @property
     def failure(self) -> BaseException | None:
-        """The exception the environment raised, if it did."""
+        """What stopped the serving, if something did: the exception the
+        environment raised, or a :class:`ClausalError` for a reply the
+        server refused."""
         with self._cond:
             return self._failure
 
     @property
-    def statuses(self) -> list[dict[str, Any]]:
+    def statuses(self) -> list[RemoteStatus]:
         """Every status frame received so far, oldest first."""
         with self._cond:
             return list(self._statuses)
 
     @property
-    def errors(self) -> list[dict[str, Any]]:
+    def errors(self) -> list[RemoteError]:
         """Every error frame received so far (frames the server refused)."""
         with self._cond:
             return list(self._errors)
 
     def raise_if_failed(self) -> None:
-        """Re-raises the environment's exception, if it raised one."""
+        """Raises what stopped the serving (see :attr:`failure`), if
+        something did."""
         failure = self.failure
         if failure is not None:
             raise failure
@@ -247,15 +272,22 @@ class EnvServer:
         except ConnectionClosed as e:
             reason = _describe(e)
         except BaseException as e:  # noqa: BLE001 - re-raised by the caller
-            reason = f"the environment raised {type(e).__name__}: {e}"
+            failure: BaseException = e
+            if isinstance(e, _Refused):
+                # 1002: a protocol error (a reply the server cannot take).
+                failure, code = e.error, 1002
+                reason = str(e.error)
+            else:
+                code = 1011
+                reason = f"the environment raised {type(e).__name__}: {e}"
             log.error("stopping the environment connection of agent %s: %s",
                       self.agent_id, reason)
             with self._cond:
-                self._failure = e
+                self._failure = failure
             try:
                 # A close reason has at most 123 bytes.
                 short = reason.encode()[:120].decode(errors="ignore")
-                conn.close(code=1011, reason=short)
+                conn.close(code=code, reason=short)
             except Exception:  # noqa: BLE001 - closing as best we can
                 pass
         finally:
@@ -279,20 +311,17 @@ class EnvServer:
                 self._step(conn, message)
             elif kind == "status":
                 with self._cond:
-                    self._statuses.append(message)
+                    self._statuses.append(cast("RemoteStatus", message))
                     self._cond.notify_all()
                 log.debug("agent %s is %s", self.agent_id,
                           message.get("status"))
             elif kind == "error":
-                log.warning(
-                    "the server refused a frame for request %s of agent %s: "
-                    "%s (%s)", message.get("id"), self.agent_id,
-                    message.get("message"), message.get("code"))
                 with self._cond:
-                    self._errors.append(message)
+                    self._errors.append(cast("RemoteError", message))
                     self._cond.notify_all()
+                raise _Refused(message)
             elif kind == "hello":
-                self.hello = message
+                self.hello = cast("RemoteHello", message)
             else:
                 log.debug("ignoring a server frame of type %r", kind)
         except _ProtocolError as e:

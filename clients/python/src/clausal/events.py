@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from types import TracebackType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, cast
 
 from websockets.exceptions import ConnectionClosed
 
@@ -13,15 +13,19 @@ from ._ws import open_socket
 
 if TYPE_CHECKING:
     from .client import Client
+    from .types import Event
 
 
-class EventStream(Iterator[dict[str, Any]]):
-    """The JSON events of a WebSocket stream, as dicts, until it closes.
+class EventStream(Iterator["Event"]):
+    """The JSON events of a WebSocket stream, until it closes.
 
-    The connection opens when the stream is made (so no event after that
-    is missed) and closes when iteration ends, on :meth:`close`, or on
-    leaving a ``with`` block. With a ``timeout``, waiting longer than that
-    for one event raises :class:`TimeoutError`.
+    Each is a :data:`clausal.types.Event`: a dict whose ``type`` tells which
+    (``episode``, ``evaluation``, ``status``, ...). The connection opens
+    when the stream is made (so no event after that is missed; one that
+    cannot be made raises :class:`ClausalError`) and closes when iteration
+    ends, on :meth:`close`, or on leaving a ``with`` block. With a
+    ``timeout``, waiting longer than that for one event raises
+    :class:`TimeoutError`.
     """
 
     def __init__(self, client: Client, path: str,
@@ -32,7 +36,7 @@ class EventStream(Iterator[dict[str, Any]]):
     def __iter__(self) -> EventStream:
         return self
 
-    def __next__(self) -> dict[str, Any]:
+    def __next__(self) -> Event:
         while True:
             try:
                 raw = self._conn.recv(timeout=self.timeout)
@@ -43,7 +47,7 @@ class EventStream(Iterator[dict[str, Any]]):
             except ValueError:
                 continue
             if isinstance(event, dict):
-                return event
+                return cast("Event", event)
 
     def close(self) -> None:
         """Closes the connection."""

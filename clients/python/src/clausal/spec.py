@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any, Union
 if TYPE_CHECKING:
     import gymnasium
 
+    from .types import RemoteDecl
+
     EnvLike = Union[
         gymnasium.Env[Any, Any], Callable[[], gymnasium.Env[Any, Any]], str
     ]
@@ -109,7 +111,7 @@ def _declaration(
     env: gymnasium.Env[Any, Any],
     feature_names: Sequence[str] | None,
     action_names: Sequence[str] | None,
-) -> dict[str, Any]:
+) -> RemoteDecl:
     gym = _gymnasium()
     import numpy as np
 
@@ -147,7 +149,7 @@ def _declaration(
             raise ValueError(
                 f"{len(actions)} action names for {n_actions} actions"
             )
-    spec: dict[str, Any] = {
+    spec: RemoteDecl = {
         "observations": [
             {"name": name, "low": _bound(float(lo)), "high": _bound(float(hi))}
             for name, lo, hi in zip(names, low.tolist(), high.tolist())
@@ -166,7 +168,7 @@ def remote_spec(
     env: EnvLike,
     feature_names: Sequence[str] | None = None,
     action_names: Sequence[str] | None = None,
-) -> dict[str, Any]:
+) -> RemoteDecl:
     """The remote-environment declaration of a Gymnasium environment.
 
     ``env`` is an environment, a zero-argument factory or a registered id.
