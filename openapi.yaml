@@ -885,6 +885,11 @@ components:
           oneOf:
             - {$ref: "#/components/schemas/Distill"}
             - {type: "null"}
+        eval_share:
+          type: [number, "null"]
+          exclusiveMinimum: 0
+          maximum: 1000
+          description: "Bounds what evaluating costs training: the greedy steps of its evaluations (periodic, final, and keep-best confirmations) may be at most this share of its training steps so far, over the agent's life; an evaluation the cadence asks for runs only while they are within it and is skipped otherwise. null: every evaluation runs. A remote agent made from a preset takes 0.25 unless its config says otherwise (a greedy step through a client costs a round trip, as a training step does)."
     Distill:
       type: object
       additionalProperties: false

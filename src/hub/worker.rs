@@ -1,6 +1,7 @@
 //! The worker loop, the one place agents are trained, for `clausal serve` and `clausal train` alike:
 //! wait for a slot, take the parked trainer, step it until the job's budget is spent or a command ends
-//! it, publish and record episodes, evaluations, clause summaries, snapshots and checkpoints, then park
+//! it, publish and record episodes, evaluations (those `selection.eval_share` affords), clause
+//! summaries, snapshots and checkpoints, then park
 //! the trainer again, distil the served policy when `selection.distill` asks (a job that spent its
 //! budget), and report how the job ended. Commands take effect at the next step boundary.
 
@@ -238,6 +239,9 @@ fn train(
             Command::Run => {}
         }
         if job.spent(trainer.episodes(), trainer.steps()) {
+            if !trainer.evaluation_affordable() {
+                return Ending::Finished;
+            }
             return match evaluate(hub, agent, trainer, job) {
                 Ok(_) => Ending::Finished,
                 Err(lost) => lost,
@@ -265,7 +269,10 @@ fn train(
             last_clauses = Some(Instant::now());
             publish_clauses(hub, agent, report.episode);
         }
-        if job.evaluation_due(report.episode) && !job.spent(trainer.episodes(), trainer.steps()) {
+        if job.evaluation_due(report.episode)
+            && !job.spent(trainer.episodes(), trainer.steps())
+            && trainer.evaluation_affordable()
+        {
             match evaluate(hub, agent, trainer, job) {
                 Ok(true) => return Ending::Solved,
                 Ok(false) => {}

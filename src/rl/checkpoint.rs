@@ -97,6 +97,9 @@ pub struct Checkpoint {
     /// `selection.average_snapshots`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub snapshots: Vec<Approximator>,
+    /// Greedy steps its evaluations and confirmations have taken (`selection.eval_share`).
+    #[serde(default)]
+    pub greedy_steps: u64,
 }
 
 /// Why stored checkpoint bytes are not a checkpoint.

@@ -470,7 +470,19 @@ pub struct Selection {
     /// then acts with the rules while they come from the machine it serves and scored at least as
     /// well as it there; otherwise with the machine. Absent: always the machine.
     pub distill: Option<Distill>,
+    /// Bounds what evaluating costs training: the greedy steps of its evaluations (periodic, final,
+    /// and keep-best confirmations) may be at most this share of its training steps so far, counted
+    /// over the agent's life; an evaluation the cadence asks for runs only while they are within it,
+    /// and is skipped otherwise. Absent: every evaluation the cadence asks for runs. Through a remote
+    /// client a greedy step costs a round trip as a training step does, so a remote agent made from a
+    /// preset takes [`REMOTE_EVAL_SHARE`] unless its configuration says otherwise.
+    pub eval_share: Option<f64>,
 }
+
+/// The evaluation budget (`selection.eval_share`) a remote agent made from a preset takes.
+pub const REMOTE_EVAL_SHARE: f64 = 0.25;
+/// The largest `selection.eval_share`.
+pub const MAX_EVAL_SHARE: f64 = 1000.0;
 
 /// The limits of `selection.distill`'s compact policy (each field defaults as `POST …/policy`'s; its
 /// defaults, checks and [`crate::rl::policy::Limits`] live with the compact policies).
@@ -503,6 +515,7 @@ impl Default for Selection {
             average_snapshots: 0,
             snapshot_every: 5,
             distill: None,
+            eval_share: None,
         }
     }
 }
@@ -617,6 +630,14 @@ impl AgentConfig {
         }
         if self.selection.eval_every == 0 {
             return Err(error("selection.eval_every", "must be at least 1"));
+        }
+        if let Some(share) = self.selection.eval_share
+            && !(share > 0.0 && share <= MAX_EVAL_SHARE)
+        {
+            return Err(error(
+                "selection.eval_share",
+                format!("must be in (0, {MAX_EVAL_SHARE}], got {share}"),
+            ));
         }
         self.validate_averaging()?;
         if let Some(distill) = &self.selection.distill {

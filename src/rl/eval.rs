@@ -37,6 +37,8 @@ pub struct Evaluation {
     pub returns: Vec<f64>,
     /// Wins.
     pub wins: u32,
+    /// Environment steps of all the episodes.
+    pub steps: u64,
 }
 
 impl EvaluationReport {
@@ -190,6 +192,7 @@ pub fn run_episodes(
     let mut evaluation = Evaluation {
         returns: Vec::with_capacity(episodes as usize),
         wins: 0,
+        steps: 0,
     };
     for i in 0..episodes {
         let seed = first_seed.wrapping_add(u64::from(i));
@@ -197,6 +200,7 @@ pub fn run_episodes(
             Some(end) => {
                 evaluation.returns.push(end.total);
                 evaluation.wins += u32::from(end.win);
+                evaluation.steps += u64::from(end.steps);
             }
             None => break,
         }
@@ -221,44 +225,64 @@ pub fn evaluate(
     )
 }
 
-/// A keep-best confirmation: the mean return of `episodes` greedy episodes from `first_seed` when it
-/// is above `bar`, `None` when it is not. Stops as soon as the episodes left cannot lift the mean above
-/// `bar` even at the environment's best possible return, so a policy that fails early costs few
-/// episodes; the decision is the one the full run would make.
+/// What a keep-best confirmation found: the mean return when it is above the bar, and the environment
+/// steps it took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Confirmation {
+    /// The mean return of every episode, when above the bar; `None` when it is not.
+    pub mean_return: Option<f64>,
+    /// Environment steps of the episodes run.
+    pub steps: u64,
+}
+
+/// A keep-best confirmation of `episodes` greedy episodes from `first_seed` against `bar`. Stops as
+/// soon as the episodes left cannot lift the mean above `bar` even at the environment's best possible
+/// return, so a policy that fails early costs few episodes; the decision is the one the full run would
+/// make.
 pub fn confirm(
     approximator: &Approximator,
     source: &EnvSource,
     episodes: u32,
     first_seed: u64,
     bar: Option<f64>,
-) -> Result<Option<f64>, EnvError> {
+) -> Result<Confirmation, EnvError> {
     let mut env = source.make(Slot::Greedy)?;
     let mut actor = Greedy::new(approximator);
     let best = source.spec().best_episode_return();
     confirm_by(episodes, best, bar, |i| {
         let seed = first_seed.wrapping_add(u64::from(i));
         let end = run_episode(env.as_mut(), Some(seed), &mut actor, &|| false)?;
-        Ok(end.map_or(0.0, |e| e.total))
+        Ok(end.map_or((0.0, 0), |e| (e.total, u64::from(e.steps))))
     })
 }
 
-/// [`confirm`] over the returns `episode(i)`, i in `0..episodes`, none above `best_episode`.
+/// [`confirm`] over the episodes `episode(i)` (return, steps), i in `0..episodes`, none returning
+/// above `best_episode`.
 fn confirm_by<E>(
     episodes: u32,
     best_episode: f64,
     bar: Option<f64>,
-    mut episode: impl FnMut(u32) -> Result<f64, E>,
-) -> Result<Option<f64>, E> {
+    mut episode: impl FnMut(u32) -> Result<(f64, u64), E>,
+) -> Result<Confirmation, E> {
     let mut total = 0.0;
+    let mut steps = 0;
     for i in 0..episodes {
-        total += episode(i)?;
+        let (episode_return, episode_steps) = episode(i)?;
+        total += episode_return;
+        steps += episode_steps;
         let left = f64::from(episodes - i - 1);
         let best_mean = (total + left * best_episode) / f64::from(episodes);
         if bar.is_some_and(|bar| bar >= best_mean) {
-            return Ok(None);
+            return Ok(Confirmation {
+                mean_return: None,
+                steps,
+            });
         }
     }
-    Ok(Some(total / f64::from(episodes)))
+    Ok(Confirmation {
+        mean_return: Some(total / f64::from(episodes)),
+        steps,
+    })
 }
 
 /// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
@@ -315,14 +339,22 @@ mod tests {
         let mut run = 0;
         let failing = confirm_by::<()>(100, 500.0, Some(490.0), |_| {
             run += 1;
-            Ok(0.0)
+            Ok((0.0, 9))
         });
-        assert_eq!((failing, run), (Ok(None), 2));
+        let failed = Confirmation {
+            mean_return: None,
+            steps: 18,
+        };
+        assert_eq!((failing, run), (Ok(failed), 2));
         let mut run = 0;
         let passing = confirm_by::<()>(100, 500.0, Some(490.0), |_| {
             run += 1;
-            Ok(500.0)
+            Ok((500.0, 500))
         });
-        assert_eq!((passing, run), (Ok(Some(500.0)), 100));
+        let passed = Confirmation {
+            mean_return: Some(500.0),
+            steps: 50_000,
+        };
+        assert_eq!((passing, run), (Ok(passed), 100));
     }
 }

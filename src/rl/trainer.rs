@@ -101,6 +101,8 @@ pub struct Trainer {
     best: Option<BestPolicy>,
     /// The learner's snapshots the acting policy pools (`selection.average_snapshots`).
     snapshots: SnapshotPool,
+    /// Greedy steps of its evaluations and confirmations so far (`selection.eval_share`).
+    greedy_steps: u64,
     replay: Replay,
     nstep: NStep,
     rng: TmRng,
@@ -168,6 +170,7 @@ impl Trainer {
             env: env.snapshot(),
             best: None,
             snapshots: Vec::new(),
+            greedy_steps: 0,
             replay: None,
             online,
             target,
@@ -219,6 +222,7 @@ impl Trainer {
             env: self.env.snapshot(),
             best: self.best.clone(),
             snapshots: self.snapshots.members().to_vec(),
+            greedy_steps: self.greedy_steps,
         }
     }
 
@@ -335,6 +339,7 @@ impl Trainer {
             target: state.target,
             best: state.best,
             snapshots: SnapshotPool::restore(state.snapshots, &state.config.selection),
+            greedy_steps: state.greedy_steps,
             spec,
             config: state.config,
         }
@@ -407,8 +412,9 @@ impl Trainer {
             0 => None,
             episodes => {
                 let seed = self.config.eval_seed.wrapping_add(CONFIRM_SEED_OFFSET);
-                let Some(confirmed) = confirm(self.acting(), &self.source, episodes, seed, bar)?
-                else {
+                let confirmation = confirm(self.acting(), &self.source, episodes, seed, bar)?;
+                self.greedy_steps += confirmation.steps;
+                let Some(confirmed) = confirmation.mean_return else {
                     return Ok(false);
                 };
                 Some(confirmed)
@@ -442,11 +448,28 @@ impl Trainer {
         self.config.exploration.epsilon(self.episodes, self.steps)
     }
 
-    /// Greedy evaluation of the acting policy ([`Self::acting`]) on the configured evaluation seeds.
-    pub fn evaluate(&self, episodes: u32) -> Result<EvaluationReport, EnvError> {
+    /// Greedy evaluation of the acting policy ([`Self::acting`]) on the configured evaluation seeds;
+    /// its steps count against `selection.eval_share`.
+    pub fn evaluate(&mut self, episodes: u32) -> Result<EvaluationReport, EnvError> {
         let seed = self.config.eval_seed;
         let evaluation = eval::evaluate(self.acting(), &self.source, episodes, seed, &|| false)?;
+        self.greedy_steps += evaluation.steps;
         Ok(evaluation.report(self.episodes, self.steps))
+    }
+
+    /// Whether an evaluation fits `selection.eval_share`: the greedy steps so far are within the
+    /// share of the training steps (always without a share). An evaluation may overdraw the budget;
+    /// the next one then waits until training has earned it back.
+    pub fn evaluation_affordable(&self) -> bool {
+        self.config
+            .selection
+            .eval_share
+            .is_none_or(|share| self.greedy_steps as f64 <= share * self.steps as f64)
+    }
+
+    /// Greedy steps its evaluations and confirmations have taken.
+    pub fn greedy_steps(&self) -> u64 {
+        self.greedy_steps
     }
 
     /// Where this trainer's episodes run.

@@ -680,6 +680,9 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
             partial = partial.or(first.step().unwrap());
         }
         assert!(partial.is_none(), "episode 13 lasts more than 5 steps");
+        // The greedy steps of evaluations (what `selection.eval_share` counts) carry over too.
+        first.evaluate(2).unwrap();
+        assert!(first.greedy_steps() > 0);
         // Stored as binary; as JSON (export files, and checkpoints stored by earlier versions) it
         // reads back the same, and the binary form is smaller.
         let saved = first.checkpoint(true);
@@ -695,6 +698,7 @@ fn a_trainer_restored_from_a_checkpoint_continues_exactly() {
         let checkpoint = Checkpoint::from_bytes(&bytes).unwrap();
         assert_eq!(checkpoint, saved);
         let mut second = Trainer::from_checkpoint(checkpoint, source()).unwrap();
+        assert_eq!(second.greedy_steps(), first.greedy_steps());
         resumed.extend((0..12).map(|_| second.run_episode().unwrap().episode_return));
         assert_eq!(
             resumed, all,
@@ -773,10 +777,17 @@ fn a_confirmation_that_stops_early_decides_as_the_full_run_would() {
     use clausal::rl::eval::evaluate;
     let trainer = Trainer::new(small_config()).unwrap();
     let (online, env) = (trainer.online(), trainer.source());
-    let confirm = |bar| clausal::rl::eval::confirm(online, env, 20, 7, bar).unwrap();
+    let confirm = |bar| {
+        clausal::rl::eval::confirm(online, env, 20, 7, bar)
+            .unwrap()
+            .mean_return
+    };
     let full = evaluate(online, env, 20, 7, &|| false).unwrap();
     let mean = full.mean();
     assert_eq!(confirm(None), Some(mean));
+    // A confirmation that runs every episode took the steps the evaluation did.
+    let whole = clausal::rl::eval::confirm(online, env, 20, 7, None).unwrap();
+    assert_eq!(whole.steps, full.steps);
     assert_eq!(confirm(Some(mean - 1.0)), Some(mean));
     assert_eq!(confirm(Some(mean)), None, "equal is not better");
     // A bar that only a perfect run could pass: the first episode short of the best possible return

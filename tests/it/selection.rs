@@ -145,3 +145,92 @@ async fn stop_when_solved_ends_the_request_and_solved_is_announced_once() {
     assert!(view["reason"].is_null());
     app.stop().await;
 }
+
+/// The greedy steps of CartPole evaluations (every step returns 1), before each one and in all.
+fn greedy_steps_before_each(evaluations: &[Value]) -> (Vec<(u64, f64)>, f64) {
+    let mut spent = 0.0;
+    let mut before = Vec::new();
+    for e in evaluations {
+        before.push((e["total_steps"].as_u64().unwrap(), spent));
+        spent += e["mean_return"].as_f64().unwrap() * e["episodes"].as_f64().unwrap();
+    }
+    (before, spent)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_evaluation_budget_runs_evaluations_only_while_their_steps_are_within_its_share() {
+    let app = spawn_app().await;
+    let train = json!({"steps": 4000, "eval_every": 1, "eval_episodes": 5});
+    // Without keep-best, so that no confirmation takes greedy steps the evaluations do not show.
+    let unbounded = app
+        .create(agent(json!({"keep_best": false, "eval_share": null})))
+        .await;
+    let view = train_and_wait(&app, &unbounded, train.clone()).await;
+    let (_, all) = app
+        .get(&format!("/v1/agents/{unbounded}/evaluations?limit=1000"))
+        .await;
+    let all = all["items"].as_array().unwrap();
+    let episodes = view["progress"]["episodes"].as_u64().unwrap();
+    assert!(
+        all.len() as u64 >= episodes,
+        "one per episode and the final one: {} for {episodes}",
+        all.len()
+    );
+
+    let share = 0.2;
+    let bounded = app
+        .create(agent(json!({"keep_best": false, "eval_share": share})))
+        .await;
+    let view = train_and_wait(&app, &bounded, train).await;
+    assert_eq!(view["status"], "finished", "{view}");
+    assert_eq!(view["config"]["selection"]["eval_share"], share);
+    let (_, some) = app
+        .get(&format!("/v1/agents/{bounded}/evaluations?limit=1000"))
+        .await;
+    let some = some["items"].as_array().unwrap();
+    let (before, spent) = greedy_steps_before_each(some);
+    assert!(
+        some.len() >= 2 && some.len() * 3 < all.len(),
+        "{} of {}",
+        some.len(),
+        all.len()
+    );
+    for (trained, spent_before) in before {
+        assert!(
+            spent_before <= share * trained as f64,
+            "{spent_before} > {share} x {trained}"
+        );
+    }
+    // Overdrawn by at most the last evaluation.
+    let last = some.last().unwrap();
+    let last_steps = last["mean_return"].as_f64().unwrap() * last["episodes"].as_f64().unwrap();
+    assert!(spent - last_steps <= share * 4000.0, "{spent}");
+
+    // The same configuration evaluates at the same points, run after run.
+    let again = app
+        .create(agent(json!({"keep_best": false, "eval_share": share})))
+        .await;
+    train_and_wait(
+        &app,
+        &again,
+        json!({"steps": 4000, "eval_every": 1, "eval_episodes": 5}),
+    )
+    .await;
+    let (_, repeated) = app
+        .get(&format!("/v1/agents/{again}/evaluations?limit=1000"))
+        .await;
+    let points = |items: &[Value]| -> Vec<Value> {
+        items.iter().map(|e| e["total_steps"].clone()).collect()
+    };
+    assert_eq!(points(repeated["items"].as_array().unwrap()), points(some));
+
+    let (status, refusal) = app
+        .post("/v1/agents", agent(json!({"eval_share": 0})))
+        .await;
+    assert_eq!(status, 422, "{refusal}");
+    assert_eq!(
+        refusal["error"]["field"], "config.selection.eval_share",
+        "{refusal}"
+    );
+    app.stop().await;
+}
