@@ -10,11 +10,13 @@
 //! * client → server: `reset_result {id, env, observation}` and `step_result {id, env, observation,
 //!   reward, terminated, truncated}`.
 //!
-//! A frame that is not JSON, of an unknown type, malformed, not the answer the pending call waits for,
-//! or with an observation that does not fit, gets an `error` frame and changes nothing: the call still
-//! waits for a valid answer until its timeout. A client that times out is disconnected with an `error`
-//! frame of code `timeout`.
+//! Several calls may wait at once, each on its own slot (an evaluation steps its greedy episodes side
+//! by side); a reply answers the waiting call of its id. A frame that is not JSON, of an unknown type,
+//! malformed, not the answer of a waiting call, or with an observation that does not fit, gets an
+//! `error` frame and changes nothing: the calls still wait for valid answers until their timeout. A
+//! client that times out is disconnected with an `error` frame of code `timeout`.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -122,12 +124,16 @@ enum ClientFrame {
 /// Why a client frame was refused: its code and message.
 type Refusal = (&'static str, String);
 
-/// Answers the pending call with `text` if it is its valid answer.
-fn take_answer(
-    link: &RemoteLink,
-    pending: &mut Option<Request>,
-    text: &str,
-) -> Result<(), Refusal> {
+/// The calls sent to the client and not answered yet, by id.
+type Waiting = BTreeMap<u64, Request>;
+
+/// The id of the oldest waiting call, which an `error` frame names.
+fn oldest(waiting: &Waiting) -> Option<u64> {
+    waiting.keys().next().copied()
+}
+
+/// Answers the waiting call that `text` replies to, if it is its valid answer.
+fn take_answer(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Result<(), Refusal> {
     let value: Value =
         serde_json::from_str(text).map_err(|e| ("invalid_json", format!("not JSON: {e}")))?;
     let kind = value.get("type").and_then(Value::as_str).unwrap_or("");
@@ -139,27 +145,31 @@ fn take_answer(
     }
     let frame: ClientFrame =
         serde_json::from_value(value).map_err(|e| ("invalid_frame", e.to_string()))?;
-    let Some(request) = pending.as_ref() else {
-        return Err((
-            "unexpected_reply",
-            "no call is waiting for an answer".into(),
-        ));
-    };
     let (id, env, call) = match &frame {
         ClientFrame::ResetResult { id, env, .. } => (*id, *env, "reset"),
         ClientFrame::StepResult { id, env, .. } => (*id, *env, "step"),
     };
-    let waiting = match request.call {
+    let Some(request) = waiting.get(&id) else {
+        let message = match oldest(waiting) {
+            None => "no call is waiting for an answer".to_string(),
+            Some(first) => format!(
+                "no call of id {id} is waiting; {} are, the oldest id {first}",
+                waiting.len()
+            ),
+        };
+        return Err(("unexpected_reply", message));
+    };
+    let waiting_call = match request.call {
         Call::Reset { .. } => "reset",
         Call::Step { .. } => "step",
     };
-    if id != request.id || env.is_some_and(|e| e != request.slot.number()) || call != waiting {
+    if env.is_some_and(|e| e != request.slot.number()) || call != waiting_call {
         return Err((
             "unexpected_reply",
             format!(
-                "the pending call is {waiting} id {} on env {}; got a {call}_result for id {id}",
-                request.id,
-                request.slot.number()
+                "call {id} is a {waiting_call} on env {}; got a {call}_result for env {}",
+                request.slot.number(),
+                env.map_or("(none)".to_string(), |e| e.to_string())
             ),
         ));
     }
@@ -176,7 +186,7 @@ fn take_answer(
         } => link.check_reply(request.call, &observation, reward, terminated, truncated),
     };
     let reply = reply.map_err(|e| ("invalid_observation", e.0))?;
-    pending.take().expect("checked above").answer(reply);
+    waiting.remove(&id).expect("checked above").answer(reply);
     Ok(())
 }
 
@@ -201,7 +211,7 @@ async fn serve(
     }
     let mut ping = tokio::time::interval(PING_EVERY);
     ping.tick().await;
-    let mut pending: Option<Request> = None;
+    let mut waiting = Waiting::new();
     let dropped = attachment.dropped();
     loop {
         let message = tokio::select! {
@@ -213,7 +223,7 @@ async fn serve(
             _ = ping.tick() => Message::Ping(Default::default()),
             _ = dropped.notified() => {
                 // The link dropped this client: it did not answer in time.
-                let id = pending.as_ref().map(|r| r.id);
+                let id = oldest(&waiting);
                 let error = json!({"type": "error", "code": "timeout", "id": id, "message": format!(
                     "no answer within {} ms; the agent was paused and this connection is closed",
                     link.timeout().as_millis())});
@@ -221,21 +231,21 @@ async fn serve(
                 let _ = socket.send(Message::Close(None)).await;
                 return;
             }
-            Some(request) = attachment.requests.recv(), if pending.is_none() => {
+            Some(request) = attachment.requests.recv() => {
                 let frame = request_frame(&request);
-                pending = Some(request);
+                waiting.insert(request.id, request);
                 Message::Text(frame.to_string().into())
             }
             incoming = socket.recv() => match incoming {
-                Some(Ok(Message::Text(text))) => match take_answer(&link, &mut pending, text.as_str()) {
+                Some(Ok(Message::Text(text))) => match take_answer(&link, &mut waiting, text.as_str()) {
                     Ok(()) => continue,
                     Err((code, message)) => {
-                        let id = pending.as_ref().map(|r| r.id);
+                        let id = oldest(&waiting);
                         Message::Text(json!({"type": "error", "code": code, "message": message, "id": id}).to_string().into())
                     }
                 },
                 Some(Ok(Message::Binary(_))) => Message::Text(json!({"type": "error", "code": "invalid_frame",
-                    "message": "frames are JSON text, not binary", "id": pending.as_ref().map(|r| r.id)}).to_string().into()),
+                    "message": "frames are JSON text, not binary", "id": oldest(&waiting)}).to_string().into()),
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => return,
                 Some(Ok(_)) => continue,
             },

@@ -16,8 +16,11 @@ use super::{EnvError, EnvKind, EnvSpec, Environment};
 pub enum Slot {
     /// The training episodes (slot 0).
     Training,
-    /// Greedy episodes: evaluations, confirmations, rollouts, policy builds, warm-up (slot 1).
+    /// Greedy episodes: rollouts, policy builds, warm-up (slot 1).
     Greedy,
+    /// Lane `i` of the greedy episodes that evaluations and confirmations step side by side (slot
+    /// 2 + i), so that a remote client has several of their steps to answer at once.
+    Lane(u32),
 }
 
 impl Slot {
@@ -26,6 +29,7 @@ impl Slot {
         match self {
             Slot::Training => 0,
             Slot::Greedy => 1,
+            Slot::Lane(i) => 2 + i,
         }
     }
 }

@@ -1,6 +1,8 @@
-//! The one episode runner: every greedy episode (evaluations, keep-best confirmations, rollouts,
-//! policy builds, warm-up) runs through [`run_episode`], on an environment made by the agent's
-//! [`EnvSource`], embedded or remote, with an [`Actor`] choosing the actions. Training steps are the
+//! The episode runners: greedy episodes of rollouts, policy builds and warm-up run one at a time
+//! through [`run_episode`]; those of evaluations and keep-best confirmations run side by side (a
+//! remote client then answers many steps at once), each exactly as it would alone. Every episode runs
+//! on an environment made by the agent's [`EnvSource`], embedded or remote, with an [`Actor`]
+//! choosing the actions. Training steps are the
 //! trainer's own (it can stop between any two), but its environment comes from the same source.
 
 use serde::{Deserialize, Serialize};
@@ -208,7 +210,99 @@ pub fn run_episodes(
     Ok(evaluation)
 }
 
-/// Runs `episodes` greedy episodes of `approximator`, episode i reset with `first_seed + i`.
+/// Most greedy episodes an evaluation or a confirmation steps side by side.
+pub const LANES: u32 = 16;
+
+/// One of the environments [`run_side_by_side`] steps, with the episode it plays.
+struct Lane {
+    env: Box<dyn Environment>,
+    episode: u32,
+    total: f64,
+    steps: u32,
+    action: usize,
+    ended: bool,
+}
+
+impl Lane {
+    /// Resets the lane's environment for `episode`, seeded `first_seed + episode`.
+    fn start(&mut self, episode: u32, first_seed: u64) -> Result<(), EnvError> {
+        self.env
+            .try_reset(Some(first_seed.wrapping_add(u64::from(episode))))?;
+        self.episode = episode;
+        self.total = 0.0;
+        self.steps = 0;
+        self.ended = false;
+        Ok(())
+    }
+}
+
+/// Greedy episodes `0..episodes` of `approximator`, episode i reset with `first_seed + i`, on up to
+/// [`LANES`] environments (slots [`Slot::Lane`]) side by side: every round starts each lane's step
+/// before it waits for any, so a remote client has them all to answer at once, and a lane whose
+/// episode ended starts the next one. Each episode plays exactly as it would alone (the policy is
+/// fixed, and every episode has its own environment and seed). `settled(ends)`, asked after every
+/// round with each episode's end so far (by index), stops the run there when true. Returns the ends.
+fn run_side_by_side(
+    approximator: &Approximator,
+    source: &EnvSource,
+    episodes: u32,
+    first_seed: u64,
+    mut settled: impl FnMut(&[Option<EpisodeEnd>]) -> bool,
+) -> Result<Vec<Option<EpisodeEnd>>, EnvError> {
+    let mut actor = Greedy::new(approximator);
+    let mut ends: Vec<Option<EpisodeEnd>> = vec![None; episodes as usize];
+    let mut lanes = Vec::new();
+    for i in 0..episodes.min(LANES) {
+        let mut lane = Lane {
+            env: source.make(Slot::Lane(i))?,
+            episode: i,
+            total: 0.0,
+            steps: 0,
+            action: 0,
+            ended: false,
+        };
+        lane.start(i, first_seed)?;
+        lanes.push(lane);
+    }
+    let mut next = episodes.min(LANES);
+    while !lanes.is_empty() {
+        for lane in &mut lanes {
+            lane.action = actor.act(lane.env.as_ref());
+            lane.env.begin_step(lane.action);
+        }
+        for lane in &mut lanes {
+            let outcome = lane.env.step(lane.action)?;
+            lane.total += outcome.reward;
+            lane.steps += 1;
+            if outcome.done() {
+                let spec = lane.env.spec();
+                let win = spec
+                    .win
+                    .is_win(spec, outcome.terminated, outcome.truncated, lane.total);
+                ends[lane.episode as usize] = Some(EpisodeEnd {
+                    total: lane.total,
+                    steps: lane.steps,
+                    win,
+                });
+                lane.ended = true;
+            }
+        }
+        if settled(&ends) {
+            break;
+        }
+        for lane in lanes.iter_mut().filter(|l| l.ended) {
+            if next < episodes {
+                lane.start(next, first_seed)?;
+                next += 1;
+            }
+        }
+        lanes.retain(|l| !l.ended);
+    }
+    Ok(ends)
+}
+
+/// Runs `episodes` greedy episodes of `approximator`, episode i reset with `first_seed + i`, side by
+/// side ([`run_side_by_side`]); once `cancelled` turns true it stops with the episodes that ended.
 pub fn evaluate(
     approximator: &Approximator,
     source: &EnvSource,
@@ -216,13 +310,13 @@ pub fn evaluate(
     first_seed: u64,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Evaluation, EnvError> {
-    run_episodes(
-        source,
-        episodes,
-        first_seed,
-        &mut Greedy::new(approximator),
-        cancelled,
-    )
+    let ends = run_side_by_side(approximator, source, episodes, first_seed, |_| cancelled())?;
+    let ends: Vec<EpisodeEnd> = ends.into_iter().flatten().collect();
+    Ok(Evaluation {
+        returns: ends.iter().map(|e| e.total).collect(),
+        wins: ends.iter().map(|e| u32::from(e.win)).sum(),
+        steps: ends.iter().map(|e| u64::from(e.steps)).sum(),
+    })
 }
 
 /// What a keep-best confirmation found: the mean return when it is above the bar, and the environment
@@ -235,10 +329,10 @@ pub struct Confirmation {
     pub steps: u64,
 }
 
-/// A keep-best confirmation of `episodes` greedy episodes from `first_seed` against `bar`. Stops as
-/// soon as the episodes left cannot lift the mean above `bar` even at the environment's best possible
-/// return, so a policy that fails early costs few episodes; the decision is the one the full run would
-/// make.
+/// A keep-best confirmation of `episodes` greedy episodes from `first_seed` against `bar`, side by
+/// side ([`run_side_by_side`]). Stops as soon as the first episodes known cannot lift the mean above
+/// `bar` even with the environment's best possible return on every other, so a policy that fails
+/// early costs few episodes; the decision is the one the full run would make.
 pub fn confirm(
     approximator: &Approximator,
     source: &EnvSource,
@@ -246,43 +340,30 @@ pub fn confirm(
     first_seed: u64,
     bar: Option<f64>,
 ) -> Result<Confirmation, EnvError> {
-    let mut env = source.make(Slot::Greedy)?;
-    let mut actor = Greedy::new(approximator);
     let best = source.spec().best_episode_return();
-    confirm_by(episodes, best, bar, |i| {
-        let seed = first_seed.wrapping_add(u64::from(i));
-        let end = run_episode(env.as_mut(), Some(seed), &mut actor, &|| false)?;
-        Ok(end.map_or((0.0, 0), |e| (e.total, u64::from(e.steps))))
+    let known = |ends: &[Option<EpisodeEnd>]| -> (u32, f64) {
+        ends.iter()
+            .map_while(|e| e.map(|e| e.total))
+            .fold((0, 0.0), |(n, total), r| (n + 1, total + r))
+    };
+    let ends = run_side_by_side(approximator, source, episodes, first_seed, |ends| {
+        let (n, total) = known(ends);
+        out_of_reach(total, n, episodes, best, bar)
+    })?;
+    let (n, total) = known(&ends);
+    let mean_return =
+        (n == episodes && !out_of_reach(total, n, episodes, best, bar)).then(|| total / f64::from(episodes));
+    Ok(Confirmation {
+        mean_return,
+        steps: ends.iter().flatten().map(|e| u64::from(e.steps)).sum(),
     })
 }
 
-/// [`confirm`] over the episodes `episode(i)` (return, steps), i in `0..episodes`, none returning
-/// above `best_episode`.
-fn confirm_by<E>(
-    episodes: u32,
-    best_episode: f64,
-    bar: Option<f64>,
-    mut episode: impl FnMut(u32) -> Result<(f64, u64), E>,
-) -> Result<Confirmation, E> {
-    let mut total = 0.0;
-    let mut steps = 0;
-    for i in 0..episodes {
-        let (episode_return, episode_steps) = episode(i)?;
-        total += episode_return;
-        steps += episode_steps;
-        let left = f64::from(episodes - i - 1);
-        let best_mean = (total + left * best_episode) / f64::from(episodes);
-        if bar.is_some_and(|bar| bar >= best_mean) {
-            return Ok(Confirmation {
-                mean_return: None,
-                steps,
-            });
-        }
-    }
-    Ok(Confirmation {
-        mean_return: Some(total / f64::from(episodes)),
-        steps,
-    })
+/// Whether the first `known` of a confirmation's `episodes`, returning `total` in all, settle it
+/// against `bar`: even `best_episode` on every episode left cannot lift the mean above it.
+fn out_of_reach(total: f64, known: u32, episodes: u32, best_episode: f64, bar: Option<f64>) -> bool {
+    let left = f64::from(episodes - known);
+    bar.is_some_and(|bar| bar >= (total + left * best_episode) / f64::from(episodes))
 }
 
 /// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
@@ -333,28 +414,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_confirmation_stops_at_the_first_episode_after_which_the_bar_is_out_of_reach() {
+    fn a_confirmation_is_settled_at_the_first_episodes_after_which_the_bar_is_out_of_reach() {
         // 100 episodes of at most 500 against a bar of 490: a shortfall of 1000 in all is allowed, so
-        // two episodes returning 0 settle it, and a policy returning 500 runs all 100.
-        let mut run = 0;
-        let failing = confirm_by::<()>(100, 500.0, Some(490.0), |_| {
-            run += 1;
-            Ok((0.0, 9))
-        });
-        let failed = Confirmation {
-            mean_return: None,
-            steps: 18,
-        };
-        assert_eq!((failing, run), (Ok(failed), 2));
-        let mut run = 0;
-        let passing = confirm_by::<()>(100, 500.0, Some(490.0), |_| {
-            run += 1;
-            Ok((500.0, 500))
-        });
-        let passed = Confirmation {
-            mean_return: Some(500.0),
-            steps: 50_000,
-        };
-        assert_eq!((passing, run), (Ok(passed), 100));
+        // two episodes returning 0 settle it, one does not, and no bar settles nothing.
+        assert!(!out_of_reach(0.0, 1, 100, 500.0, Some(490.0)));
+        assert!(out_of_reach(0.0, 2, 100, 500.0, Some(490.0)));
+        assert!(!out_of_reach(0.0, 2, 100, 500.0, None));
+        // Every episode known: settled exactly when the mean does not beat the bar.
+        assert!(out_of_reach(49_000.0, 100, 100, 500.0, Some(490.0)));
+        assert!(!out_of_reach(49_100.0, 100, 100, 500.0, Some(490.0)));
     }
 }
