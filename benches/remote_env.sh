@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Training speed through the remote-environment protocol: a Python client steps Gymnasium's own
-# CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback, beside the same
-# configuration trained on the embedded CartPole-v1 in the same server. Prints both rates (training
-# steps per second, as the agent reports them; the one evaluation at the end of each job counts in the
-# time, not the steps) and their ratio, then the remote rate with the training round after each step
-# instead of overlapping it, and with no training at all.
+# CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback. First what a user gets: the
+# preset with its defaults, evaluations included (a remote agent's evaluation budget,
+# selection.eval_share 0.25), as wall-clock training steps per second over the client's whole
+# train() call. Then, with keep-best evaluations off, beside the same configuration trained on the
+# embedded CartPole-v1 in the same server: both rates (training steps per second, as the agent
+# reports them; the one evaluation at the end of each job counts in the time, not the steps) and
+# their ratio, then the remote rate with the training round after each step instead of overlapping
+# it, and with no training at all.
 #   benches/remote_env.sh [--steps N] [--preset P]   (default auto-tm, what a client gets with no preset)
 # Installs the Python client and Gymnasium into a venv outside the repo on first use.
 set -euo pipefail
@@ -46,8 +49,14 @@ for _ in range(200):
         break
     except Exception:
         time.sleep(0.05)
-# Keep-best evaluations and their confirmations (tens of thousands of greedy steps, which run through
-# the client too) are switched off, so both rates are of training steps.
+# What a user gets: the preset as it is, evaluations and confirmations included.
+env = gym.make("CartPole-v1")
+defaults = client.create_agent(preset=preset, config={"seed": 1}, env=env)
+started = time.perf_counter()
+defaults.train(env=env, steps=steps, progress=False)
+defaults_wall = time.perf_counter() - started
+# Keep-best evaluations and their confirmations (greedy steps, which run through the client too)
+# are switched off below, so both rates are of training steps.
 config = {"seed": 1, "selection": {"keep_best": False, "stop_when_solved": False}}
 if preset != "auto-tm":
     # Gymnasium declares CartPole's velocities unbounded; a thermometer over bounds gets
@@ -77,6 +86,8 @@ protocol = client.create_agent(preset=preset, config=idle, env=env)
 protocol.train(env=env, steps=steps, progress=False)
 protocol_rate = protocol.refresh()["progress"]["steps_per_s"]
 print(f"preset {preset}, {steps} training steps each")
+print(f"remote Gymnasium CartPole-v1, the preset's defaults, evaluations included: "
+      f"{steps / defaults_wall:.0f} steps/s wall-clock")
 print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
 print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
       f"({steps / wall:.0f} steps/s over the client's whole call)")

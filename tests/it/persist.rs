@@ -224,39 +224,17 @@ async fn after_a_sigkill_the_database_opens_and_the_agent_resumes_from_its_last_
     let mut server = start_server(&dir.0, &flags);
     let base = server.base.clone();
     let http = reqwest::Client::new();
-    let agent: Value = http
-        .post(format!("{base}/v1/agents"))
-        .json(&small_agent("crash"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let id = agent["id"].as_str().unwrap().to_string();
-    http.post(format!("{base}/v1/agents/{id}/train"))
-        .json(&json!({"episodes": 10_000_000}))
-        .send()
-        .await
-        .unwrap();
+    let id = create_small(&http, &base, "crash").await;
+    start_long_job(&http, &base, &id).await;
     wait_for_count(&http, &base, &id, 40).await;
     server.child().kill().unwrap(); // SIGKILL: no shutdown, no final checkpoint
     server.wait();
 
     let mut server = start_server(&dir.0, &flags);
     let base = server.base.clone();
-    let a = get_json(&http, format!("{base}/v1/agents/{id}")).await;
-    assert_eq!(a["status"], "paused");
-    let at = a["progress"]["episodes"].as_u64().unwrap();
-    assert!(
-        at >= 5,
-        "a periodic checkpoint was taken before the kill (at {at})"
-    );
-    assert_eq!(
-        episode_numbers(&http, &base, &id).await,
-        (1..=at).collect::<Vec<_>>(),
-        "history is exactly the checkpoint's, no gap, no duplicate"
-    );
+    // A periodic checkpoint was taken before the kill; the history is exactly the checkpoint's, no
+    // gap, no duplicate.
+    let at = paused_with_whole_history(&http, &base, &id, 5).await;
     let r = http
         .post(format!("{base}/v1/agents/{id}/resume"))
         .send()
@@ -286,29 +264,9 @@ async fn a_sigterm_logs_no_error_and_keeps_every_episode_and_status_written_befo
     let mut server = start_server(&dir.0, &[]);
     let base = server.base.clone();
     let http = reqwest::Client::new();
-    let create = |name: &'static str| {
-        let http = &http;
-        let base = &base;
-        async move {
-            let agent: Value = http
-                .post(format!("{base}/v1/agents"))
-                .json(&small_agent(name))
-                .send()
-                .await
-                .unwrap()
-                .json()
-                .await
-                .unwrap();
-            agent["id"].as_str().unwrap().to_string()
-        }
-    };
-    let idle = create("idle").await;
-    let busy = create("busy").await;
-    http.post(format!("{base}/v1/agents/{busy}/train"))
-        .json(&json!({"episodes": 10_000_000}))
-        .send()
-        .await
-        .unwrap();
+    let idle = create_small(&http, &base, "idle").await;
+    let busy = create_small(&http, &base, "busy").await;
+    start_long_job(&http, &base, &busy).await;
     wait_for_count(&http, &base, &busy, 20).await;
     send_sigterm(server.child());
     assert!(server.wait().success());
@@ -321,22 +279,60 @@ async fn a_sigterm_logs_no_error_and_keeps_every_episode_and_status_written_befo
 
     let mut server = start_server(&dir.0, &[]);
     let base = server.base.clone();
-    let a = get_json(&http, format!("{base}/v1/agents/{busy}")).await;
-    assert_eq!(a["status"], "paused", "{a}");
-    assert!(a["reason"].as_str().unwrap().contains("resume"), "{a}");
-    let at = a["progress"]["episodes"].as_u64().unwrap();
-    assert!(
-        at >= 20,
-        "every episode seen before the signal is kept: {at}"
-    );
-    assert_eq!(
-        episode_numbers(&http, &base, &busy).await,
-        (1..=at).collect::<Vec<_>>()
-    );
+    // Every episode seen before the signal is kept.
+    paused_with_whole_history(&http, &base, &busy, 20).await;
     let i = get_json(&http, format!("{base}/v1/agents/{idle}")).await;
     assert_eq!(i["status"], "created", "{i}");
     send_sigterm(server.child());
     assert!(server.wait().success());
+}
+
+/// Creates a [`small_agent`] named `name` on the server at `base`; its id.
+async fn create_small(http: &reqwest::Client, base: &str, name: &str) -> String {
+    let agent: Value = http
+        .post(format!("{base}/v1/agents"))
+        .json(&small_agent(name))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    agent["id"].as_str().unwrap().to_string()
+}
+
+/// Starts a job on agent `id` that outlasts any test.
+async fn start_long_job(http: &reqwest::Client, base: &str, id: &str) {
+    let r = http
+        .post(format!("{base}/v1/agents/{id}/train"))
+        .json(&json!({"episodes": 10_000_000}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+}
+
+/// Checks that agent `id`, restored after its server stopped, is paused (resume continues it) with
+/// at least `at_least` episodes and their whole history, numbered from 1 without a gap; its episodes.
+async fn paused_with_whole_history(
+    http: &reqwest::Client,
+    base: &str,
+    id: &str,
+    at_least: u64,
+) -> u64 {
+    let a = get_json(http, format!("{base}/v1/agents/{id}")).await;
+    assert_eq!(a["status"], "paused", "{a}");
+    assert!(a["reason"].as_str().unwrap().contains("resume"), "{a}");
+    let at = a["progress"]["episodes"].as_u64().unwrap();
+    assert!(
+        at >= at_least,
+        "{at} episodes, at least {at_least} expected"
+    );
+    assert_eq!(
+        episode_numbers(http, base, id).await,
+        (1..=at).collect::<Vec<_>>()
+    );
+    at
 }
 
 /// `GET url` as JSON.

@@ -554,21 +554,21 @@ fn terminal_steps_do_not_bootstrap_but_truncated_ones_do() {
     assert_eq!(car.replay().ret(0), -1.0 - g - g * g);
 }
 
+/// A short `clausal train` run.
+const TRAIN_BRIEFLY: [&str; 7] = [
+    "train",
+    "--preset",
+    "cartpole-tm",
+    "--episodes",
+    "3",
+    "--eval-episodes",
+    "2",
+];
+
 #[test]
 fn train_cli_prints_json_lines_and_a_final_evaluation() {
     let out = clausal(
-        &[
-            "train",
-            "--preset",
-            "cartpole-tm",
-            "--episodes",
-            "3",
-            "--eval-episodes",
-            "2",
-            "--json",
-            "--seed",
-            "5",
-        ],
+        &[&TRAIN_BRIEFLY[..], &["--json", "--seed", "5"]].concat(),
         None,
     );
     assert!(
@@ -617,18 +617,7 @@ fn train_cli_prints_json_lines_and_a_final_evaluation() {
         "{summary}"
     );
     // Without --json, a stdout that is not a terminal (this pipe) still gets the summary as JSON.
-    let piped = clausal(
-        &[
-            "train",
-            "--preset",
-            "cartpole-tm",
-            "--episodes",
-            "3",
-            "--eval-episodes",
-            "2",
-        ],
-        None,
-    );
+    let piped = clausal(&TRAIN_BRIEFLY, None);
     assert!(piped.status.success());
     let piped: serde_json::Value = serde_json::from_slice(&piped.stdout).expect("a JSON summary");
     assert_eq!(
