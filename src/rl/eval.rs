@@ -351,8 +351,8 @@ pub fn confirm(
         out_of_reach(total, n, episodes, best, bar)
     })?;
     let (n, total) = known(&ends);
-    let mean_return =
-        (n == episodes && !out_of_reach(total, n, episodes, best, bar)).then(|| total / f64::from(episodes));
+    let mean_return = (n == episodes && !out_of_reach(total, n, episodes, best, bar))
+        .then(|| total / f64::from(episodes));
     Ok(Confirmation {
         mean_return,
         steps: ends.iter().flatten().map(|e| u64::from(e.steps)).sum(),
@@ -361,7 +361,13 @@ pub fn confirm(
 
 /// Whether the first `known` of a confirmation's `episodes`, returning `total` in all, settle it
 /// against `bar`: even `best_episode` on every episode left cannot lift the mean above it.
-fn out_of_reach(total: f64, known: u32, episodes: u32, best_episode: f64, bar: Option<f64>) -> bool {
+fn out_of_reach(
+    total: f64,
+    known: u32,
+    episodes: u32,
+    best_episode: f64,
+    bar: Option<f64>,
+) -> bool {
     let left = f64::from(episodes - known);
     bar.is_some_and(|bar| bar >= (total + left * best_episode) / f64::from(episodes))
 }
