@@ -210,8 +210,11 @@ pub fn run_episodes(
     Ok(evaluation)
 }
 
-/// Most greedy episodes an evaluation or a confirmation steps side by side.
+/// Most greedy episodes an evaluation steps side by side.
 pub const LANES: u32 = 16;
+/// Greedy episodes a confirmation steps side by side: it may settle after its first few episodes,
+/// and every lane plays as many steps as the first episode before it can, so fewer lanes waste fewer.
+const SETTLING_LANES: u32 = 4;
 
 /// One of the environments [`run_side_by_side`] steps, with the episode it plays.
 struct Lane {
@@ -236,23 +239,43 @@ impl Lane {
     }
 }
 
+/// What [`run_side_by_side`] played: each episode's end (by index; `None` for one it did not
+/// finish) and every step it took, finished or not.
+struct SideBySide {
+    ends: Vec<Option<EpisodeEnd>>,
+    steps: u64,
+}
+
+impl SideBySide {
+    /// The returns of the episodes that ended one after the other from the first: (count, sum).
+    fn first_returns(ends: &[Option<EpisodeEnd>]) -> (u32, f64) {
+        ends.iter()
+            .map_while(|e| e.map(|e| e.total))
+            .fold((0, 0.0), |(n, total), r| (n + 1, total + r))
+    }
+}
+
 /// Greedy episodes `0..episodes` of `approximator`, episode i reset with `first_seed + i`, on up to
-/// [`LANES`] environments (slots [`Slot::Lane`]) side by side: every round starts each lane's step
+/// `lanes` environments (slots [`Slot::Lane`]) side by side: every round starts each lane's step
 /// before it waits for any, so a remote client has them all to answer at once, and a lane whose
 /// episode ended starts the next one. Each episode plays exactly as it would alone (the policy is
 /// fixed, and every episode has its own environment and seed). `settled(ends)`, asked after every
-/// round with each episode's end so far (by index), stops the run there when true. Returns the ends.
+/// round with each episode's end so far (by index), stops the run there when true.
 fn run_side_by_side(
     approximator: &Approximator,
     source: &EnvSource,
-    episodes: u32,
+    (episodes, lanes): (u32, u32),
     first_seed: u64,
     mut settled: impl FnMut(&[Option<EpisodeEnd>]) -> bool,
-) -> Result<Vec<Option<EpisodeEnd>>, EnvError> {
+) -> Result<SideBySide, EnvError> {
     let mut actor = Greedy::new(approximator);
-    let mut ends: Vec<Option<EpisodeEnd>> = vec![None; episodes as usize];
-    let mut lanes = Vec::new();
-    for i in 0..episodes.min(LANES) {
+    let mut played = SideBySide {
+        ends: vec![None; episodes as usize],
+        steps: 0,
+    };
+    let opened = episodes.min(lanes);
+    let mut running = Vec::with_capacity(opened as usize);
+    for i in 0..opened {
         let mut lane = Lane {
             env: source.make(Slot::Lane(i))?,
             episode: i,
@@ -262,16 +285,17 @@ fn run_side_by_side(
             ended: false,
         };
         lane.start(i, first_seed)?;
-        lanes.push(lane);
+        running.push(lane);
     }
-    let mut next = episodes.min(LANES);
-    while !lanes.is_empty() {
-        for lane in &mut lanes {
+    let mut next = opened;
+    while !running.is_empty() {
+        for lane in &mut running {
             lane.action = actor.act(lane.env.as_ref());
             lane.env.begin_step(lane.action);
         }
-        for lane in &mut lanes {
+        for lane in &mut running {
             let outcome = lane.env.step(lane.action)?;
+            played.steps += 1;
             lane.total += outcome.reward;
             lane.steps += 1;
             if outcome.done() {
@@ -279,7 +303,7 @@ fn run_side_by_side(
                 let win = spec
                     .win
                     .is_win(spec, outcome.terminated, outcome.truncated, lane.total);
-                ends[lane.episode as usize] = Some(EpisodeEnd {
+                played.ends[lane.episode as usize] = Some(EpisodeEnd {
                     total: lane.total,
                     steps: lane.steps,
                     win,
@@ -287,18 +311,18 @@ fn run_side_by_side(
                 lane.ended = true;
             }
         }
-        if settled(&ends) {
+        if settled(&played.ends) {
             break;
         }
-        for lane in lanes.iter_mut().filter(|l| l.ended) {
+        for lane in running.iter_mut().filter(|l| l.ended) {
             if next < episodes {
                 lane.start(next, first_seed)?;
                 next += 1;
             }
         }
-        lanes.retain(|l| !l.ended);
+        running.retain(|l| !l.ended);
     }
-    Ok(ends)
+    Ok(played)
 }
 
 /// Runs `episodes` greedy episodes of `approximator`, episode i reset with `first_seed + i`, side by
@@ -310,12 +334,18 @@ pub fn evaluate(
     first_seed: u64,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Evaluation, EnvError> {
-    let ends = run_side_by_side(approximator, source, episodes, first_seed, |_| cancelled())?;
-    let ends: Vec<EpisodeEnd> = ends.into_iter().flatten().collect();
+    let played = run_side_by_side(
+        approximator,
+        source,
+        (episodes, LANES),
+        first_seed,
+        |_| cancelled(),
+    )?;
+    let ends: Vec<EpisodeEnd> = played.ends.into_iter().flatten().collect();
     Ok(Evaluation {
         returns: ends.iter().map(|e| e.total).collect(),
         wins: ends.iter().map(|e| u32::from(e.win)).sum(),
-        steps: ends.iter().map(|e| u64::from(e.steps)).sum(),
+        steps: played.steps,
     })
 }
 
@@ -325,7 +355,7 @@ pub fn evaluate(
 pub struct Confirmation {
     /// The mean return of every episode, when above the bar; `None` when it is not.
     pub mean_return: Option<f64>,
-    /// Environment steps of the episodes run.
+    /// Environment steps it played.
     pub steps: u64,
 }
 
@@ -341,35 +371,32 @@ pub fn confirm(
     bar: Option<f64>,
 ) -> Result<Confirmation, EnvError> {
     let best = source.spec().best_episode_return();
-    let known = |ends: &[Option<EpisodeEnd>]| -> (u32, f64) {
-        ends.iter()
-            .map_while(|e| e.map(|e| e.total))
-            .fold((0, 0.0), |(n, total), r| (n + 1, total + r))
+    let out_of_reach = |n: u32, total: f64| {
+        bar.is_some_and(|bar| bar >= best_mean(total, n, episodes, best))
     };
-    let ends = run_side_by_side(approximator, source, episodes, first_seed, |ends| {
-        let (n, total) = known(ends);
-        out_of_reach(total, n, episodes, best, bar)
-    })?;
-    let (n, total) = known(&ends);
-    let mean_return = (n == episodes && !out_of_reach(total, n, episodes, best, bar))
-        .then(|| total / f64::from(episodes));
+    let played = run_side_by_side(
+        approximator,
+        source,
+        (episodes, SETTLING_LANES),
+        first_seed,
+        |ends| {
+            let (n, total) = SideBySide::first_returns(ends);
+            out_of_reach(n, total)
+        },
+    )?;
+    let (n, total) = SideBySide::first_returns(&played.ends);
+    let mean_return =
+        (n == episodes && !out_of_reach(n, total)).then(|| total / f64::from(episodes));
     Ok(Confirmation {
         mean_return,
-        steps: ends.iter().flatten().map(|e| u64::from(e.steps)).sum(),
+        steps: played.steps,
     })
 }
 
-/// Whether the first `known` of a confirmation's `episodes`, returning `total` in all, settle it
-/// against `bar`: even `best_episode` on every episode left cannot lift the mean above it.
-fn out_of_reach(
-    total: f64,
-    known: u32,
-    episodes: u32,
-    best_episode: f64,
-    bar: Option<f64>,
-) -> bool {
-    let left = f64::from(episodes - known);
-    bar.is_some_and(|bar| bar >= (total + left * best_episode) / f64::from(episodes))
+/// The highest mean `episodes` episodes can reach when the first `known` returned `total` in all and
+/// every other returns `best_episode`.
+fn best_mean(total: f64, known: u32, episodes: u32, best_episode: f64) -> f64 {
+    (total + f64::from(episodes - known) * best_episode) / f64::from(episodes)
 }
 
 /// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
@@ -420,14 +447,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_confirmation_is_settled_at_the_first_episodes_after_which_the_bar_is_out_of_reach() {
+    fn the_best_mean_still_possible_counts_the_best_return_for_every_episode_left() {
         // 100 episodes of at most 500 against a bar of 490: a shortfall of 1000 in all is allowed, so
-        // two episodes returning 0 settle it, one does not, and no bar settles nothing.
-        assert!(!out_of_reach(0.0, 1, 100, 500.0, Some(490.0)));
-        assert!(out_of_reach(0.0, 2, 100, 500.0, Some(490.0)));
-        assert!(!out_of_reach(0.0, 2, 100, 500.0, None));
-        // Every episode known: settled exactly when the mean does not beat the bar.
-        assert!(out_of_reach(49_000.0, 100, 100, 500.0, Some(490.0)));
-        assert!(!out_of_reach(49_100.0, 100, 100, 500.0, Some(490.0)));
+        // two episodes returning 0 put it out of reach, one does not.
+        assert!(best_mean(0.0, 1, 100, 500.0) > 490.0);
+        assert!(best_mean(0.0, 2, 100, 500.0) <= 490.0);
+        assert_eq!(best_mean(49_000.0, 100, 100, 500.0), 490.0);
     }
 }
