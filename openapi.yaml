@@ -889,7 +889,7 @@ components:
           type: [number, "null"]
           exclusiveMinimum: 0
           maximum: 1000
-          description: "Bounds what evaluating costs training: the greedy steps of its evaluations (periodic, final, and keep-best confirmations) may be at most this share of its training steps so far, over the agent's life; an evaluation the cadence asks for runs only while they are within it and is skipped otherwise. null: every evaluation runs. A remote agent made from a preset takes 0.25 unless its config says otherwise (a greedy step through a client costs a round trip, as a training step does)."
+          description: "Bounds what evaluating costs training: the greedy steps of its evaluations (periodic, final, and keep-best confirmations) may be at most this share of its training steps so far, over the agent's life; an evaluation the cadence asks for runs only while they are within it and is skipped otherwise. null: every evaluation runs. Through a remote client a greedy step costs a round trip, as a training step does, so this bounds the time evaluating takes there, at the price of fewer evaluations to choose the served policy from."
     Distill:
       type: object
       additionalProperties: false

@@ -472,15 +472,13 @@ pub struct Selection {
     pub distill: Option<Distill>,
     /// Bounds what evaluating costs training: the greedy steps of its evaluations (periodic, final,
     /// and keep-best confirmations) may be at most this share of its training steps so far, counted
-    /// over the agent's life; an evaluation the cadence asks for runs only while they are within it,
-    /// and is skipped otherwise. Absent: every evaluation the cadence asks for runs. Through a remote
-    /// client a greedy step costs a round trip as a training step does, so a remote agent made from a
-    /// preset takes [`REMOTE_EVAL_SHARE`] unless its configuration says otherwise.
+    /// over the agent's life (and kept in its checkpoint); an evaluation the cadence asks for runs
+    /// only while they are within it, and is skipped otherwise. Absent: every evaluation the cadence
+    /// asks for runs. Through a remote client a greedy step costs a round trip, as a training step
+    /// does, so this is what bounds the time evaluating takes there, at the price of fewer
+    /// evaluations to choose the served policy from.
     pub eval_share: Option<f64>,
 }
-
-/// The evaluation budget (`selection.eval_share`) a remote agent made from a preset takes.
-pub const REMOTE_EVAL_SHARE: f64 = 0.25;
 /// The largest `selection.eval_share`.
 pub const MAX_EVAL_SHARE: f64 = 1000.0;
 

@@ -334,13 +334,9 @@ pub fn evaluate(
     first_seed: u64,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Evaluation, EnvError> {
-    let played = run_side_by_side(
-        approximator,
-        source,
-        (episodes, LANES),
-        first_seed,
-        |_| cancelled(),
-    )?;
+    let played = run_side_by_side(approximator, source, (episodes, LANES), first_seed, |_| {
+        cancelled()
+    })?;
     let ends: Vec<EpisodeEnd> = played.ends.into_iter().flatten().collect();
     Ok(Evaluation {
         returns: ends.iter().map(|e| e.total).collect(),
@@ -371,9 +367,8 @@ pub fn confirm(
     bar: Option<f64>,
 ) -> Result<Confirmation, EnvError> {
     let best = source.spec().best_episode_return();
-    let out_of_reach = |n: u32, total: f64| {
-        bar.is_some_and(|bar| bar >= best_mean(total, n, episodes, best))
-    };
+    let out_of_reach =
+        |n: u32, total: f64| bar.is_some_and(|bar| bar >= best_mean(total, n, episodes, best));
     let played = run_side_by_side(
         approximator,
         source,

@@ -14,8 +14,8 @@
 use serde_json::Value;
 
 use super::config::{
-    AgentConfig, ApproximatorConfig, ConfigError, Distill, InputScaling, REMOTE_EVAL_SHARE,
-    Selection, TmParams, TrainingConfig, ValidConfig, env_spec,
+    AgentConfig, ApproximatorConfig, ConfigError, Distill, InputScaling, Selection, TmParams,
+    TrainingConfig, ValidConfig, env_spec,
 };
 use super::replay::ReplayConfig;
 use super::schedule::{Per, Schedule};
@@ -684,13 +684,6 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
             }
             let preset = preset_config(name, patch)?;
             let mut value = serde_json::to_value(preset).expect("presets serialize");
-            let remote = patch
-                .and_then(|p| p.get("remote"))
-                .is_some_and(|r| !r.is_null());
-            if remote {
-                // Before the patch, so that a configuration can set its own share (or none: null).
-                value["selection"]["eval_share"] = serde_json::json!(REMOTE_EVAL_SHARE);
-            }
             if let Some(patch) = patch {
                 merge_patch(&mut value, patch);
             }

@@ -16,9 +16,8 @@ type Ws =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 /// The thermometer ranges cartpole-tm uses by default, given explicitly so that a remote CartPole
-/// (whose velocities are declared unbounded, as Gymnasium's are) encodes the same way, and one
-/// evaluation budget for both (a remote agent has one by default, an embedded one none), so that the
-/// embedded agent evaluates exactly when the remote one does.
+/// (whose velocities are declared unbounded, as Gymnasium's are) encodes the same way, and an
+/// evaluation budget, so that the two agents are also seen to skip the same evaluations.
 fn cartpole_config(seed: u64) -> Value {
     json!({
         "seed": seed,
@@ -825,26 +824,6 @@ async fn a_preset_takes_the_embedded_ranges_of_a_remote_environment_of_its_id_an
     assert_eq!(status, 201, "{agent}");
     let ranges = &agent["config"]["approximator"]["encoder"]["ranges"];
     assert_eq!(ranges, &json!({"embedded": "CartPole-v1"}), "{agent}");
-    // A remote agent made from a preset budgets its evaluations (an embedded one does not), unless
-    // its configuration says otherwise.
-    assert_eq!(agent["config"]["selection"]["eval_share"], 0.25, "{agent}");
-    let (_, embedded) = app
-        .post("/v1/agents", json!({"preset": "cartpole-tm"}))
-        .await;
-    assert_eq!(
-        embedded["config"]["selection"]["eval_share"],
-        Value::Null,
-        "{embedded}"
-    );
-    let own = json!({"preset": "cartpole-tm", "config": {"env": "CartPole-v1", "remote": decl.clone(),
-                     "selection": {"eval_share": null}}});
-    let (_, unbounded) = app.post("/v1/agents", own).await;
-    assert_eq!(
-        unbounded["config"]["selection"]["eval_share"],
-        Value::Null,
-        "{unbounded}"
-    );
-
     // Another id, or the id with another shape, keeps the declared bounds, so unbounded ones refuse.
     let mut renamed = decl.clone();
     renamed["observations"][0]["name"] = json!("cart_x");
@@ -861,7 +840,7 @@ async fn a_preset_takes_the_embedded_ranges_of_a_remote_environment_of_its_id_an
         );
     }
     let (_, page) = app.get("/v1/agents").await;
-    assert_eq!(page["items"].as_array().unwrap().len(), 3, "{page}");
+    assert_eq!(page["items"].as_array().unwrap().len(), 1, "{page}");
     app.stop().await;
 }
 

@@ -32,10 +32,9 @@ CARTPOLE_RANGES = [[-2.4, 2.4], [-3.0, 3.0], [-0.2095, 0.2095], [-3.5, 3.5]]
 
 
 def cartpole_config(seed: int) -> dict[str, Any]:
-    """A merge patch over ``cartpole-tm``: the seed, explicit ranges, and one
-    evaluation budget for both kinds (a remote agent has one by default, an
-    embedded one none), so that an embedded agent evaluates exactly when a
-    remote one does."""
+    """A merge patch over ``cartpole-tm``: the seed, explicit ranges, and an
+    evaluation budget (so that remote and embedded agents are also seen to
+    skip the same evaluations)."""
     return {
         "seed": seed,
         "approximator": {"encoder": {"ranges": {"explicit": CARTPOLE_RANGES}}},

@@ -164,6 +164,24 @@ def test_train_twice_with_an_env(client: clausal.Client, kind: str) -> None:
         agent.delete()
 
 
+def test_an_embedded_preset_takes_its_ranges_for_gymnasiums_env(
+    client: clausal.Client,
+) -> None:
+    """cartpole-tm with Gymnasium's CartPole-v1 (velocities unbounded) needs
+    no ranges copied from anywhere: the server gives it the embedded
+    CartPole-v1's, and says so in the agent's config."""
+    env = gymnasium.make("CartPole-v1")
+    agent = client.create_agent(preset="cartpole-tm", env=env)
+    try:
+        config = agent.info["config"]
+        assert config["approximator"]["encoder"]["ranges"] == {
+            "embedded": "CartPole-v1"}
+        assert agent.train(env, steps=200, progress=False)["status"] == (
+            "finished")
+    finally:
+        agent.delete()
+
+
 def test_train_evaluate_train(client: clausal.Client) -> None:
     agent = remote_cartpole(client, seed=14)
     env = gymnasium.make("CartPole-v1")
