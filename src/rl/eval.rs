@@ -212,8 +212,9 @@ pub fn run_episodes(
 
 /// Most greedy episodes an evaluation steps side by side.
 pub const LANES: u32 = 16;
-/// Greedy episodes a confirmation steps side by side: it may settle after its first few episodes,
-/// and every lane plays as many steps as the first episode before it can, so fewer lanes waste fewer.
+/// Greedy episodes a confirmation that may settle early steps side by side: it may settle after its
+/// first few episodes, and every lane plays as many steps as the first episode before it can, so fewer
+/// lanes waste fewer. One that cannot (the best possible return is not known) takes [`LANES`].
 const SETTLING_LANES: u32 = 4;
 
 /// One of the environments [`run_side_by_side`] steps, with the episode it plays.
@@ -356,7 +357,7 @@ pub struct Confirmation {
 }
 
 /// A keep-best confirmation of `episodes` greedy episodes from `first_seed` against `bar`, side by
-/// side ([`run_side_by_side`]). Stops as soon as the first episodes known cannot lift the mean above
+/// side ([`run_side_by_side`], [`SETTLING_LANES`] at a time). Stops as soon as the first episodes known cannot lift the mean above
 /// `bar` even with the environment's best possible return on every other, so a policy that fails
 /// early costs few episodes; the decision is the one the full run would make.
 pub fn confirm(
@@ -367,12 +368,17 @@ pub fn confirm(
     bar: Option<f64>,
 ) -> Result<Confirmation, EnvError> {
     let best = source.spec().best_episode_return();
+    let lanes = if best.is_finite() {
+        SETTLING_LANES
+    } else {
+        LANES
+    };
     let out_of_reach =
         |n: u32, total: f64| bar.is_some_and(|bar| bar >= best_mean(total, n, episodes, best));
     let played = run_side_by_side(
         approximator,
         source,
-        (episodes, SETTLING_LANES),
+        (episodes, lanes),
         first_seed,
         |ends| {
             let (n, total) = SideBySide::first_returns(ends);
