@@ -13,8 +13,8 @@
 //! * [`hub`]: the agent registry: lifecycle, the one worker loop, event bus, policy snapshots, the
 //!   export format, and the repository port persistence plugs into.
 //! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer, the
-//!   one episode runner, readable explanations, compact policies.
-//! * [`env`]: CartPole and MountainCar, step-for-step identical to Gymnasium 1.x, with
+//!   episode runners, readable explanations, compact policies.
+//! * [`env`]: CartPole, MountainCar and Acrobot, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding, and the remote environment a client steps over an agent's link.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.
 //! * [`timestamp`]: RFC 3339 points in time, as every API and stream field writes them.
