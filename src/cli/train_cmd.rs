@@ -1,7 +1,7 @@
 //! `clausal train`: a headless training run from a preset or a JSON configuration, with a progress
-//! bar and a short summary for a person at a terminal, or JSON lines for scripts. It runs on the same hub and worker loop as the
-//! server (one worker, no HTTP), so `--data-dir` records exactly what a server would. A greedy
-//! evaluation always runs at the end.
+//! bar and a short summary for a person at a terminal, or JSON lines for scripts. It runs on the same
+//! hub and worker loop as the server (one worker, no HTTP), so `--data-dir` records exactly what a
+//! server would. A greedy evaluation runs at the end (within `selection.eval_share`, if set).
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;

@@ -1,9 +1,9 @@
 //! The worker loop, the one place agents are trained, for `clausal serve` and `clausal train` alike:
 //! wait for a slot, take the parked trainer, step it until the job's budget is spent or a command ends
 //! it, publish and record episodes, evaluations (those `selection.eval_share` affords), clause
-//! summaries, snapshots and checkpoints, then park
-//! the trainer again, distil the served policy when `selection.distill` asks (a job that spent its
-//! budget), and report how the job ended. Commands take effect at the next step boundary.
+//! summaries, snapshots and checkpoints, then park the trainer again, distil the served policy when
+//! `selection.distill` asks (a job that spent its budget), and report how the job ended. Commands
+//! take effect at the next step boundary.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -224,6 +224,7 @@ fn train(
     job: &Job,
     clock: &TrainingClock,
 ) -> Ending {
+    trainer.begin_job();
     let start_steps = trainer.steps();
     let started = clock.started;
     let mut last_snapshot = Instant::now();

@@ -151,6 +151,17 @@ pub struct EpisodeEnd {
     pub win: bool,
 }
 
+impl EpisodeEnd {
+    /// The end of an episode of `env` whose last step had `outcome`, `total` and `steps` in all.
+    fn of(env: &dyn Environment, outcome: &StepOutcome, total: f64, steps: u32) -> Self {
+        let spec = env.spec();
+        let win = spec
+            .win
+            .is_win(spec, outcome.terminated, outcome.truncated, total);
+        Self { total, steps, win }
+    }
+}
+
 /// Runs one episode of `actor` from `reset(seed)`; `None` when `cancelled` turned true first (checked
 /// before every step; the episode under way is dropped).
 pub fn run_episode(
@@ -172,11 +183,7 @@ pub fn run_episode(
         total += outcome.reward;
         steps += 1;
         if outcome.done() {
-            let spec = env.spec();
-            let win = spec
-                .win
-                .is_win(spec, outcome.terminated, outcome.truncated, total);
-            return Ok(Some(EpisodeEnd { total, steps, win }));
+            return Ok(Some(EpisodeEnd::of(env, &outcome, total, steps)));
         }
     }
 }
@@ -228,6 +235,20 @@ struct Lane {
 }
 
 impl Lane {
+    /// Lane `i` of `source`, started on episode `i`.
+    fn open(source: &EnvSource, i: u32, first_seed: u64) -> Result<Self, EnvError> {
+        let mut lane = Lane {
+            env: source.make(Slot::Lane(i))?,
+            episode: i,
+            total: 0.0,
+            steps: 0,
+            action: 0,
+            ended: false,
+        };
+        lane.start(i, first_seed)?;
+        Ok(lane)
+    }
+
     /// Resets the lane's environment for `episode`, seeded `first_seed + episode`.
     fn start(&mut self, episode: u32, first_seed: u64) -> Result<(), EnvError> {
         self.env
@@ -275,19 +296,9 @@ fn run_side_by_side(
         steps: 0,
     };
     let opened = episodes.min(lanes);
-    let mut running = Vec::with_capacity(opened as usize);
-    for i in 0..opened {
-        let mut lane = Lane {
-            env: source.make(Slot::Lane(i))?,
-            episode: i,
-            total: 0.0,
-            steps: 0,
-            action: 0,
-            ended: false,
-        };
-        lane.start(i, first_seed)?;
-        running.push(lane);
-    }
+    let mut running = (0..opened)
+        .map(|i| Lane::open(source, i, first_seed))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut next = opened;
     while !running.is_empty() {
         for lane in &mut running {
@@ -300,15 +311,8 @@ fn run_side_by_side(
             lane.total += outcome.reward;
             lane.steps += 1;
             if outcome.done() {
-                let spec = lane.env.spec();
-                let win = spec
-                    .win
-                    .is_win(spec, outcome.terminated, outcome.truncated, lane.total);
-                played.ends[lane.episode as usize] = Some(EpisodeEnd {
-                    total: lane.total,
-                    steps: lane.steps,
-                    win,
-                });
+                let end = EpisodeEnd::of(lane.env.as_ref(), &outcome, lane.total, lane.steps);
+                played.ends[lane.episode as usize] = Some(end);
                 lane.ended = true;
             }
         }
@@ -357,7 +361,7 @@ pub struct Confirmation {
 }
 
 /// A keep-best confirmation of `episodes` greedy episodes from `first_seed` against `bar`, side by
-/// side ([`run_side_by_side`], [`SETTLING_LANES`] at a time). Stops as soon as the first episodes known cannot lift the mean above
+/// side ([`run_side_by_side`]). Stops as soon as the first episodes known cannot lift the mean above
 /// `bar` even with the environment's best possible return on every other, so a policy that fails
 /// early costs few episodes; the decision is the one the full run would make.
 pub fn confirm(

@@ -713,7 +713,7 @@ pub fn resolve(preset: Option<&str>, config: Option<&Value>) -> Result<ValidConf
 fn adopt_embedded_ranges(config: &mut AgentConfig) {
     let Some(decl) = &config.remote else { return };
     let same_shape = env::spec(&config.env).is_ok_and(|embedded| {
-        embedded.kind != crate::env::EnvKind::Remote
+        embedded.kind != env::EnvKind::Remote
             && embedded.obs_dim() == decl.observations.len()
             && embedded.n_actions() == decl.actions.len()
     });

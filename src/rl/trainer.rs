@@ -486,6 +486,15 @@ impl Trainer {
         self.next_reset = Some(None);
     }
 
+    /// Prepares a training job: an episode under way that cannot go on (its remote client left, and
+    /// the job steps through another one) ends here unrecorded, as a lost client's does, so the job's
+    /// first step resets on the connection it has.
+    pub fn begin_job(&mut self) {
+        if self.next_reset.is_none() && !self.env.is_running() {
+            self.abandon_episode();
+        }
+    }
+
     /// Starts the next episode if the last one ended, and fits a remote encoder first if it waits
     /// for its warm-up.
     fn ensure_episode(&mut self) -> Result<(), EnvError> {
@@ -510,11 +519,6 @@ impl Trainer {
     /// when this step ended it. An environment that fails (a remote client that left or stopped
     /// answering) ends the episode under way unrecorded; the next step starts a new one.
     pub fn step(&mut self) -> Result<Option<EpisodeReport>, EnvError> {
-        if self.next_reset.is_none() && !self.env.is_running() {
-            // The episode under way cannot go on (its remote client left, and a job on a new
-            // connection starts here): it ends unrecorded, as a lost client's does.
-            self.abandon_episode();
-        }
         // A reset that failed leaves the pending one as it was (the first episode keeps its seed).
         self.ensure_episode()?;
         let training = &self.config.training;

@@ -910,3 +910,38 @@ async fn the_agent_view_shows_the_declaration_and_the_stream_tells_when_a_client
     assert_eq!(agent["remote"]["connected"], false, "{agent}");
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_evaluation_sends_a_step_to_each_of_its_lanes_before_it_waits_for_any() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 4, 30_000).await;
+    let mut ws = connect(&app, &remote).await;
+    let request = app
+        .http
+        .post(format!("{}/v1/agents/{remote}/evaluate", app.base))
+        .json(&json!({"episodes": 3, "seed": 9}));
+    let evaluation = tokio::spawn(async move { request.send().await.unwrap().status() });
+    // Each lane resets in turn; then a step comes for every lane before any step is answered.
+    let mut client = CartPoleClient::default();
+    for _ in 0..3 {
+        let reset = next_json(&mut ws).await;
+        assert_eq!(reset["type"], "reset", "{reset}");
+        let answer = client.answer(&reset);
+        send(&mut ws, answer).await;
+    }
+    let mut waiting = Vec::new();
+    for _ in 0..3 {
+        waiting.push(next_json(&mut ws).await);
+    }
+    let slots: Vec<u64> = waiting.iter().map(|s| s["env"].as_u64().unwrap()).collect();
+    assert!(waiting.iter().all(|s| s["type"] == "step"), "{waiting:?}");
+    assert_eq!(slots, [2, 3, 4], "one lane per slot from 2");
+    for step in &waiting {
+        let answer = client.answer(step);
+        send(&mut ws, answer).await;
+    }
+    let served = tokio::spawn(async move { client.serve(&mut ws, "never", None).await });
+    assert_eq!(evaluation.await.unwrap().as_u16(), 200);
+    served.abort();
+    app.stop().await;
+}
