@@ -48,7 +48,9 @@ channels:
       unknown type, malformed, not the answer awaited, or with an observation that does not fit gets an
       `error` frame and changes nothing; the request waits for a valid answer until the declaration's
       `timeout_ms`, after which the client gets an `error` of code `timeout` and is disconnected, and
-      the agent is paused. docs/remote-environments.md has the whole protocol.
+      the agent is paused. With `?protocol=2` at the handshake, requests the server makes together
+      (the steps of side-by-side greedy episodes) come as one `batch` frame, which the client may
+      answer with one `batch_result`. docs/remote-environments.md has the whole protocol.
     parameters:
       id: {$ref: "#/components/parameters/agentId"}
     messages:

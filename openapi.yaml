@@ -486,7 +486,14 @@ paths:
         non-finite values) gets an `error` frame and changes nothing; the request still waits for a
         valid answer until the declaration's `timeout_ms`, after which the client is sent an `error`
         of code `timeout`, disconnected, and the agent paused. One client at a time per agent.
+        With `?protocol=2` requests the server makes together (the steps of side-by-side greedy
+        episodes) come as one `batch` frame, which the client may answer with one `batch_result`.
       parameters:
+        - name: protocol
+          in: query
+          required: false
+          description: The protocol version the client speaks (1 when absent); any other value is a 400 bad_request.
+          schema: {type: string, enum: ["1", "2"]}
         - {$ref: "#/components/parameters/wsUpgrade"}
         - {$ref: "#/components/parameters/wsConnection"}
         - {$ref: "#/components/parameters/wsVersion"}
@@ -1230,6 +1237,7 @@ components:
         - {$ref: "#/components/schemas/RemoteHello"}
         - {$ref: "#/components/schemas/RemoteReset"}
         - {$ref: "#/components/schemas/RemoteStep"}
+        - {$ref: "#/components/schemas/RemoteBatch"}
         - {$ref: "#/components/schemas/RemoteStatus"}
         - {$ref: "#/components/schemas/RemoteError"}
       discriminator:
@@ -1238,6 +1246,7 @@ components:
           hello: "#/components/schemas/RemoteHello"
           reset: "#/components/schemas/RemoteReset"
           step: "#/components/schemas/RemoteStep"
+          batch: "#/components/schemas/RemoteBatch"
           status: "#/components/schemas/RemoteStatus"
           error: "#/components/schemas/RemoteError"
     RemoteHello:
@@ -1246,6 +1255,7 @@ components:
       required: [type, agent, spec, timeout_ms]
       properties:
         type: {type: string, enum: [hello]}
+        protocol: {type: integer, enum: [1, 2], description: The protocol version of this connection.}
         agent: {type: string}
         spec: {$ref: "#/components/schemas/RemoteDecl"}
         timeout_ms: {type: integer}
@@ -1265,6 +1275,19 @@ components:
         id: {type: integer}
         env: {type: integer}
         action: {type: integer}
+    RemoteBatch:
+      type: object
+      description: "Protocol 2: requests the server made together, in the order it made them."
+      required: [type, calls]
+      properties:
+        type: {type: string, enum: [batch]}
+        calls:
+          type: array
+          minItems: 2
+          items:
+            oneOf:
+              - {$ref: "#/components/schemas/RemoteReset"}
+              - {$ref: "#/components/schemas/RemoteStep"}
     RemoteStatus:
       type: object
       description: The agent's status changed.
@@ -1293,11 +1316,25 @@ components:
       oneOf:
         - {$ref: "#/components/schemas/RemoteResetResult"}
         - {$ref: "#/components/schemas/RemoteStepResult"}
+        - {$ref: "#/components/schemas/RemoteBatchResult"}
       discriminator:
         propertyName: type
         mapping:
           reset_result: "#/components/schemas/RemoteResetResult"
           step_result: "#/components/schemas/RemoteStepResult"
+          batch_result: "#/components/schemas/RemoteBatchResult"
+    RemoteBatchResult:
+      type: object
+      description: Any number of results at once, in any order; each is checked as if it came alone.
+      required: [type, results]
+      properties:
+        type: {type: string, enum: [batch_result]}
+        results:
+          type: array
+          items:
+            oneOf:
+              - {$ref: "#/components/schemas/RemoteResetResult"}
+              - {$ref: "#/components/schemas/RemoteStepResult"}
     RemoteResetResult:
       type: object
       required: [type, id, observation]

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Training speed through the remote-environment protocol: a Python client steps Gymnasium's own
 # CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback. First what a user gets: the
-# preset with its defaults, evaluations included (a remote agent's evaluation budget,
-# selection.eval_share 0.25), as wall-clock training steps per second over the client's whole
-# train() call. Then, with keep-best evaluations off, beside the same configuration trained on the
+# preset with its defaults, evaluations included, as wall-clock training steps per second over the
+# client's whole train() call, and the greedy steps per second of a 200-episode evaluation of that
+# agent on each protocol version (1: a frame per request; 2: side-by-side steps batched). Then, with
+# keep-best evaluations off, beside the same configuration trained on the
 # embedded CartPole-v1 in the same server: both rates (training steps per second, as the agent
 # reports them; the one evaluation at the end of each job counts in the time, not the steps) and
 # their ratio, then the remote rate with the training round after each step instead of overlapping
@@ -55,6 +56,13 @@ defaults = client.create_agent(preset=preset, config={"seed": 1}, env=env)
 started = time.perf_counter()
 defaults.train(env=env, steps=steps, progress=False)
 defaults_wall = time.perf_counter() - started
+evaluation_rates = {}
+for version in (1, 2):
+    with clausal.EnvServer(client, defaults.id, gym.make("CartPole-v1"), protocol=version):
+        started = time.perf_counter()
+        report = defaults.evaluate(episodes=200, seed=777)
+        # CartPole-v1 rewards 1 per step: the returns add up to the greedy steps.
+        evaluation_rates[version] = sum(report["returns"]) / (time.perf_counter() - started)
 # Keep-best evaluations and their confirmations (greedy steps, which run through the client too)
 # are switched off below, so both rates are of training steps.
 config = {"seed": 1, "selection": {"keep_best": False, "stop_when_solved": False}}
@@ -88,6 +96,8 @@ protocol_rate = protocol.refresh()["progress"]["steps_per_s"]
 print(f"preset {preset}, {steps} training steps each")
 print(f"remote Gymnasium CartPole-v1, the preset's defaults, evaluations included: "
       f"{steps / defaults_wall:.0f} steps/s wall-clock")
+print(f"a 200-episode evaluation of it: protocol 1 {evaluation_rates[1]:.0f} greedy steps/s, "
+      f"protocol 2 {evaluation_rates[2]:.0f}")
 print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
 print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
       f"({steps / wall:.0f} steps/s over the client's whole call)")

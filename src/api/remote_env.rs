@@ -2,19 +2,24 @@
 //!
 //! The handler only translates: it takes the agent's link (refusing a second client), forwards each
 //! [`Request`] the engine makes as a JSON frame, checks the client's answer into a [`Reply`] and hands
-//! it back; it never runs the engine. Frames (documented in `openapi.yaml` and
+//! it back; it never runs the engine. Frames (documented in `asyncapi.yaml` and
 //! `docs/remote-environments.md`):
 //!
-//! * server → client: `hello`, `reset {id, env, seed}`, `step {id, env, action}`, `status` (the
-//!   agent's status events) and `error {code, message, id}`;
-//! * client → server: `reset_result {id, env, observation}` and `step_result {id, env, observation,
-//!   reward, terminated, truncated}`.
+//! * server → client: `hello {protocol, …}`, `reset {id, env, seed}`, `step {id, env, action}`,
+//!   `batch {calls}` (protocol 2: the calls of one engine batch, each a `reset` or `step` frame),
+//!   `status` (the agent's status events) and `error {code, message, id}`;
+//! * client → server: `reset_result {id, env, observation}`, `step_result {id, env, observation,
+//!   reward, terminated, truncated}` and `batch_result {results}` (any number of them at once).
+//!
+//! The client picks the protocol with `?protocol=` at the handshake: 1 (the default) sends every call
+//! as a frame of its own, 2 sends a batch of several calls as one `batch` frame.
 //!
 //! Several calls may wait at once, each on its own slot (an evaluation steps its greedy episodes side
 //! by side); a reply answers the waiting call of its id. A frame that is not JSON, of an unknown type,
 //! malformed, not the answer of a waiting call, or with an observation that does not fit, gets an
-//! `error` frame and changes nothing: the calls still wait for valid answers until their timeout. A
-//! client that times out is disconnected with an `error` frame of code `timeout`.
+//! `error` frame and changes nothing: the calls still wait for valid answers until their timeout (in a
+//! `batch_result`, each refused result gets its `error` and the others are taken). A client that times
+//! out is disconnected with an `error` frame of code `timeout`.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -22,7 +27,7 @@ use std::time::Duration;
 
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, State};
+use axum::extract::{Path, Query, State};
 use axum::http::HeaderMap;
 use axum::response::Response;
 use serde::Deserialize;
@@ -33,17 +38,47 @@ use super::stream::handshake;
 use super::{ApiError, AppState};
 use crate::api::errors::ErrorCode;
 use crate::env::RemoteLink;
-use crate::env::remote::{Attachment, Call, Request};
+use crate::env::remote::{Attachment, Batch, Call, Request};
 
 const PING_EVERY: Duration = Duration::from_secs(20);
+
+/// The newest protocol version this server speaks.
+pub const PROTOCOL: u8 = 2;
+
+/// The handshake's query: the protocol the client speaks (the token, if any, is the auth layer's).
+#[derive(Debug, Deserialize)]
+pub(super) struct Handshake {
+    #[serde(default)]
+    protocol: Option<String>,
+}
+
+impl Handshake {
+    /// The protocol asked for: 1 when absent.
+    fn protocol(&self) -> Result<u8, ApiError> {
+        let Some(asked) = &self.protocol else {
+            return Ok(1);
+        };
+        asked
+            .parse::<u8>()
+            .ok()
+            .filter(|v| (1..=PROTOCOL).contains(v))
+            .ok_or_else(|| {
+                ApiError::bad_request(format!("protocol must be 1..={PROTOCOL}, got {asked:?}"))
+            })
+    }
+}
 
 pub(super) async fn env_socket(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    query: Result<Query<Handshake>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let agent = state.hub.get(&id)?;
+    let protocol = query
+        .map_err(|e| ApiError::bad_request(e.body_text()))?
+        .protocol()?;
     let upgrade = handshake(&headers, upgrade)?;
     let link = agent.remote_link().cloned().ok_or_else(|| {
         ApiError::new(
@@ -63,6 +98,7 @@ pub(super) async fn env_socket(
     })?;
     let hello = json!({
         "type": "hello",
+        "protocol": protocol,
         "agent": id,
         "spec": agent.config().remote,
         "timeout_ms": link.timeout().as_millis() as u64,
@@ -74,7 +110,12 @@ pub(super) async fn env_socket(
         .on_upgrade(move |socket| async move {
             let bus = state.hub.bus().clone();
             announce_connection(&bus, &id, true);
-            serve(socket, state, id.clone(), link, attachment, hello).await;
+            let connection = Connection {
+                agent: id.clone(),
+                link,
+                protocol,
+            };
+            serve(socket, state, connection, attachment, hello).await;
             // `serve` has dropped the attachment: the link is free again.
             announce_connection(&bus, &id, false);
         }))
@@ -86,7 +127,7 @@ fn announce_connection(bus: &crate::hub::EventBus, id: &str, connected: bool) {
 }
 
 /// The frame the engine's call becomes.
-fn request_frame(request: &Request) -> Value {
+fn request_value(request: &Request) -> Value {
     let env = request.slot.number();
     match request.call {
         Call::Reset { seed } => {
@@ -96,6 +137,17 @@ fn request_frame(request: &Request) -> Value {
             json!({"type": "step", "id": request.id, "env": env, "action": action})
         }
     }
+}
+
+/// The frames a batch of the engine's calls becomes: one `batch` frame for several calls on protocol
+/// 2, else a frame for each.
+fn request_frames(batch: &Batch, protocol: u8) -> Vec<Message> {
+    let text = |value: Value| Message::Text(value.to_string().into());
+    if protocol >= 2 && batch.len() > 1 {
+        let calls: Vec<Value> = batch.iter().map(request_value).collect();
+        return vec![text(json!({"type": "batch", "calls": calls}))];
+    }
+    batch.iter().map(|r| text(request_value(r))).collect()
 }
 
 /// A client's answer, as it arrives (other fields, such as Gymnasium's `info`, are ignored).
@@ -132,15 +184,41 @@ fn oldest(waiting: &Waiting) -> Option<u64> {
     waiting.keys().next().copied()
 }
 
-/// Answers the waiting call that `text` replies to, if it is its valid answer.
-fn take_answer(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Result<(), Refusal> {
-    let value: Value =
-        serde_json::from_str(text).map_err(|e| ("invalid_json", format!("not JSON: {e}")))?;
+/// Answers the waiting calls that `text` replies to (one result, or a `batch_result` of several):
+/// every valid answer is taken, and each refused one gives its refusal.
+fn take_answers(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Vec<Refusal> {
+    let value: Value = match serde_json::from_str(text) {
+        Ok(value) => value,
+        Err(e) => return vec![("invalid_json", format!("not JSON: {e}"))],
+    };
+    if value.get("type").and_then(Value::as_str) != Some("batch_result") {
+        return take_answer(link, waiting, value)
+            .err()
+            .into_iter()
+            .collect();
+    }
+    let Some(Value::Array(results)) = value.get("results") else {
+        return vec![(
+            "invalid_frame",
+            "a batch_result has results, a list of reset_result and step_result frames".into(),
+        )];
+    };
+    results
+        .iter()
+        .filter_map(|result| take_answer(link, waiting, result.clone()).err())
+        .collect()
+}
+
+/// Answers the waiting call that `value` replies to, if it is its valid answer.
+fn take_answer(link: &RemoteLink, waiting: &mut Waiting, value: Value) -> Result<(), Refusal> {
     let kind = value.get("type").and_then(Value::as_str).unwrap_or("");
     if !matches!(kind, "reset_result" | "step_result") {
         return Err((
             "unknown_message",
-            format!("unknown message type {kind:?}; a client sends reset_result or step_result"),
+            format!(
+                "unknown message type {kind:?}; a client sends reset_result, step_result or \
+                 batch_result"
+            ),
         ));
     }
     let frame: ClientFrame =
@@ -197,14 +275,35 @@ async fn send_json(socket: &mut WebSocket, value: &Value) -> bool {
         .is_ok()
 }
 
+/// What a connection serves: the agent, its link, and the protocol the client speaks.
+struct Connection {
+    agent: String,
+    link: Arc<RemoteLink>,
+    protocol: u8,
+}
+
+/// An `error` frame refusing a client frame, naming the oldest waiting call.
+fn refusal_frame((code, message): Refusal, waiting: &Waiting) -> Message {
+    let id = oldest(waiting);
+    Message::Text(
+        json!({"type": "error", "code": code, "message": message, "id": id})
+            .to_string()
+            .into(),
+    )
+}
+
 async fn serve(
     mut socket: WebSocket,
     state: AppState,
-    agent: String,
-    link: Arc<RemoteLink>,
+    connection: Connection,
     mut attachment: Attachment,
     hello: Value,
 ) {
+    let Connection {
+        agent,
+        link,
+        protocol,
+    } = connection;
     let mut events = state.hub.bus().subscribe();
     if !send_json(&mut socket, &hello).await {
         return;
@@ -214,13 +313,13 @@ async fn serve(
     let mut waiting = Waiting::new();
     let dropped = attachment.dropped();
     loop {
-        let message = tokio::select! {
+        let messages: Vec<Message> = tokio::select! {
             _ = state.shutdown.cancelled() => {
                 let close = CloseFrame { code: 1001, reason: Utf8Bytes::from_static("server shutting down") };
                 let _ = socket.send(Message::Close(Some(close))).await;
                 return;
             }
-            _ = ping.tick() => Message::Ping(Default::default()),
+            _ = ping.tick() => vec![Message::Ping(Default::default())],
             _ = dropped.notified() => {
                 // The link dropped this client: it did not answer in time.
                 let id = oldest(&waiting);
@@ -231,32 +330,33 @@ async fn serve(
                 let _ = socket.send(Message::Close(None)).await;
                 return;
             }
-            Some(request) = attachment.requests.recv() => {
-                let frame = request_frame(&request);
-                waiting.insert(request.id, request);
-                Message::Text(frame.to_string().into())
+            Some(batch) = attachment.requests.recv() => {
+                let frames = request_frames(&batch, protocol);
+                waiting.extend(batch.into_iter().map(|r| (r.id, r)));
+                frames
             }
             incoming = socket.recv() => match incoming {
-                Some(Ok(Message::Text(text))) => match take_answer(&link, &mut waiting, text.as_str()) {
-                    Ok(()) => continue,
-                    Err((code, message)) => {
-                        let id = oldest(&waiting);
-                        Message::Text(json!({"type": "error", "code": code, "message": message, "id": id}).to_string().into())
-                    }
-                },
-                Some(Ok(Message::Binary(_))) => Message::Text(json!({"type": "error", "code": "invalid_frame",
-                    "message": "frames are JSON text, not binary", "id": oldest(&waiting)}).to_string().into()),
+                Some(Ok(Message::Text(text))) => take_answers(&link, &mut waiting, text.as_str())
+                    .into_iter()
+                    .map(|refusal| refusal_frame(refusal, &waiting))
+                    .collect(),
+                Some(Ok(Message::Binary(_))) => vec![refusal_frame(
+                    ("invalid_frame", "frames are JSON text, not binary".into()),
+                    &waiting,
+                )],
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => return,
                 Some(Ok(_)) => continue,
             },
             event = events.recv() => match event {
-                Ok(event) if event.agent == agent && event.kind == "status" => Message::Text(event.json.as_ref().into()),
+                Ok(event) if event.agent == agent && event.kind == "status" => vec![Message::Text(event.json.as_ref().into())],
                 Ok(_) | Err(RecvError::Lagged(_)) => continue,
                 Err(RecvError::Closed) => return,
             },
         };
-        if socket.send(message).await.is_err() {
-            return;
+        for message in messages {
+            if socket.send(message).await.is_err() {
+                return;
+            }
         }
     }
 }

@@ -4,7 +4,8 @@
 //! limits). A [`RemoteLink`] is the agent's end of the connection: at most one client is attached at a
 //! time, and every `reset`/`step` of a [`RemoteEnv`] becomes a [`Request`] on the link's channel, which
 //! the API's WebSocket handler forwards to the client, and blocks the calling (worker) thread until the
-//! checked reply comes back or the timeout passes. The server, never the client, decides resets and
+//! checked reply comes back or the timeout passes. Calls sent inside [`RemoteLink::together`] reach
+//! the handler as one batch, which a client that speaks protocol 2 gets as one frame. The server, never the client, decides resets and
 //! their seeds, so a remote Gymnasium environment reproduces the embedded one step for step.
 
 use std::collections::HashMap;
@@ -345,11 +346,14 @@ impl Request {
 #[error("{0}")]
 pub struct ReplyError(pub String);
 
+/// Calls the handler forwards together (one frame where the client speaks protocol 2), in order.
+pub type Batch = Vec<Request>;
+
 /// The attached client, from the link's side.
 #[derive(Debug)]
 struct Attached {
     connection: u64,
-    requests: UnboundedSender<Request>,
+    requests: UnboundedSender<Batch>,
     dropped: Arc<Notify>,
 }
 
@@ -358,6 +362,8 @@ struct Attached {
 struct LinkState {
     attached: Option<Attached>,
     connections: u64,
+    /// Calls held back by [`RemoteLink::together`], with the connection they are for.
+    held: Option<(u64, Batch)>,
 }
 
 /// An agent's end of its remote environment.
@@ -375,8 +381,8 @@ pub struct Attachment {
     link: Arc<RemoteLink>,
     connection: u64,
     dropped: Arc<Notify>,
-    /// Calls to forward to the client, in order.
-    pub requests: UnboundedReceiver<Request>,
+    /// Calls to forward to the client, in order, a batch at a time.
+    pub requests: UnboundedReceiver<Batch>,
 }
 
 impl Attachment {
@@ -469,25 +475,66 @@ impl RemoteLink {
         self.send(slot, call)?.wait(self)
     }
 
-    /// Sends `call` to the attached client; its reply is awaited with [`PendingCall::wait`].
+    /// Sends `call` to the attached client (or holds it for the batch [`RemoteLink::together`] is
+    /// making); its reply is awaited with [`PendingCall::wait`].
     fn send(&self, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
         let (reply, answer) = sync_channel(1);
-        let state = self.lock();
-        let attached = state.attached.as_ref().ok_or(RemoteFault::NotConnected)?;
+        let mut state = self.lock();
+        let LinkState { attached, held, .. } = &mut *state;
+        let attached = attached.as_ref().ok_or(RemoteFault::NotConnected)?;
+        let connection = attached.connection;
         let request = Request {
             id: self.requests.fetch_add(1, Ordering::Relaxed) + 1,
             slot,
             call,
             reply,
         };
-        attached
-            .requests
-            .send(request)
-            .map_err(|_| RemoteFault::Disconnected)?;
-        Ok(PendingCall {
-            connection: attached.connection,
-            answer,
-        })
+        match held {
+            Some((held_for, held)) if *held_for == connection => held.push(request),
+            _ => attached
+                .requests
+                .send(vec![request])
+                .map_err(|_| RemoteFault::Disconnected)?,
+        }
+        Ok(PendingCall { connection, answer })
+    }
+
+    /// Runs `f`, holding back the calls it sends to deliver them to the client as one batch when it
+    /// returns (a lane's step waits for its reply only after `f`, so `f` must not wait for one).
+    /// Calls of other threads meanwhile join the batch; nesting is harmless (the outer call sends).
+    pub fn together<R>(&self, f: impl FnOnce() -> R) -> R {
+        /// Sends the held calls when dropped, so a panic in `f` cannot strand them.
+        struct Release<'a>(&'a RemoteLink, bool);
+        impl Drop for Release<'_> {
+            fn drop(&mut self) {
+                if !self.1 {
+                    return;
+                }
+                let mut state = self.0.lock();
+                let Some((connection, held)) = state.held.take() else {
+                    return;
+                };
+                // A batch for a client that left is dropped: its calls then fail as disconnected.
+                if let Some(attached) = &state.attached
+                    && attached.connection == connection
+                    && !held.is_empty()
+                {
+                    let _ = attached.requests.send(held);
+                }
+            }
+        }
+        let outer = {
+            let mut state = self.lock();
+            match (&state.held, &state.attached) {
+                (None, Some(attached)) => {
+                    state.held = Some((attached.connection, Vec::new()));
+                    true
+                }
+                _ => false,
+            }
+        };
+        let _release = Release(self, outer);
+        f()
     }
 
     /// Checks a client's answer to `call`: an observation of the declared length with every value a

@@ -69,6 +69,15 @@ impl EnvSource {
         })
     }
 
+    /// Runs `f`; the calls it sends to a remote client reach it as one batch when `f` returns (see
+    /// [`RemoteLink::together`]). Embedded environments step in place: `f` just runs.
+    pub fn together<R>(&self, f: impl FnOnce() -> R) -> R {
+        match self {
+            EnvSource::Embedded(_) => f(),
+            EnvSource::Remote(link) => link.together(f),
+        }
+    }
+
     /// Whether episodes can run now (always for embedded environments; with a client attached for
     /// remote ones).
     pub fn available(&self) -> bool {

@@ -281,7 +281,8 @@ impl SideBySide {
 /// `lanes` environments (slots [`Slot::Lane`]) side by side: every round starts each lane's step
 /// before it waits for any, so a remote client has them all to answer at once, and a lane whose
 /// episode ended starts the next one. Each episode plays exactly as it would alone (the policy is
-/// fixed, and every episode has its own environment and seed). `settled(ends)`, asked after every
+/// fixed, and every episode has its own environment and seed). A round's steps reach a remote client
+/// as one batch. `settled(ends)`, asked after every
 /// round with each episode's end so far (by index), stops the run there when true.
 fn run_side_by_side(
     approximator: &Approximator,
@@ -301,10 +302,12 @@ fn run_side_by_side(
         .collect::<Result<Vec<_>, _>>()?;
     let mut next = opened;
     while !running.is_empty() {
-        for lane in &mut running {
-            lane.action = actor.act(lane.env.as_ref());
-            lane.env.begin_step(lane.action);
-        }
+        source.together(|| {
+            for lane in &mut running {
+                lane.action = actor.act(lane.env.as_ref());
+                lane.env.begin_step(lane.action);
+            }
+        });
         for lane in &mut running {
             let outcome = lane.env.step(lane.action)?;
             played.steps += 1;

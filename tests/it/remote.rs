@@ -87,13 +87,24 @@ async fn refusal(app: &TestApp, path: &str) -> (u16, Value) {
 }
 
 async fn connect(app: &TestApp, id: &str) -> Ws {
+    connect_speaking(app, id, 1).await
+}
+
+/// Connects to agent `id`'s environment socket asking for `protocol`.
+async fn connect_speaking(app: &TestApp, id: &str, protocol: u8) -> Ws {
+    let query = if protocol == 1 {
+        String::new()
+    } else {
+        format!("?protocol={protocol}")
+    };
     let (mut ws, _) =
-        tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/env", app.ws_base))
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/env{query}", app.ws_base))
             .await
             .expect("the environment socket connects");
     let hello = next_json(&mut ws).await;
     assert_eq!(hello["type"], "hello", "{hello}");
     assert_eq!(hello["agent"], id);
+    assert_eq!(hello["protocol"], protocol, "{hello}");
     ws
 }
 
@@ -167,6 +178,12 @@ impl CartPoleClient {
                     }
                     let answer = self.answer(&frame);
                     send(ws, answer).await;
+                }
+                "batch" => {
+                    let calls = frame["calls"].as_array().expect("a batch has calls");
+                    assert!(calls.len() > 1, "a batch holds several calls: {frame}");
+                    let results: Vec<Value> = calls.iter().map(|c| self.answer(c)).collect();
+                    send(ws, json!({"type": "batch_result", "results": results})).await;
                 }
                 "status" => {
                     let done = frame["status"] == until;
@@ -943,5 +960,78 @@ async fn an_evaluation_sends_a_step_to_each_of_its_lanes_before_it_waits_for_any
     let served = tokio::spawn(async move { client.serve(&mut ws, "never", None).await });
     assert_eq!(evaluation.await.unwrap().as_u16(), 200);
     served.abort();
+    app.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_on_protocol_1() {
+    let app = spawn_app().await;
+    let remote = create_remote(&app, 4, 30_000).await;
+    let body = json!({"episodes": 6, "seed": 31});
+    let evaluate = |body: Value| {
+        let request = app
+            .http
+            .post(format!("{}/v1/agents/{remote}/evaluate", app.base))
+            .json(&body);
+        tokio::spawn(async move {
+            let response = request.send().await.unwrap();
+            let status = response.status().as_u16();
+            (status, response.json::<Value>().await.unwrap())
+        })
+    };
+    // Protocol 1: every call a frame of its own.
+    let mut ws = connect(&app, &remote).await;
+    let one = evaluate(body.clone());
+    let served = tokio::spawn(async move {
+        let mut client = CartPoleClient::default();
+        client.serve(&mut ws, "never", None).await;
+    });
+    let (status, one) = one.await.unwrap();
+    assert_eq!(status, 200, "{one}");
+    served.abort();
+    let _ = served.await;
+
+    let mut ws = connect_speaking(&app, &remote, 2).await;
+    let two = evaluate(body);
+    let mut client = CartPoleClient::default();
+    let mut request = next_json(&mut ws).await;
+    while request["type"] == "reset" {
+        let answer = client.answer(&request);
+        send(&mut ws, answer).await;
+        request = next_json(&mut ws).await;
+    }
+    assert_eq!(
+        request["type"], "batch",
+        "the lanes' steps come as one frame: {request}"
+    );
+    let calls = request["calls"].as_array().unwrap().clone();
+    let slots: Vec<u64> = calls.iter().map(|c| c["env"].as_u64().unwrap()).collect();
+    assert!(calls.iter().all(|c| c["type"] == "step"), "{request}");
+    assert_eq!(slots.len(), 6, "a step for every lane: {request}");
+    // One refused result in a batch gets its error; the others are taken.
+    let mut results: Vec<Value> = calls.iter().map(|c| client.answer(c)).collect();
+    let good_first = results[0].clone();
+    results[0]["observation"] = json!([0.0]);
+    send(&mut ws, json!({"type": "batch_result", "results": results})).await;
+    let error = next_json(&mut ws).await;
+    assert_eq!(error["type"], "error", "{error}");
+    assert_eq!(error["code"], "invalid_observation", "{error}");
+    assert_eq!(
+        error["id"], calls[0]["id"],
+        "the refused step still waits: {error}"
+    );
+    send(
+        &mut ws,
+        json!({"type": "batch_result", "results": [good_first]}),
+    )
+    .await;
+    let served = tokio::spawn(async move { client.serve(&mut ws, "never", None).await });
+    let (status, two) = two.await.unwrap();
+    assert_eq!(status, 200, "{two}");
+    assert_eq!(one["returns"], two["returns"]);
+    served.abort();
+
+    let (status, code) = refusal(&app, &format!("/v1/agents/{remote}/env?protocol=3")).await;
+    assert_eq!((status, code), (400, json!("bad_request")));
     app.stop().await;
 }

@@ -161,7 +161,7 @@ def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
             assert server.wait(lambda: bool(server.statuses), timeout=10)
     fake.done.wait(10)
     assert not fake.errors, fake.errors
-    assert fake.paths == ["/v1/agents/a1/env"]
+    assert fake.paths == ["/v1/agents/a1/env?protocol=2"]
     assert fake.headers[0]["Authorization"] == "Bearer tok"
 
     reference = gymnasium.make("CartPole-v1")
@@ -190,6 +190,50 @@ def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
     assert any("not a JSON object" in r.getMessage() for r in caplog.records)
     assert server.statuses[0]["status"] == "finished"
     assert server.errors == [] and server.failure is None
+
+
+def test_a_batch_gets_one_batch_result_in_order(fakes: list[Fake]) -> None:
+    seen: dict[str, Any] = {}
+    answered = threading.Event()
+
+    def script(c: ServerConnection) -> None:
+        hello(c)
+        seen["resets"] = ask(c, {"type": "batch", "calls": [
+            {"type": "reset", "id": 1, "env": 2, "seed": 7},
+            {"type": "reset", "id": 2, "env": 3, "seed": 8},
+        ]})
+        seen["steps"] = ask(c, {"type": "batch", "calls": [
+            {"type": "step", "id": 3, "env": 3, "action": 0},
+            {"type": "step", "id": 4, "env": 2, "action": 1},
+            {"type": "teleport", "id": 5, "env": 2},
+        ]})
+        answered.set()
+        until_closed(c)
+
+    fake = Fake(script)
+    fakes.append(fake)
+    with clausal.EnvServer(clausal.Client(fake.url), "a1", "CartPole-v1"):
+        assert answered.wait(10)
+    fake.done.wait(10)
+    assert not fake.errors, fake.errors
+
+    def reference(seed: int, action: int) -> tuple[list[float], list[float]]:
+        env = gymnasium.make("CartPole-v1")
+        first, _ = env.reset(seed=seed)
+        after = env.step(action)[0]
+        return floats(first), floats(after)
+
+    (reset7, step7), (reset8, step8) = reference(7, 1), reference(8, 0)
+    assert seen["resets"] == {"type": "batch_result", "results": [
+        {"type": "reset_result", "id": 1, "env": 2, "observation": reset7},
+        {"type": "reset_result", "id": 2, "env": 3, "observation": reset8},
+    ]}
+    results = seen["steps"]["results"]
+    # The call this client cannot read is skipped; the others are answered
+    # in the batch's order.
+    assert [(r["id"], r["env"]) for r in results] == [(3, 3), (4, 2)]
+    assert results[0]["observation"] == step8
+    assert results[1]["observation"] == step7
 
 
 def test_factory_makes_the_slots(fakes: list[Fake]) -> None:

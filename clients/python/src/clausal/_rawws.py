@@ -49,8 +49,10 @@ class BlockingSocket:
 
     @classmethod
     def open(cls, client: Client, path: str,
-             timeout: float | None = 10.0) -> BlockingSocket:
-        """Connects to ``path`` on the client's server and shakes hands.
+             timeout: float | None = 10.0,
+             query: dict[str, str] | None = None) -> BlockingSocket:
+        """Connects to ``path`` (with ``query``) on the client's server and
+        shakes hands.
 
         The token goes in the handshake's ``Authorization`` header. A
         refused handshake (401, 404, 409, ...) raises
@@ -58,7 +60,7 @@ class BlockingSocket:
         does a connection that cannot be made or a server that does not
         answer within ``timeout`` (see :meth:`ClausalError.from_transport`).
         """
-        url = client.ws_url(path)
+        url = client.ws_url(path, query)
         try:
             return cls._open(client, url, timeout)
         except (OSError, InvalidHandshake, InvalidURI) as e:

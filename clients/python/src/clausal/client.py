@@ -63,12 +63,12 @@ class Client:
             return {}
         return {"Authorization": f"Bearer {self.token}"}
 
-    def ws_url(self, path: str) -> str:
-        """The ``ws://`` (or ``wss://``) URL of a route."""
+    def ws_url(self, path: str, query: dict[str, str] | None = None) -> str:
+        """The ``ws://`` (or ``wss://``) URL of a route, with ``query``."""
         base = httpx.URL(self.url)
         scheme = "wss" if base.scheme == "https" else "ws"
-        return str(base.copy_with(scheme=scheme,
-                                  path=base.path.rstrip("/") + path))
+        url = base.copy_with(scheme=scheme, path=base.path.rstrip("/") + path)
+        return str(url.copy_merge_params(query) if query else url)
 
     def request(
         self,

@@ -33,6 +33,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("clausal.env")
 
+#: The protocol this client speaks: 2 takes a ``batch`` of calls in one frame
+#: and answers it with one ``batch_result``.
+PROTOCOL = 2
+
 #: Called after every step the server asks for: (slot, reward, terminated,
 #: truncated). It runs on the EnvServer's thread.
 StepCallback = Callable[[int, float, bool, bool], None]
@@ -68,6 +72,10 @@ class EnvServer:
     copy, made by the factory, else ``gymnasium.make(env.spec)``, else
     ``copy.deepcopy(env)``.
 
+    ``protocol`` is the protocol version to speak (2, the default, takes
+    the steps of side-by-side greedy episodes in one frame; 1 takes every
+    request in a frame of its own).
+
     Use it as a context manager, or call :meth:`start` and :meth:`close`.
     An exception raised by the environment stops the server (the socket is
     closed, so the server pauses the agent) and is re-raised in the
@@ -87,7 +95,11 @@ class EnvServer:
         *,
         on_step: StepCallback | None = None,
         open_timeout: float = 10.0,
+        protocol: int = PROTOCOL,
     ) -> None:
+        if protocol not in (1, 2):
+            raise ValueError(f"protocol must be 1 or 2, got {protocol!r}")
+        self._protocol = protocol
         self._client = client
         self.agent_id = agent_id
         self._env, self._factory, self._owns_env = resolve_env(env)
@@ -122,7 +134,8 @@ class EnvServer:
         try:
             conn = BlockingSocket.open(self._client,
                                        f"/v1/agents/{self.agent_id}/env",
-                                       self._open_timeout)
+                                       self._open_timeout,
+                                       {"protocol": str(self._protocol)})
         except BaseException:
             self._close_envs()
             raise
@@ -304,28 +317,55 @@ class EnvServer:
                         "object: %.200r", raw)
             return
         kind = message.get("type")
+        if kind in ("reset", "step"):
+            result = self._answer(message)
+            if result is not None:
+                self._send(conn, result)
+        elif kind == "batch":
+            self._answer_batch(conn, message)
+        elif kind == "status":
+            with self._cond:
+                self._statuses.append(cast("RemoteStatus", message))
+                self._cond.notify_all()
+            log.debug("agent %s is %s", self.agent_id,
+                      message.get("status"))
+        elif kind == "error":
+            with self._cond:
+                self._errors.append(cast("RemoteError", message))
+                self._cond.notify_all()
+            raise _Refused(message)
+        elif kind == "hello":
+            self.hello = cast("RemoteHello", message)
+        else:
+            log.debug("ignoring a server frame of type %r", kind)
+
+    def _answer(self, message: dict[str, Any]) -> dict[str, Any] | None:
+        """The result frame of a ``reset`` or ``step`` request (``None``
+        for one this client cannot read, which is logged and skipped)."""
         try:
-            if kind == "reset":
-                self._reset(conn, message)
-            elif kind == "step":
-                self._step(conn, message)
-            elif kind == "status":
-                with self._cond:
-                    self._statuses.append(cast("RemoteStatus", message))
-                    self._cond.notify_all()
-                log.debug("agent %s is %s", self.agent_id,
-                          message.get("status"))
-            elif kind == "error":
-                with self._cond:
-                    self._errors.append(cast("RemoteError", message))
-                    self._cond.notify_all()
-                raise _Refused(message)
-            elif kind == "hello":
-                self.hello = cast("RemoteHello", message)
-            else:
-                log.debug("ignoring a server frame of type %r", kind)
+            if message.get("type") == "reset":
+                return self._reset(message)
+            if message.get("type") == "step":
+                return self._step(message)
+            raise _ProtocolError(f"a batch holds resets and steps, not "
+                                 f"{message.get('type')!r}")
         except _ProtocolError as e:
             log.warning("ignoring a server request: %s", e)
+            return None
+
+    def _answer_batch(self, conn: BlockingSocket,
+                      message: dict[str, Any]) -> None:
+        """Answers a protocol 2 ``batch`` with one ``batch_result``."""
+        calls = message.get("calls")
+        if not isinstance(calls, list):
+            log.warning("ignoring a batch without a list of calls: %.200r",
+                        message)
+            return
+        results = [self._answer(call) if isinstance(call, dict) else None
+                   for call in calls]
+        answered = [result for result in results if result is not None]
+        if answered:
+            self._send(conn, {"type": "batch_result", "results": answered})
 
     def _slot(
         self, message: dict[str, Any]
@@ -359,19 +399,19 @@ class EnvServer:
         self._owned.append(env)
         return env
 
-    def _reset(self, conn: BlockingSocket, message: dict[str, Any]) -> None:
+    def _reset(self, message: dict[str, Any]) -> dict[str, Any]:
         request = _request_id(message)
         slot, env = self._slot(message)
         seed = message.get("seed")
         if seed is not None and not _whole(seed):
             raise _ProtocolError(f"bad seed {seed!r} in {message!r}")
         observation, _info = env.reset(seed=seed)
-        self._send(conn, {
+        return {
             "type": "reset_result", "id": request, "env": slot,
             "observation": float32_list(observation),
-        })
+        }
 
-    def _step(self, conn: BlockingSocket, message: dict[str, Any]) -> None:
+    def _step(self, message: dict[str, Any]) -> dict[str, Any]:
         request = _request_id(message)
         slot, env = self._slot(message)
         action = message.get("action")
@@ -385,13 +425,13 @@ class EnvServer:
         reward = float(reward)
         terminated = bool(terminated)
         truncated = bool(truncated)
-        self._send(conn, {
+        if self._on_step is not None:
+            self._on_step(slot, reward, terminated, truncated)
+        return {
             "type": "step_result", "id": request, "env": slot,
             "observation": float32_list(observation), "reward": reward,
             "terminated": terminated, "truncated": truncated,
-        })
-        if self._on_step is not None:
-            self._on_step(slot, reward, terminated, truncated)
+        }
 
     @staticmethod
     def _send(conn: BlockingSocket, frame: dict[str, Any]) -> None:

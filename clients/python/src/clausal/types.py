@@ -689,6 +689,8 @@ class RemoteHello(TypedDict):
     """The frame the server sends when an environment client connects."""
 
     type: Literal["hello"]
+    #: The protocol the server speaks on this connection (1 or 2).
+    protocol: NotRequired[Literal[1, 2]]
     agent: str
     spec: RemoteDecl
     timeout_ms: int
