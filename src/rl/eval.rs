@@ -1,6 +1,7 @@
 //! The episode runners: greedy episodes of rollouts, policy builds and warm-up run one at a time
 //! through [`run_episode`]; those of evaluations and keep-best confirmations run side by side (a
-//! remote client then answers many steps at once), each exactly as it would alone. Every episode runs
+//! remote client then answers many steps at once, while the machine acts for the other half of the
+//! lanes), each exactly as it would alone. Every episode runs
 //! on an environment made by the agent's [`EnvSource`], embedded or remote, with an [`Actor`]
 //! choosing the actions. Training steps are the
 //! trainer's own (it can stop between any two), but its environment comes from the same source.
@@ -278,12 +279,12 @@ impl SideBySide {
 }
 
 /// Greedy episodes `0..episodes` of `approximator`, episode i reset with `first_seed + i`, on up to
-/// `lanes` environments (slots [`Slot::Lane`]) side by side: every round starts each lane's step
-/// before it waits for any, so a remote client has them all to answer at once, and a lane whose
-/// episode ended starts the next one. Each episode plays exactly as it would alone (the policy is
-/// fixed, and every episode has its own environment and seed). A round's steps reach a remote client
-/// as one batch. `settled(ends)`, asked after every
-/// round with each episode's end so far (by index), stops the run there when true.
+/// `lanes` environments (slots [`Slot::Lane`]) side by side, and a lane whose episode ended starts
+/// the next one. Each episode plays exactly as it would alone (the policy is fixed, and every episode
+/// has its own environment and seed). The lanes step in two halves, in turn: a half's steps all start
+/// before any is awaited (they reach a remote client as one batch), and the machine acts for one half
+/// while the client steps the other. `settled(ends)`, asked after every round (each lane one step)
+/// with each episode's end so far (by index), stops the run there when true.
 fn run_side_by_side(
     approximator: &Approximator,
     source: &EnvSource,
@@ -297,40 +298,65 @@ fn run_side_by_side(
         steps: 0,
     };
     let opened = episodes.min(lanes);
-    let mut running = (0..opened)
+    let mut second = (0..opened)
         .map(|i| Lane::open(source, i, first_seed))
         .collect::<Result<Vec<_>, _>>()?;
+    let mut halves = [second.drain(..second.len().div_ceil(2)).collect(), second];
     let mut next = opened;
-    while !running.is_empty() {
-        source.together(|| {
-            for lane in &mut running {
-                lane.action = actor.act(lane.env.as_ref());
-                lane.env.begin_step(lane.action);
+    for half in &mut halves {
+        begin_round(&mut actor, source, half);
+    }
+    while halves.iter().any(|half| !half.is_empty()) {
+        for h in 0..2 {
+            finish_round(&mut halves[h], &mut played)?;
+            // A round is over once the second half (or the first, if the second has no lanes left)
+            // has stepped: the first half's next steps may be under way by then.
+            let round_over = h == 1 || halves[1].is_empty();
+            if round_over && settled(&played.ends) {
+                if h == 1 {
+                    for lane in &mut halves[0] {
+                        lane.env.step(lane.action)?;
+                    }
+                }
+                return Ok(played);
             }
-        });
-        for lane in &mut running {
-            let outcome = lane.env.step(lane.action)?;
-            played.steps += 1;
-            lane.total += outcome.reward;
-            lane.steps += 1;
-            if outcome.done() {
-                let end = EpisodeEnd::of(lane.env.as_ref(), &outcome, lane.total, lane.steps);
-                played.ends[lane.episode as usize] = Some(end);
-                lane.ended = true;
+            for lane in halves[h].iter_mut().filter(|l| l.ended) {
+                if next < episodes {
+                    lane.start(next, first_seed)?;
+                    next += 1;
+                }
             }
+            halves[h].retain(|l| !l.ended);
+            begin_round(&mut actor, source, &mut halves[h]);
         }
-        if settled(&played.ends) {
-            break;
-        }
-        for lane in running.iter_mut().filter(|l| l.ended) {
-            if next < episodes {
-                lane.start(next, first_seed)?;
-                next += 1;
-            }
-        }
-        running.retain(|l| !l.ended);
     }
     Ok(played)
+}
+
+/// Starts a step of every lane of `half` (their calls reach a remote client together).
+fn begin_round(actor: &mut Greedy<'_>, source: &EnvSource, half: &mut [Lane]) {
+    source.together(|| {
+        for lane in half.iter_mut() {
+            lane.action = actor.act(lane.env.as_ref());
+            lane.env.begin_step(lane.action);
+        }
+    });
+}
+
+/// Completes the step every lane of `half` started, noting the episodes that ended.
+fn finish_round(half: &mut [Lane], played: &mut SideBySide) -> Result<(), EnvError> {
+    for lane in half.iter_mut() {
+        let outcome = lane.env.step(lane.action)?;
+        played.steps += 1;
+        lane.total += outcome.reward;
+        lane.steps += 1;
+        if outcome.done() {
+            let end = EpisodeEnd::of(lane.env.as_ref(), &outcome, lane.total, lane.steps);
+            played.ends[lane.episode as usize] = Some(end);
+            lane.ended = true;
+        }
+    }
+    Ok(())
 }
 
 /// Runs `episodes` greedy episodes of `approximator`, episode i reset with `first_seed + i`, side by

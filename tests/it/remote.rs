@@ -1000,16 +1000,26 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
         send(&mut ws, answer).await;
         request = next_json(&mut ws).await;
     }
-    assert_eq!(
-        request["type"], "batch",
-        "the lanes' steps come as one frame: {request}"
-    );
-    let calls = request["calls"].as_array().unwrap().clone();
-    let slots: Vec<u64> = calls.iter().map(|c| c["env"].as_u64().unwrap()).collect();
-    assert!(calls.iter().all(|c| c["type"] == "step"), "{request}");
-    assert_eq!(slots.len(), 6, "a step for every lane: {request}");
+    // The lanes step in two halves, each half's steps in one frame, both sent before any answer.
+    let first = request;
+    let second = next_json(&mut ws).await;
+    let calls = |batch: &Value| batch["calls"].as_array().unwrap().clone();
+    for batch in [&first, &second] {
+        assert_eq!(
+            batch["type"], "batch",
+            "a half's steps come as one frame: {batch}"
+        );
+        assert!(calls(batch).iter().all(|c| c["type"] == "step"), "{batch}");
+    }
+    let slots: Vec<u64> = [calls(&first), calls(&second)]
+        .concat()
+        .iter()
+        .map(|c| c["env"].as_u64().unwrap())
+        .collect();
+    assert_eq!(slots, [2, 3, 4, 5, 6, 7], "a step for every lane");
     // One refused result in a batch gets its error; the others are taken.
-    let mut results: Vec<Value> = calls.iter().map(|c| client.answer(c)).collect();
+    let first = calls(&first);
+    let mut results: Vec<Value> = first.iter().map(|c| client.answer(c)).collect();
     let good_first = results[0].clone();
     results[0]["observation"] = json!([0.0]);
     send(&mut ws, json!({"type": "batch_result", "results": results})).await;
@@ -1017,7 +1027,7 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
     assert_eq!(error["type"], "error", "{error}");
     assert_eq!(error["code"], "invalid_observation", "{error}");
     assert_eq!(
-        error["id"], calls[0]["id"],
+        error["id"], first[0]["id"],
         "the refused step still waits: {error}"
     );
     send(
@@ -1025,6 +1035,8 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
         json!({"type": "batch_result", "results": [good_first]}),
     )
     .await;
+    let results: Vec<Value> = calls(&second).iter().map(|c| client.answer(c)).collect();
+    send(&mut ws, json!({"type": "batch_result", "results": results})).await;
     let served = tokio::spawn(async move { client.serve(&mut ws, "never", None).await });
     let (status, two) = two.await.unwrap();
     assert_eq!(status, 200, "{two}");
