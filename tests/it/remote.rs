@@ -713,7 +713,7 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     let mut ws = connect(&app, &id).await;
     app.post(&format!("/v1/agents/{id}/train"), json!({"steps": 400}))
         .await;
-    // The first requests are the warm-up's: greedy slot 1, from seed + 7777.
+    // The first requests are the warm-up's: lanes from slot 2, from seed + 7777.
     let first = next_json(&mut ws).await;
     let first = if first["type"] == "status" {
         let mut next = next_json(&mut ws).await;
@@ -730,7 +730,7 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
             first["env"].as_u64(),
             first["seed"].as_u64()
         ),
-        (Some("reset"), Some(1), Some(9 + 7777)),
+        (Some("reset"), Some(2), Some(9 + 7777)),
         "{first}"
     );
     let mut client = CartPoleClient::default();
@@ -739,6 +739,27 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     client.serve(&mut ws, "finished", None).await;
     let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
     assert_eq!(agent["progress"]["steps"], 400, "{agent}");
+    // The warm-up's episodes run side by side through the client, yet fit the encoder the embedded
+    // CartPole fits: the two agents then train alike, episode for episode.
+    let mut embedded = config.clone();
+    embedded["env"] = json!("CartPole-v1");
+    embedded["remote"] = Value::Null;
+    let embedded = app
+        .create(json!({"preset": "cartpole-tm", "config": embedded}))
+        .await;
+    app.post(
+        &format!("/v1/agents/{embedded}/train"),
+        json!({"steps": 400}),
+    )
+    .await;
+    wait_status(&app, &embedded, "finished").await;
+    let episodes = |id: String| {
+        let app = &app;
+        async move { without_time(all_pages(app, &format!("/v1/agents/{id}/episodes")).await) }
+    };
+    let remote_episodes = episodes(id.clone()).await;
+    assert!(remote_episodes.len() > 3, "{remote_episodes:?}");
+    assert_eq!(remote_episodes, episodes(embedded).await);
     let (status, clauses) = app.get(&format!("/v1/agents/{id}/clauses?limit=3")).await;
     assert_eq!(status, 200, "{clauses}");
     app.stop().await;
