@@ -5,7 +5,7 @@
 //! [`KEY_LIFETIME_SECONDS`].
 
 use std::collections::HashMap;
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use serde_json::Value;
 
@@ -105,9 +105,16 @@ pub struct IdempotencyKeys {
 }
 
 impl IdempotencyKeys {
+    /// The remembered keys. A panic while another thread held them leaves no entry half-written (at
+    /// worst a key forgotten, whose retry then runs again), so a poisoned lock is taken as it is, as
+    /// the hub's other locks are.
+    fn entries(&self) -> MutexGuard<'_, HashMap<(KeyScope, String), Entry>> {
+        self.entries.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
     /// Remembers the keys of `records` that have not expired by `now` (stored ones, at start).
     pub fn restore(&self, records: Vec<KeyRecord>, now: Timestamp) {
-        let mut entries = self.entries.lock().expect("idempotency keys");
+        let mut entries = self.entries();
         for record in records.into_iter().filter(|r| !expired(r, now)) {
             entries.insert((record.scope, record.key.clone()), Entry::Done(record));
         }
@@ -115,7 +122,7 @@ impl IdempotencyKeys {
 
     /// Claims `key` for a request whose body has `fingerprint`.
     pub fn claim(&self, scope: KeyScope, key: &str, fingerprint: &str, now: Timestamp) -> Claim {
-        let mut entries = self.entries.lock().expect("idempotency keys");
+        let mut entries = self.entries();
         let slot = (scope, key.to_string());
         match entries.get(&slot) {
             Some(Entry::Done(record)) if !expired(record, now) => {
@@ -146,7 +153,7 @@ impl IdempotencyKeys {
 
     /// The claimed key's create made `resource`; returns the record to store.
     pub fn finish(&self, scope: KeyScope, key: &str, resource: &str, now: Timestamp) -> KeyRecord {
-        let mut entries = self.entries.lock().expect("idempotency keys");
+        let mut entries = self.entries();
         let slot = (scope, key.to_string());
         let fingerprint = match entries.remove(&slot) {
             Some(Entry::InFlight { fingerprint }) => fingerprint,
@@ -166,7 +173,7 @@ impl IdempotencyKeys {
 
     /// The claimed key's create failed: the key is free again (a retry may succeed).
     pub fn abandon(&self, scope: KeyScope, key: &str) {
-        let mut entries = self.entries.lock().expect("idempotency keys");
+        let mut entries = self.entries();
         let slot = (scope, key.to_string());
         if matches!(entries.get(&slot), Some(Entry::InFlight { .. })) {
             entries.remove(&slot);

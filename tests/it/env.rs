@@ -155,9 +155,28 @@ fn balancing_episodes_reach_the_cartpole_time_limit() {
             .filter(|ep| ep["policy"] == "balance")
             .collect();
         assert!(!balanced.is_empty(), "{name} has balancing episodes");
+        // Clausal's simulator, given the recorded actions, balances just as long and ends the
+        // episode by the time limit at the same step, not by a fall.
+        let mut environment = env::make(name).unwrap();
         for ep in balanced {
-            assert_eq!(ep["actions"].as_array().unwrap().len(), limit);
-            assert_eq!(ep["truncated"][limit - 1], true);
+            let actions = ep["actions"].as_array().unwrap();
+            assert_eq!(actions.len(), limit, "Gymnasium's episode ran to the limit");
+            environment.reset(ep["seed"].as_u64());
+            for (step, action) in actions.iter().enumerate() {
+                let outcome = environment.step(action.as_u64().unwrap() as usize).unwrap();
+                let last = step + 1 == limit;
+                assert!(
+                    !outcome.terminated,
+                    "{name} seed {}: fell at step {step}",
+                    ep["seed"]
+                );
+                assert_eq!(
+                    outcome.truncated, last,
+                    "{name} seed {}: step {step}",
+                    ep["seed"]
+                );
+            }
+            assert_eq!(environment.elapsed_steps() as usize, limit);
         }
     }
 }

@@ -285,15 +285,33 @@ fn post(path: &str, body: &[u8]) -> u16 {
         .as_u16()
 }
 
+/// A resumed trainer's episode, if it ran, took at least a step and counts from where it resumed.
+fn episode_is_whole(
+    episode: Result<clausal::rl::trainer::EpisodeReport, clausal::env::EnvError>,
+) -> Result<(), TestCaseError> {
+    if let Ok(report) = episode {
+        prop_assert!(report.steps >= 1, "{report:?}");
+        prop_assert!(report.total_steps >= u64::from(report.steps), "{report:?}");
+        prop_assert!(report.episode >= 1, "{report:?}");
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(config(400))]
 
     #[test]
     fn any_patch_over_a_preset_is_a_config_or_an_error(patch in document()) {
-        for preset in ["cartpole-tm", "mountaincar-dqn"] {
-            let _ = presets::resolve(Some(preset), Some(&patch));
+        for preset in [Some("cartpole-tm"), Some("mountaincar-dqn"), None] {
+            match presets::resolve(preset, Some(&patch)) {
+                // What parses and validates must also build.
+                Ok(config) => {
+                    let source = config.new_env_source();
+                    prop_assert!(Trainer::build(config, source).is_ok());
+                }
+                Err(e) => prop_assert!(!e.to_string().is_empty(), "a refusal says why"),
+            }
         }
-        let _ = presets::resolve(None, Some(&patch));
     }
 
     #[test]
@@ -312,7 +330,11 @@ proptest! {
 
     #[test]
     fn any_training_request_parses_or_is_refused(doc in document()) {
-        let _ = serde_json::from_value::<TrainRequest>(doc);
+        // What parses is a request that reads back as itself.
+        if let Ok(request) = serde_json::from_value::<TrainRequest>(doc) {
+            let again = serde_json::to_value(request).unwrap();
+            prop_assert_eq!(serde_json::from_value::<TrainRequest>(again).unwrap(), request);
+        }
     }
 
     #[test]
@@ -323,7 +345,7 @@ proptest! {
                 Trainer::from_checkpoint(checkpoint, source)
             }
         {
-            let _ = trainer.run_episode();
+            episode_is_whole(trainer.run_episode())?;
         }
     }
 }
@@ -354,7 +376,7 @@ proptest! {
                 Trainer::from_checkpoint(checkpoint, source)
             }
         {
-            let _ = trainer.run_episode();
+            episode_is_whole(trainer.run_episode())?;
         }
     }
 

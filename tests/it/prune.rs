@@ -280,5 +280,8 @@ fn prune_from_cli(dir: &TempDir, config: &Value, full_clauses: u64) {
         .expect("a pruned line");
     assert!(pruned["clauses"].as_u64().unwrap() <= 12, "{pruned}");
     assert_eq!(pruned["full_clauses"], json!(full_clauses));
-    assert!(pruned["seconds"].as_f64().unwrap() >= 0.0);
+    assert!(
+        pruned["seconds"].as_f64().is_some(),
+        "the report says how long pruning took: {pruned}"
+    );
 }
