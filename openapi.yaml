@@ -2096,8 +2096,9 @@ components:
         fired: {type: array, items: {$ref: "#/components/schemas/CompactFiredRule"}}
     Checkpoint:
       type: object
-      description: The whole trainer (configuration, approximators, replay, random streams, counters, environment); the schema names its outline, and every other field is kept as it is.
+      description: The whole trainer (configuration, approximators, replay, random streams, counters, environment); the schema names its outline, and every other field is kept as it is (a client that models it must keep unknown fields, or an import loses the trained state).
       required: [config, episodes, steps]
+      additionalProperties: true
       properties:
         config: {$ref: "#/components/schemas/AgentConfig"}
         episodes: {type: integer}
