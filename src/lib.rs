@@ -3,7 +3,8 @@
 //!
 //! # Layout
 //!
-//! Each layer only uses the ones below it; nothing below `hub` knows about async, HTTP or storage.
+//! Each layer only uses the ones below it; nothing below `hub` knows about HTTP or storage, and the
+//! one piece of async below it is the channel [`env::remote`] hands the API's WebSocket handler.
 //!
 //! * [`server`]: the server wired together (store, hub, API): `serve(listener, config, shutdown)`.
 //! * [`api`]: the axum HTTP API, the WebSocket streams and the remote environment's WebSocket over

@@ -11,10 +11,14 @@
 //! * [`margin`]: a decision's margin over the runner-up, split into the fired clauses' parts.
 //! * [`prune`]: a trained Tsetlin-machine agent cut to a clause budget, re-weighted to act alike.
 //! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
+//! * [`policy_map`]: the action a policy picks over a grid of two features, with a greedy episode's
+//!   trajectory; [`policy_svg`] draws one as an SVG image.
+//! * [`snapshots`]: policy averaging, the pooled votes of the last few snapshots of the machines.
 //! * [`trainer`]: the training loop.
 //! * [`drift`]: the share of a Tsetlin-machine approximator's automata and weights that changed.
 //! * [`checkpoint`]: a trainer's checkpoint and its stored form.
-//! * [`eval`]: the episode runner behind every greedy episode: evaluations, confirmations, warm-up.
+//! * [`eval`]: the episode runners behind every episode that is not training's: evaluations and
+//!   confirmations side by side, rollouts and policy builds one at a time, the warm-up.
 //! * [`rollout`]: one greedy episode frame by frame, for replay.
 
 pub mod approximator;

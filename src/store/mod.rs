@@ -52,12 +52,12 @@ pub enum StoreError {
     #[error("database: {0}")]
     Sqlite(#[from] rusqlite::Error),
     /// A stored row does not parse.
-    #[error("stored {what} of agent {agent} is unreadable: {message}")]
+    #[error("stored {what} of {owner} is unreadable: {message}")]
     Corrupt {
         /// What kind of row.
         what: &'static str,
-        /// Its agent.
-        agent: String,
+        /// Whose row it is: `agent <id>` or `sweep <id>`.
+        owner: String,
         /// The parse error.
         message: String,
     },
@@ -360,7 +360,7 @@ impl Store {
             ) = row?;
             let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
                 what,
-                agent: id.clone(),
+                owner: format!("agent {id}"),
                 message: e.to_string(),
             };
             let config: AgentConfig =
@@ -478,7 +478,7 @@ impl Store {
         for (id, spec, status, created_at, cluster) in rows {
             let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
                 what,
-                agent: id.clone(),
+                owner: format!("sweep {id}"),
                 message: e.to_string(),
             };
             let spec: SweepSpec =
