@@ -16,10 +16,10 @@ use super::{EnvError, EnvKind, EnvSpec, Environment};
 pub enum Slot {
     /// The training episodes (slot 0).
     Training,
-    /// Greedy episodes played one at a time: rollouts and policy builds (slot 1).
+    /// Greedy episodes: rollouts, policy builds, warm-up (slot 1).
     Greedy,
-    /// Lane `i` of the episodes that evaluations, confirmations and the warm-up step side by side
-    /// (slot 2 + i), so that a remote client has several of their steps to answer at once.
+    /// Lane `i` of the greedy episodes that evaluations and confirmations step side by side (slot
+    /// 2 + i), so that a remote client has several of their steps to answer at once.
     Lane(u32),
 }
 

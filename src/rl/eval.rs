@@ -1,10 +1,10 @@
-//! The episode runners: greedy episodes of rollouts and policy builds run one at a time through
-//! [`run_episode`]; those of evaluations and keep-best confirmations, and the random episodes of the
-//! warm-up, run side by side (a remote client then answers many steps at once, while the machine acts
-//! for the other half of the lanes), each exactly as it would alone. Every episode runs on an
-//! environment made by the agent's [`EnvSource`], embedded or remote, with an [`Actor`] (or, side by
-//! side, a chooser of each episode's actions) picking the actions. Training steps are the trainer's
-//! own (it can stop between any two), but its environment comes from the same source.
+//! The episode runners: greedy episodes of rollouts, policy builds and warm-up run one at a time
+//! through [`run_episode`]; those of evaluations and keep-best confirmations run side by side (a
+//! remote client then answers many steps at once, while the machine acts for the other half of the
+//! lanes), each exactly as it would alone. Every episode runs
+//! on an environment made by the agent's [`EnvSource`], embedded or remote, with an [`Actor`]
+//! choosing the actions. Training steps are the
+//! trainer's own (it can stop between any two), but its environment comes from the same source.
 
 use serde::{Deserialize, Serialize};
 
@@ -278,21 +278,21 @@ impl SideBySide {
     }
 }
 
-/// Episodes `0..episodes`, episode i reset with `first_seed + i` and its actions chosen by
-/// `choose(i, env)`, on up to `lanes` environments (slots [`Slot::Lane`]) side by side, and a lane
-/// whose episode ended starts the next one. Each episode plays exactly as it would alone when `choose`
-/// decides an episode's actions from that episode alone (a fixed policy, or a random stream of its
-/// own), since every episode has its own environment and seed. The lanes step in two halves, in turn: a half's steps all start
+/// Greedy episodes `0..episodes` of `approximator`, episode i reset with `first_seed + i`, on up to
+/// `lanes` environments (slots [`Slot::Lane`]) side by side, and a lane whose episode ended starts
+/// the next one. Each episode plays exactly as it would alone (the policy is fixed, and every episode
+/// has its own environment and seed). The lanes step in two halves, in turn: a half's steps all start
 /// before any is awaited (they reach a remote client as one batch), and the machine acts for one half
 /// while the client steps the other. `settled(ends)`, asked after every round (each lane one step)
 /// with each episode's end so far (by index), stops the run there when true.
 fn run_side_by_side(
-    mut choose: impl FnMut(u32, &dyn Environment) -> usize,
+    approximator: &Approximator,
     source: &EnvSource,
     (episodes, lanes): (u32, u32),
     first_seed: u64,
     mut settled: impl FnMut(&[Option<EpisodeEnd>]) -> bool,
 ) -> Result<SideBySide, EnvError> {
+    let mut actor = Greedy::new(approximator);
     let mut played = SideBySide {
         ends: vec![None; episodes as usize],
         steps: 0,
@@ -304,7 +304,7 @@ fn run_side_by_side(
     let mut halves = [second.drain(..second.len().div_ceil(2)).collect(), second];
     let mut next = opened;
     for half in &mut halves {
-        begin_round(&mut choose, source, half);
+        begin_round(&mut actor, source, half);
     }
     while halves.iter().any(|half| !half.is_empty()) {
         for h in 0..2 {
@@ -327,21 +327,17 @@ fn run_side_by_side(
                 }
             }
             halves[h].retain(|l| !l.ended);
-            begin_round(&mut choose, source, &mut halves[h]);
+            begin_round(&mut actor, source, &mut halves[h]);
         }
     }
     Ok(played)
 }
 
 /// Starts a step of every lane of `half` (their calls reach a remote client together).
-fn begin_round(
-    choose: &mut impl FnMut(u32, &dyn Environment) -> usize,
-    source: &EnvSource,
-    half: &mut [Lane],
-) {
+fn begin_round(actor: &mut Greedy<'_>, source: &EnvSource, half: &mut [Lane]) {
     source.together(|| {
         for lane in half.iter_mut() {
-            lane.action = choose(lane.episode, lane.env.as_ref());
+            lane.action = actor.act(lane.env.as_ref());
             lane.env.begin_step(lane.action);
         }
     });
@@ -372,9 +368,7 @@ pub fn evaluate(
     first_seed: u64,
     cancelled: &dyn Fn() -> bool,
 ) -> Result<Evaluation, EnvError> {
-    let mut greedy = Greedy::new(approximator);
-    let choose = |_, env: &dyn Environment| greedy.act(env);
-    let played = run_side_by_side(choose, source, (episodes, LANES), first_seed, |_| {
+    let played = run_side_by_side(approximator, source, (episodes, LANES), first_seed, |_| {
         cancelled()
     })?;
     let ends: Vec<EpisodeEnd> = played.ends.into_iter().flatten().collect();
@@ -414,9 +408,8 @@ pub fn confirm(
     };
     let out_of_reach =
         |n: u32, total: f64| bar.is_some_and(|bar| bar >= best_mean(total, n, episodes, best));
-    let mut greedy = Greedy::new(approximator);
     let played = run_side_by_side(
-        |_, env: &dyn Environment| greedy.act(env),
+        approximator,
         source,
         (episodes, lanes),
         first_seed,
@@ -440,58 +433,47 @@ fn best_mean(total: f64, known: u32, episodes: u32, best_episode: f64) -> f64 {
     (total + f64::from(episodes - known) * best_episode) / f64::from(episodes)
 }
 
-/// Observations of a uniformly random policy, for fitting quantile encoders: the first `steps` of
-/// the episodes reset with seeds `seed`, `seed + 1`, … in turn (each observation before its step's
-/// action), episode i taking its actions from a random stream of its own. The episodes run side by
-/// side ([`run_side_by_side`]), so a remote client answers many of their steps at once; which
-/// observations they give does not depend on it.
+/// Observations of a uniformly random policy, for fitting quantile encoders: `steps` steps from
+/// resets seeded `seed`, `seed + 1`, ….
 pub fn warmup_observations(
     source: &EnvSource,
     steps: usize,
     seed: u64,
 ) -> Result<Vec<Vec<f32>>, EnvError> {
     use rand::{Rng, SeedableRng};
-    use std::cell::RefCell;
-    use std::collections::HashMap;
 
-    // Every episode takes at least one step, so `steps` episodes are always enough.
-    let episodes = u32::try_from(steps).unwrap_or(u32::MAX).max(1);
-    let seen: RefCell<Vec<Vec<Vec<f32>>>> = RefCell::new(Vec::new());
-    let mut streams: HashMap<u32, crate::tm::random::TmRng> = HashMap::new();
-    let choose = |episode: u32, env: &dyn Environment| {
-        let mut seen = seen.borrow_mut();
-        let index = episode as usize;
-        if seen.len() <= index {
-            seen.resize(index + 1, Vec::new());
+    /// Uniformly random actions, noting every observation.
+    struct Random<'a> {
+        rng: crate::tm::random::TmRng,
+        out: Vec<Vec<f32>>,
+        seen: &'a std::cell::Cell<usize>,
+    }
+    impl Actor for Random<'_> {
+        fn act(&mut self, env: &dyn Environment) -> usize {
+            self.out.push(env.observation().to_vec());
+            self.seen.set(self.out.len());
+            self.rng.random_range(0..env.spec().n_actions())
         }
-        seen[index].push(env.observation().to_vec());
-        let stream = streams.entry(episode).or_insert_with(|| {
-            crate::tm::random::TmRng::seed_from_u64((seed ^ 0x5eed).wrapping_add(episode.into()))
-        });
-        stream.random_range(0..env.spec().n_actions())
+    }
+    let seen = std::cell::Cell::new(0);
+    let mut random = Random {
+        rng: crate::tm::random::TmRng::seed_from_u64(seed ^ 0x5eed),
+        out: Vec::with_capacity(steps),
+        seen: &seen,
     };
-    // Enough once the episodes in order, up to and including the first unfinished one, have noted
-    // `steps` observations.
-    let enough = |ends: &[Option<EpisodeEnd>]| {
-        let seen = seen.borrow();
-        let mut noted = 0;
-        for (episode, observations) in seen.iter().enumerate() {
-            noted += observations.len();
-            if noted >= steps || ends[episode].is_none() {
-                break;
-            }
-        }
-        noted >= steps
-    };
-    run_side_by_side(choose, source, (episodes, LANES), seed, enough)?;
-    let mut out: Vec<Vec<f32>> = seen
-        .into_inner()
-        .into_iter()
-        .flatten()
-        .take(steps)
-        .collect();
-    out.shrink_to_fit();
-    Ok(out)
+    let mut env = source.make(Slot::Greedy)?;
+    let enough = || seen.get() >= steps;
+    let mut episode = 0;
+    while !enough() {
+        run_episode(
+            env.as_mut(),
+            Some(seed.wrapping_add(episode)),
+            &mut random,
+            &enough,
+        )?;
+        episode += 1;
+    }
+    Ok(random.out)
 }
 
 #[cfg(test)]
@@ -505,50 +487,5 @@ mod tests {
         assert!(best_mean(0.0, 1, 100, 500.0) > 490.0);
         assert!(best_mean(0.0, 2, 100, 500.0) <= 490.0);
         assert_eq!(best_mean(49_000.0, 100, 100, 500.0), 490.0);
-    }
-
-    #[test]
-    fn warm_up_observations_are_the_episodes_in_turn_each_with_its_own_random_stream() {
-        use rand::{Rng, SeedableRng};
-
-        /// Episode `i`'s random stream, noting each observation before its action.
-        struct Noting {
-            rng: crate::tm::random::TmRng,
-            out: Vec<Vec<f32>>,
-        }
-        impl Actor for Noting {
-            fn act(&mut self, env: &dyn Environment) -> usize {
-                self.out.push(env.observation().to_vec());
-                self.rng.random_range(0..env.spec().n_actions())
-            }
-        }
-        let source = EnvSource::Embedded(crate::env::spec("CartPole-v1").unwrap());
-        let (steps, seed) = (700, 41);
-        let mut alone = Vec::new();
-        let mut env = source.make(Slot::Greedy).unwrap();
-        let mut episodes = 0;
-        for episode in 0u32.. {
-            episodes += 1;
-            let rng = crate::tm::random::TmRng::seed_from_u64((seed ^ 0x5eed) + u64::from(episode));
-            let mut noting = Noting {
-                rng,
-                out: Vec::new(),
-            };
-            run_episode(
-                env.as_mut(),
-                Some(seed + u64::from(episode)),
-                &mut noting,
-                &|| false,
-            )
-            .unwrap();
-            alone.extend(noting.out);
-            if alone.len() >= steps {
-                break;
-            }
-        }
-        alone.truncate(steps);
-        // Far more episodes than lanes: side by side, they still give the observations in turn.
-        assert!(episodes > 2 * LANES, "{episodes} episodes");
-        assert_eq!(warmup_observations(&source, steps, seed).unwrap(), alone);
     }
 }

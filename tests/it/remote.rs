@@ -713,7 +713,7 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     let mut ws = connect(&app, &id).await;
     app.post(&format!("/v1/agents/{id}/train"), json!({"steps": 400}))
         .await;
-    // The first requests are the warm-up's: lanes from slot 2, from seed + 7777.
+    // The first requests are the warm-up's: greedy slot 1, from seed + 7777.
     let first = next_json(&mut ws).await;
     let first = if first["type"] == "status" {
         let mut next = next_json(&mut ws).await;
@@ -730,7 +730,7 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
             first["env"].as_u64(),
             first["seed"].as_u64()
         ),
-        (Some("reset"), Some(2), Some(9 + 7777)),
+        (Some("reset"), Some(1), Some(9 + 7777)),
         "{first}"
     );
     let mut client = CartPoleClient::default();
@@ -739,8 +739,8 @@ async fn a_quantile_encoder_of_an_unbounded_remote_environment_is_fitted_through
     client.serve(&mut ws, "finished", None).await;
     let (_, agent) = app.get(&format!("/v1/agents/{id}")).await;
     assert_eq!(agent["progress"]["steps"], 400, "{agent}");
-    // The warm-up's episodes run side by side through the client, yet fit the encoder the embedded
-    // CartPole fits: the two agents then train alike, episode for episode.
+    // Fitted through the client, the encoder is the one the embedded CartPole fits: the two agents
+    // then train alike, episode for episode.
     let mut embedded = config.clone();
     embedded["env"] = json!("CartPole-v1");
     embedded["remote"] = Value::Null;
