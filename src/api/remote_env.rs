@@ -187,7 +187,7 @@ fn oldest(waiting: &Waiting) -> Option<u64> {
 /// Answers the waiting calls that `text` replies to (one result, or a `batch_result` of several):
 /// every valid answer is taken, and each refused one gives its refusal.
 fn take_answers(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Vec<Refusal> {
-    let value: Value = match serde_json::from_str(text) {
+    let mut value: Value = match serde_json::from_str(text) {
         Ok(value) => value,
         Err(e) => return vec![("invalid_json", format!("not JSON: {e}"))],
     };
@@ -197,15 +197,15 @@ fn take_answers(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Vec<Ref
             .into_iter()
             .collect();
     }
-    let Some(Value::Array(results)) = value.get("results") else {
+    let Some(Value::Array(results)) = value.get_mut("results").map(Value::take) else {
         return vec![(
             "invalid_frame",
             "a batch_result has results, a list of reset_result and step_result frames".into(),
         )];
     };
     results
-        .iter()
-        .filter_map(|result| take_answer(link, waiting, result.clone()).err())
+        .into_iter()
+        .filter_map(|result| take_answer(link, waiting, result).err())
         .collect()
 }
 

@@ -5,8 +5,9 @@
 //! time, and every `reset`/`step` of a [`RemoteEnv`] becomes a [`Request`] on the link's channel, which
 //! the API's WebSocket handler forwards to the client, and blocks the calling (worker) thread until the
 //! checked reply comes back or the timeout passes. Calls sent inside [`RemoteLink::together`] reach
-//! the handler as one batch, which a client that speaks protocol 2 gets as one frame. The server, never the client, decides resets and
-//! their seeds, so a remote Gymnasium environment reproduces the embedded one step for step.
+//! the handler as one batch, which a client that speaks protocol 2 gets as one frame. The server,
+//! never the client, decides resets and their seeds, so a remote Gymnasium environment reproduces the
+//! embedded one step for step.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -504,12 +505,9 @@ impl RemoteLink {
     /// Calls of other threads meanwhile join the batch; nesting is harmless (the outer call sends).
     pub fn together<R>(&self, f: impl FnOnce() -> R) -> R {
         /// Sends the held calls when dropped, so a panic in `f` cannot strand them.
-        struct Release<'a>(&'a RemoteLink, bool);
+        struct Release<'a>(&'a RemoteLink);
         impl Drop for Release<'_> {
             fn drop(&mut self) {
-                if !self.1 {
-                    return;
-                }
                 let mut state = self.0.lock();
                 let Some((connection, held)) = state.held.take() else {
                     return;
@@ -523,17 +521,16 @@ impl RemoteLink {
                 }
             }
         }
-        let outer = {
+        let _release = {
             let mut state = self.lock();
             match (&state.held, &state.attached) {
                 (None, Some(attached)) => {
                     state.held = Some((attached.connection, Vec::new()));
-                    true
+                    Some(Release(self))
                 }
-                _ => false,
+                _ => None,
             }
         };
-        let _release = Release(self, outer);
         f()
     }
 

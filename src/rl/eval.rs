@@ -1,9 +1,8 @@
 //! The episode runners: greedy episodes of rollouts, policy builds and warm-up run one at a time
 //! through [`run_episode`]; those of evaluations and keep-best confirmations run side by side (a
 //! remote client then answers many steps at once, while the machine acts for the other half of the
-//! lanes), each exactly as it would alone. Every episode runs
-//! on an environment made by the agent's [`EnvSource`], embedded or remote, with an [`Actor`]
-//! choosing the actions. Training steps are the
+//! lanes), each exactly as it would alone. Every episode runs on an environment made by the agent's
+//! [`EnvSource`], embedded or remote, with an [`Actor`] choosing the actions. Training steps are the
 //! trainer's own (it can stop between any two), but its environment comes from the same source.
 
 use serde::{Deserialize, Serialize};
@@ -298,10 +297,11 @@ fn run_side_by_side(
         steps: 0,
     };
     let opened = episodes.min(lanes);
-    let mut second = (0..opened)
+    let mut first = (0..opened)
         .map(|i| Lane::open(source, i, first_seed))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut halves = [second.drain(..second.len().div_ceil(2)).collect(), second];
+    let second = first.split_off(first.len().div_ceil(2));
+    let mut halves = [first, second];
     let mut next = opened;
     for half in &mut halves {
         begin_round(&mut actor, source, half);

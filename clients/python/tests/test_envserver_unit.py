@@ -212,7 +212,9 @@ def test_a_batch_gets_one_batch_result_in_order(fakes: list[Fake]) -> None:
 
     fake = Fake(script)
     fakes.append(fake)
-    with clausal.EnvServer(clausal.Client(fake.url), "a1", "CartPole-v1"):
+    stepped: list[tuple[int, float, bool, bool]] = []
+    with clausal.EnvServer(clausal.Client(fake.url), "a1", "CartPole-v1",
+                           on_step=lambda *step: stepped.append(step)):
         assert answered.wait(10)
     fake.done.wait(10)
     assert not fake.errors, fake.errors
@@ -234,6 +236,8 @@ def test_a_batch_gets_one_batch_result_in_order(fakes: list[Fake]) -> None:
     assert [(r["id"], r["env"]) for r in results] == [(3, 3), (4, 2)]
     assert results[0]["observation"] == step8
     assert results[1]["observation"] == step7
+    # Each step of the batch is reported, slot by slot, once it was sent.
+    assert stepped == [(3, 1.0, False, False), (2, 1.0, False, False)]
 
 
 def test_factory_makes_the_slots(fakes: list[Fake]) -> None:
@@ -499,8 +503,10 @@ def test_an_error_frame_ends_the_connection(fakes: list[Fake]) -> None:
         hello(c)
         ask(c, {"type": "reset", "id": 1, "env": 0, "seed": 1})
         c.send(json.dumps(REFUSAL))
-        c.send(json.dumps({"type": "reset", "id": 2, "env": 0, "seed": 1}))
         try:
+            # The client may have closed already, before this request.
+            c.send(json.dumps({"type": "reset", "id": 2, "env": 0,
+                               "seed": 1}))
             seen["answer"] = c.recv(timeout=10)
         except ConnectionClosed as e:
             seen["close"] = e.rcvd

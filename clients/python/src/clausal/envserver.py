@@ -97,8 +97,9 @@ class EnvServer:
         open_timeout: float = 10.0,
         protocol: int = PROTOCOL,
     ) -> None:
-        if protocol not in (1, 2):
-            raise ValueError(f"protocol must be 1 or 2, got {protocol!r}")
+        if protocol not in range(1, PROTOCOL + 1):
+            raise ValueError(
+                f"protocol must be 1 to {PROTOCOL}, got {protocol!r}")
         self._protocol = protocol
         self._client = client
         self.agent_id = agent_id
@@ -321,6 +322,7 @@ class EnvServer:
             result = self._answer(message)
             if result is not None:
                 self._send(conn, result)
+                self._stepped([result])
         elif kind == "batch":
             self._answer_batch(conn, message)
         elif kind == "status":
@@ -342,16 +344,26 @@ class EnvServer:
     def _answer(self, message: dict[str, Any]) -> dict[str, Any] | None:
         """The result frame of a ``reset`` or ``step`` request (``None``
         for one this client cannot read, which is logged and skipped)."""
+        answer = {"reset": self._reset, "step": self._step}.get(
+            str(message.get("type")))
         try:
-            if message.get("type") == "reset":
-                return self._reset(message)
-            if message.get("type") == "step":
-                return self._step(message)
-            raise _ProtocolError(f"a batch holds resets and steps, not "
-                                 f"{message.get('type')!r}")
+            if answer is None:
+                raise _ProtocolError(
+                    f"a request is a reset or a step, not {message!r}")
+            return answer(message)
         except _ProtocolError as e:
             log.warning("ignoring a server request: %s", e)
             return None
+
+    def _stepped(self, results: list[dict[str, Any]]) -> None:
+        """Reports the steps among ``results`` to ``on_step``, once they
+        are sent (so the server goes on meanwhile)."""
+        if self._on_step is None:
+            return
+        for result in results:
+            if result["type"] == "step_result":
+                self._on_step(result["env"], result["reward"],
+                              result["terminated"], result["truncated"])
 
     def _answer_batch(self, conn: BlockingSocket,
                       message: dict[str, Any]) -> None:
@@ -361,11 +373,11 @@ class EnvServer:
             log.warning("ignoring a batch without a list of calls: %.200r",
                         message)
             return
-        results = [self._answer(call) if isinstance(call, dict) else None
-                   for call in calls]
-        answered = [result for result in results if result is not None]
+        answered = [result for call in calls if isinstance(call, dict)
+                    and (result := self._answer(call)) is not None]
         if answered:
             self._send(conn, {"type": "batch_result", "results": answered})
+            self._stepped(answered)
 
     def _slot(
         self, message: dict[str, Any]
@@ -422,15 +434,10 @@ class EnvServer:
         start = getattr(env.action_space, "start", 0)
         observation, reward, terminated, truncated, _info = env.step(
             int(start) + action)
-        reward = float(reward)
-        terminated = bool(terminated)
-        truncated = bool(truncated)
-        if self._on_step is not None:
-            self._on_step(slot, reward, terminated, truncated)
         return {
             "type": "step_result", "id": request, "env": slot,
-            "observation": float32_list(observation), "reward": reward,
-            "terminated": terminated, "truncated": truncated,
+            "observation": float32_list(observation), "reward": float(reward),
+            "terminated": bool(terminated), "truncated": bool(truncated),
         }
 
     @staticmethod
