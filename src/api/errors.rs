@@ -122,6 +122,7 @@ impl From<HubError> for ApiError {
             }
             HubError::EnvMismatch(_) => Self::env_mismatch(message),
             HubError::InvalidInput(_) => Self::invalid(message),
+            HubError::InvalidField { field, message } => Self::invalid(message).at(field),
             HubError::NotInterpretable { .. } => Self::new(ErrorCode::NotInterpretable, message),
             HubError::IdempotencyKeyReused(_) => {
                 Self::new(ErrorCode::IdempotencyKeyReused, message)

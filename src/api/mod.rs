@@ -18,6 +18,7 @@ mod policy_map;
 mod prometheus_text;
 mod prune;
 mod remote_env;
+mod ship;
 mod stream;
 mod sweeps;
 mod transfer;
@@ -222,6 +223,8 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
             "/v1/agents/{id}/policy",
             post(policy::build).get(policy::get),
         ),
+        ("/v1/agents/{id}/policy/export", get(ship::export)),
+        ("/v1/agents/{id}/verify", post(ship::verify)),
         ("/v1/agents/{id}/stream", get(stream::agent_stream)),
         ("/v1/agents/{id}/env", get(remote_env::env_socket)),
         ("/v1/agents/{id}/export", get(transfer::export)),

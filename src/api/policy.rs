@@ -1,10 +1,10 @@
 //! Compact-policy routes: `POST …/policy` distils the agent's served policy into a few interval rules
 //! (on the blocking pool, answering 200 with the policy when done), `GET …/policy` returns it as JSON
-//! or, with `?format=python|rust`, as dependency-free source code.
+//! or, with `?format=c|python|rust`, as dependency-free source code (what `…/policy/export` writes
+//! for `policy=compact`).
 
 use axum::Json;
 use axum::extract::{Path, State};
-use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::json;
@@ -12,9 +12,10 @@ use serde_json::json;
 use super::AppState;
 use super::agents::ApiQuery;
 use super::errors::{ApiError, json_or_default};
+use super::ship::{Language, source_file};
 use crate::hub::job::Whole;
+use crate::hub::serving::PolicyChoice;
 use crate::rl::policy::Limits;
-use crate::rl::policy_code;
 
 /// Body of `POST …/policy` (every field optional).
 #[derive(Debug, Default, Deserialize)]
@@ -80,6 +81,7 @@ pub(super) struct GetQuery {
 #[serde(rename_all = "snake_case")]
 pub(super) enum Format {
     Json,
+    C,
     Python,
     Rust,
 }
@@ -92,17 +94,11 @@ pub(super) async fn get(
     let agent = state.hub.get(&id)?;
     // The same answer as every other route that needs the compact policy (409 no_policy).
     let policy = agent.compact_policy()?;
-    Ok(match query.format.unwrap_or(Format::Json) {
-        Format::Json => Json(json!(*policy)).into_response(),
-        Format::Python => (
-            [(header::CONTENT_TYPE, "text/x-python; charset=utf-8")],
-            policy_code::python(&policy, &id),
-        )
-            .into_response(),
-        Format::Rust => (
-            [(header::CONTENT_TYPE, "text/x-rust; charset=utf-8")],
-            policy_code::rust(&policy, &id),
-        )
-            .into_response(),
-    })
+    let language = match query.format.unwrap_or(Format::Json) {
+        Format::Json => return Ok(Json(json!(*policy)).into_response()),
+        Format::C => Language::C,
+        Format::Python => Language::Python,
+        Format::Rust => Language::Rust,
+    };
+    source_file(&agent, PolicyChoice::Compact, language)
 }

@@ -9,10 +9,12 @@
 //! Values outside a feature's range are clamped into it first; NaN is an error.
 
 mod ranges;
+mod spans;
 mod thermometer;
 mod thesis;
 
 pub use ranges::{RangeSpec, default_ranges, quantile_bounds, thesis_ranges};
+pub use spans::{Span, first_where, span_between};
 
 use serde::{Deserialize, Serialize};
 
@@ -434,6 +436,13 @@ impl Encoder {
     /// Names of the observation features.
     pub fn feature_names(&self) -> &[String] {
         &self.names
+    }
+
+    /// For every bit, in bit order, the float32 values of its feature that set it (one span, two for
+    /// the thesis's magnitude bins, none for a bit that is never set): exact, so a program testing
+    /// them decides bit for bit as [`Encoder::encode`] does on finite values.
+    pub fn bit_spans(&self) -> Vec<Vec<Span>> {
+        self.rules.iter().flat_map(FeatureRule::spans).collect()
     }
 
     /// Encodes an observation into `out` (which must have `n_bits()` features) without allocating.

@@ -18,6 +18,7 @@ pub mod prune;
 pub mod reason;
 pub mod repository;
 pub mod serving;
+pub mod ship;
 mod slots;
 pub mod sweep;
 pub mod transfer;
@@ -97,6 +98,14 @@ pub enum HubError {
     /// A value out of its allowed range.
     #[error("{0}")]
     InvalidInput(String),
+    /// A request value that is wrong, with the path of its field.
+    #[error("{field}: {message}")]
+    InvalidField {
+        /// The field's path in the request.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
     /// An idempotency key already used with another request body.
     #[error("Idempotency-Key {0:?} was already used with another request body")]
     IdempotencyKeyReused(String),

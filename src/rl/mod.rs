@@ -10,7 +10,10 @@
 //! * [`policy`]: compact interval-rule policies distilled from a trained agent.
 //! * [`margin`]: a decision's margin over the runner-up, split into the fired clauses' parts.
 //! * [`prune`]: a trained Tsetlin-machine agent cut to a clause budget, re-weighted to act alike.
-//! * [`policy_code`]: a compact policy as dependency-free Python or Rust source.
+//! * [`program`]: a served policy (compact rules or a machine) as float32 tests and the arithmetic
+//!   over them, written out as dependency-free C, `no_std` Rust or Python deciding exactly as the
+//!   server does.
+//! * [`verify`]: a property of a policy checked exactly over a box of observations, cell by cell.
 //! * [`policy_map`]: the action a policy picks over a grid of two features, with a greedy episode's
 //!   trajectory; [`policy_svg`] draws one as an SVG image.
 //! * [`snapshots`]: policy averaging, the pooled votes of the last few snapshots of the machines.
@@ -30,16 +33,17 @@ pub mod interpret;
 pub mod margin;
 pub mod mlp;
 pub mod policy;
-pub mod policy_code;
 pub mod policy_map;
 pub mod policy_svg;
 pub mod presets;
+pub mod program;
 pub mod prune;
 pub mod replay;
 pub mod rollout;
 pub mod schedule;
 pub mod snapshots;
 pub mod trainer;
+pub mod verify;
 
 pub use approximator::Approximator;
 pub use config::{AgentConfig, ConfigError, ValidConfig};

@@ -136,7 +136,7 @@ impl Condition {
     }
 
     /// The condition as text, its bounds printed exactly (shortest form that reads back the same).
-    fn text(&self) -> String {
+    pub fn text(&self) -> String {
         match (self.low, self.high) {
             (Some(lo), Some(hi)) => format!("{lo} ≤ {} < {hi}", self.feature),
             (Some(lo), None) => format!("{} ≥ {lo}", self.feature),

@@ -1,0 +1,236 @@
+//! A program as one C99 file: `int clausal_act(const float obs[N])` and, for machines,
+//! `void clausal_q(const float obs[N], double q[A])`. No allocation, no libm, no headers beyond
+//! `<stdint.h>`; every threshold a float literal the compiler reads back exactly.
+
+use super::{About, Body, Program, VoteSum, comment_text, weight_bits};
+
+/// A float32 as a C literal (the shortest decimal that reads back as the same float).
+fn float(x: f32) -> String {
+    let text = format!("{x:?}");
+    if text.contains(['.', 'e']) {
+        format!("{text}f")
+    } else {
+        format!("{text}.0f")
+    }
+}
+
+/// A double as a C literal (the shortest decimal that reads back as the same double).
+fn double(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The expression for one test of feature `f` passing.
+fn test_expression(program: &Program, t: usize) -> String {
+    let test = &program.tests[t];
+    if test.spans.is_empty() {
+        return "0".to_string();
+    }
+    let x = format!("x[{}]", test.feature);
+    let parts: Vec<String> = test
+        .spans
+        .iter()
+        .map(|s| match (s.low, s.high) {
+            (None, None) => "1".to_string(),
+            (Some(lo), None) => format!("{x} >= {}", float(lo)),
+            (None, Some(hi)) => format!("{x} < {}", float(hi)),
+            (Some(lo), Some(hi)) => format!("({x} >= {} && {x} < {})", float(lo), float(hi)),
+        })
+        .collect();
+    parts.join(" || ")
+}
+
+fn array<T>(items: &[T], show: impl Fn(&T) -> String) -> String {
+    let items: Vec<String> = items.iter().map(show).collect();
+    format!("{{{}}}", items.join(", "))
+}
+
+/// The program as a C99 source file.
+pub fn source(program: &Program, about: &About) -> String {
+    let mut out = String::from("/*\n");
+    for line in about.lines(program) {
+        out.push_str(&format!(" * {}\n", comment_text(&line)));
+    }
+    out.push_str(
+        " * Observations are the environment's, in order, as float32; finite values only.\n */\n",
+    );
+    out.push_str("#include <stdint.h>\n\n");
+    let tests = program.tests.len();
+    out.push_str(&format!(
+        "#define CLAUSAL_FEATURES {}\n#define CLAUSAL_ACTIONS {}\n#define CLAUSAL_TESTS {tests}\n\n",
+        program.features.len(),
+        program.actions.len()
+    ));
+    out.push_str("int clausal_act(const float x[CLAUSAL_FEATURES]);\n");
+    if matches!(program.body, Body::Machine { .. }) {
+        out.push_str(
+            "void clausal_q(const float x[CLAUSAL_FEATURES], double q[CLAUSAL_ACTIONS]);\n",
+        );
+    }
+    out.push('\n');
+    if tests > 0 {
+        out.push_str("/* test[t] is 1 when the observation passes test t. */\n");
+        out.push_str("static void clausal_tests(const float x[CLAUSAL_FEATURES], unsigned char test[CLAUSAL_TESTS])\n{\n");
+        for (t, test) in program.tests.iter().enumerate() {
+            out.push_str(&format!(
+                "    test[{t}] = {}; /* {} */\n",
+                test_expression(program, t),
+                comment_text(&test.text)
+            ));
+        }
+        out.push_str("}\n\n");
+    }
+    match &program.body {
+        Body::Rules {
+            rules,
+            default_action,
+        } => {
+            out.push_str("int clausal_act(const float x[CLAUSAL_FEATURES])\n{\n");
+            if tests > 0 {
+                out.push_str("    unsigned char test[CLAUSAL_TESTS];\n");
+            }
+            out.push_str("    double score[CLAUSAL_ACTIONS] = {0.0};\n");
+            out.push_str("    unsigned char fired[CLAUSAL_ACTIONS] = {0};\n");
+            out.push_str("    int a, best = -1;\n");
+            if tests > 0 {
+                out.push_str("    clausal_tests(x, test);\n");
+            } else {
+                out.push_str("    (void)x;\n");
+            }
+            out.push_str("    /* The rules in the server's order; each adds its weight to its action's score. */\n");
+            for rule in rules {
+                let condition = if rule.tests.is_empty() {
+                    "1".to_string()
+                } else {
+                    let parts: Vec<String> =
+                        rule.tests.iter().map(|t| format!("test[{t}]")).collect();
+                    parts.join(" && ")
+                };
+                out.push_str(&format!(
+                    "    if ({condition}) {{ score[{a}] += {w}; fired[{a}] = 1; }} /* {} when {} */\n",
+                    comment_text(&program.actions[rule.action]),
+                    comment_text(&rule.text),
+                    a = rule.action,
+                    w = double(rule.weight),
+                ));
+            }
+            out.push_str("    for (a = 0; a < CLAUSAL_ACTIONS; a++) {\n");
+            out.push_str(
+                "        if (fired[a] && (best < 0 || score[a] > score[best])) best = a;\n    }\n",
+            );
+            out.push_str(&format!(
+                "    return best < 0 ? {default_action} : best; /* {} when no rule fires */\n}}\n",
+                comment_text(&program.actions[*default_action])
+            ));
+        }
+        Body::Machine {
+            clauses,
+            sums,
+            q_terms,
+        } => {
+            machine(&mut out, program, clauses, sums, q_terms);
+        }
+    }
+    out
+}
+
+fn machine(
+    out: &mut String,
+    program: &Program,
+    clauses: &[super::ClauseCode],
+    sums: &[VoteSum],
+    q_terms: &[Vec<usize>],
+) {
+    let tests = program.tests.len();
+    let words = (2 * tests).div_ceil(32).max(1);
+    out.push_str(&format!(
+        "#define CLAUSAL_WORDS {words}\n#define CLAUSAL_CLAUSES {}\n#define CLAUSAL_SUMS {}\n\n",
+        clauses.len(),
+        sums.len()
+    ));
+    if !clauses.is_empty() {
+        out.push_str(
+            "/* Clause j fires when every literal its mask includes is true: literal t is \"test t passes\",\n \
+             * literal CLAUSAL_TESTS + t is \"test t fails\". */\n",
+        );
+        out.push_str("static const uint32_t CLAUSE_INCLUDE[CLAUSAL_CLAUSES][CLAUSAL_WORDS] = {\n");
+        for (j, clause) in clauses.iter().enumerate() {
+            let mut mask = clause.include_words(tests, 32);
+            mask.resize(words, 0);
+            out.push_str(&format!(
+                "    {}, /* {j}: {} */\n",
+                array(&mask, |w| format!("0x{w:08x}u")),
+                comment_text(&clause.text)
+            ));
+        }
+        out.push_str("};\n");
+        let bits = weight_bits(clauses);
+        out.push_str("/* Each clause's weight in each vote sum. */\n");
+        out.push_str(&format!(
+            "static const int{bits}_t CLAUSE_WEIGHT[CLAUSAL_CLAUSES][CLAUSAL_SUMS] = {{\n"
+        ));
+        for clause in clauses {
+            out.push_str(&format!(
+                "    {},\n",
+                array(&clause.weights, |w| w.to_string())
+            ));
+        }
+        out.push_str("};\n");
+    }
+    out.push_str("/* Each vote sum is clamped to [0, T] and mapped to Y_MIN + v * Y_SPAN / T, clamped to [LOW, HIGH]. */\n");
+    out.push_str(&format!(
+        "static const int64_t SUM_T[CLAUSAL_SUMS] = {};\n",
+        array(sums, |s| s.threshold.to_string())
+    ));
+    for (name, value) in [
+        ("SUM_Y_MIN", (|s: &VoteSum| s.y_min) as fn(&VoteSum) -> f64),
+        ("SUM_Y_SPAN", |s| s.y_span),
+        ("SUM_LOW", |s| s.low),
+        ("SUM_HIGH", |s| s.high),
+    ] {
+        out.push_str(&format!(
+            "static const double {name}[CLAUSAL_SUMS] = {};\n",
+            array(sums, |s| double(value(s)))
+        ));
+    }
+    out.push_str(
+        "\nvoid clausal_q(const float x[CLAUSAL_FEATURES], double q[CLAUSAL_ACTIONS])\n{\n",
+    );
+    out.push_str(
+        "    int64_t votes[CLAUSAL_SUMS] = {0};\n    double out[CLAUSAL_SUMS];\n    int s;\n",
+    );
+    if clauses.is_empty() {
+        out.push_str("    (void)x;\n");
+    } else {
+        out.push_str("    unsigned char test[CLAUSAL_TESTS];\n    uint32_t literal[CLAUSAL_WORDS] = {0};\n    int t, j, k;\n");
+        out.push_str("    clausal_tests(x, test);\n");
+        out.push_str("    for (t = 0; t < CLAUSAL_TESTS; t++) {\n");
+        out.push_str("        int l = test[t] ? t : CLAUSAL_TESTS + t;\n");
+        out.push_str("        literal[l / 32] |= (uint32_t)1 << (l % 32);\n    }\n");
+        out.push_str("    for (j = 0; j < CLAUSAL_CLAUSES; j++) {\n        int fires = 1;\n");
+        out.push_str("        for (k = 0; k < CLAUSAL_WORDS; k++) {\n");
+        out.push_str("            if (CLAUSE_INCLUDE[j][k] & ~literal[k]) {\n                fires = 0;\n                break;\n            }\n        }\n");
+        out.push_str("        if (fires) {\n            for (s = 0; s < CLAUSAL_SUMS; s++) votes[s] += CLAUSE_WEIGHT[j][s];\n        }\n    }\n");
+    }
+    out.push_str("    for (s = 0; s < CLAUSAL_SUMS; s++) {\n");
+    out.push_str(
+        "        int64_t v = votes[s] < 0 ? 0 : (votes[s] > SUM_T[s] ? SUM_T[s] : votes[s]);\n",
+    );
+    out.push_str(
+        "        double y = SUM_Y_MIN[s] + (double)v * SUM_Y_SPAN[s] / (double)SUM_T[s];\n",
+    );
+    out.push_str("        out[s] = y < SUM_LOW[s] ? SUM_LOW[s] : (y > SUM_HIGH[s] ? SUM_HIGH[s] : y);\n    }\n");
+    for (a, terms) in q_terms.iter().enumerate() {
+        let parts: Vec<String> = terms.iter().map(|t| format!("out[{t}]")).collect();
+        out.push_str(&format!(
+            "    q[{a}] = {}; /* {} */\n",
+            parts.join(" + "),
+            comment_text(&program.actions[a])
+        ));
+    }
+    out.push_str("}\n\n");
+    out.push_str("int clausal_act(const float x[CLAUSAL_FEATURES])\n{\n");
+    out.push_str("    double q[CLAUSAL_ACTIONS];\n    int a, best = 0;\n    clausal_q(x, q);\n");
+    out.push_str("    /* The largest Q-value; the lowest action on ties. */\n");
+    out.push_str("    for (a = 1; a < CLAUSAL_ACTIONS; a++) {\n        if (q[a] > q[best]) best = a;\n    }\n");
+    out.push_str("    return best;\n}\n");
+}

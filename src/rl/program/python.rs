@@ -1,0 +1,179 @@
+//! A program as one typed Python module with `act(observation) -> int` and, for machines,
+//! `q_values(observation) -> list[float]`; the standard library only (`struct`, to read the
+//! observation as float32 as the server does).
+
+use super::{About, Body, ClauseCode, Program, VoteSum, literal_index};
+
+/// A float32 as a Python float literal (exact: every float32 is a double).
+fn float(x: f32) -> String {
+    format!("{:?}", f64::from(x))
+}
+
+fn test_expression(program: &Program, t: usize) -> String {
+    let test = &program.tests[t];
+    if test.spans.is_empty() {
+        return "False".to_string();
+    }
+    let x = format!("x[{}]", test.feature);
+    let parts: Vec<String> = test
+        .spans
+        .iter()
+        .map(|s| match (s.low, s.high) {
+            (None, None) => "True".to_string(),
+            (Some(lo), None) => format!("{x} >= {}", float(lo)),
+            (None, Some(hi)) => format!("{x} < {}", float(hi)),
+            (Some(lo), Some(hi)) => format!("{} <= {x} < {}", float(lo), float(hi)),
+        })
+        .collect();
+    parts.join(" or ")
+}
+
+fn list<T>(items: &[T], show: impl Fn(&T) -> String) -> String {
+    let items: Vec<String> = items.iter().map(show).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The program as a Python module.
+pub fn source(program: &Program, about: &About) -> String {
+    let mut out = String::from("\"\"\"");
+    for line in about.lines(program) {
+        out.push_str(&line.replace('\\', "\\\\").replace("\"\"\"", "'''"));
+        out.push('\n');
+    }
+    out.push_str("Observations are the environment's, in order, rounded to float32; finite values only.\n\"\"\"\n\n");
+    out.push_str("import struct\nfrom typing import Sequence\n\n");
+    out.push_str(&format!(
+        "FEATURES = {}\nACTIONS = {}\n\n\n",
+        list(&program.features, |f| format!("{f:?}")),
+        list(&program.actions, |a| format!("{a:?}"))
+    ));
+    out.push_str("def _float32(observation: Sequence[float]) -> list[float]:\n");
+    out.push_str("    if len(observation) != len(FEATURES):\n");
+    out.push_str(
+        "        raise ValueError(f\"expected {len(FEATURES)} values, got {len(observation)}\")\n",
+    );
+    out.push_str("    return [struct.unpack(\"f\", struct.pack(\"f\", float(v)))[0] for v in observation]\n\n\n");
+    out.push_str("def _tests(x: list[float]) -> list[bool]:\n    \"\"\"test[t] is True when the observation passes test t.\"\"\"\n    return [\n");
+    for (t, test) in program.tests.iter().enumerate() {
+        out.push_str(&format!(
+            "        {},  # {t}: {}\n",
+            test_expression(program, t),
+            test.text
+        ));
+    }
+    out.push_str("    ]\n\n\n");
+    match &program.body {
+        Body::Rules {
+            rules,
+            default_action,
+        } => {
+            out.push_str("# (action, weight, tests that must pass), in the server's order.\nRULES: list[tuple[int, float, list[int]]] = [\n");
+            for rule in rules {
+                out.push_str(&format!(
+                    "    ({}, {:?}, {}),  # {} when {}\n",
+                    rule.action,
+                    rule.weight,
+                    list(&rule.tests, |t| t.to_string()),
+                    program.actions[rule.action],
+                    rule.text
+                ));
+            }
+            out.push_str(&format!("]\nDEFAULT_ACTION = {default_action}\n\n\n"));
+            out.push_str(
+                r#"def act(observation: Sequence[float]) -> int:
+    """The action index for an observation, exactly as the server decides."""
+    test = _tests(_float32(observation))
+    score = [0.0] * len(ACTIONS)
+    fired = [False] * len(ACTIONS)
+    for action, weight, tests in RULES:
+        if all(test[t] for t in tests):
+            score[action] += weight
+            fired[action] = True
+    best = -1
+    for a in range(len(ACTIONS)):
+        if fired[a] and (best < 0 or score[a] > score[best]):
+            best = a
+    return DEFAULT_ACTION if best < 0 else best
+"#,
+            );
+        }
+        Body::Machine {
+            clauses,
+            sums,
+            q_terms,
+        } => machine(&mut out, program, clauses, sums, q_terms),
+    }
+    out
+}
+
+fn machine(
+    out: &mut String,
+    program: &Program,
+    clauses: &[ClauseCode],
+    sums: &[VoteSum],
+    q_terms: &[Vec<usize>],
+) {
+    let tests = program.tests.len();
+    out.push_str(&format!("TESTS = {tests}\n"));
+    out.push_str("# (include mask over the literals, weight in each vote sum): literal t is \"test t passes\",\n# literal TESTS + t is \"test t fails\".\nCLAUSES: list[tuple[int, list[int]]] = [\n");
+    for (j, clause) in clauses.iter().enumerate() {
+        let literals: Vec<usize> = clause
+            .literals
+            .iter()
+            .map(|&(t, negated)| literal_index(t, negated, tests))
+            .collect();
+        let mask: Vec<String> = literals.iter().map(|l| format!("1 << {l}")).collect();
+        out.push_str(&format!(
+            "    ({}, {}),  # {j}: {}\n",
+            mask.join(" | "),
+            list(&clause.weights, |w| w.to_string()),
+            clause.text
+        ));
+    }
+    out.push_str("]\n# Per vote sum: (T, y_min, y_max - y_min, low, high).\nSUMS: list[tuple[int, float, float, float, float]] = [\n");
+    for s in sums {
+        out.push_str(&format!(
+            "    ({}, {:?}, {:?}, {:?}, {:?}),\n",
+            s.threshold, s.y_min, s.y_span, s.low, s.high
+        ));
+    }
+    out.push_str(&format!(
+        "]\n# Per action, the vote sums its Q-value adds up.\nQ_TERMS: list[list[int]] = {}\n\n\n",
+        list(q_terms, |t| list(t, |s| s.to_string()))
+    ));
+    out.push_str(
+        r#"def q_values(observation: Sequence[float]) -> list[float]:
+    """The Q-value of every action, exactly as the server computes them."""
+    test = _tests(_float32(observation))
+    literal = 0
+    for t, passed in enumerate(test):
+        literal |= 1 << (t if passed else TESTS + t)
+    votes = [0] * len(SUMS)
+    for include, weights in CLAUSES:
+        if include & ~literal == 0:
+            for s, w in enumerate(weights):
+                votes[s] += w
+    out = []
+    for (threshold, y_min, y_span, low, high), v in zip(SUMS, votes):
+        y = y_min + float(min(max(v, 0), threshold)) * y_span / threshold
+        out.append(low if y < low else (high if y > high else y))
+    q = []
+    for terms in Q_TERMS:
+        value = out[terms[0]]
+        for s in terms[1:]:
+            value += out[s]
+        q.append(value)
+    return q
+
+
+def act(observation: Sequence[float]) -> int:
+    """The action index: the largest Q-value, the lowest action on ties."""
+    q = q_values(observation)
+    best = 0
+    for a in range(1, len(q)):
+        if q[a] > q[best]:
+            best = a
+    return best
+"#,
+    );
+}
