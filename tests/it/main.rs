@@ -14,6 +14,7 @@ mod prune;
 mod remote;
 mod rl;
 mod selection;
+mod ship;
 mod stalled_store;
 mod support;
 mod sweeps;

@@ -1,11 +1,9 @@
 //! Compact policies over HTTP: limits enforced and bad ones refused, the policy served, acted and
-//! evaluated with, exported as Python and Rust that agree with the server, and kept across restarts
+//! evaluated with, exported as C, Rust and Python that agree with the server, and kept across restarts
 //! and export/import; with `selection.distill`, training ends with one that the agent serves when it
 //! plays as well as the machine; the full agent's explanations list only the clauses that carry its
 //! vote.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use rand::{Rng, SeedableRng};
@@ -74,32 +72,6 @@ fn observations(n: usize) -> Vec<[f32; 4]> {
                 rng.random_range(-3.5f32..3.5),
             ]
         })
-        .collect()
-}
-
-/// Runs `program` with one observation per stdin line (space separated); returns its output lines.
-fn run_lines(mut program: Command, observations: &[[f32; 4]]) -> Vec<usize> {
-    let mut child = program
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("the program starts");
-    {
-        let mut stdin = child.stdin.take().unwrap();
-        for o in observations {
-            writeln!(stdin, "{} {} {} {}", o[0], o[1], o[2], o[3]).unwrap();
-        }
-    }
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.trim().parse().unwrap())
         .collect()
 }
 
@@ -199,53 +171,32 @@ async fn a_compact_policy_is_built_within_its_limits_served_exported_and_kept() 
     );
     assert_eq!(evaluation["policy"], "compact");
 
-    // The exported Python and Rust decide as the server does.
-    let expected: Vec<usize> = obs.iter().map(|o| compact.act(o)).collect();
-    let python = reqwest::get(format!("{}{path}?format=python", app.base))
-        .await
-        .unwrap();
-    assert!(
-        python.headers()["content-type"]
-            .to_str()
-            .unwrap()
-            .starts_with("text/x-python")
-    );
-    let python = python.text().await.unwrap();
+    // The exported C, Rust and Python decide as the server does.
+    let expected: Vec<String> = obs.iter().map(|o| compact.act(o).to_string()).collect();
+    let states: Vec<Vec<f32>> = obs.iter().map(|o| o.to_vec()).collect();
     let work = TempDir::new("policy-code");
-    std::fs::write(work.0.join("policy.py"), &python).unwrap();
-    let mut program = Command::new("python3");
-    program.current_dir(&work.0).args([
-        "-c",
-        "import sys, policy\nfor line in sys.stdin:\n    print(policy.act([float(v) for v in line.split()]))",
-    ]);
-    assert_eq!(run_lines(program, &obs), expected, "python agrees");
-    let rust = reqwest::get(format!("{}{path}?format=rust", app.base))
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
-    std::fs::write(work.0.join("policy.rs"), &rust).unwrap();
-    std::fs::write(
-        work.0.join("main.rs"),
-        "mod policy;\nuse std::io::BufRead;\nfn main() {\n    for line in std::io::stdin().lock().lines() {\n        let obs: Vec<f64> = line.unwrap().split_whitespace().map(|v| v.parse().unwrap()).collect();\n        println!(\"{}\", policy::act(&obs));\n    }\n}\n",
-    )
-    .unwrap();
-    let compiled = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
-        .current_dir(&work.0)
-        .args(["--edition", "2024", "-O", "-o", "policy-bin", "main.rs"])
-        .output()
-        .unwrap();
-    assert!(
-        compiled.status.success(),
-        "{}",
-        String::from_utf8_lossy(&compiled.stderr)
-    );
-    assert_eq!(
-        run_lines(Command::new(work.0.join("policy-bin")), &obs),
-        expected,
-        "rust agrees"
-    );
+    for (format, content_type) in [
+        ("c", "text/x-c"),
+        ("rust", "text/x-rust"),
+        ("python", "text/x-python"),
+    ] {
+        let response = reqwest::get(format!("{}{path}?format={format}", app.base))
+            .await
+            .unwrap();
+        assert!(
+            response.headers()["content-type"]
+                .to_str()
+                .unwrap()
+                .starts_with(content_type)
+        );
+        let source = response.text().await.unwrap();
+        let decisions = match format {
+            "c" => crate::ship::run_c(&work.0, &source, false, &states).0,
+            "rust" => crate::ship::run_rust(&work.0, &source, false, &states),
+            _ => crate::ship::run_python(&work.0, &source, false, &states),
+        };
+        assert_eq!(decisions, expected, "{format} agrees");
+    }
 
     // Kept across a restart and carried by export/import.
     app.stop().await;

@@ -2,7 +2,10 @@
 //! `void clausal_q(const float obs[N], double q[A])`. No allocation, no libm, no headers beyond
 //! `<stdint.h>`; every threshold a float literal the compiler reads back exactly.
 
-use super::{About, Body, Program, VoteSum, comment_text, weight_bits};
+use super::{
+    About, Body, ClauseCode, ClauseTables, Program, VoteSum, comment_text, flat_cuts, signed_bits,
+    unsigned_bits,
+};
 
 /// A float32 as a C literal (the shortest decimal that reads back as the same float).
 fn float(x: f32) -> String {
@@ -54,9 +57,8 @@ pub fn source(program: &Program, about: &About) -> String {
         " * Observations are the environment's, in order, as float32; finite values only.\n */\n",
     );
     out.push_str("#include <stdint.h>\n\n");
-    let tests = program.tests.len();
     out.push_str(&format!(
-        "#define CLAUSAL_FEATURES {}\n#define CLAUSAL_ACTIONS {}\n#define CLAUSAL_TESTS {tests}\n\n",
+        "#define CLAUSAL_FEATURES {}\n#define CLAUSAL_ACTIONS {}\n",
         program.features.len(),
         program.actions.len()
     ));
@@ -67,7 +69,10 @@ pub fn source(program: &Program, about: &About) -> String {
         );
     }
     out.push('\n');
-    if tests > 0 {
+    let tests = program.tests.len();
+    let rules = matches!(program.body, Body::Rules { .. });
+    if rules && tests > 0 {
+        out.push_str(&format!("#define CLAUSAL_TESTS {tests}\n\n"));
         out.push_str("/* test[t] is 1 when the observation passes test t. */\n");
         out.push_str("static void clausal_tests(const float x[CLAUSAL_FEATURES], unsigned char test[CLAUSAL_TESTS])\n{\n");
         for (t, test) in program.tests.iter().enumerate() {
@@ -123,12 +128,11 @@ pub fn source(program: &Program, about: &About) -> String {
             ));
         }
         Body::Machine {
+            cuts,
             clauses,
             sums,
             q_terms,
-        } => {
-            machine(&mut out, program, clauses, sums, q_terms);
-        }
+        } => machine(&mut out, program, cuts, clauses, sums, q_terms),
     }
     out
 }
@@ -136,37 +140,91 @@ pub fn source(program: &Program, about: &About) -> String {
 fn machine(
     out: &mut String,
     program: &Program,
-    clauses: &[super::ClauseCode],
+    cuts: &[Vec<f32>],
+    clauses: &[ClauseCode],
     sums: &[VoteSum],
     q_terms: &[Vec<usize>],
 ) {
-    let tests = program.tests.len();
-    let words = (2 * tests).div_ceil(32).max(1);
+    let tables = ClauseTables::of(clauses);
+    let (flat, cut_starts) = flat_cuts(cuts);
+    let piece_bits = unsigned_bits(cuts.iter().map(Vec::len));
+    let feature_bits = unsigned_bits(std::iter::once(program.features.len()));
+    let start_bits = unsigned_bits(
+        tables
+            .starts
+            .iter()
+            .copied()
+            .chain(cut_starts.iter().copied()),
+    );
+    let weight_bits = signed_bits(clauses.iter().flat_map(|c| c.weights.iter().copied()));
     out.push_str(&format!(
-        "#define CLAUSAL_WORDS {words}\n#define CLAUSAL_CLAUSES {}\n#define CLAUSAL_SUMS {}\n\n",
+        "#define CLAUSAL_CLAUSES {}\n#define CLAUSAL_SUMS {}\n\n",
         clauses.len(),
         sums.len()
     ));
     if !clauses.is_empty() {
         out.push_str(
-            "/* Clause j fires when every literal its mask includes is true: literal t is \"test t passes\",\n \
-             * literal CLAUSAL_TESTS + t is \"test t fails\". */\n",
+            "/* Each feature's thresholds, ascending: CUT[CUT_START[f]] to CUT[CUT_START[f + 1] - 1]. A value's\n \
+             * piece is how many of its feature's thresholds it is at or above. */\n",
         );
-        out.push_str("static const uint32_t CLAUSE_INCLUDE[CLAUSAL_CLAUSES][CLAUSAL_WORDS] = {\n");
-        for (j, clause) in clauses.iter().enumerate() {
-            let mut mask = clause.include_words(tests, 32);
-            mask.resize(words, 0);
+        out.push_str(&format!(
+            "static const float CUT[{}] = {{\n",
+            flat.len().max(1)
+        ));
+        if flat.is_empty() {
+            out.push_str("    0.0f\n");
+        }
+        for (f, c) in cuts.iter().enumerate().filter(|(_, c)| !c.is_empty()) {
+            let values: Vec<String> = c.iter().map(|&x| float(x)).collect();
             out.push_str(&format!(
-                "    {}, /* {j}: {} */\n",
-                array(&mask, |w| format!("0x{w:08x}u")),
+                "    /* {} */ {},\n",
+                comment_text(&program.features[f]),
+                values.join(", ")
+            ));
+        }
+        out.push_str("};\n");
+        out.push_str(&format!(
+            "static const uint{start_bits}_t CUT_START[CLAUSAL_FEATURES + 1] = {};\n\n",
+            array(&cut_starts, |s| s.to_string())
+        ));
+        out.push_str(
+            "/* Clause j fires when every feature among its terms TERM[TERM_START[j]] to TERM[TERM_START[j + 1] - 1]\n \
+             * (grouped by feature) has its piece in one of that feature's terms, low to high inclusive. */\n",
+        );
+        out.push_str(&format!(
+            "typedef struct {{\n    uint{feature_bits}_t feature;\n    uint{piece_bits}_t low, high;\n}} clausal_term;\n\n"
+        ));
+        out.push_str(&format!(
+            "static const clausal_term TERM[{}] = {{\n",
+            tables.terms.len().max(1)
+        ));
+        if tables.terms.is_empty() {
+            out.push_str("    {0, 0, 0}\n");
+        }
+        for (j, clause) in clauses.iter().enumerate() {
+            let terms: Vec<String> = clause
+                .terms
+                .iter()
+                .map(|t| format!("{{{}, {}, {}}}", t.feature, t.low, t.high))
+                .collect();
+            let terms = if terms.is_empty() {
+                String::new()
+            } else {
+                format!("{}, ", terms.join(", "))
+            };
+            out.push_str(&format!(
+                "    {terms}/* {j}: {} */\n",
                 comment_text(&clause.text)
             ));
         }
         out.push_str("};\n");
-        let bits = weight_bits(clauses);
+        out.push_str(&format!(
+            "static const uint{start_bits}_t TERM_START[CLAUSAL_CLAUSES + 1] = {};\n\n",
+            array(&tables.starts, |s| s.to_string())
+        ));
         out.push_str("/* Each clause's weight in each vote sum. */\n");
         out.push_str(&format!(
-            "static const int{bits}_t CLAUSE_WEIGHT[CLAUSAL_CLAUSES][CLAUSAL_SUMS] = {{\n"
+            "static const int{weight_bits}_t CLAUSE_WEIGHT[CLAUSAL_CLAUSES][CLAUSAL_SUMS] = {{\n"
         ));
         for clause in clauses {
             out.push_str(&format!(
@@ -201,14 +259,22 @@ fn machine(
     if clauses.is_empty() {
         out.push_str("    (void)x;\n");
     } else {
-        out.push_str("    unsigned char test[CLAUSAL_TESTS];\n    uint32_t literal[CLAUSAL_WORDS] = {0};\n    int t, j, k;\n");
-        out.push_str("    clausal_tests(x, test);\n");
-        out.push_str("    for (t = 0; t < CLAUSAL_TESTS; t++) {\n");
-        out.push_str("        int l = test[t] ? t : CLAUSAL_TESTS + t;\n");
-        out.push_str("        literal[l / 32] |= (uint32_t)1 << (l % 32);\n    }\n");
-        out.push_str("    for (j = 0; j < CLAUSAL_CLAUSES; j++) {\n        int fires = 1;\n");
-        out.push_str("        for (k = 0; k < CLAUSAL_WORDS; k++) {\n");
-        out.push_str("            if (CLAUSE_INCLUDE[j][k] & ~literal[k]) {\n                fires = 0;\n                break;\n            }\n        }\n");
+        out.push_str(&format!(
+            "    uint{piece_bits}_t piece[CLAUSAL_FEATURES];\n    int f, j;\n    long k;\n"
+        ));
+        out.push_str(
+            "    for (f = 0; f < CLAUSAL_FEATURES; f++) {\n        k = (long)CUT_START[f];\n",
+        );
+        out.push_str("        while (k < (long)CUT_START[f + 1] && x[f] >= CUT[k]) k++;\n");
+        out.push_str(&format!(
+            "        piece[f] = (uint{piece_bits}_t)(k - (long)CUT_START[f]);\n    }}\n"
+        ));
+        out.push_str("    for (j = 0; j < CLAUSAL_CLAUSES; j++) {\n        int fires = 1;\n        long end = (long)TERM_START[j + 1];\n");
+        out.push_str("        k = (long)TERM_START[j];\n        while (fires && k < end) {\n");
+        out.push_str("            int feature = TERM[k].feature, inside = 0;\n");
+        out.push_str("            for (; k < end && TERM[k].feature == feature; k++) {\n");
+        out.push_str("                if (piece[feature] >= TERM[k].low && piece[feature] <= TERM[k].high) inside = 1;\n            }\n");
+        out.push_str("            fires = inside;\n        }\n");
         out.push_str("        if (fires) {\n            for (s = 0; s < CLAUSAL_SUMS; s++) votes[s] += CLAUSE_WEIGHT[j][s];\n        }\n    }\n");
     }
     out.push_str("    for (s = 0; s < CLAUSAL_SUMS; s++) {\n");

@@ -58,8 +58,19 @@ pub struct Test {
 impl Test {
     /// Whether an observation passes.
     pub fn passes(&self, obs: &[f32]) -> bool {
-        self.spans.iter().any(|s| s.contains(obs[self.feature]))
+        self.passes_value(obs[self.feature])
     }
+
+    /// Whether its feature's value `x` passes.
+    pub fn passes_value(&self, x: f32) -> bool {
+        self.spans.iter().any(|s| s.contains(x))
+    }
+}
+
+/// A feature's *piece* for a value: how many of its cuts (ascending) the value is at or above.
+/// Every test of the feature is constant on a piece, so a machine's clauses read pieces only.
+pub fn piece(cuts: &[f32], x: f32) -> usize {
+    cuts.partition_point(|&c| x >= c)
 }
 
 /// How a program's tests decide.
@@ -74,6 +85,8 @@ pub enum Body {
     },
     /// A Tsetlin machine's clauses.
     Machine {
+        /// Per feature, ascending, the cuts its clauses' tests change at: [`Program::cuts`].
+        cuts: Vec<Vec<f32>>,
         /// The clauses that can fire and carry a weight.
         clauses: Vec<ClauseCode>,
         /// The vote sums the clauses add to.
@@ -96,11 +109,24 @@ pub struct RuleCode {
     pub text: String,
 }
 
-/// A clause: the literals it includes and its weight in every vote sum.
+/// Pieces `low..=high` of a feature, one of the ranges a clause allows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Term {
+    /// The feature.
+    pub feature: usize,
+    /// The first piece allowed.
+    pub low: usize,
+    /// The last piece allowed.
+    pub high: usize,
+}
+
+/// A clause as the pieces it allows and its weight in every vote sum. It fires when every feature
+/// it constrains lies in one of its terms for that feature (terms grouped by feature, ascending);
+/// the AND of the literals it includes, each test being constant on a piece.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClauseCode {
-    /// `(test, negated)`: the test must pass, or (negated) must fail.
-    pub literals: Vec<(usize, bool)>,
+    /// The ranges of pieces allowed, grouped by feature; a feature without terms is free.
+    pub terms: Vec<Term>,
     /// Its weight in each vote sum (0 where it has none).
     pub weights: Vec<i64>,
     /// The clause as a rule, for people.
@@ -159,8 +185,14 @@ impl About {
     /// The lines every exported file opens with.
     pub fn lines(&self, program: &Program) -> Vec<String> {
         let size = match &program.body {
-            Body::Rules { rules, .. } => format!("{} rules", rules.len()),
-            Body::Machine { clauses, .. } => format!("{} clauses", clauses.len()),
+            Body::Rules { rules, .. } => {
+                format!("{} rules over {} tests", rules.len(), program.tests.len())
+            }
+            Body::Machine { clauses, cuts, .. } => format!(
+                "{} clauses over {} thresholds",
+                clauses.len(),
+                cuts.iter().map(Vec::len).sum::<usize>()
+            ),
         };
         let evaluation = self.evaluation.as_ref().map_or(
             "Not evaluated at this episode.".to_string(),
@@ -173,12 +205,8 @@ impl About {
         );
         vec![
             format!(
-                "Policy of Clausal agent {} for {}: {} ({size}, {} tests), at training episode {}.",
-                self.agent,
-                self.env,
-                self.policy,
-                program.tests.len(),
-                self.episode
+                "Policy of Clausal agent {} for {}: {} ({size}), at training episode {}.",
+                self.agent, self.env, self.policy, self.episode
             ),
             evaluation,
             format!("Features: {}.", program.features.join(", ")),
@@ -189,6 +217,9 @@ impl About {
         ]
     }
 }
+
+/// A clause's literals: `(test, negated)`, the test must pass or (negated) fail.
+type Literals = Vec<(usize, bool)>;
 
 /// Tests in the order first asked for, each kept once.
 #[derive(Default)]
@@ -301,7 +332,8 @@ impl Program {
         let spans = encoder.bit_spans();
         let meanings = encoder.meanings();
         let mut table = TestTable::default();
-        let mut clauses = Vec::new();
+        // Per clause: its literals as (test, negated), its weights and its text.
+        let mut included: Vec<(Literals, Vec<i64>, String)> = Vec::new();
         for part in &parts {
             for j in 0..part.bank.n_clauses() {
                 let weights = (part.weights)(j);
@@ -325,14 +357,21 @@ impl Program {
                         (test, l.negated)
                     })
                     .collect();
-                clauses.push(ClauseCode {
-                    literals,
-                    weights,
-                    text,
-                });
+                included.push((literals, weights, text));
             }
         }
         let (features, actions) = Self::frame(spec);
+        let cuts = cuts_of(&table.tests, features.len());
+        let clauses = included
+            .into_iter()
+            .filter_map(|(literals, weights, text)| {
+                Some(ClauseCode {
+                    terms: terms(&literals, &table.tests, &cuts)?,
+                    weights,
+                    text,
+                })
+            })
+            .collect();
         let mut input_cuts = vec![Vec::new(); features.len()];
         for (b, bit_spans) in spans.iter().enumerate() {
             input_cuts[meanings[b].feature].extend(bit_spans.iter().flat_map(Span::ends));
@@ -342,6 +381,7 @@ impl Program {
             actions,
             tests: table.tests,
             body: Body::Machine {
+                cuts,
                 clauses,
                 sums,
                 q_terms,
@@ -398,16 +438,13 @@ impl Program {
 
     /// Per feature, the values where some test's result can change, ascending, each once.
     pub fn cuts(&self) -> Vec<Vec<f32>> {
-        let mut cuts = vec![Vec::new(); self.features.len()];
-        for test in &self.tests {
-            cuts[test.feature].extend(test.spans.iter().flat_map(Span::ends));
-        }
-        sorted_cuts(cuts)
+        cuts_of(&self.tests, self.features.len())
     }
 
     /// Q-values of a machine program (none for rules), as the exported code computes them.
     pub fn q_values(&self, obs: &[f32]) -> Option<Vec<f64>> {
         let Body::Machine {
+            cuts,
             clauses,
             sums,
             q_terms,
@@ -415,14 +452,10 @@ impl Program {
         else {
             return None;
         };
-        let passed: Vec<bool> = self.tests.iter().map(|t| t.passes(obs)).collect();
+        let pieces: Vec<usize> = cuts.iter().zip(obs).map(|(c, &x)| piece(c, x)).collect();
         let mut votes = vec![0i64; sums.len()];
         for clause in clauses {
-            if clause
-                .literals
-                .iter()
-                .all(|&(t, negated)| passed[t] != negated)
-            {
+            if clause.fires(&pieces) {
                 votes
                     .iter_mut()
                     .zip(&clause.weights)
@@ -482,33 +515,119 @@ fn sorted_cuts(mut cuts: Vec<Vec<f32>>) -> Vec<Vec<f32>> {
     cuts
 }
 
-/// The literal of a test in a clause's include mask: `t` for "passes", `tests + t` for "fails".
-pub fn literal_index(test: usize, negated: bool, tests: usize) -> usize {
-    if negated { tests + test } else { test }
+/// Each feature's cuts: the ends of its tests' spans, ascending, each once.
+fn cuts_of(tests: &[Test], features: usize) -> Vec<Vec<f32>> {
+    let mut cuts = vec![Vec::new(); features];
+    for test in tests {
+        cuts[test.feature].extend(test.spans.iter().flat_map(Span::ends));
+    }
+    sorted_cuts(cuts)
+}
+
+/// The terms of a clause that includes `literals` (`(test, negated)`): per feature, the runs of
+/// pieces on which every literal of that feature is true; none when some feature has no such
+/// piece (the clause can never fire).
+fn terms(literals: &[(usize, bool)], tests: &[Test], cuts: &[Vec<f32>]) -> Option<Vec<Term>> {
+    let mut allowed: Vec<Option<Vec<bool>>> = vec![None; cuts.len()];
+    for &(t, negated) in literals {
+        let test = &tests[t];
+        let f = test.feature;
+        let pieces = allowed[f].get_or_insert_with(|| vec![true; cuts[f].len() + 1]);
+        for (p, ok) in pieces.iter_mut().enumerate() {
+            // Piece p holds the values from cut p − 1 (all values below the first cut for p = 0).
+            let x = if p == 0 { -f32::MAX } else { cuts[f][p - 1] };
+            if test.passes_value(x) == negated {
+                *ok = false;
+            }
+        }
+    }
+    let mut terms = Vec::new();
+    for (feature, pieces) in allowed.iter().enumerate() {
+        let Some(pieces) = pieces else { continue };
+        if pieces.iter().all(|&ok| ok) {
+            continue;
+        }
+        let before = terms.len();
+        let mut p = 0;
+        while p < pieces.len() {
+            if pieces[p] {
+                let low = p;
+                while p + 1 < pieces.len() && pieces[p + 1] {
+                    p += 1;
+                }
+                terms.push(Term {
+                    feature,
+                    low,
+                    high: p,
+                });
+            }
+            p += 1;
+        }
+        if terms.len() == before {
+            return None;
+        }
+    }
+    Some(terms)
 }
 
 impl ClauseCode {
-    /// Its include mask over the `2 · tests` literals, in words of `bits` bits.
-    pub fn include_words(&self, tests: usize, bits: usize) -> Vec<u64> {
-        let mut words = vec![0u64; (2 * tests).div_ceil(bits)];
-        for &(t, negated) in &self.literals {
-            let l = literal_index(t, negated, tests);
-            words[l / bits] |= 1 << (l % bits);
-        }
-        words
+    /// Whether it fires for an observation's pieces.
+    pub fn fires(&self, pieces: &[usize]) -> bool {
+        self.terms
+            .chunk_by(|a, b| a.feature == b.feature)
+            .all(|group| {
+                let p = pieces[group[0].feature];
+                group.iter().any(|t| (t.low..=t.high).contains(&p))
+            })
     }
 }
 
-/// The narrowest of 16, 32 and 64 bits that holds every clause weight.
-pub fn weight_bits(clauses: &[ClauseCode]) -> u32 {
+/// The narrowest of 8, 16, 32 and 64 bits whose signed integers hold every value.
+pub fn signed_bits(values: impl Iterator<Item = i64> + Clone) -> u32 {
     let fits = |bits: u32| {
         let max = (1i64 << (bits - 1)) - 1;
-        clauses
-            .iter()
-            .flat_map(|c| &c.weights)
-            .all(|&w| (-max - 1..=max).contains(&w))
+        values.clone().all(|w| (-max - 1..=max).contains(&w))
     };
-    [16, 32].into_iter().find(|&b| fits(b)).unwrap_or(64)
+    [8, 16, 32].into_iter().find(|&b| fits(b)).unwrap_or(64)
+}
+
+/// The narrowest of 8, 16 and 32 bits whose unsigned integers hold every value.
+pub fn unsigned_bits(values: impl Iterator<Item = usize>) -> u32 {
+    let max = values.max().unwrap_or(0);
+    [8, 16].into_iter().find(|&b| max < 1 << b).unwrap_or(32)
+}
+
+/// A machine's clauses as flat tables, the form the exported code reads: per clause the range of
+/// its terms (`starts[j]..starts[j + 1]`), and per term its feature and pieces.
+pub struct ClauseTables {
+    /// Where each clause's terms start, and the end of the last.
+    pub starts: Vec<usize>,
+    /// Every clause's terms, in order.
+    pub terms: Vec<Term>,
+}
+
+impl ClauseTables {
+    /// The tables of `clauses`.
+    pub fn of(clauses: &[ClauseCode]) -> Self {
+        let mut starts = vec![0];
+        let mut terms = Vec::new();
+        for clause in clauses {
+            terms.extend_from_slice(&clause.terms);
+            starts.push(terms.len());
+        }
+        Self { starts, terms }
+    }
+}
+
+/// Every feature's cuts in one list, and where each feature's start (plus the end of the last).
+pub fn flat_cuts(cuts: &[Vec<f32>]) -> (Vec<f32>, Vec<usize>) {
+    let mut starts = vec![0];
+    let mut flat = Vec::new();
+    for c in cuts {
+        flat.extend_from_slice(c);
+        starts.push(flat.len());
+    }
+    (flat, starts)
 }
 
 /// The text of a comment line, safe inside a C block comment and on one line.

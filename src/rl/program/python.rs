@@ -2,7 +2,7 @@
 //! `q_values(observation) -> list[float]`; the standard library only (`struct`, to read the
 //! observation as float32 as the server does).
 
-use super::{About, Body, ClauseCode, Program, VoteSum, literal_index};
+use super::{About, Body, ClauseCode, Program, VoteSum};
 
 /// A float32 as a Python float literal (exact: every float32 is a double).
 fn float(x: f32) -> String {
@@ -41,7 +41,7 @@ pub fn source(program: &Program, about: &About) -> String {
         out.push('\n');
     }
     out.push_str("Observations are the environment's, in order, rounded to float32; finite values only.\n\"\"\"\n\n");
-    out.push_str("import struct\nfrom typing import Sequence\n\n");
+    out.push_str("import bisect\nimport struct\nfrom typing import Sequence\n\n");
     out.push_str(&format!(
         "FEATURES = {}\nACTIONS = {}\n\n\n",
         list(&program.features, |f| format!("{f:?}")),
@@ -53,20 +53,20 @@ pub fn source(program: &Program, about: &About) -> String {
         "        raise ValueError(f\"expected {len(FEATURES)} values, got {len(observation)}\")\n",
     );
     out.push_str("    return [struct.unpack(\"f\", struct.pack(\"f\", float(v)))[0] for v in observation]\n\n\n");
-    out.push_str("def _tests(x: list[float]) -> list[bool]:\n    \"\"\"test[t] is True when the observation passes test t.\"\"\"\n    return [\n");
-    for (t, test) in program.tests.iter().enumerate() {
-        out.push_str(&format!(
-            "        {},  # {t}: {}\n",
-            test_expression(program, t),
-            test.text
-        ));
-    }
-    out.push_str("    ]\n\n\n");
     match &program.body {
         Body::Rules {
             rules,
             default_action,
         } => {
+            out.push_str("def _tests(x: list[float]) -> list[bool]:\n    \"\"\"test[t] is True when the observation passes test t.\"\"\"\n    return [\n");
+            for (t, test) in program.tests.iter().enumerate() {
+                out.push_str(&format!(
+                    "        {},  # {t}: {}\n",
+                    test_expression(program, t),
+                    test.text
+                ));
+            }
+            out.push_str("    ]\n\n\n");
             out.push_str("# (action, weight, tests that must pass), in the server's order.\nRULES: list[tuple[int, float, list[int]]] = [\n");
             for rule in rules {
                 out.push_str(&format!(
@@ -98,10 +98,11 @@ pub fn source(program: &Program, about: &About) -> String {
             );
         }
         Body::Machine {
+            cuts,
             clauses,
             sums,
             q_terms,
-        } => machine(&mut out, program, clauses, sums, q_terms),
+        } => machine(&mut out, program, cuts, clauses, sums, q_terms),
     }
     out
 }
@@ -109,23 +110,27 @@ pub fn source(program: &Program, about: &About) -> String {
 fn machine(
     out: &mut String,
     program: &Program,
+    cuts: &[Vec<f32>],
     clauses: &[ClauseCode],
     sums: &[VoteSum],
     q_terms: &[Vec<usize>],
 ) {
-    let tests = program.tests.len();
-    out.push_str(&format!("TESTS = {tests}\n"));
-    out.push_str("# (include mask over the literals, weight in each vote sum): literal t is \"test t passes\",\n# literal TESTS + t is \"test t fails\".\nCLAUSES: list[tuple[int, list[int]]] = [\n");
+    out.push_str("# Each feature's thresholds, ascending. A value's piece is how many of them it is at or above.\nCUTS: list[list[float]] = [\n");
+    for (f, c) in cuts.iter().enumerate() {
+        out.push_str(&format!(
+            "    {},  # {}\n",
+            list(c, |&x| float(x)),
+            program.features[f]
+        ));
+    }
+    out.push_str("]\n# Per clause: (terms, weight in each vote sum). It fires when every feature among its terms\n# (feature, low, high) has its piece in one of that feature's terms, low to high inclusive.\nCLAUSES: list[tuple[list[tuple[int, int, int]], list[int]]] = [\n");
     for (j, clause) in clauses.iter().enumerate() {
-        let literals: Vec<usize> = clause
-            .literals
-            .iter()
-            .map(|&(t, negated)| literal_index(t, negated, tests))
-            .collect();
-        let mask: Vec<String> = literals.iter().map(|l| format!("1 << {l}")).collect();
         out.push_str(&format!(
             "    ({}, {}),  # {j}: {}\n",
-            mask.join(" | "),
+            list(&clause.terms, |t| format!(
+                "({}, {}, {})",
+                t.feature, t.low, t.high
+            )),
             list(&clause.weights, |w| w.to_string()),
             clause.text
         ));
@@ -142,15 +147,20 @@ fn machine(
         list(q_terms, |t| list(t, |s| s.to_string()))
     ));
     out.push_str(
-        r#"def q_values(observation: Sequence[float]) -> list[float]:
+        r#"def _fires(terms: list[tuple[int, int, int]], piece: list[int]) -> bool:
+    inside: dict[int, bool] = {}
+    for feature, low, high in terms:
+        inside[feature] = inside.get(feature, False) or low <= piece[feature] <= high
+    return all(inside.values())
+
+
+def q_values(observation: Sequence[float]) -> list[float]:
     """The Q-value of every action, exactly as the server computes them."""
-    test = _tests(_float32(observation))
-    literal = 0
-    for t, passed in enumerate(test):
-        literal |= 1 << (t if passed else TESTS + t)
+    x = _float32(observation)
+    piece = [bisect.bisect_right(cuts, v) for cuts, v in zip(CUTS, x)]
     votes = [0] * len(SUMS)
-    for include, weights in CLAUSES:
-        if include & ~literal == 0:
+    for terms, weights in CLAUSES:
+        if _fires(terms, piece):
             for s, w in enumerate(weights):
                 votes[s] += w
     out = []

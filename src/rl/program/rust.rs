@@ -2,7 +2,9 @@
 //! machines, `pub fn q(x: &[f32; FEATURES]) -> [f64; ACTIONS]`. Constants only, no allocation; a
 //! crate of its own (`#![no_std]` at the top) or a module (drop that line).
 
-use super::{About, Body, ClauseCode, Program, VoteSum, weight_bits};
+use super::{
+    About, Body, ClauseCode, ClauseTables, Program, VoteSum, flat_cuts, signed_bits, unsigned_bits,
+};
 
 fn float(x: f32) -> String {
     format!("{x:?}_f32")
@@ -46,29 +48,32 @@ pub fn source(program: &Program, about: &About) -> String {
         "//! Observations are the environment's, in order, as float32; finite values only.\n\n",
     );
     out.push_str(&format!(
-        "/// Observation features.\npub const FEATURES: usize = {};\n/// Actions.\npub const ACTIONS: usize = {};\n/// Tests the decision reads.\nconst TESTS: usize = {};\n\n",
+        "/// Observation features.\npub const FEATURES: usize = {};\n/// Actions.\npub const ACTIONS: usize = {};\n\n",
         program.features.len(),
-        program.actions.len(),
-        program.tests.len()
+        program.actions.len()
     ));
     out.push_str(&format!(
         "/// The action names, by index.\npub const ACTION_NAMES: [&str; ACTIONS] = {};\n\n",
         list(&program.actions, |a| format!("{a:?}"))
     ));
-    out.push_str("/// `test[t]` is true when the observation passes test t.\n#[allow(unused_variables)]\nfn tests(x: &[f32; FEATURES]) -> [bool; TESTS] {\n    [\n");
-    for (t, test) in program.tests.iter().enumerate() {
-        out.push_str(&format!(
-            "        {}, // {t}: {}\n",
-            test_expression(program, t),
-            test.text
-        ));
-    }
-    out.push_str("    ]\n}\n\n");
     match &program.body {
         Body::Rules {
             rules,
             default_action,
         } => {
+            out.push_str(&format!(
+                "/// Tests the decision reads.\nconst TESTS: usize = {};\n\n",
+                program.tests.len()
+            ));
+            out.push_str("/// `test[t]` is true when the observation passes test t.\n#[allow(unused_variables)]\nfn tests(x: &[f32; FEATURES]) -> [bool; TESTS] {\n    [\n");
+            for (t, test) in program.tests.iter().enumerate() {
+                out.push_str(&format!(
+                    "        {}, // {t}: {}\n",
+                    test_expression(program, t),
+                    test.text
+                ));
+            }
+            out.push_str("    ]\n}\n\n");
             out.push_str("/// The action index for an observation.\npub fn act(x: &[f32; FEATURES]) -> usize {\n");
             out.push_str("    let test = tests(x);\n    let mut score = [0.0_f64; ACTIONS];\n    let mut fired = [false; ACTIONS];\n");
             out.push_str("    // The rules in the server's order; each adds its weight to its action's score.\n");
@@ -96,10 +101,11 @@ pub fn source(program: &Program, about: &About) -> String {
             ));
         }
         Body::Machine {
+            cuts,
             clauses,
             sums,
             q_terms,
-        } => machine(&mut out, program, clauses, sums, q_terms),
+        } => machine(&mut out, program, cuts, clauses, sums, q_terms),
     }
     out
 }
@@ -107,30 +113,56 @@ pub fn source(program: &Program, about: &About) -> String {
 fn machine(
     out: &mut String,
     program: &Program,
+    cuts: &[Vec<f32>],
     clauses: &[ClauseCode],
     sums: &[VoteSum],
     q_terms: &[Vec<usize>],
 ) {
-    let tests = program.tests.len();
-    let words = (2 * tests).div_ceil(64).max(1);
-    let bits = weight_bits(clauses);
+    let tables = ClauseTables::of(clauses);
+    let (flat, cut_starts) = flat_cuts(cuts);
+    let piece_bits = unsigned_bits(cuts.iter().map(Vec::len));
+    let weight_bits = signed_bits(clauses.iter().flat_map(|c| c.weights.iter().copied()));
     out.push_str(&format!(
-        "const WORDS: usize = {words};\nconst CLAUSES: usize = {};\nconst SUMS: usize = {};\n\n",
+        "const CLAUSES: usize = {};\nconst SUMS: usize = {};\n\n",
         clauses.len(),
         sums.len()
     ));
-    out.push_str("/// Clause j fires when every literal its mask includes is true: literal t is \"test t passes\",\n/// literal TESTS + t is \"test t fails\".\nconst CLAUSE_INCLUDE: [[u64; WORDS]; CLAUSES] = [\n");
-    for (j, clause) in clauses.iter().enumerate() {
-        let mut mask = clause.include_words(tests, 64);
-        mask.resize(words, 0);
+    out.push_str("/// Each feature's thresholds, ascending: `CUT[CUT_START[f]..CUT_START[f + 1]]`. A value's piece is how\n/// many of its feature's thresholds it is at or above.\n");
+    out.push_str(&format!("const CUT: [f32; {}] = [\n", flat.len()));
+    for (f, c) in cuts.iter().enumerate().filter(|(_, c)| !c.is_empty()) {
+        let values: Vec<String> = c.iter().map(|&x| float(x)).collect();
         out.push_str(&format!(
-            "    {}, // {j}: {}\n",
-            list(&mask, |w| format!("0x{w:016x}")),
-            clause.text
+            "    // {}\n    {},\n",
+            program.features[f],
+            values.join(", ")
         ));
     }
     out.push_str(&format!(
-        "];\n/// Each clause's weight in each vote sum.\nconst CLAUSE_WEIGHT: [[i{bits}; SUMS]; CLAUSES] = [\n"
+        "];\nconst CUT_START: [usize; FEATURES + 1] = {};\n\n",
+        list(&cut_starts, |s| s.to_string())
+    ));
+    out.push_str("/// Clause j fires when every feature among its terms `TERM[TERM_START[j]..TERM_START[j + 1]]` (grouped by\n/// feature) has its piece in one of that feature's terms `(feature, low, high)`, low to high inclusive.\n");
+    out.push_str(&format!(
+        "const TERM: [(usize, u{piece_bits}, u{piece_bits}); {}] = [\n",
+        tables.terms.len()
+    ));
+    for (j, clause) in clauses.iter().enumerate() {
+        let terms: Vec<String> = clause
+            .terms
+            .iter()
+            .map(|t| format!("({}, {}, {})", t.feature, t.low, t.high))
+            .collect();
+        out.push_str(&format!("    // {j}: {}\n", clause.text));
+        if !terms.is_empty() {
+            out.push_str(&format!("    {},\n", terms.join(", ")));
+        }
+    }
+    out.push_str(&format!(
+        "];\nconst TERM_START: [usize; CLAUSES + 1] = {};\n",
+        list(&tables.starts, |s| s.to_string())
+    ));
+    out.push_str(&format!(
+        "/// Each clause's weight in each vote sum.\nconst CLAUSE_WEIGHT: [[i{weight_bits}; SUMS]; CLAUSES] = [\n"
     ));
     for clause in clauses {
         out.push_str(&format!(
@@ -154,22 +186,52 @@ fn machine(
             list(sums, |s| double(value(s)))
         ));
     }
-    out.push_str("\n/// The Q-value of every action for an observation.\npub fn q(x: &[f32; FEATURES]) -> [f64; ACTIONS] {\n");
-    out.push_str("    let test = tests(x);\n    let mut literal = [0u64; WORDS];\n    for (t, &passed) in test.iter().enumerate() {\n");
-    out.push_str("        let l = if passed { t } else { TESTS + t };\n        literal[l / 64] |= 1 << (l % 64);\n    }\n");
-    out.push_str("    let mut votes = [0i64; SUMS];\n    for (include, weights) in CLAUSE_INCLUDE.iter().zip(CLAUSE_WEIGHT.iter()) {\n");
-    out.push_str("        if include.iter().zip(literal.iter()).all(|(i, l)| i & !l == 0) {\n");
-    out.push_str("            for (v, &w) in votes.iter_mut().zip(weights.iter()) {\n                *v += i64::from(w);\n            }\n        }\n    }\n");
-    out.push_str("    let mut out = [0.0_f64; SUMS];\n    for s in 0..SUMS {\n        let v = votes[s].clamp(0, SUM_T[s]) as f64;\n");
-    out.push_str("        out[s] = (SUM_Y_MIN[s] + v * SUM_Y_SPAN[s] / SUM_T[s] as f64).clamp(SUM_LOW[s], SUM_HIGH[s]);\n    }\n");
-    let terms: Vec<String> = q_terms
-        .iter()
-        .map(|t| {
-            let parts: Vec<String> = t.iter().map(|s| format!("out[{s}]")).collect();
-            parts.join(" + ")
-        })
-        .collect();
-    out.push_str(&format!("    [{}]\n}}\n\n", terms.join(", ")));
-    out.push_str("/// The action index for an observation: the largest Q-value, the lowest action on ties.\npub fn act(x: &[f32; FEATURES]) -> usize {\n");
-    out.push_str("    let q = q(x);\n    let mut best = 0;\n    for a in 1..ACTIONS {\n        if q[a] > q[best] {\n            best = a;\n        }\n    }\n    best\n}\n");
+    out.push_str(&format!(
+        r#"
+/// The Q-value of every action for an observation.
+pub fn q(x: &[f32; FEATURES]) -> [f64; ACTIONS] {{
+    let mut piece = [0u{piece_bits}; FEATURES];
+    for f in 0..FEATURES {{
+        let cuts = &CUT[CUT_START[f]..CUT_START[f + 1]];
+        piece[f] = cuts.iter().take_while(|&&c| x[f] >= c).count() as u{piece_bits};
+    }}
+    let mut votes = [0i64; SUMS];
+    for j in 0..CLAUSES {{
+        let terms = &TERM[TERM_START[j]..TERM_START[j + 1]];
+        let fires = terms.chunk_by(|a, b| a.0 == b.0).all(|group| {{
+            let p = piece[group[0].0];
+            group.iter().any(|&(_, low, high)| low <= p && p <= high)
+        }});
+        if fires {{
+            for (v, &w) in votes.iter_mut().zip(CLAUSE_WEIGHT[j].iter()) {{
+                *v += i64::from(w);
+            }}
+        }}
+    }}
+    let mut out = [0.0_f64; SUMS];
+    for s in 0..SUMS {{
+        let v = votes[s].clamp(0, SUM_T[s]) as f64;
+        out[s] = (SUM_Y_MIN[s] + v * SUM_Y_SPAN[s] / SUM_T[s] as f64).clamp(SUM_LOW[s], SUM_HIGH[s]);
+    }}
+    [{q}]
+}}
+
+/// The action index for an observation: the largest Q-value, the lowest action on ties.
+pub fn act(x: &[f32; FEATURES]) -> usize {{
+    let q = q(x);
+    let mut best = 0;
+    for a in 1..ACTIONS {{
+        if q[a] > q[best] {{
+            best = a;
+        }}
+    }}
+    best
+}}
+"#,
+        q = q_terms
+            .iter()
+            .map(|t| t.iter().map(|s| format!("out[{s}]")).collect::<Vec<_>>().join(" + "))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
 }
