@@ -326,21 +326,71 @@ paths:
       parameters:
         - name: format
           in: query
-          description: JSON, or a Python or Rust module with act(observation) -> action.
-          schema: {type: string, enum: [json, python, rust], default: json}
+          description: JSON, or C, Rust or Python source deciding as the server does (what /policy/export writes with policy=compact).
+          schema: {type: string, enum: [json, c, python, rust], default: json}
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "200":
-          description: The policy (JSON), or a module with act(observation) -> action (text/x-python, text/x-rust).
+          description: The policy (JSON), or a source file with act (text/x-c, text/x-python, text/x-rust).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/CompactPolicy"}
+            text/x-c: {schema: {type: string}}
             text/x-python: {schema: {type: string}}
             text/x-rust: {schema: {type: string}}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
+  /v1/agents/{id}/policy/export:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: exportPolicy
+      tags: [policies]
+      summary: "The served, compact or full policy as one dependency-free source file that decides exactly as the server does on finite float32 observations: C99 (int clausal_act(const float x[N]), and void clausal_q(const float x[N], double q[A]) for machines; no allocation, no libm), no_std Rust (act, q) or Python (act, q_values). Thresholds, clauses and weights are baked in; the file says the agent, its training episode and its evaluation."
+      parameters:
+        - {name: format, in: query, required: true, schema: {type: string, enum: [c, rust, python]}}
+        - {name: policy, in: query, description: "The policy the agent serves, its machine (full) or its compact policy.", schema: {type: string, enum: [served, full, compact], default: served}}
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: The source file, as an attachment (Content-Disposition names it).
+          content:
+            text/x-c: {schema: {type: string}}
+            text/x-rust: {schema: {type: string}}
+            text/x-python: {schema: {type: string}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {description: "No compact policy yet (no_policy), or the machine is an MLP (not_interpretable).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /v1/agents/{id}/verify:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    post:
+      operationId: verifyPolicy
+      tags: [policies]
+      summary: "Check a property of a policy on every observation in a box, exactly: the decision is constant between consecutive thresholds of the policy's input, so the box splits into finitely many cells and each is checked (cells no test the decision reads tells apart are checked once); no sampling. Answers holds, or a counterexample that act reproduces. CPU work on the blocking pool, cancelled with the request."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/VerifyRequest"}
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: The verdict.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Verification"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "408": {$ref: "#/components/responses/Timeout"}
+        "409": {description: "No compact policy yet (no_policy), or the machine is an MLP (not_interpretable).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {description: "A bad region (unknown feature, not [low, high], empty or inverted, not a float32), property (none or several, an unknown action, a margin for a compact policy) or max_cells, or a box with more cells to check than max_cells (the message says how many it has); error.field names it.", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/agents/{id}/prune:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
@@ -1872,6 +1922,52 @@ components:
         explain: {type: boolean, default: false}
         explain_top: {type: integer, minimum: 1, maximum: 1000, default: 5, description: "With explain: at most this many clauses per action (the fewest that carry 80 % of its vote)."}
         policy: {type: string, enum: [served, full, compact], default: served, description: "served: the policy the agent serves (its compact policy with selection.distill, see the agent's serves), full: its machine, compact: its compact policy."}
+    VerifyRequest:
+      type: object
+      additionalProperties: false
+      required: [property]
+      properties:
+        region:
+          type: object
+          description: "The box: feature name → [low, high], closed, null for an open end; a feature not named is unbounded. Values are read as float32, as act reads them."
+          additionalProperties:
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: [number, "null"], minimum: -3.4028234663852886e38, maximum: 3.4028234663852886e38}
+        property: {$ref: "#/components/schemas/VerifyProperty"}
+        policy: {type: string, enum: [served, full, compact], default: served}
+        max_cells: {type: integer, minimum: 1, maximum: 100000000, default: 10000000, description: "The most cells to check; a box with more is refused with 422."}
+    VerifyProperty:
+      type: object
+      additionalProperties: false
+      description: "Exactly one of: never (none of these actions, by name or index), always (this action), q_margin_at_least (machines: the greedy action's Q-value leads every other by at least this)."
+      properties:
+        never:
+          type: array
+          minItems: 1
+          items: {oneOf: [{type: string}, {type: integer, minimum: 0}]}
+        always: {oneOf: [{type: string}, {type: integer, minimum: 0}]}
+        q_margin_at_least: {type: number}
+    Verification:
+      type: object
+      required: [holds, cells, cells_checked, policy, episode, agent]
+      properties:
+        holds: {type: boolean}
+        cells: {type: integer, minimum: 1, description: "Cells the policy's input splits the box into (a machine's: its encoder's thresholds)."}
+        cells_checked: {type: integer, minimum: 1, description: "Cells checked: merged where no test the decision reads tells them apart; up to the counterexample when it fails."}
+        policy: {type: string, enum: [full, compact]}
+        episode: {type: integer, minimum: 0, description: "Training episode of the policy checked."}
+        agent: {type: string}
+        action_name: {type: string, description: "The counterexample's action."}
+        counterexample:
+          type: object
+          required: [observation, action]
+          properties:
+            observation: {type: array, items: {type: number}, description: "Inside the box; act on it takes action."}
+            action: {type: integer, minimum: 0}
+            q_values: {type: array, items: {type: number}}
+            margin: {type: number}
     BuildPolicyRequest:
       type: object
       additionalProperties: false

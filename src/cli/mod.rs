@@ -6,6 +6,7 @@ mod health_cmd;
 mod http;
 mod learning_cmd;
 mod serve_cmd;
+mod ship_cmd;
 mod sweep_cmd;
 mod train_cmd;
 mod train_output;
@@ -45,6 +46,11 @@ enum Command {
     Watch(watch_cmd::WatchArgs),
     /// Check that a server is up (exit 0) or not (exit 1).
     Health(health_cmd::HealthArgs),
+    /// Write a server's agent policy as dependency-free C, Rust or Python source.
+    ExportPolicy(ship_cmd::ExportArgs),
+    /// Check a property of a server's agent policy over a box of observations, exactly (exit 0
+    /// when it holds, 1 with the counterexample when it does not).
+    Verify(ship_cmd::VerifyArgs),
 }
 
 /// Runs the parsed command.
@@ -57,6 +63,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Serve(args) => serve_cmd::run(args),
         Command::Watch(args) => watch_cmd::run(args),
         Command::Health(args) => health_cmd::run(args),
+        Command::ExportPolicy(args) => ship_cmd::export(args),
+        Command::Verify(args) => ship_cmd::verify(args),
         Command::Openapi => {
             print!("{}", serve_cmd::OPENAPI);
             Ok(())

@@ -703,6 +703,62 @@ async fn bad_export_and_verify_requests_are_clear_4xx_and_change_nothing() {
         served(&agent, PolicyChoice::Full, &states)
     );
 
+    // The CLI: the same export, and verdicts as exit codes (an untrained machine ties everywhere,
+    // so it always pushes left, the lowest action).
+    let base = app.base.clone();
+    let cli = |args: Vec<String>| {
+        tokio::task::spawn_blocking(move || {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            crate::support::clausal(&args, None)
+        })
+    };
+    let out = cli(vec![
+        "export-policy".into(),
+        id.clone(),
+        "--format".into(),
+        "c".into(),
+        "--addr".into(),
+        base.clone(),
+    ])
+    .await
+    .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), c);
+    let verify_cli = |property: &[&str]| {
+        let mut args: Vec<String> =
+            vec!["verify".into(), id.clone(), "--addr".into(), base.clone()];
+        args.extend([
+            "--region".into(),
+            "pole_angle=0.1:0.2".into(),
+            "--region".into(),
+            "cart_velocity=:1".into(),
+        ]);
+        args.extend(property.iter().map(|p| p.to_string()));
+        cli(args)
+    };
+    let out = verify_cli(&["--always", "push_left"]).await.unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(answer["holds"], true, "{answer}");
+    let out = verify_cli(&["--never", "push_left"]).await.unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not hold"));
+    let out = verify_cli(&["--never", "jump"]).await.unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("422"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
     let (_, after) = app.get(&format!("/v1/agents/{id}")).await;
     assert_eq!(before, after, "refused requests change nothing");
     app.stop().await;
