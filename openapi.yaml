@@ -1960,14 +1960,16 @@ components:
         episode: {type: integer, minimum: 0, description: "Training episode of the policy checked."}
         agent: {type: string}
         action_name: {type: string, description: "The counterexample's action."}
-        counterexample:
-          type: object
-          required: [observation, action]
-          properties:
-            observation: {type: array, items: {type: number}, description: "Inside the box; act on it takes action."}
-            action: {type: integer, minimum: 0}
-            q_values: {type: array, items: {type: number}}
-            margin: {type: number}
+        counterexample: {$ref: "#/components/schemas/VerifyCounterexample"}
+    VerifyCounterexample:
+      type: object
+      description: An observation where the property fails.
+      required: [observation, action]
+      properties:
+        observation: {type: array, items: {type: number}, description: "Inside the box; act on it takes action."}
+        action: {type: integer, minimum: 0}
+        q_values: {type: array, items: {type: number}, description: "Machines: every action's Q-value there."}
+        margin: {type: number, description: "With q_margin_at_least: the greedy action's lead there."}
     BuildPolicyRequest:
       type: object
       additionalProperties: false

@@ -223,7 +223,7 @@ pub fn check(
     let mut obs: Vec<f32> = pieces.iter().map(|p| p[0]).collect();
     let mut cells_checked = 0u64;
     loop {
-        if cells_checked.is_multiple_of(65_536) && cancelled() {
+        if cells_checked.is_multiple_of(4096) && cancelled() {
             return None;
         }
         let decided = decide(&obs);

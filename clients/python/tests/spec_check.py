@@ -81,7 +81,7 @@ class SpecCheckingTransport(httpx.BaseTransport):
         """The contract, read once per session."""
         if cls._spec is None:
             # The spec's text media types (policy source code, SVG maps) are strings.
-            text = {media: as_text for media in ("text/x-python", "text/x-rust", "image/svg+xml")}
+            text = {media: as_text for media in ("text/x-c", "text/x-python", "text/x-rust", "image/svg+xml")}
             config = Config(extra_media_type_deserializers=text)
             cls._spec = OpenAPI.from_path(SPEC, config=config)
         return cls._spec

@@ -206,6 +206,7 @@ METHODS = [
     (clausal.Agent.build_policy,
      response_schema(AGENT + "/policy", "post", "200")),
     (clausal.Agent.export, response_schema(AGENT + "/export", "get", "200")),
+    (clausal.Agent.verify, response_schema(AGENT + "/verify", "post", "200")),
 ]
 
 

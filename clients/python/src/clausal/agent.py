@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast, overload
 
 from ._progress import progress_bar
@@ -29,6 +29,7 @@ if TYPE_CHECKING:
         ExportFile,
         Rollout,
         Status,
+        Verification,
     )
 
 #: Statuses of an agent whose training request is under way.
@@ -438,7 +439,7 @@ class Agent:
     def policy(self, format: Literal["json"] = ...) -> CompactPolicy: ...
 
     @overload
-    def policy(self, format: Literal["python", "rust"]) -> str: ...
+    def policy(self, format: Literal["c", "python", "rust"]) -> str: ...
 
     @overload
     def policy(self, format: str) -> CompactPolicy | str: ...
@@ -446,9 +447,47 @@ class Agent:
     def policy(self, format: str = "json") -> CompactPolicy | str:
         """``GET …/policy``: the compact policy as JSON (a
         :class:`~clausal.types.CompactPolicy`), or as source code (a string)
-        with ``format="python"`` or ``"rust"``."""
+        with ``format="c"``, ``"python"`` or ``"rust"``
+        (:meth:`export_policy` with ``policy="compact"``)."""
         answer: CompactPolicy | str = self.client.request(
             "GET", self._path("/policy"), params={"format": format})
+        return answer
+
+    def export_policy(self, format: Literal["c", "rust", "python"] = "c",
+                      policy: PolicyChoice = "served") -> str:
+        """``GET …/policy/export``: the policy as one dependency-free
+        source file that decides exactly as the server does: C99
+        (``clausal_act``, ``clausal_q``), ``no_std`` Rust or Python."""
+        source: str = self.client.request(
+            "GET", self._path("/policy/export"),
+            params={"format": format, "policy": policy})
+        return source
+
+    def verify(self, region: Mapping[str, Sequence[float | None]]
+               | None = None, *, never: Sequence[str | int] | None = None,
+               always: str | int | None = None,
+               q_margin_at_least: float | None = None,
+               policy: PolicyChoice = "served",
+               max_cells: int | None = None) -> Verification:
+        """``POST …/verify``: whether a property holds on every observation
+        in ``region`` (feature name → ``(low, high)``, ``None`` for an open
+        end; features not named are unbounded), checked exactly cell by
+        cell. Give one property: ``never`` (actions never taken),
+        ``always`` (the action always taken) or ``q_margin_at_least``
+        (machines: the greedy action's lead). A failing answer carries a
+        counterexample that :meth:`act` reproduces."""
+        named = {"never": list(never) if never is not None else None,
+                 "always": always, "q_margin_at_least": q_margin_at_least}
+        body: dict[str, Any] = {
+            "region": {name: list(bounds)
+                       for name, bounds in (region or {}).items()},
+            "property": {k: v for k, v in named.items() if v is not None},
+            "policy": policy,
+        }
+        if max_cells is not None:
+            body["max_cells"] = max_cells
+        answer: Verification = self.client.request(
+            "POST", self._path("/verify"), json=body)
         return answer
 
     def policy_map_svg(self, x: str | None = None, y: str | None = None,

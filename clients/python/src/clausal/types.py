@@ -331,6 +331,29 @@ class Decision(TypedDict):
     margin: NotRequired[Margin]
 
 
+class VerifyCounterexample(TypedDict):
+    """An observation where a verified property fails."""
+
+    observation: list[float]
+    action: int
+    q_values: NotRequired[list[float]]
+    margin: NotRequired[float]
+
+
+class Verification(TypedDict):
+    """``POST …/verify``: whether a property holds on every observation in
+    a box, checked cell by cell."""
+
+    holds: bool
+    cells: int
+    cells_checked: int
+    policy: Literal["full", "compact"]
+    episode: int
+    agent: str
+    action_name: NotRequired[str]
+    counterexample: NotRequired[VerifyCounterexample]
+
+
 class CompactFiredRule(TypedDict):
     """A compact policy's rule that fired."""
 
