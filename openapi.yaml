@@ -349,7 +349,7 @@ paths:
       tags: [policies]
       summary: "The served, compact or full policy as one dependency-free source file that decides exactly as the server does on finite float32 observations: C99 (int clausal_act(const float x[N]), and void clausal_q(const float x[N], double q[A]) for machines; no allocation, no libm), no_std Rust (act, q) or Python (act, q_values). Thresholds, clauses and weights are baked in; the file says the agent, its training episode and its evaluation."
       parameters:
-        - {name: format, in: query, required: true, schema: {type: string, enum: [c, rust, python]}}
+        - {name: format, in: query, required: true, description: "The language: C99, no_std Rust or Python.", schema: {type: string, enum: [c, rust, python]}}
         - {name: policy, in: query, description: "The policy the agent serves, its machine (full) or its compact policy.", schema: {type: string, enum: [served, full, compact], default: served}}
       responses:
         "500": {$ref: "#/components/responses/Internal"}

@@ -7,6 +7,7 @@ import { all, call, onTokenRefusal, setToken, token, tokenRefused } from "./api.
 import { attempt, el, fmt, label, toast } from "./dom.js";
 import { compactFrameText, policyPanel } from "./policy.js";
 import { policyMapPanel } from "./policy_map.js";
+import { verifyPanel } from "./verify.js";
 import { prunePanel } from "./prune.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
@@ -268,6 +269,7 @@ async function agentView(id, current) {
   const featureNames = (agent.config?.remote?.observations || []).map((f) => f.name);
   const embedded = agent.config?.remote ? null : (await all("/v1/environments")).find((e) => e.name === agent.env);
   const observationNames = featureNames.length ? featureNames : (embedded?.observations || []).map((f) => f.name);
+  const actionNames = agent.config?.remote?.actions || embedded?.actions || [];
   if (!current()) return; // the user has moved on: paint nothing
   mergeAgent(agent);
   // A remote agent's threshold is the one it declares (its env may share an embedded one's name).
@@ -393,7 +395,7 @@ async function agentView(id, current) {
     el("div", { class: "grid two" }, clausesPanel, replayPanel),
     policyCard.panel,
     ...[prunePanel(agent)].filter(Boolean),
-    policyMapPanel(id, observationNames));
+    el("div", { class: "grid two" }, policyMapPanel(id, observationNames), verifyPanel(id, observationNames, actionNames)));
 
   let chart, epsChart, rateChart, learningCharts;
   let rates = [];

@@ -1,5 +1,5 @@
 // The compact-policy card of an agent's page: its rules per action in physical units, the default
-// action, fidelity, both greedy evaluations, code export links, and a form that builds (or rebuilds)
+// action, fidelity, both greedy evaluations, code export links (C, Python, Rust), and a form that builds (or rebuilds)
 // the policy with rule and condition limits.
 
 import { call } from "./api.js";
@@ -35,6 +35,7 @@ export function policyPanel(agent, onBuilt) {
           `${r.rule} `, el("span", { class: "weight" }, `weight ${fmt(r.weight, 3)}`)))))),
       el("p", {}, el("strong", {}, policy.default_action_name), " when no rule fires"),
       el("p", { class: "muted" }, "Export: ",
+        el("a", { href: `/v1/agents/${agentId}/policy?format=c`, download: `policy-${agentId}.c` }, "C"), " · ",
         el("a", { href: `/v1/agents/${agentId}/policy?format=python`, download: `policy-${agentId}.py` }, "Python"), " · ",
         el("a", { href: `/v1/agents/${agentId}/policy?format=rust`, download: `policy-${agentId}.rs` }, "Rust")));
   };

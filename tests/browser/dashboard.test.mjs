@@ -1,6 +1,6 @@
 // Drives the dashboard in headless Chromium: create an agent, train it, watch the chart fill from the
-// WebSocket, open the clause panel, the rollout replay and the policy map, see the compact-policy card
-// follow the policy that training distils, check the console stays clean, and save screenshots of
+// WebSocket, open the clause panel, the rollout replay and the policy map, download the policy as C
+// and verify two properties of it, see the compact-policy card follow the policy that training distils, check the console stays clean, and save screenshots of
 // each view (laptop and phone widths). Then a remote agent: its badge (client connected or not, the
 // declared environment), its pause reason, the training and replay controls it has without a client,
 // a threshold it can never reach; and a server with a token, which the page says it needs.
@@ -171,6 +171,25 @@ test("the dashboard creates, trains, charts, explains and replays an agent", asy
     await page.waitForFunction(() => document.querySelector("#policy-map svg")?.getAttribute("data-y") === "pole_angular_velocity");
     assert.ok((await page.locator("#policy-map svg #cells rect").count()) > 0);
     await page.locator("#policy-map-panel").screenshot({ path: join(artifacts, "policy-map.png") });
+
+    // Ship and verify: the machine downloads as C; a margin every decision clears holds over a box,
+    // one none clears fails, with the counterexample drawn on the box's bars.
+    await page.locator("#ship-panel").scrollIntoViewIfNeeded();
+    await page.selectOption("#ship-policy", "full");
+    const [download] = await Promise.all([page.waitForEvent("download"), page.click("#export-download")]);
+    assert.match(download.suggestedFilename(), /\.c$/);
+    await page.selectOption("#verify-property", "q_margin_at_least");
+    await page.fill("#verify-margin", "0");
+    await page.fill("#region-low-2", "0.05");
+    await page.fill("#region-high-2", "0.2");
+    await page.click("#verify-button");
+    await page.waitForFunction(() => document.querySelector("#verify-result")?.textContent.startsWith("Holds"));
+    assert.equal(await page.locator("#verify-drawing rect.region").count(), 4);
+    await page.fill("#verify-margin", "1000000000");
+    await page.click("#verify-button");
+    await page.waitForFunction(() => document.querySelector("#verify-result")?.textContent.startsWith("Does not hold"));
+    assert.equal(await page.locator("#verify-drawing circle.counterexample").count(), 4);
+    await page.locator("#ship-panel").screenshot({ path: join(artifacts, "verify.png") });
     const agentPage = page.url();
 
     // Keyboard alone: tab to the compare link and follow it.
