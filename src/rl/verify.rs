@@ -189,17 +189,36 @@ pub struct Verdict {
     pub counterexample: Option<Counterexample>,
 }
 
-/// Per feature, the first value of every piece the box splits into along it at `cuts` (ascending).
+/// Per feature, one value of every piece the box splits into along it at `cuts` (ascending): each
+/// piece's first value, but for a piece that runs down without bound, a value a little below its
+/// top (any value of a piece decides alike; this one reads better than −3.4e38).
 pub fn pieces(cuts: &[Vec<f32>], region: &Region) -> Vec<Vec<f32>> {
     cuts.iter()
         .zip(&region.bounds)
         .map(|(cuts, bounds)| {
             let (low, high) = bounds.float32();
-            std::iter::once(low)
-                .chain(cuts.iter().copied().filter(|&c| c > low && c <= high))
-                .collect()
+            let inside: Vec<f32> = cuts
+                .iter()
+                .copied()
+                .filter(|&c| c > low && c <= high)
+                .collect();
+            let first = match (bounds.low, inside.first()) {
+                (None, Some(&top)) => below(top),
+                _ => low,
+            };
+            std::iter::once(first).chain(inside).collect()
         })
         .collect()
+}
+
+/// A float32 below `top` by about its size (at least 1): inside an unbounded piece that ends there.
+fn below(top: f32) -> f32 {
+    let v = (f64::from(top) - f64::from(top.abs()).max(1.0)) as f32;
+    if v < top && v >= -f32::MAX {
+        v
+    } else {
+        top.next_down()
+    }
 }
 
 /// Cells of a split box (saturating).

@@ -37,7 +37,11 @@ export function boxDrawing(features, region, counterexample) {
     const finite = [low, high, x].filter((v) => v !== null && Number.isFinite(v));
     let lo = finite.length ? Math.min(...finite) : -1;
     let hi = finite.length ? Math.max(...finite) : 1;
-    if (hi - lo < 1e-9) { lo -= 1; hi += 1; }
+    if (!(hi - lo > 1e-9 * Math.max(1, Math.abs(lo)))) {
+      const d = Math.max(1, Math.abs(lo) * 0.1);
+      lo -= d;
+      hi += d;
+    }
     const pad = (hi - lo) * 0.15;
     lo -= pad;
     hi += pad;
@@ -107,7 +111,7 @@ export function verifyPanel(agentId, features, actions) {
         result.textContent = `Holds on every observation in the box: ${cells}.`;
       } else {
         const c = answer.counterexample;
-        const where = features.map((name, i) => `${name} = ${c.observation[i]}`).join(", ");
+        const where = features.map((name, i) => `${name} = ${Number(c.observation[i].toPrecision(7))}`).join(", ");
         const lead = c.margin === undefined ? "" : ` (its Q-value leads by ${fmt(c.margin, 4)})`;
         result.textContent = `Does not hold: at ${where} the policy takes ${answer.action_name}${lead}; ${cells}.`;
       }
