@@ -1959,17 +1959,11 @@ components:
         policy: {type: string, enum: [full, compact]}
         episode: {type: integer, minimum: 0, description: "Training episode of the policy checked."}
         agent: {type: string}
-        action_name: {type: string, description: "The counterexample's action."}
-        counterexample: {$ref: "#/components/schemas/VerifyCounterexample"}
-    VerifyCounterexample:
-      type: object
-      description: An observation where the property fails.
-      required: [observation, action]
-      properties:
-        observation: {type: array, items: {type: number}, description: "Inside the box; act on it takes action."}
-        action: {type: integer, minimum: 0}
-        q_values: {type: array, items: {type: number}, description: "Machines: every action's Q-value there."}
-        margin: {type: number, description: "With q_margin_at_least: the greedy action's lead there."}
+        action_name: {type: string, description: "The action taken at the counterexample, by name."}
+        counterexample: {type: array, items: {type: number}, description: "Where the property fails: an observation inside the box; act on it takes action."}
+        action: {type: integer, minimum: 0, description: "The action taken at the counterexample."}
+        q_values: {type: array, items: {type: number}, description: "Machines: every action's Q-value at the counterexample."}
+        margin: {type: number, description: "With q_margin_at_least: the greedy action's lead at the counterexample."}
     BuildPolicyRequest:
       type: object
       additionalProperties: false

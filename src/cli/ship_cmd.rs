@@ -197,7 +197,7 @@ pub fn verify(args: VerifyArgs) -> Result<(), CliError> {
     } else {
         Err(format!(
             "the property does not hold: at {} the policy takes {}",
-            answer["counterexample"]["observation"], answer["action_name"]
+            answer["counterexample"], answer["action_name"]
         )
         .into())
     }

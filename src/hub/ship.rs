@@ -35,7 +35,7 @@ pub struct VerifyReport {
     pub policy: PolicyChoice,
     /// Its training episode (the snapshot's, or the compact policy's build).
     pub episode: u64,
-    /// The counterexample's action by name, when there is one.
+    /// The action taken at the counterexample, by name, when there is one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub action_name: Option<&'static str>,
 }
@@ -168,10 +168,7 @@ impl Agent {
         };
         let verdict = check(&pieces, cells, region, property, &mut *decide, cancelled)
             .ok_or(HubError::Cancelled)?;
-        let action_name = verdict
-            .counterexample
-            .as_ref()
-            .map(|c| spec.actions[c.action]);
+        let action_name = verdict.failure.as_ref().map(|c| spec.actions[c.action]);
         Ok(VerifyReport {
             verdict,
             policy,

@@ -159,11 +159,11 @@ pub fn margin(q: &[f64], action: usize) -> f64 {
     q[action] - other
 }
 
-/// An observation where the property fails.
+/// Where the property fails: an observation and the decision there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Counterexample {
+pub struct Failure {
     /// The observation, inside the asked box; `act` on it decides as reported.
-    pub observation: Vec<f64>,
+    pub counterexample: Vec<f64>,
     /// The action taken there.
     pub action: usize,
     /// Every action's Q-value there (machines).
@@ -185,8 +185,8 @@ pub struct Verdict {
     /// it holds, up to the counterexample when it does not.
     pub cells_checked: u64,
     /// Where it fails, when it does.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub counterexample: Option<Counterexample>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<Failure>,
 }
 
 /// Per feature, one value of every piece the box splits into along it at `cuts` (ascending): each
@@ -269,8 +269,8 @@ pub fn check(
                 holds: false,
                 cells,
                 cells_checked,
-                counterexample: Some(Counterexample {
-                    observation,
+                failure: Some(Failure {
+                    counterexample: observation,
                     action: decided.action,
                     q_values: decided.q_values,
                     margin,
@@ -285,7 +285,7 @@ pub fn check(
                     holds: true,
                     cells,
                     cells_checked,
-                    counterexample: None,
+                    failure: None,
                 });
             }
             f -= 1;

@@ -33,7 +33,7 @@ export function boxDrawing(features, region, counterexample) {
     "aria-label": "the verified box and its counterexample" });
   features.forEach((name, i) => {
     const [low, high] = region[name] || [null, null];
-    const x = counterexample ? counterexample.observation[i] : null;
+    const x = counterexample ? counterexample[i] : null;
     const finite = [low, high, x].filter((v) => v !== null && Number.isFinite(v));
     let lo = finite.length ? Math.min(...finite) : -1;
     let hi = finite.length ? Math.max(...finite) : 1;
@@ -110,9 +110,8 @@ export function verifyPanel(agentId, features, actions) {
       if (answer.holds) {
         result.textContent = `Holds on every observation in the box: ${cells}.`;
       } else {
-        const c = answer.counterexample;
-        const where = features.map((name, i) => `${name} = ${Number(c.observation[i].toPrecision(7))}`).join(", ");
-        const lead = c.margin === undefined ? "" : ` (its Q-value leads by ${fmt(c.margin, 4)})`;
+        const where = features.map((name, i) => `${name} = ${Number(answer.counterexample[i].toPrecision(7))}`).join(", ");
+        const lead = answer.margin === undefined ? "" : ` (its Q-value leads by ${fmt(answer.margin, 4)})`;
         result.textContent = `Does not hold: at ${where} the policy takes ${answer.action_name}${lead}; ${cells}.`;
       }
       drawing.replaceChildren(boxDrawing(features, region, answer.counterexample || null));

@@ -431,8 +431,7 @@ async fn verify(app: &TestApp, id: &str, body: Value) -> (u16, Value) {
 /// the reported action there (with the reported Q-values for a machine).
 async fn reproduces(app: &TestApp, id: &str, answer: &Value, region: &Value, policy: &str) {
     assert_eq!(answer["holds"], false, "{answer}");
-    let example = &answer["counterexample"];
-    let observation: Vec<f64> = serde_json::from_value(example["observation"].clone()).unwrap();
+    let observation: Vec<f64> = serde_json::from_value(answer["counterexample"].clone()).unwrap();
     let spec = app.hub.get(id).unwrap().spec();
     for (f, x) in observation.iter().enumerate() {
         if let Some([low, high]) = region
@@ -453,12 +452,12 @@ async fn reproduces(app: &TestApp, id: &str, answer: &Value, region: &Value, pol
         .await;
     assert_eq!(status, 200, "{decision}");
     assert_eq!(
-        decision["action"], example["action"],
+        decision["action"], answer["action"],
         "{answer} vs {decision}"
     );
     assert_eq!(decision["action_name"], answer["action_name"]);
-    if !example["q_values"].is_null() {
-        assert_eq!(decision["q_values"], example["q_values"]);
+    if !answer["q_values"].is_null() {
+        assert_eq!(decision["q_values"], answer["q_values"]);
     }
 }
 
@@ -526,14 +525,14 @@ async fn verification_is_exact_its_counterexamples_reproduce_and_a_refuted_prope
         "{refused}"
     );
 
-    // Properties a sample refutes are refuted, with a counterexample that reproduces; a property
+    // Properties a 10⁶-point sample refutes are refuted, with a counterexample that reproduces; a property
     // that holds is never contradicted by the sample.
     for (policy, agent) in [("full", &id), ("compact", &parent)] {
         let region = json!({
             "pole_angle": [0.02, 0.2095], "pole_angular_velocity": [-0.5, null],
             "cart_velocity": [-1.0, 1.0]
         });
-        let observations = sample(&region, 100_000);
+        let observations = sample(&region, 1_000_000);
         let choice = if policy == "full" {
             PolicyChoice::Full
         } else {
@@ -581,7 +580,7 @@ async fn verification_is_exact_its_counterexamples_reproduce_and_a_refuted_prope
             )
             .await;
             reproduces(&app, agent, &answer, &region, policy).await;
-            assert!(answer["counterexample"]["margin"].as_f64().unwrap() < 1e9);
+            assert!(answer["margin"].as_f64().unwrap() < 1e9);
         }
     }
     app.stop().await;

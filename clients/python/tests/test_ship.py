@@ -46,10 +46,9 @@ def test_export_and_verify(client: clausal.Client, tmp_path: Path) -> None:
         answer = agent.verify(region, q_margin_at_least=1e9)
         assert answer["holds"] is False
         assert answer["cells"] >= answer["cells_checked"] >= 1
-        example = answer["counterexample"]
-        again = agent.act(example["observation"], policy="full")
-        assert again["action"] == example["action"]
-        assert again["q_values"] == example.get("q_values")
+        again = agent.act(answer["counterexample"], policy="full")
+        assert again["action"] == answer["action"]
+        assert again["q_values"] == answer["q_values"]
         held = agent.verify(region, q_margin_at_least=0.0)
         assert held["holds"] is True
         try:

@@ -331,15 +331,6 @@ class Decision(TypedDict):
     margin: NotRequired[Margin]
 
 
-class VerifyCounterexample(TypedDict):
-    """An observation where a verified property fails."""
-
-    observation: list[float]
-    action: int
-    q_values: NotRequired[list[float]]
-    margin: NotRequired[float]
-
-
 class Verification(TypedDict):
     """``POST …/verify``: whether a property holds on every observation in
     a box, checked cell by cell."""
@@ -350,8 +341,11 @@ class Verification(TypedDict):
     policy: Literal["full", "compact"]
     episode: int
     agent: str
+    counterexample: NotRequired[list[float]]
+    action: NotRequired[int]
     action_name: NotRequired[str]
-    counterexample: NotRequired[VerifyCounterexample]
+    q_values: NotRequired[list[float]]
+    margin: NotRequired[float]
 
 
 class CompactFiredRule(TypedDict):
