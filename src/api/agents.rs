@@ -2,20 +2,18 @@
 //! explanations, clause summaries and rollouts.
 
 use axum::Json;
-use axum::extract::{FromRequestParts, Path, Query, State};
-use axum::http::request::Parts;
+use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
 use super::cursor::{PageParams, keyed_page, page};
 use super::errors::{ApiError, ApiJson, from_value};
+use super::extract::{ApiQuery, count};
 use super::idempotent;
 use crate::api::errors::ErrorCode;
-use crate::count::Count;
 use crate::env;
 use crate::hub::idempotency::KeyScope;
 use crate::hub::job::Whole;
@@ -25,20 +23,6 @@ use crate::hub::{Agent, AgentName, Hub, Once, StorageHealth, TrainRequest};
 use crate::rl::AgentConfig;
 use crate::rl::interpret::{ClauseOrder, DEFAULT_TOP};
 use crate::rl::presets::{self as preset_list, ResolveError};
-
-/// Query parameters whose rejections use the API's error shape.
-pub struct ApiQuery<T>(pub T);
-
-impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
-    type Rejection = ApiError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, ApiError> {
-        Query::<T>::from_request_parts(parts, state)
-            .await
-            .map(|Query(q)| ApiQuery(q))
-            .map_err(|e| ApiError::invalid(e.body_text()))
-    }
-}
 
 /// Query of `GET /v1/agents`: a page, optionally only one sweep's trial agents.
 #[derive(Debug, Deserialize)]
@@ -394,13 +378,6 @@ pub(super) struct EvaluateRequest {
     seed: Option<Whole>,
     #[serde(default)]
     policy: PolicyChoice,
-}
-
-/// A [`Count`] of `field`, or 422 naming it.
-pub(super) fn count(field: &str, n: u64) -> Result<usize, ApiError> {
-    Count::parse(field, n)
-        .map(Count::get)
-        .map_err(|e| ApiError::invalid(e.to_string()))
 }
 
 pub(super) async fn evaluate(

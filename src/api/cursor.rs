@@ -9,8 +9,8 @@ use base64::engine::general_purpose::URL_SAFE_NO_PAD as BASE64;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::agents::count;
 use super::errors::ApiError;
+use super::extract::count;
 
 /// `limit` and `cursor` of every list route.
 #[derive(Debug, Deserialize)]

@@ -11,6 +11,7 @@ mod cursor;
 pub mod dashboard;
 mod error_codes;
 pub mod errors;
+mod extract;
 mod idempotent;
 mod metrics;
 mod policy;

@@ -10,8 +10,8 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::AppState;
-use super::agents::ApiQuery;
 use super::errors::{ApiError, json_or_default};
+use super::extract::ApiQuery;
 use super::ship::{Language, source_file};
 use crate::hub::job::Whole;
 use crate::hub::serving::PolicyChoice;
@@ -32,7 +32,7 @@ pub(super) struct BuildRequest {
 }
 
 fn limit(value: Option<Whole>, default: usize, name: &str) -> Result<usize, ApiError> {
-    value.map_or(Ok(default), |Whole(n)| super::agents::count(name, n))
+    value.map_or(Ok(default), |Whole(n)| super::extract::count(name, n))
 }
 
 pub(super) async fn build(

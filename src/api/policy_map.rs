@@ -7,8 +7,8 @@ use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 
 use super::AppState;
-use super::agents::ApiQuery;
 use super::errors::ApiError;
+use super::extract::ApiQuery;
 use crate::hub::serving::PolicyChoice;
 use crate::rl::policy_map::DEFAULT_RESOLUTION;
 use crate::rl::policy_svg;

@@ -12,8 +12,8 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use super::AppState;
-use super::agents::ApiQuery;
 use super::errors::{ApiError, ApiJson};
+use super::extract::ApiQuery;
 use crate::hub::Agent;
 use crate::hub::job::Whole;
 use crate::hub::serving::PolicyChoice;

@@ -9,9 +9,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
-use super::agents::ApiQuery;
 use super::cursor::{PageParams, keyed_page};
 use super::errors::{ApiError, ApiJson, from_value};
+use super::extract::ApiQuery;
 use super::idempotent;
 use crate::api::errors::ErrorCode;
 use crate::hub::Once;

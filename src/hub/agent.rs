@@ -9,7 +9,6 @@ use serde::{Deserialize, Serialize};
 
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
-use super::prune::Derivation;
 use super::reason::Reason;
 use super::sweep::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
@@ -57,6 +56,15 @@ impl From<AgentName> for String {
     fn from(name: AgentName) -> Self {
         name.0
     }
+}
+
+/// Where an agent came from when it was derived from another.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Derivation {
+    /// The agent it was pruned from.
+    pub derived_from: String,
+    /// What the pruning did.
+    pub pruning: crate::rl::prune::PruneReport,
 }
 
 /// The policy that serving reads: an immutable copy of the approximator published by the trainer.

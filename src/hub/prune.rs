@@ -4,8 +4,7 @@
 
 use std::sync::Arc;
 
-use serde::{Deserialize, Serialize};
-
+pub use super::agent::Derivation;
 use super::agent::{Agent, AgentName};
 use super::compact::POLICY_EVAL_EPISODES;
 use super::{Arrival, Hub, HubError, TrainRequest};
@@ -14,15 +13,6 @@ use crate::rl::config::ValidConfig;
 use crate::rl::prune::{PruneError, PruneReport, check_budget, prune, pruned_config};
 use crate::rl::trainer::Checkpoint;
 use crate::rl::{Approximator, EvaluationReport, Trainer};
-
-/// Where an agent came from when it was derived from another.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Derivation {
-    /// The agent it was pruned from.
-    pub derived_from: String,
-    /// What the pruning did.
-    pub pruning: PruneReport,
-}
 
 /// Added to the agent's `eval_seed` for the seeds of a pruned agent's evaluation: apart from the
 /// parent's periodic evaluations (which chose the policy it serves) and from compact policies'.

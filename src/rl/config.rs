@@ -14,15 +14,7 @@ use crate::encode::EncoderConfig;
 use crate::env::{self, EnvSource, EnvSpec, RemoteDecl, RemoteLink};
 use crate::tm::{FeedbackRule, MAX_CLAUSES, MAX_THRESHOLD, TmConfig};
 
-/// A configuration error: the field (as a JSON path) and what is wrong.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct ConfigError {
-    /// Path of the offending field, e.g. `approximator.tm.clauses`.
-    pub field: String,
-    /// What is wrong and what is allowed.
-    pub message: String,
-}
+pub use super::config_error::ConfigError;
 
 fn error(field: &str, message: impl Into<String>) -> ConfigError {
     ConfigError {

@@ -1,6 +1,7 @@
 //! Q-learning with Tsetlin-machine (and MLP) approximators: the thesis's Algorithm 2 done right.
 //!
-//! * [`config`]: the agent configuration (JSON), its validation and eq. 4.1's Q range.
+//! * [`config`]: the agent configuration (JSON), its validation and eq. 4.1's Q range;
+//!   [`config_error`]: the error its parts report.
 //! * [`presets`]: named configurations (the thesis's agents, the DQN baseline, Clausal's best).
 //! * [`schedule`]: ε schedules (eq. 3.5, eq. 3.6, linear).
 //! * [`replay`]: uniform and prioritized replay, n-step returns.
@@ -27,6 +28,7 @@
 pub mod approximator;
 pub mod checkpoint;
 pub mod config;
+pub mod config_error;
 pub mod drift;
 pub mod eval;
 pub mod interpret;

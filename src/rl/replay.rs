@@ -20,7 +20,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::config::ConfigError;
+use super::config_error::ConfigError;
 use crate::tm::random::TmRng;
 
 /// Why a deserialized replay memory or n-step buffer does not fit its configuration.
