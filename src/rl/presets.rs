@@ -221,12 +221,11 @@ fn acrobot_dqn() -> AgentConfig {
     }
 }
 
-/// Tuned on training seeds 1–10 and confirmed on 11–20 only (`clausal bench learning cartpole-tm
-/// --seeds 1-10 --patch …`, see the README's learning results): a dueling pair — a value machine on
-/// [0, 130] (T = 5000) and a bank of advantages in [−10, 10] (T = 3000), 500 clauses each, 32
-/// thermometer bits per feature — with 5-step returns, a target synced every 100 updates, a replay
-/// memory of the last 5000 transitions (seeds 1–20: 20/20 solved at 50 000 steps, against 17/20 with
-/// 50 000; 2500–7500 all gave 20/20), and the best evaluated policy served (rl-zoo's best model).
+/// `cartpole-tm`: a dueling pair — a value machine on [0, 130] (T = 5000) and a bank of advantages in
+/// [−10, 10] (T = 3000), 500 clauses each, 32 thermometer bits per feature — with 5-step returns, a
+/// target synced every 100 updates, a replay memory of the last 5000 transitions, and the best
+/// evaluated policy served (rl-zoo's best model). Tuned on training seeds 1–20 only; the tuning runs
+/// are in docs/learning.md ("Why the presets are as they are").
 fn cartpole_tm() -> AgentConfig {
     let value = TmParams {
         clauses: 500,
@@ -277,11 +276,8 @@ fn cartpole_tm() -> AgentConfig {
 /// Found by a random search over 50 configurations and refined one change at a time (see the README's
 /// learning results): a discount of 0.995 with Q in [−300, 0], linear feedback, 20-step returns and
 /// little exploration; machines whose votes count down from Q = 0 (optimistic: an untried action looks
-/// best) and learn from the error of the value they predict. Those last two took tuning seeds 1–10
-/// from 2/10 at ≥ −110 (mean −117.0) to 9/10 (mean −101.8), and gave 10/10 on seeds 11–20 (mean
-/// −102.8): with CAIR's error, in which empty clauses vote, the bootstrapped targets (read from
-/// predictions, where they do not) sat below what the machines were fit toward by the empty clauses'
-/// weight, and Q sank to the bottom of its range.
+/// best) and learn from the error of the value they predict (docs/learning.md, "Why the presets are
+/// as they are", has the tuning runs behind those two).
 fn mountaincar_tm() -> AgentConfig {
     AgentConfig {
         env: "MountainCar-v0".into(),
@@ -348,20 +344,15 @@ const AVERAGED_SNAPSHOTS: u32 = 10;
 /// `acrobot-tm`: [`auto_tm`]'s derivation for Acrobot-v1 (1500 clauses per action, T = 7500, s = 3,
 /// linear feedback, optimistic, learning from predicted error, Q in [−99.3, 0], 20-step returns,
 /// advantage learning with κ = 0.9, a target copy every 250 batches), with three changes found on
-/// training seeds 1–8 only (docs/learning.md):
+/// training seeds 1–8 only (docs/learning.md has the runs, under "Why the presets are as they are"
+/// and the acrobot-tm sections):
 ///
 /// * its 48 thermometer bits per velocity span [`ACROBOT_TM_VELOCITY_RANGES`], the swings a
 ///   swinging-up policy makes, instead of the declared ±4π and ±9π, so the bits sit where the
 ///   decisions are (the angles keep their declared [−1, 1]);
 /// * exploration ends at ε = 0.05 instead of 0.01;
 /// * it serves a compact policy of at most 4 rules per action (`selection.distill`) when that plays
-///   at least as well as its machine: on tuning seeds 1–8 the rules beat the machine on 5 of 8, mean
-///   −82.5 against −85.3 over the builds' 100 evaluation episodes.
-///
-/// Advantage learning is what made Acrobot learnable: it widens the small differences between the
-/// torques' Q-values that decide the action (seeds 1–4 at 100 000 steps, with a target every 250
-/// batches and 24 bits: mean −105.2 and 0/4 at ≥ −100 without it, −92.5 and 4/4 with it; with 48 bits
-/// −86.5, 4/4). The first two changes took seeds 1–8 from −86.2 to −84.2 (8/8 at ≥ −100).
+///   at least as well as its machine.
 ///
 /// Everything else is [`auto_tm`]'s, so a change to the derivation changes this preset too: re-measure it.
 fn acrobot_tm() -> AgentConfig {
@@ -422,12 +413,10 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   both; otherwise 24 bits per feature at the quantiles of 5000 warm-up observations. Bits spread
 ///   evenly over declared bounds also cover what is never visited (Acrobot-v1's velocity bounds are
 ///   far wider than its swings), so they get twice as many; quantile bits sit where the observations
-///   are (on CartPole-v1's tuning seeds 48 of them first solved no sooner than 24 — a median of
-///   65 000 steps against 64 000 — at twice the time per step).
+///   are.
 /// * Machines: an integer-weighted RTM per action of 250 clauses per observation feature (1000 to
 ///   2000), T = 5 × clauses, s = 3, linear feedback, counting down from the top of the Q range
-///   (optimistic) and learning from the error of the value they predict — the two choices that
-///   took `mountaincar-tm` from 2/10 to 9/10 on its tuning seeds.
+///   (optimistic) and learning from the error of the value they predict, as `mountaincar-tm` does.
 /// * Q range: [`derived_q_range`] for the discount (0.99 unless the request gives its own).
 /// * Learning: 20-step returns, advantage learning with an action gap of 0.9 (targets lowered by
 ///   0.9 × what an action loses against the greedy one, so the small differences between actions'
@@ -439,9 +428,10 @@ pub fn derived_q_range(spec: &EnvSpec, gamma: f64) -> [f64; 2] {
 ///   `keep_best` is off, the learner acts with the pool of its last 10 snapshots, one every 10
 ///   episodes, as `cartpole-tm` and `mountaincar-tm` do (fewer when ten would outgrow an agent's
 ///   clause limits, [`ApproximatorConfig::max_pooled_snapshots`]: an environment with many actions;
-///   1 is no averaging). On the tuning seeds 1–10 with `keep_best` off that
-///   held 54–100 % of the evaluations after the first at the threshold there on every seed of all
-///   three embedded environments, where the learner alone collapses (docs/learning.md).
+///   1 is no averaging).
+///
+/// The tuning runs behind each choice (seeds 1–20 only) are in docs/learning.md, "Why the presets
+/// are as they are".
 ///
 /// `gamma` is the discount the Q range is derived for (the configuration's own).
 pub fn auto_tm(env: &str, remote: Option<RemoteDecl>, spec: &EnvSpec, gamma: f64) -> AgentConfig {
