@@ -1,7 +1,8 @@
 //! Checkpoint size and write time for a CartPole agent with 2000 clauses per action: serializing the
 //! trainer (with and without its replay memory of 20 000 transitions) and committing it to SQLite.
 
-use clausal::hub::Recorder;
+use clausal::hub::{Record, Recorder};
+use clausal::rl::AgentConfig;
 use clausal::rl::{Trainer, presets};
 use divan::Bencher;
 
@@ -35,17 +36,23 @@ fn serialize_and_commit(bencher: Bencher, replay: bool) {
     let trainer = trained();
     let dir = std::env::temp_dir().join(format!("clausal-bench-{}", std::process::id()));
     let store = clausal::store::Store::open(&dir).unwrap();
-    store.agent_created(
-        "bench",
-        None,
-        None,
-        None,
-        trainer.config(),
-        clausal::timestamp::Timestamp::now(),
-    );
+    store.record(Record::AgentCreated {
+        id: "bench".into(),
+        name: None,
+        preset: None,
+        sweep: None,
+        config: Box::new(AgentConfig::clone(trainer.config())),
+        created_at: clausal::timestamp::Timestamp::now(),
+    });
     bencher.bench_local(|| {
         let data = std::sync::Arc::new(trainer.checkpoint(replay).to_bytes());
-        store.checkpoint("bench", trainer.episodes(), trainer.steps(), None, data);
+        store.record(Record::Checkpoint {
+            id: "bench".into(),
+            episodes: trainer.episodes(),
+            steps: trainer.steps(),
+            job: None,
+            data,
+        });
         store.flush().expect("stored");
     });
     store.close();

@@ -10,18 +10,17 @@ use std::time::Instant;
 
 use clap::{ArgGroup, Args};
 use clausal::env;
-use clausal::hub::prune::{Derivation, PruneRequest};
+use clausal::hub::prune::PruneRequest;
 use clausal::hub::repository::RepositoryError;
 use clausal::hub::serving::PolicyChoice;
-use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use clausal::hub::sweep::SweepRecord;
 use clausal::hub::{
-    AgentName, AgentRecord, Budget, Hub, HubOptions, Job, NullRecorder, Recorder, Repository,
+    AgentName, AgentRecord, Budget, Hub, HubOptions, NullRecorder, Record, Recorder, Repository,
     Status, StorageError, StorageHealth, TrainRequest,
 };
-use clausal::rl::policy::{CompactPolicy, Limits};
-use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport, ValidConfig, presets};
+use clausal::rl::policy::Limits;
+use clausal::rl::{AgentConfig, ValidConfig, presets};
 use clausal::store::Store;
-use clausal::timestamp::Timestamp;
 use serde_json::json;
 
 use super::CliError;
@@ -160,96 +159,22 @@ impl Printer {
 }
 
 impl Recorder for Printer {
-    fn agent_created(
-        &self,
-        id: &str,
-        name: Option<&str>,
-        preset: Option<&str>,
-        sweep: Option<&SweepTag>,
-        config: &AgentConfig,
-        created_at: Timestamp,
-    ) {
-        self.store()
-            .agent_created(id, name, preset, sweep, config, created_at);
-    }
-
-    fn status(
-        &self,
-        id: &str,
-        status: Status,
-        reason: Option<&clausal::hub::reason::Reason>,
-        job: Option<&Job>,
-        episodes: u64,
-        steps: u64,
-    ) {
-        self.store()
-            .status(id, status, reason, job, episodes, steps);
-    }
-
-    fn episode(&self, id: &str, report: &EpisodeReport) {
-        match &self.output {
-            Output::Json => Self::line("episode", report),
-            Output::Progress(progress) => progress
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .update(report),
-            Output::Quiet => {}
+    fn record(&self, record: Record) {
+        match &record {
+            Record::Episode { report, .. } => match &self.output {
+                Output::Json => Self::line("episode", report),
+                Output::Progress(progress) => progress
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .update(report),
+                Output::Quiet => {}
+            },
+            Record::Evaluation { report, .. } if matches!(self.output, Output::Json) => {
+                Self::line("evaluation", report)
+            }
+            _ => {}
         }
-        self.store().episode(id, report);
-    }
-
-    fn policy(&self, id: &str, policy: &CompactPolicy) {
-        self.store().policy(id, policy);
-    }
-
-    fn derivation(&self, id: &str, derivation: &Derivation) {
-        self.store().derivation(id, derivation);
-    }
-
-    fn evaluation(&self, id: &str, report: &EvaluationReport) {
-        if let Output::Json = self.output {
-            Self::line("evaluation", report);
-        }
-        self.store().evaluation(id, report);
-    }
-
-    fn checkpoint(
-        &self,
-        id: &str,
-        episodes: u64,
-        steps: u64,
-        job: Option<&Job>,
-        data: Arc<Vec<u8>>,
-    ) {
-        self.store().checkpoint(id, episodes, steps, job, data);
-    }
-
-    fn truncate(&self, id: &str, episodes: u64) {
-        self.store().truncate(id, episodes);
-    }
-
-    fn deleted(&self, id: &str) {
-        self.store().deleted(id);
-    }
-
-    fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp) {
-        self.store().sweep_created(id, spec, created_at);
-    }
-
-    fn sweep_trial(&self, id: &str, index: usize, state: &TrialState) {
-        self.store().sweep_trial(id, index, state);
-    }
-
-    fn sweep_status(&self, id: &str, status: SweepStatus) {
-        self.store().sweep_status(id, status);
-    }
-
-    fn sweep_deleted(&self, id: &str) {
-        self.store().sweep_deleted(id);
-    }
-
-    fn sweep_cluster(&self, id: &str, cluster: &ClusterJob) {
-        self.store().sweep_cluster(id, cluster);
+        self.store().record(record);
     }
 
     fn flush(&self) -> Result<(), StorageError> {

@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use super::agent::Agent;
+use super::repository::Record;
 use super::{Hub, HubError, HubInner};
 use crate::rl::policy::{CompactPolicy, Limits, distill};
 
@@ -58,7 +59,10 @@ fn build(
     policy.built_at_episode = snapshot.episodes;
     let policy = Arc::new(policy);
     agent.keep_policy(policy.clone());
-    hub.recorder.policy(agent.id(), &policy);
+    hub.recorder.record(Record::Policy {
+        id: agent.id().to_string(),
+        policy: policy.clone(),
+    });
     Ok(policy)
 }
 

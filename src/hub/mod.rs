@@ -36,11 +36,12 @@ pub use events::{BusEvent, EventBus};
 pub use job::{Budget, Job, TrainRequest};
 pub use lifecycle::{Refusal, Status, Trigger};
 pub use repository::{
-    AgentRecord, CheckpointRecord, NullRecorder, Recorder, Repository, StorageError, StorageHealth,
+    AgentRecord, CheckpointRecord, NullRecorder, Record, Recorder, Repository, StorageError,
+    StorageHealth,
 };
 
 use crate::rl::policy::CompactPolicy;
-use crate::rl::{CheckpointError, ConfigError, Trainer, ValidConfig};
+use crate::rl::{AgentConfig, CheckpointError, ConfigError, Trainer, ValidConfig};
 use crate::timestamp::Timestamp;
 use crate::tm::random::TmRng;
 use agent::{AgentParts, History};
@@ -435,7 +436,7 @@ impl Hub {
             .keys
             .finish(scope, key, id_of(&made), Timestamp::now());
         claimed.made = true;
-        self.inner.recorder.idempotency_key(&record);
+        self.inner.recorder.record(Record::IdempotencyKey(record));
         Ok(Once::Made(made))
     }
 
@@ -550,24 +551,34 @@ impl Hub {
         drop(agents);
         let recorder = &self.inner.recorder;
         let failed_before = recorder.health().failed_writes;
-        recorder.agent_created(
-            agent.id(),
-            agent.name(),
-            agent.preset(),
-            agent.sweep(),
-            agent.config(),
-            agent.created_at(),
-        );
+        let id = || agent.id().to_string();
+        recorder.record(Record::AgentCreated {
+            id: id(),
+            name: agent.name().map(String::from),
+            preset: agent.preset().map(String::from),
+            sweep: agent.sweep().cloned(),
+            config: Box::new(AgentConfig::clone(agent.config())),
+            created_at: agent.created_at(),
+        });
         if let Some(derivation) = agent.derivation() {
-            recorder.derivation(agent.id(), derivation);
+            recorder.record(Record::Derivation {
+                id: id(),
+                derivation: Box::new(derivation.clone()),
+            });
         }
         agent.read_history(|h| {
-            h.episodes
-                .iter()
-                .for_each(|e| recorder.episode(agent.id(), e));
-            h.evaluations
-                .iter()
-                .for_each(|e| recorder.evaluation(agent.id(), e));
+            h.episodes.iter().for_each(|e| {
+                recorder.record(Record::Episode {
+                    id: id(),
+                    report: e.clone(),
+                })
+            });
+            h.evaluations.iter().for_each(|e| {
+                recorder.record(Record::Evaluation {
+                    id: id(),
+                    report: e.clone(),
+                })
+            });
         });
         agent.with_parked_trainer(|t| worker::save_checkpoint(&self.inner, &agent, t, None));
         if let Err(e) = stored_since(recorder.as_ref(), failed_before) {
@@ -577,7 +588,7 @@ impl Hub {
                 .write()
                 .unwrap_or_else(PoisonError::into_inner)
                 .retain(|a| a.id() != agent.id());
-            recorder.deleted(agent.id());
+            recorder.record(Record::Deleted { id: id() });
             return Err(e.into());
         }
         worker::announce(&self.inner, &agent, &agent.state());
@@ -646,7 +657,10 @@ impl Hub {
         let at = trainer.episodes();
         episodes.retain(|e| e.episode <= at);
         evaluations.retain(|e| e.after_episode <= at);
-        self.inner.recorder.truncate(&id, at);
+        self.inner.recorder.record(Record::Truncate {
+            id: id.clone(),
+            episodes: at,
+        });
         // The checkpoint's job matches its counters; without one, a job recorded with the status (an
         // agent queued again after its last checkpoint, or before its first) is still to be done.
         let job = job.or(recorded_job);
@@ -688,15 +702,9 @@ impl Hub {
             .write()
             .unwrap_or_else(PoisonError::into_inner)
             .push(agent.clone());
-        let state = agent.state();
-        self.inner.recorder.status(
-            agent.id(),
-            state.status,
-            state.reason.as_ref(),
-            state.job.as_ref(),
-            state.episodes,
-            state.steps,
-        );
+        self.inner
+            .recorder
+            .record(worker::status_record(&agent, &agent.state()));
         Ok(agent)
     }
 
@@ -745,7 +753,9 @@ impl Hub {
             .write()
             .unwrap_or_else(PoisonError::into_inner)
             .retain(|a| a.id() != id);
-        self.inner.recorder.deleted(id);
+        self.inner
+            .recorder
+            .record(Record::Deleted { id: id.to_string() });
         self.inner.notify_changes();
         Ok(())
     }

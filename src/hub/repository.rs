@@ -4,10 +4,10 @@
 
 use std::sync::Arc;
 
+use super::agent::Derivation;
 use super::idempotency::KeyRecord;
 use super::job::Job;
 use super::lifecycle::Status;
-use super::prune::Derivation;
 use super::reason::Reason;
 use super::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
 use crate::rl::policy::CompactPolicy;
@@ -64,61 +64,162 @@ pub struct AgentRecord {
     pub derivation: Option<Derivation>,
 }
 
-/// A sink for everything that must survive a restart. Every method queues work and returns at once.
-pub trait Recorder: Send + Sync {
+/// One thing that must survive a restart: a new stored thing is a variant here and one arm of the
+/// store's `apply`.
+#[derive(Debug, Clone)]
+pub enum Record {
     /// A new agent.
-    fn agent_created(
-        &self,
-        id: &str,
-        name: Option<&str>,
-        preset: Option<&str>,
-        sweep: Option<&SweepTag>,
-        config: &AgentConfig,
+    AgentCreated {
+        /// Its id.
+        id: String,
+        /// Optional name.
+        name: Option<String>,
+        /// Preset it was made from.
+        preset: Option<String>,
+        /// The sweep trial it runs, if any.
+        sweep: Option<SweepTag>,
+        /// Configuration.
+        config: Box<AgentConfig>,
+        /// When it was created.
         created_at: Timestamp,
-    );
+    },
     /// A status change with the agent's counters and its job.
-    fn status(
-        &self,
-        id: &str,
+    Status {
+        /// The agent.
+        id: String,
+        /// Its new status.
         status: Status,
-        reason: Option<&Reason>,
-        job: Option<&Job>,
+        /// Why, when the server set it.
+        reason: Option<Reason>,
+        /// The job under way.
+        job: Option<Job>,
+        /// Training episodes completed.
         episodes: u64,
+        /// Environment steps completed.
         steps: u64,
-    );
+    },
     /// A finished training episode.
-    fn episode(&self, id: &str, report: &EpisodeReport);
+    Episode {
+        /// The agent.
+        id: String,
+        /// The episode.
+        report: EpisodeReport,
+    },
     /// A greedy evaluation.
-    fn evaluation(&self, id: &str, report: &EvaluationReport);
+    Evaluation {
+        /// The agent.
+        id: String,
+        /// The evaluation.
+        report: EvaluationReport,
+    },
     /// A newly built compact policy.
-    fn policy(&self, id: &str, policy: &CompactPolicy);
+    Policy {
+        /// The agent.
+        id: String,
+        /// The policy.
+        policy: Arc<CompactPolicy>,
+    },
     /// Where a new agent was derived from (recorded right after it was created).
-    fn derivation(&self, id: &str, derivation: &Derivation);
+    Derivation {
+        /// The new agent.
+        id: String,
+        /// Its parent, and how.
+        derivation: Box<Derivation>,
+    },
     /// A checkpoint (serialized trainer) and the job under way then.
-    fn checkpoint(
-        &self,
-        id: &str,
+    Checkpoint {
+        /// The agent.
+        id: String,
+        /// Training episodes completed at the checkpoint.
         episodes: u64,
+        /// Environment steps completed at the checkpoint.
         steps: u64,
-        job: Option<&Job>,
+        /// The job under way then.
+        job: Option<Job>,
+        /// The serialized trainer.
         data: Arc<Vec<u8>>,
-    );
+    },
     /// Drops history after `episodes` (the agent continues from a checkpoint taken there).
-    fn truncate(&self, id: &str, episodes: u64);
+    Truncate {
+        /// The agent.
+        id: String,
+        /// The last episode kept.
+        episodes: u64,
+    },
     /// The agent was deleted.
-    fn deleted(&self, id: &str);
+    Deleted {
+        /// The agent.
+        id: String,
+    },
     /// A new sweep.
-    fn sweep_created(&self, id: &str, spec: &SweepSpec, created_at: Timestamp);
+    SweepCreated {
+        /// The sweep.
+        id: String,
+        /// What it runs.
+        spec: Box<SweepSpec>,
+        /// When it was created.
+        created_at: Timestamp,
+    },
     /// A sweep trial's new state.
-    fn sweep_trial(&self, id: &str, index: usize, state: &TrialState);
+    SweepTrial {
+        /// The sweep.
+        id: String,
+        /// The trial's index.
+        index: usize,
+        /// Its state.
+        state: TrialState,
+    },
     /// A sweep ended.
-    fn sweep_status(&self, id: &str, status: SweepStatus);
+    SweepStatus {
+        /// The sweep.
+        id: String,
+        /// How.
+        status: SweepStatus,
+    },
     /// A sweep was deleted.
-    fn sweep_deleted(&self, id: &str);
+    SweepDeleted {
+        /// The sweep.
+        id: String,
+    },
     /// A sweep run on a cluster got its plan directory or its job.
-    fn sweep_cluster(&self, id: &str, cluster: &ClusterJob);
-    /// An idempotency key whose create succeeded (a store that keeps nothing may ignore it).
-    fn idempotency_key(&self, _record: &KeyRecord) {}
+    SweepCluster {
+        /// The sweep.
+        id: String,
+        /// The plan directory or job.
+        cluster: ClusterJob,
+    },
+    /// An idempotency key whose create succeeded.
+    IdempotencyKey(KeyRecord),
+}
+
+impl Record {
+    /// What it is about, for failure reports: its kind and the agent, sweep or key.
+    pub fn describe(&self) -> String {
+        let (kind, id) = match self {
+            Record::AgentCreated { id, .. } => ("agent", id),
+            Record::Status { id, .. } => ("status", id),
+            Record::Episode { id, .. } => ("episode", id),
+            Record::Evaluation { id, .. } => ("evaluation", id),
+            Record::Policy { id, .. } => ("policy", id),
+            Record::Derivation { id, .. } => ("derivation", id),
+            Record::Checkpoint { id, .. } => ("checkpoint", id),
+            Record::Truncate { id, .. } => ("history truncation", id),
+            Record::Deleted { id } => ("deletion", id),
+            Record::SweepCreated { id, .. } => ("sweep", id),
+            Record::SweepTrial { id, .. } => ("sweep trial", id),
+            Record::SweepStatus { id, .. } => ("sweep status", id),
+            Record::SweepDeleted { id } => ("sweep deletion", id),
+            Record::SweepCluster { id, .. } => ("sweep cluster job", id),
+            Record::IdempotencyKey(record) => ("idempotency key", &record.key),
+        };
+        format!("{kind} of {id}")
+    }
+}
+
+/// A sink for everything that must survive a restart. [`Recorder::record`] queues and returns at once.
+pub trait Recorder: Send + Sync {
+    /// Keeps `record` (a store that keeps nothing drops it).
+    fn record(&self, record: Record);
     /// Waits until the store has tried everything recorded so far (whether each write was stored,
     /// [`Self::health`] counts); an error when it did not answer in time or is closed.
     fn flush(&self) -> Result<(), StorageError>;
@@ -182,29 +283,7 @@ pub trait Repository: Recorder {
 pub struct NullRecorder;
 
 impl Recorder for NullRecorder {
-    fn agent_created(
-        &self,
-        _: &str,
-        _: Option<&str>,
-        _: Option<&str>,
-        _: Option<&SweepTag>,
-        _: &AgentConfig,
-        _: Timestamp,
-    ) {
-    }
-    fn status(&self, _: &str, _: Status, _: Option<&Reason>, _: Option<&Job>, _: u64, _: u64) {}
-    fn episode(&self, _: &str, _: &EpisodeReport) {}
-    fn evaluation(&self, _: &str, _: &EvaluationReport) {}
-    fn policy(&self, _: &str, _: &CompactPolicy) {}
-    fn derivation(&self, _: &str, _: &Derivation) {}
-    fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
-    fn truncate(&self, _: &str, _: u64) {}
-    fn deleted(&self, _: &str) {}
-    fn sweep_created(&self, _: &str, _: &SweepSpec, _: Timestamp) {}
-    fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
-    fn sweep_status(&self, _: &str, _: SweepStatus) {}
-    fn sweep_deleted(&self, _: &str) {}
-    fn sweep_cluster(&self, _: &str, _: &ClusterJob) {}
+    fn record(&self, _: Record) {}
     fn flush(&self) -> Result<(), StorageError> {
         Ok(())
     }

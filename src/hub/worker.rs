@@ -15,6 +15,7 @@ use super::agent::{Agent, AgentState, SavedCheckpoint, Snapshot};
 use super::job::Job;
 use super::lifecycle::{Command, Trigger};
 use super::reason::{Reason, ReasonCode};
+use super::repository::Record;
 use crate::rl::interpret::{ClauseOrder, ClauseReport, clause_report};
 use crate::rl::{EvaluationReport, Trainer};
 
@@ -38,17 +39,22 @@ struct StatusEvent<'a> {
     steps: u64,
 }
 
+/// The record of an agent's status, counters and job.
+pub(super) fn status_record(agent: &Agent, state: &AgentState) -> Record {
+    Record::Status {
+        id: agent.id().to_string(),
+        status: state.status,
+        reason: state.reason.clone(),
+        job: state.job,
+        episodes: state.episodes,
+        steps: state.steps,
+    }
+}
+
 /// Records and announces an agent's state after a status change.
 pub(super) fn announce(hub: &HubInner, agent: &Agent, state: &AgentState) {
     hub.notify_changes();
-    hub.recorder.status(
-        agent.id(),
-        state.status,
-        state.reason.as_ref(),
-        state.job.as_ref(),
-        state.episodes,
-        state.steps,
-    );
+    hub.recorder.record(status_record(agent, state));
     hub.bus.publish(
         agent.id(),
         "status",
@@ -80,8 +86,13 @@ pub(super) fn save_checkpoint(hub: &HubInner, agent: &Agent, trainer: &Trainer, 
         episodes: trainer.episodes(),
         data: data.clone(),
     });
-    hub.recorder
-        .checkpoint(agent.id(), trainer.episodes(), trainer.steps(), job, data);
+    hub.recorder.record(Record::Checkpoint {
+        id: agent.id().to_string(),
+        episodes: trainer.episodes(),
+        steps: trainer.steps(),
+        job: job.cloned(),
+        data,
+    });
 }
 
 /// How a job's stepping ended.
@@ -258,7 +269,10 @@ fn train(
             (report.total_steps - start_steps) as f64 / started.elapsed().as_secs_f64().max(1e-9);
         agent.record_episode(&report, rate, clock.seconds());
         hub.bus.publish(agent.id(), "episode", &report);
-        hub.recorder.episode(agent.id(), &report);
+        hub.recorder.record(Record::Episode {
+            id: agent.id().to_string(),
+            report: report.clone(),
+        });
         // Copying a large machine costs more than a short episode: publish at most every SNAPSHOT_PERIOD
         // (and never while a kept best policy is served: it changes only with evaluations).
         if last_snapshot.elapsed() >= SNAPSHOT_PERIOD && trainer.best().is_none() {
@@ -354,7 +368,10 @@ fn after_evaluation(
     let solved_before =
         agent.read_history(|h| h.evaluations.iter().any(|e| e.mean_return >= threshold));
     hub.bus.publish(agent.id(), "evaluation", evaluation);
-    hub.recorder.evaluation(agent.id(), evaluation);
+    hub.recorder.record(Record::Evaluation {
+        id: agent.id().to_string(),
+        report: evaluation.clone(),
+    });
     agent.record_evaluation(evaluation);
     if trainer.consider(evaluation)? {
         agent.record_best(evaluation);

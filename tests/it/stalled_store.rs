@@ -5,16 +5,11 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use clausal::api::{ApiOptions, AppState};
-use clausal::hub::job::Job;
-use clausal::hub::lifecycle::Status;
 use clausal::hub::repository::{
-    AgentRecord, Recorder, Repository, RepositoryError, StorageError, StorageHealth,
+    AgentRecord, Record, Recorder, Repository, RepositoryError, StorageError, StorageHealth,
 };
-use clausal::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
+use clausal::hub::sweep::SweepRecord;
 use clausal::hub::{Hub, HubOptions};
-use clausal::rl::policy::CompactPolicy;
-use clausal::rl::{AgentConfig, EpisodeReport, EvaluationReport};
-use clausal::timestamp::Timestamp;
 use serde_json::json;
 
 /// A repository whose status writes wait while its gate is closed, as a full store queue does.
@@ -32,42 +27,14 @@ impl GatedStore {
 }
 
 impl Recorder for GatedStore {
-    fn agent_created(
-        &self,
-        _: &str,
-        _: Option<&str>,
-        _: Option<&str>,
-        _: Option<&SweepTag>,
-        _: &AgentConfig,
-        _: Timestamp,
-    ) {
-    }
-    fn status(
-        &self,
-        _: &str,
-        _: Status,
-        _: Option<&clausal::hub::reason::Reason>,
-        _: Option<&Job>,
-        _: u64,
-        _: u64,
-    ) {
-        let mut closed = self.closed.lock().unwrap();
-        while *closed {
-            closed = self.opened.wait(closed).unwrap();
+    fn record(&self, record: Record) {
+        if let Record::Status { .. } = record {
+            let mut closed = self.closed.lock().unwrap();
+            while *closed {
+                closed = self.opened.wait(closed).unwrap();
+            }
         }
     }
-    fn episode(&self, _: &str, _: &EpisodeReport) {}
-    fn evaluation(&self, _: &str, _: &EvaluationReport) {}
-    fn policy(&self, _: &str, _: &CompactPolicy) {}
-    fn derivation(&self, _: &str, _: &clausal::hub::prune::Derivation) {}
-    fn checkpoint(&self, _: &str, _: u64, _: u64, _: Option<&Job>, _: Arc<Vec<u8>>) {}
-    fn truncate(&self, _: &str, _: u64) {}
-    fn deleted(&self, _: &str) {}
-    fn sweep_created(&self, _: &str, _: &SweepSpec, _: Timestamp) {}
-    fn sweep_trial(&self, _: &str, _: usize, _: &TrialState) {}
-    fn sweep_status(&self, _: &str, _: SweepStatus) {}
-    fn sweep_deleted(&self, _: &str) {}
-    fn sweep_cluster(&self, _: &str, _: &ClusterJob) {}
     fn flush(&self) -> Result<(), StorageError> {
         Ok(())
     }

@@ -11,6 +11,7 @@ use super::plan::Plan;
 use super::plan_dir::{self, StoredResult};
 use super::{ClusterJob, Executor, Sweep, SweepError, SweepStatus, TrialResult, TrialState, slurm};
 use crate::hub::Hub;
+use crate::hub::repository::Record;
 
 /// How often the scheduler asks the cluster about its tasks (a cancel is noticed at once).
 const POLL: Duration = Duration::from_millis(500);
@@ -75,7 +76,10 @@ impl Hub {
         }
         if waiting.is_empty() {
             // Every result is already there: keep the plan, submit nothing.
-            self.inner.recorder.sweep_cluster(&sweep.id, &cluster);
+            self.inner.recorder.record(Record::SweepCluster {
+                id: sweep.id.clone(),
+                cluster: cluster.clone(),
+            });
             sweep.lock().cluster = Some(cluster);
             return Ok(());
         }
@@ -89,7 +93,10 @@ impl Hub {
             job: Some(job.clone()),
             ..cluster
         };
-        self.inner.recorder.sweep_cluster(&sweep.id, &cluster);
+        self.inner.recorder.record(Record::SweepCluster {
+            id: sweep.id.clone(),
+            cluster: cluster.clone(),
+        });
         sweep.lock().cluster = Some(cluster);
         for index in waiting {
             self.set_trial(sweep, index, TrialState::Submitted { job: job.clone() });

@@ -22,6 +22,7 @@ pub use spec::{Executor, Expansion, SpecError, SweepSpec, Trial, Values};
 pub use table::{Row, Table, TrialOutcome, TrialResult};
 
 use super::lifecycle::Status;
+use super::repository::Record;
 use super::{Agent, AgentName, Hub, HubError};
 use crate::timestamp::Timestamp;
 
@@ -311,14 +312,18 @@ impl Hub {
             }),
             changed: Condvar::new(),
         });
-        self.inner
-            .recorder
-            .sweep_created(&sweep.id, &sweep.spec, sweep.created_at);
+        self.inner.recorder.record(Record::SweepCreated {
+            id: sweep.id.clone(),
+            spec: Box::new(sweep.spec.clone()),
+            created_at: sweep.created_at,
+        });
         if sweep.spec.executor == Executor::Slurm
             && let Err(e) = self.submit_to_cluster(&sweep)
         {
             // Nothing is left of a sweep the cluster refused.
-            self.inner.recorder.sweep_deleted(&sweep.id);
+            self.inner.recorder.record(Record::SweepDeleted {
+                id: sweep.id.clone(),
+            });
             if let Some(dir) = self.cluster_plan_dir(&sweep.id) {
                 let _ = std::fs::remove_dir_all(dir);
             }
@@ -431,7 +436,9 @@ impl Hub {
                 let _ = self.delete(agent.id());
             }
         }
-        self.inner.recorder.sweep_deleted(id);
+        self.inner
+            .recorder
+            .record(Record::SweepDeleted { id: id.to_string() });
         Ok(())
     }
 
@@ -583,7 +590,11 @@ impl Hub {
     }
 
     fn set_trial(&self, sweep: &Sweep, index: usize, state: TrialState) {
-        self.inner.recorder.sweep_trial(&sweep.id, index, &state);
+        self.inner.recorder.record(Record::SweepTrial {
+            id: sweep.id.clone(),
+            index,
+            state: state.clone(),
+        });
         sweep.lock().trials[index] = state;
         sweep.changed.notify_all();
     }
@@ -591,7 +602,10 @@ impl Hub {
     fn finish_sweep(&self, sweep: &Sweep, status: SweepStatus) {
         sweep.lock().status = status;
         sweep.changed.notify_all();
-        self.inner.recorder.sweep_status(&sweep.id, status);
+        self.inner.recorder.record(Record::SweepStatus {
+            id: sweep.id.clone(),
+            status,
+        });
         self.inner.bus.publish_detached(
             "sweep_finished",
             &FinishedEvent {
