@@ -13,14 +13,7 @@ if (($# != 4)); then
   sed -n '2,8p' "$0" >&2
   exit 2
 fi
-cargo build --release --locked --quiet --manifest-path "$repo/Cargo.toml"
-port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-data="$(mktemp -d)"
-work="$(mktemp -d)"
-"$repo/target/release/clausal" serve --addr "127.0.0.1:$port" --workers 1 --data-dir "$data" \
-  >"$work/server.log" 2>&1 &
-server=$!
-trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true; rm -rf "$data" "$work"' EXIT
+source "$repo/benches/lib/fresh_server.sh"
 BASE="http://127.0.0.1:$port" WORK="$work" python3 - "$@" <<'PY'
 import json, os, subprocess, sys, time, urllib.request
 

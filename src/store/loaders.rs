@@ -2,6 +2,7 @@
 //! their trials, idempotency keys. A row that does not parse is an error naming what it belongs to.
 
 use rusqlite::OptionalExtension;
+use serde::de::DeserializeOwned;
 
 use super::{Store, StoreError, open_connection};
 use crate::hub::idempotency::{KeyRecord, KeyScope};
@@ -10,6 +11,40 @@ use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTa
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Status, TrainRequest};
 use crate::rl::AgentConfig;
 use crate::timestamp::Timestamp;
+
+/// The JSON columns of one stored row, read with errors that name the column and the row's owner.
+struct Columns {
+    owner: String,
+}
+
+impl Columns {
+    fn corrupt(&self, what: &'static str, e: &dyn std::fmt::Display) -> StoreError {
+        StoreError::Corrupt {
+            what,
+            owner: self.owner.clone(),
+            message: e.to_string(),
+        }
+    }
+
+    /// A JSON column.
+    fn json<T: DeserializeOwned>(&self, what: &'static str, text: &str) -> Result<T, StoreError> {
+        serde_json::from_str(text).map_err(|e| self.corrupt(what, &e))
+    }
+
+    /// A nullable JSON column.
+    fn optional<T: DeserializeOwned>(
+        &self,
+        what: &'static str,
+        text: Option<String>,
+    ) -> Result<Option<T>, StoreError> {
+        text.map(|t| self.json(what, &t)).transpose()
+    }
+
+    /// A column holding an enumeration's name.
+    fn name<T: DeserializeOwned>(&self, what: &'static str, name: String) -> Result<T, StoreError> {
+        serde_json::from_value(serde_json::Value::String(name)).map_err(|e| self.corrupt(what, &e))
+    }
+}
 
 impl Store {
     /// Reads every stored agent with its history and checkpoint, in creation order.
@@ -50,19 +85,13 @@ impl Store {
                 at_episodes,
                 at_steps,
             ) = row?;
-            let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
-                what,
+            let columns = Columns {
                 owner: format!("agent {id}"),
-                message: e.to_string(),
             };
-            let config: AgentConfig =
-                serde_json::from_str(&config).map_err(|e| corrupt("config", &e))?;
-            let status: Status = serde_json::from_value(serde_json::Value::String(status))
-                .map_err(|e| corrupt("status", &e))?;
-            let sweep: Option<SweepTag> = sweep
-                .map(|s| serde_json::from_str(&s))
-                .transpose()
-                .map_err(|e| corrupt("sweep", &e))?;
+            let corrupt = |what, e: &dyn std::fmt::Display| columns.corrupt(what, e);
+            let config: AgentConfig = columns.json("config", &config)?;
+            let status: Status = columns.name("status", status)?;
+            let sweep: Option<SweepTag> = columns.optional("sweep", sweep)?;
             let job = job
                 .map(|j| parse_job(&j, at_episodes, at_steps))
                 .transpose()
@@ -100,35 +129,24 @@ impl Store {
             let mut q =
                 conn.prepare("SELECT report FROM episodes WHERE agent_id = ?1 ORDER BY episode")?;
             for report in q.query_map([&id], |r| r.get::<_, String>(0))? {
-                episodes.push(serde_json::from_str(&report?).map_err(|e| corrupt("episode", &e))?);
+                episodes.push(columns.json("episode", &report?)?);
             }
             let mut evaluations = Vec::new();
             let mut q =
                 conn.prepare("SELECT report FROM evaluations WHERE agent_id = ?1 ORDER BY seq")?;
             for report in q.query_map([&id], |r| r.get::<_, String>(0))? {
-                evaluations
-                    .push(serde_json::from_str(&report?).map_err(|e| corrupt("evaluation", &e))?);
+                evaluations.push(columns.json("evaluation", &report?)?);
             }
-            let policy = conn
-                .query_row(
-                    "SELECT data FROM policies WHERE agent_id = ?1",
+            let data = |table: &str| {
+                conn.query_row(
+                    &format!("SELECT data FROM {table} WHERE agent_id = ?1"),
                     [&id],
                     |r| r.get::<_, String>(0),
                 )
-                .optional()?
-                .map(|data| serde_json::from_str(&data))
-                .transpose()
-                .map_err(|e| corrupt("policy", &e))?;
-            let derivation = conn
-                .query_row(
-                    "SELECT data FROM derivations WHERE agent_id = ?1",
-                    [&id],
-                    |r| r.get::<_, String>(0),
-                )
-                .optional()?
-                .map(|data| serde_json::from_str(&data))
-                .transpose()
-                .map_err(|e| corrupt("derivation", &e))?;
+                .optional()
+            };
+            let policy = columns.optional("policy", data("policies")?)?;
+            let derivation = columns.optional("derivation", data("derivations")?)?;
             agents.push(AgentRecord {
                 policy,
                 derivation,
@@ -168,27 +186,19 @@ impl Store {
             .collect::<Result<Vec<_>, _>>()?;
         let mut sweeps = Vec::new();
         for (id, spec, status, created_at, cluster) in rows {
-            let corrupt = |what: &'static str, e: &dyn std::fmt::Display| StoreError::Corrupt {
-                what,
+            let columns = Columns {
                 owner: format!("sweep {id}"),
-                message: e.to_string(),
             };
-            let spec: SweepSpec =
-                serde_json::from_str(&spec).map_err(|e| corrupt("sweep spec", &e))?;
-            let status: SweepStatus = serde_json::from_value(serde_json::Value::String(status))
-                .map_err(|e| corrupt("sweep status", &e))?;
-            let cluster: Option<ClusterJob> = cluster
-                .map(|c| serde_json::from_str(&c))
-                .transpose()
-                .map_err(|e| corrupt("sweep cluster job", &e))?;
+            let spec: SweepSpec = columns.json("sweep spec", &spec)?;
+            let status: SweepStatus = columns.name("sweep status", status)?;
+            let cluster: Option<ClusterJob> = columns.optional("sweep cluster job", cluster)?;
             let mut q = conn.prepare(
                 "SELECT trial, state FROM sweep_trials WHERE sweep_id = ?1 ORDER BY trial",
             )?;
             let mut trials = Vec::new();
             for row in q.query_map([&id], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)))? {
                 let (trial, state) = row?;
-                let state: TrialState =
-                    serde_json::from_str(&state).map_err(|e| corrupt("sweep trial", &e))?;
+                let state: TrialState = columns.json("sweep trial", &state)?;
                 trials.push((trial as usize, state));
             }
             sweeps.push(SweepRecord {

@@ -1000,6 +1000,11 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
             (status, response.json::<Value>().await.unwrap())
         })
     };
+    // The agent's events say when the first client is gone, so the second connects after it.
+    let (mut events, _) =
+        tokio_tungstenite::connect_async(format!("{}/v1/agents/{remote}/stream", app.ws_base))
+            .await
+            .unwrap();
     // Protocol 1: every call a frame of its own.
     let mut ws = connect(&app, &remote).await;
     let one = evaluate(body.clone());
@@ -1011,6 +1016,7 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
     assert_eq!(status, 200, "{one}");
     served.abort();
     let _ = served.await;
+    while next_event(&mut events, "remote").await["connected"] != false {}
 
     let mut ws = connect_speaking(&app, &remote, 2).await;
     let two = evaluate(body);
