@@ -1941,6 +1941,8 @@ components:
     VerifyProperty:
       type: object
       additionalProperties: false
+      minProperties: 1
+      maxProperties: 1
       description: "Exactly one of: never (none of these actions, by name or index), always (this action), q_margin_at_least (machines: the greedy action's Q-value leads every other by at least this)."
       properties:
         never:
