@@ -3,7 +3,7 @@
 //! all) trained 50 000 steps on seed 101, with the default limits (10 rules per action, 4 conditions per
 //! rule), including both 100-episode evaluations, as `POST /v1/agents/{id}/policy` does.
 
-use clausal::rl::policy::{Limits, distill};
+use clausal::rl::compact::{Limits, distill};
 use clausal::rl::{Trainer, presets};
 use divan::Bencher;
 

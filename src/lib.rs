@@ -14,7 +14,7 @@
 //! * [`hub`]: the agent registry: lifecycle, the one worker loop, event bus, policy snapshots, the
 //!   export format, and the repository port persistence plugs into.
 //! * [`rl`]: Q-learning: configuration, presets, replay, schedules, approximators, the trainer, the
-//!   episode runners, readable explanations, compact policies.
+//!   episode runners, readable explanations, compact policies, exports and verification.
 //! * [`env`]: CartPole, MountainCar and Acrobot, step-for-step identical to Gymnasium 1.x, with
 //!   Gymnasium-compatible seeding, and the remote environment a client steps over an agent's link.
 //! * [`encode`]: binarizers from observations to input bits, each bit with a readable meaning.

@@ -15,7 +15,7 @@ use super::extract::ApiQuery;
 use super::ship::{Language, source_file};
 use crate::hub::job::Whole;
 use crate::hub::serving::PolicyChoice;
-use crate::rl::policy::Limits;
+use crate::rl::compact::Limits;
 
 /// Body of `POST …/policy` (every field optional).
 #[derive(Debug, Default, Deserialize)]

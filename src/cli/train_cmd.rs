@@ -18,7 +18,7 @@ use clausal::hub::{
     AgentName, AgentRecord, Budget, Hub, HubOptions, NullRecorder, Record, Recorder, Repository,
     Status, StorageError, StorageHealth, TrainRequest,
 };
-use clausal::rl::policy::Limits;
+use clausal::rl::compact::Limits;
 use clausal::rl::{AgentConfig, ValidConfig, presets};
 use clausal::store::Store;
 use serde_json::json;
@@ -81,7 +81,7 @@ pub struct TrainArgs {
     max_conditions: usize,
     /// The narrowest interval a compact rule may give a feature, as a share of its range in the
     /// agent's rollouts.
-    #[arg(long, default_value_t = clausal::rl::policy::DEFAULT_MIN_INTERVAL_SHARE)]
+    #[arg(long, default_value_t = clausal::rl::compact::DEFAULT_MIN_INTERVAL_SHARE)]
     min_interval_share: f64,
     /// Prune the trained agent to at most this many clauses in all (a second, derived agent) and print
     /// the pruning's report.
@@ -331,7 +331,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             line["build_s"] = json!(build_s);
             writeln!(stdout, "{line}")?;
         } else {
-            writeln!(stdout, "{}", clausal::rl::policy::text(policy))?;
+            writeln!(stdout, "{}", clausal::rl::compact::text(policy))?;
             writeln!(stdout, "built in {build_s:.1} s")?;
         }
     }

@@ -12,7 +12,7 @@ use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::reason::Reason;
 use super::sweep::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
-use crate::rl::policy::CompactPolicy;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::{
     Approximator, EpisodeReport, EvaluationReport, LearningStats, Trainer, ValidConfig,
 };

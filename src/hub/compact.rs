@@ -1,5 +1,5 @@
 //! Compact policies on the hub: distil an agent's served policy into a few interval rules (see
-//! [`crate::rl::policy`]), keep the result with the agent and record it, on request or, with
+//! [`crate::rl::compact`]), keep the result with the agent and record it, on request or, with
 //! `selection.distill`, at the end of every training request that spends its budget.
 
 use std::sync::Arc;
@@ -7,7 +7,7 @@ use std::sync::Arc;
 use super::agent::Agent;
 use super::repository::Record;
 use super::{Hub, HubError, HubInner};
-use crate::rl::policy::{CompactPolicy, Limits, distill};
+use crate::rl::compact::{CompactPolicy, Limits, distill};
 
 /// Greedy episodes of each policy's evaluation when a compact policy is built.
 pub const POLICY_EVAL_EPISODES: u32 = 100;

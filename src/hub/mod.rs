@@ -40,7 +40,7 @@ pub use repository::{
     StorageHealth,
 };
 
-use crate::rl::policy::CompactPolicy;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::{AgentConfig, CheckpointError, ConfigError, Trainer, ValidConfig};
 use crate::timestamp::Timestamp;
 use crate::tm::random::TmRng;

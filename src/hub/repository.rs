@@ -10,7 +10,7 @@ use super::job::Job;
 use super::lifecycle::Status;
 use super::reason::Reason;
 use super::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTag, TrialState};
-use crate::rl::policy::CompactPolicy;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::{AgentConfig, EpisodeReport, EvaluationReport};
 use crate::timestamp::Timestamp;
 

@@ -11,9 +11,9 @@ use serde::{Deserialize, Serialize};
 use super::HubError;
 use super::agent::Agent;
 use crate::env::{EnvError, EnvSpec};
+use crate::rl::compact::{CompactDecision, CompactPolicy, compact_episodes};
 use crate::rl::eval::{Evaluation, EvaluationReport, evaluate};
 use crate::rl::interpret::{ClauseOrder, ClauseReport, Decision, clause_report, decide};
-use crate::rl::policy::{CompactDecision, CompactPolicy, compact_episodes};
 use crate::rl::policy_map::{PolicyMap, PolicyMapError, policy_map};
 use crate::rl::rollout::{Rollout, greedy_rollout};
 
@@ -349,7 +349,7 @@ mod tests {
 
     use super::*;
     use crate::hub::agent::test_agent;
-    use crate::rl::policy::{ActionRules, Condition, Limits, PolicyEvaluation, Rule};
+    use crate::rl::compact::{ActionRules, Condition, Limits, PolicyEvaluation, Rule};
 
     /// A one-rule CartPole policy (push right when the pole leans right) built at `episode`, whose
     /// evaluation scored `compact` against the machine's `full`.

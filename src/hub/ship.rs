@@ -11,7 +11,7 @@ use super::HubError;
 use super::agent::Agent;
 use super::serving::PolicyChoice;
 use crate::rl::approximator::greedy;
-use crate::rl::policy::CompactPolicy;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::program::{About, Program};
 use crate::rl::verify::{Decided, Property, Region, Verdict, cell_count, check, pieces};
 use crate::rl::{Approximator, EvaluationReport};

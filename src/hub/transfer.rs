@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::agent::{Agent, AgentName, History};
-use crate::rl::policy::CompactPolicy;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::trainer::Checkpoint;
 use crate::rl::{CheckpointError, EpisodeReport, EvaluationReport, Trainer};
 use crate::timestamp::Timestamp;
@@ -94,7 +94,7 @@ pub enum ImportError {
     Checkpoint(#[from] CheckpointError),
     /// The compact policy does not fit the agent's environment.
     #[error("policy: {0}")]
-    Policy(crate::rl::policy::PolicyMismatch),
+    Policy(crate::rl::compact::PolicyMismatch),
 }
 
 /// An export file, checked and turned into the parts of a new agent.

@@ -475,7 +475,7 @@ pub struct Selection {
 pub const MAX_EVAL_SHARE: f64 = 1000.0;
 
 /// The limits of `selection.distill`'s compact policy (each field defaults as `POST …/policy`'s; its
-/// defaults, checks and [`crate::rl::policy::Limits`] live with the compact policies).
+/// defaults, checks and [`crate::rl::compact::Limits`] live with the compact policies).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Distill {

@@ -8,7 +8,7 @@
 //! * [`approximator`]: per-action RTMs, the shared multi-output machine, the MLP.
 //! * [`interpret`]: clauses as readable rules, explained decisions, feature importance.
 //! * [`mlp`]: the MLP Q-network with Adam and Huber loss.
-//! * [`policy`]: compact interval-rule policies distilled from a trained agent.
+//! * [`compact`]: compact policies, a few interval rules per action distilled from a trained agent.
 //! * [`margin`]: a decision's margin over the runner-up, split into the fired clauses' parts.
 //! * [`prune`]: a trained Tsetlin-machine agent cut to a clause budget, re-weighted to act alike.
 //! * [`program`]: a served policy (compact rules or a machine) as float32 tests and the arithmetic
@@ -27,6 +27,7 @@
 
 pub mod approximator;
 pub mod checkpoint;
+pub mod compact;
 pub mod config;
 pub mod config_error;
 pub mod drift;
@@ -34,7 +35,6 @@ pub mod eval;
 pub mod interpret;
 pub mod margin;
 pub mod mlp;
-pub mod policy;
 pub mod policy_map;
 pub mod policy_svg;
 pub mod presets;

@@ -4,9 +4,9 @@
 use serde::Serialize;
 
 use super::approximator::Approximator;
+use super::compact::{CompactDecision, CompactPolicy};
 use super::eval::{Actor, run_episode};
 use super::interpret::decide;
-use super::policy::{CompactDecision, CompactPolicy};
 use crate::env::{EnvError, EnvSource, Environment, Slot, StepOutcome};
 
 /// Clauses listed per frame for the chosen action.

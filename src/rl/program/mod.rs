@@ -23,8 +23,8 @@ pub mod rust;
 
 use crate::encode::{Span, span_between};
 use crate::env::EnvSpec;
+use crate::rl::compact::CompactPolicy;
 use crate::rl::interpret::rule_text;
-use crate::rl::policy::CompactPolicy;
 use crate::rl::{Approximator, EvaluationReport};
 use crate::tm::{ClauseBank, LiteralRef, TmConfig};
 
