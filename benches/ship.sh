@@ -28,12 +28,6 @@ def call(method, path, body=None):
         text = response.read().decode()
         return json.loads(text) if response.headers.get_content_type() == "application/json" else text
 
-for _ in range(100):
-    try:
-        call("GET", "/v1/health")
-        break
-    except OSError:
-        time.sleep(0.1)
 agent = call("POST", "/v1/agents", {"preset": preset, "config": {"seed": seed}})
 call("POST", f"/v1/agents/{agent['id']}/train", {"steps": steps})
 while call("GET", f"/v1/agents/{agent['id']}")["status"] not in ("finished", "failed"):

@@ -40,13 +40,6 @@ def neighbour(x, step):
     bits += step if bits >= 0 else -step
     return struct.unpack("f", struct.pack("i", bits))[0]
 
-for _ in range(100):
-    try:
-        call("GET", "/v1/health")
-        break
-    except OSError:
-        time.sleep(0.1)
-        connection = http.client.HTTPConnection("127.0.0.1", port, timeout=600)
 agent = call("POST", "/v1/agents", {"preset": preset, "config": {"seed": seed}})
 call("POST", f"/v1/agents/{agent['id']}/train", {"steps": steps})
 while call("GET", f"/v1/agents/{agent['id']}")["status"] not in ("finished", "failed"):

@@ -8,21 +8,18 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use super::HubError;
-use super::agent::Agent;
+use super::agent::{Agent, Snapshot};
 use super::serving::PolicyChoice;
+use crate::rl::EvaluationReport;
 use crate::rl::approximator::greedy;
 use crate::rl::compact::CompactPolicy;
 use crate::rl::program::{About, Program};
-use crate::rl::verify::{Decided, Property, Region, Verdict, cell_count, check, pieces};
-use crate::rl::{Approximator, EvaluationReport};
+use crate::rl::verify::{Decide, Property, Region, Verdict, cell_count, check, pieces};
 
-/// The server's decision for one observation, as a verification asks it.
-type Decide = dyn FnMut(&[f32]) -> Decided;
-
-/// The policy a program was made from.
+/// The policy a program was made from: a compact policy, or the snapshot whose machine it is.
 enum Source {
     Compact(Arc<CompactPolicy>),
-    Machine(Approximator, u64),
+    Machine(Arc<Snapshot>),
 }
 
 /// A verification's answer, with the policy it was about.
@@ -56,10 +53,7 @@ impl Agent {
                         kind: snapshot.approximator.kind().to_string(),
                     });
                 }
-                Ok((
-                    PolicyChoice::Full,
-                    Source::Machine(snapshot.approximator.clone(), snapshot.episodes),
-                ))
+                Ok((PolicyChoice::Full, Source::Machine(snapshot)))
             }
         }
     }
@@ -97,12 +91,12 @@ impl Agent {
                     Some(policy.evaluation.compact.clone()),
                 ),
             ),
-            Source::Machine(approximator, episode) => (
-                Program::of_machine(&approximator, spec).expect("a Tsetlin machine"),
+            Source::Machine(snapshot) => (
+                Program::of_machine(&snapshot.approximator, spec).expect("a Tsetlin machine"),
                 about(
-                    format!("Tsetlin machine ({})", approximator.kind()),
-                    episode,
-                    self.machine_evaluation(episode),
+                    format!("Tsetlin machine ({})", snapshot.approximator.kind()),
+                    snapshot.episodes,
+                    self.machine_evaluation(snapshot.episodes),
                 ),
             ),
         })
@@ -122,9 +116,9 @@ impl Agent {
         let (policy, source) = self.shippable(choice)?;
         let (program, episode) = match &source {
             Source::Compact(p) => (Program::of_compact(p, spec), p.built_at_episode),
-            Source::Machine(a, episode) => (
-                Program::of_machine(a, spec).expect("a Tsetlin machine"),
-                *episode,
+            Source::Machine(snapshot) => (
+                Program::of_machine(&snapshot.approximator, spec).expect("a Tsetlin machine"),
+                snapshot.episodes,
             ),
         };
         if matches!(property, Property::QMarginAtLeast(_)) && policy == PolicyChoice::Compact {
@@ -149,20 +143,16 @@ impl Agent {
         }
         let cells = u64::try_from(cells).unwrap_or(u64::MAX);
         let mut decide: Box<Decide> = match source {
-            Source::Compact(p) => Box::new(move |obs| Decided {
-                action: p.act(obs),
-                q_values: None,
-            }),
-            Source::Machine(a, _) => {
-                let mut scratch = a.scratch();
-                let mut q = vec![0.0; a.n_actions()];
-                Box::new(move |obs| {
-                    a.q_values_with(obs, &mut scratch, &mut q)
+            Source::Compact(p) => Box::new(move |obs, _| p.act(obs)),
+            Source::Machine(snapshot) => {
+                let mut scratch = snapshot.approximator.scratch();
+                Box::new(move |obs, q| {
+                    let machine = &snapshot.approximator;
+                    q.resize(machine.n_actions(), 0.0);
+                    machine
+                        .q_values_with(obs, &mut scratch, q)
                         .expect("cells hold finite observations");
-                    Decided {
-                        action: greedy(&q),
-                        q_values: Some(q.clone()),
-                    }
+                    greedy(q)
                 })
             }
         };

@@ -140,14 +140,6 @@ pub enum Property {
     QMarginAtLeast(f64),
 }
 
-/// A decision as the check needs it: the action, and the Q-values for a margin property.
-pub struct Decided {
-    /// The action taken.
-    pub action: usize,
-    /// Every action's Q-value (machines).
-    pub q_values: Option<Vec<f64>>,
-}
-
 /// The greedy action's lead over the best other action (infinite with one action).
 pub fn margin(q: &[f64], action: usize) -> f64 {
     let other = q
@@ -228,6 +220,11 @@ pub fn cell_count(pieces: &[Vec<f32>]) -> u128 {
         .fold(1u128, |n, p| n.saturating_mul(p.len() as u128))
 }
 
+/// The server's decision for one observation, as a verification asks it: the action taken, with
+/// every action's Q-value written into the buffer (a machine), or the buffer left empty (a compact
+/// policy). The buffer is the check's own, reused from cell to cell.
+pub type Decide<'a> = dyn FnMut(&[f32], &mut Vec<f64>) -> usize + 'a;
+
 /// Checks `property` in every cell of `pieces` with the server's `decide`, reporting `cells` as the
 /// box's; `None` when `cancelled` turned true first.
 pub fn check(
@@ -235,28 +232,26 @@ pub fn check(
     cells: u64,
     region: &Region,
     property: &Property,
-    decide: &mut dyn FnMut(&[f32]) -> Decided,
+    decide: &mut Decide,
     cancelled: &dyn Fn() -> bool,
 ) -> Option<Verdict> {
     let mut index = vec![0usize; pieces.len()];
     let mut obs: Vec<f32> = pieces.iter().map(|p| p[0]).collect();
+    let mut q = Vec::new();
     let mut cells_checked = 0u64;
     loop {
         if cells_checked.is_multiple_of(4096) && cancelled() {
             return None;
         }
-        let decided = decide(&obs);
+        let action = decide(&obs, &mut q);
         cells_checked += 1;
         let margin = match property {
-            Property::QMarginAtLeast(_) => decided
-                .q_values
-                .as_deref()
-                .map(|q| margin(q, decided.action)),
+            Property::QMarginAtLeast(_) if !q.is_empty() => Some(margin(&q, action)),
             _ => None,
         };
         let fails = match property {
-            Property::Never(actions) => actions.contains(&decided.action),
-            Property::Always(action) => decided.action != *action,
+            Property::Never(actions) => actions.contains(&action),
+            Property::Always(taken) => action != *taken,
             Property::QMarginAtLeast(at_least) => margin.is_none_or(|m| m < *at_least),
         };
         if fails {
@@ -271,8 +266,8 @@ pub fn check(
                 cells_checked,
                 failure: Some(Failure {
                     counterexample: observation,
-                    action: decided.action,
-                    q_values: decided.q_values,
+                    action,
+                    q_values: (!q.is_empty()).then_some(q),
                     margin,
                 }),
             });

@@ -242,6 +242,33 @@ pub struct FiredRule {
 impl CompactPolicy {
     /// The action for `obs` and the rules behind it.
     pub fn decide(&self, obs: &[f32]) -> CompactDecision {
+        let mut fired = Vec::new();
+        let (scores, action) = self.score(obs, |action, index, rule| {
+            fired.push(FiredRule {
+                action,
+                index,
+                rule: rule.rule.clone(),
+                weight: rule.weight,
+            })
+        });
+        CompactDecision {
+            action,
+            action_name: self.action_name(action),
+            scores,
+            default: fired.is_empty(),
+            fired,
+        }
+    }
+
+    /// The action for `obs` (what [`Self::decide`] chooses, without collecting the fired rules).
+    pub fn act(&self, obs: &[f32]) -> usize {
+        self.score(obs, |_, _, _| {}).1
+    }
+
+    /// Every action's summed weight for `obs` and the action chosen, calling `fired(action, index,
+    /// rule)` for each rule that fires, in order: the largest summed weight among actions with a
+    /// fired rule, ties to the lowest index, the default action when none fired.
+    fn score(&self, obs: &[f32], mut fired: impl FnMut(usize, usize, &Rule)) -> (Vec<f64>, usize) {
         let n = self
             .actions
             .iter()
@@ -250,41 +277,24 @@ impl CompactPolicy {
             .unwrap_or(0)
             .max(self.default_action + 1);
         let mut scores = vec![0.0; n];
-        let mut fired = Vec::new();
+        let mut any = vec![false; n];
         for rules in &self.actions {
             for (index, rule) in rules.rules.iter().enumerate() {
                 if rule.fires(obs) {
                     scores[rules.action] += rule.weight;
-                    fired.push(FiredRule {
-                        action: rules.action,
-                        index,
-                        rule: rule.rule.clone(),
-                        weight: rule.weight,
-                    });
+                    any[rules.action] = true;
+                    fired(rules.action, index, rule);
                 }
             }
         }
-        // The largest summed weight among actions with a fired rule; ties to the lowest index.
-        let max = fired
-            .iter()
-            .map(|f| scores[f.action])
+        let max = (0..n)
+            .filter(|&a| any[a])
+            .map(|a| scores[a])
             .fold(f64::NEG_INFINITY, f64::max);
         let action = (0..n)
-            .find(|&a| fired.iter().any(|f| f.action == a) && scores[a] == max)
+            .find(|&a| any[a] && scores[a] == max)
             .unwrap_or(self.default_action);
-        let action_name = self.action_name(action);
-        CompactDecision {
-            action,
-            action_name,
-            scores,
-            default: fired.is_empty(),
-            fired,
-        }
-    }
-
-    /// The action for `obs`.
-    pub fn act(&self, obs: &[f32]) -> usize {
-        self.decide(obs).action
+        (scores, action)
     }
 
     fn action_name(&self, action: usize) -> String {

@@ -3,8 +3,8 @@
 //! `<stdint.h>`; every threshold a float literal the compiler reads back exactly.
 
 use super::{
-    About, Body, ClauseCode, ClauseTables, Program, VoteSum, comment_text, flat_cuts, signed_bits,
-    unsigned_bits,
+    About, Body, ClauseCode, ClauseTables, Program, Syntax, VoteSum, comment_text, flat_cuts,
+    signed_bits, sum_columns, unsigned_bits,
 };
 
 /// A float32 as a C literal (the shortest decimal that reads back as the same float).
@@ -17,34 +17,20 @@ fn float(x: f32) -> String {
     }
 }
 
+/// How C writes tests and lists.
+const C: Syntax = Syntax {
+    yes: "1",
+    no: "0",
+    and: "&&",
+    or: "||",
+    open: "{",
+    close: "}",
+    float,
+};
+
 /// A double as a C literal (the shortest decimal that reads back as the same double).
 fn double(x: f64) -> String {
     format!("{x:?}")
-}
-
-/// The expression for one test of feature `f` passing.
-fn test_expression(program: &Program, t: usize) -> String {
-    let test = &program.tests[t];
-    if test.spans.is_empty() {
-        return "0".to_string();
-    }
-    let x = format!("x[{}]", test.feature);
-    let parts: Vec<String> = test
-        .spans
-        .iter()
-        .map(|s| match (s.low, s.high) {
-            (None, None) => "1".to_string(),
-            (Some(lo), None) => format!("{x} >= {}", float(lo)),
-            (None, Some(hi)) => format!("{x} < {}", float(hi)),
-            (Some(lo), Some(hi)) => format!("({x} >= {} && {x} < {})", float(lo), float(hi)),
-        })
-        .collect();
-    parts.join(" || ")
-}
-
-fn array<T>(items: &[T], show: impl Fn(&T) -> String) -> String {
-    let items: Vec<String> = items.iter().map(show).collect();
-    format!("{{{}}}", items.join(", "))
 }
 
 /// The program as a C99 source file.
@@ -78,7 +64,7 @@ pub fn source(program: &Program, about: &About) -> String {
         for (t, test) in program.tests.iter().enumerate() {
             out.push_str(&format!(
                 "    test[{t}] = {}; /* {} */\n",
-                test_expression(program, t),
+                C.test(program, t),
                 comment_text(&test.text)
             ));
         }
@@ -185,7 +171,7 @@ fn machine(
         out.push_str("};\n");
         out.push_str(&format!(
             "static const uint{start_bits}_t CUT_START[CLAUSAL_FEATURES + 1] = {};\n\n",
-            array(&cut_starts, |s| s.to_string())
+            C.list(&cut_starts, |s| s.to_string())
         ));
         out.push_str(
             "/* Clause j fires when every feature among its terms TERM[TERM_START[j]] to TERM[TERM_START[j + 1] - 1]\n \
@@ -220,7 +206,7 @@ fn machine(
         out.push_str("};\n");
         out.push_str(&format!(
             "static const uint{start_bits}_t TERM_START[CLAUSAL_CLAUSES + 1] = {};\n\n",
-            array(&tables.starts, |s| s.to_string())
+            C.list(&tables.starts, |s| s.to_string())
         ));
         out.push_str("/* Each clause's weight in each vote sum. */\n");
         out.push_str(&format!(
@@ -229,7 +215,7 @@ fn machine(
         for clause in clauses {
             out.push_str(&format!(
                 "    {},\n",
-                array(&clause.weights, |w| w.to_string())
+                C.list(&clause.weights, |w| w.to_string())
             ));
         }
         out.push_str("};\n");
@@ -237,17 +223,12 @@ fn machine(
     out.push_str("/* Each vote sum is clamped to [0, T] and mapped to Y_MIN + v * Y_SPAN / T, clamped to [LOW, HIGH]. */\n");
     out.push_str(&format!(
         "static const int64_t SUM_T[CLAUSAL_SUMS] = {};\n",
-        array(sums, |s| s.threshold.to_string())
+        C.list(sums, |s| s.threshold.to_string())
     ));
-    for (name, value) in [
-        ("SUM_Y_MIN", (|s: &VoteSum| s.y_min) as fn(&VoteSum) -> f64),
-        ("SUM_Y_SPAN", |s| s.y_span),
-        ("SUM_LOW", |s| s.low),
-        ("SUM_HIGH", |s| s.high),
-    ] {
+    for (name, values) in sum_columns(sums) {
         out.push_str(&format!(
             "static const double {name}[CLAUSAL_SUMS] = {};\n",
-            array(sums, |s| double(value(s)))
+            C.list(&values, |&v| double(v))
         ));
     }
     out.push_str(

@@ -630,6 +630,67 @@ pub fn flat_cuts(cuts: &[Vec<f32>]) -> (Vec<f32>, Vec<usize>) {
     (flat, starts)
 }
 
+/// How one target language writes the pieces every exported file shares: a test's expression and
+/// a list literal. Each emitter has one, so the three languages differ only where they must.
+pub struct Syntax {
+    /// The true literal.
+    pub yes: &'static str,
+    /// The false literal.
+    pub no: &'static str,
+    /// Logical and.
+    pub and: &'static str,
+    /// Logical or.
+    pub or: &'static str,
+    /// A list literal's opening bracket.
+    pub open: &'static str,
+    /// Its closing bracket.
+    pub close: &'static str,
+    /// A float32 literal that reads back as the same value.
+    pub float: fn(f32) -> String,
+}
+
+impl Syntax {
+    /// `items` as a list literal.
+    pub fn list<T>(&self, items: &[T], show: impl Fn(&T) -> String) -> String {
+        let items: Vec<String> = items.iter().map(show).collect();
+        format!("{}{}{}", self.open, items.join(", "), self.close)
+    }
+
+    /// The expression for test `t` passing, on the observation `x`.
+    pub fn test(&self, program: &Program, t: usize) -> String {
+        let test = &program.tests[t];
+        if test.spans.is_empty() {
+            return self.no.to_string();
+        }
+        let x = format!("x[{}]", test.feature);
+        let float = self.float;
+        let parts: Vec<String> = test
+            .spans
+            .iter()
+            .map(|s| match (s.low, s.high) {
+                (None, None) => self.yes.to_string(),
+                (Some(lo), None) => format!("{x} >= {}", float(lo)),
+                (None, Some(hi)) => format!("{x} < {}", float(hi)),
+                (Some(lo), Some(hi)) => {
+                    format!("({x} >= {} {} {x} < {})", float(lo), self.and, float(hi))
+                }
+            })
+            .collect();
+        parts.join(&format!(" {} ", self.or))
+    }
+}
+
+/// The vote sums' float64 constants by column, in the order the exported code declares them.
+pub fn sum_columns(sums: &[VoteSum]) -> [(&'static str, Vec<f64>); 4] {
+    let column = |value: fn(&VoteSum) -> f64| sums.iter().map(value).collect();
+    [
+        ("SUM_Y_MIN", column(|s| s.y_min)),
+        ("SUM_Y_SPAN", column(|s| s.y_span)),
+        ("SUM_LOW", column(|s| s.low)),
+        ("SUM_HIGH", column(|s| s.high)),
+    ]
+}
+
 /// The text of a comment line, safe inside a C block comment and on one line.
 pub fn comment_text(text: &str) -> String {
     text.replace("*/", "* /").replace(['\n', '\r'], " ")

@@ -2,36 +2,23 @@
 //! `q_values(observation) -> list[float]`; the standard library only (`struct`, to read the
 //! observation as float32 as the server does).
 
-use super::{About, Body, ClauseCode, Program, VoteSum};
+use super::{About, Body, ClauseCode, Program, Syntax, VoteSum};
 
 /// A float32 as a Python float literal (exact: every float32 is a double).
 fn float(x: f32) -> String {
     format!("{:?}", f64::from(x))
 }
 
-fn test_expression(program: &Program, t: usize) -> String {
-    let test = &program.tests[t];
-    if test.spans.is_empty() {
-        return "False".to_string();
-    }
-    let x = format!("x[{}]", test.feature);
-    let parts: Vec<String> = test
-        .spans
-        .iter()
-        .map(|s| match (s.low, s.high) {
-            (None, None) => "True".to_string(),
-            (Some(lo), None) => format!("{x} >= {}", float(lo)),
-            (None, Some(hi)) => format!("{x} < {}", float(hi)),
-            (Some(lo), Some(hi)) => format!("{} <= {x} < {}", float(lo), float(hi)),
-        })
-        .collect();
-    parts.join(" or ")
-}
-
-fn list<T>(items: &[T], show: impl Fn(&T) -> String) -> String {
-    let items: Vec<String> = items.iter().map(show).collect();
-    format!("[{}]", items.join(", "))
-}
+/// How Python writes tests and lists.
+const PYTHON: Syntax = Syntax {
+    yes: "True",
+    no: "False",
+    and: "and",
+    or: "or",
+    open: "[",
+    close: "]",
+    float,
+};
 
 /// The program as a Python module.
 pub fn source(program: &Program, about: &About) -> String {
@@ -44,8 +31,8 @@ pub fn source(program: &Program, about: &About) -> String {
     out.push_str("import bisect\nimport struct\nfrom typing import Sequence\n\n");
     out.push_str(&format!(
         "FEATURES = {}\nACTIONS = {}\n\n\n",
-        list(&program.features, |f| format!("{f:?}")),
-        list(&program.actions, |a| format!("{a:?}"))
+        PYTHON.list(&program.features, |f| format!("{f:?}")),
+        PYTHON.list(&program.actions, |a| format!("{a:?}"))
     ));
     out.push_str("def _float32(observation: Sequence[float]) -> list[float]:\n");
     out.push_str("    if len(observation) != len(FEATURES):\n");
@@ -62,7 +49,7 @@ pub fn source(program: &Program, about: &About) -> String {
             for (t, test) in program.tests.iter().enumerate() {
                 out.push_str(&format!(
                     "        {},  # {t}: {}\n",
-                    test_expression(program, t),
+                    PYTHON.test(program, t),
                     test.text
                 ));
             }
@@ -73,7 +60,7 @@ pub fn source(program: &Program, about: &About) -> String {
                     "    ({}, {:?}, {}),  # {} when {}\n",
                     rule.action,
                     rule.weight,
-                    list(&rule.tests, |t| t.to_string()),
+                    PYTHON.list(&rule.tests, |t| t.to_string()),
                     program.actions[rule.action],
                     rule.text
                 ));
@@ -119,7 +106,7 @@ fn machine(
     for (f, c) in cuts.iter().enumerate() {
         out.push_str(&format!(
             "    {},  # {}\n",
-            list(c, |&x| float(x)),
+            PYTHON.list(c, |&x| float(x)),
             program.features[f]
         ));
     }
@@ -127,11 +114,11 @@ fn machine(
     for (j, clause) in clauses.iter().enumerate() {
         out.push_str(&format!(
             "    ({}, {}),  # {j}: {}\n",
-            list(&clause.terms, |t| format!(
+            PYTHON.list(&clause.terms, |t| format!(
                 "({}, {}, {})",
                 t.feature, t.low, t.high
             )),
-            list(&clause.weights, |w| w.to_string()),
+            PYTHON.list(&clause.weights, |w| w.to_string()),
             clause.text
         ));
     }
@@ -144,7 +131,7 @@ fn machine(
     }
     out.push_str(&format!(
         "]\n# Per action, the vote sums its Q-value adds up.\nQ_TERMS: list[list[int]] = {}\n\n\n",
-        list(q_terms, |t| list(t, |s| s.to_string()))
+        PYTHON.list(q_terms, |t| PYTHON.list(t, |s| s.to_string()))
     ));
     out.push_str(
         r#"def _fires(terms: list[tuple[int, int, int]], piece: list[int]) -> bool:

@@ -3,39 +3,27 @@
 //! crate of its own (`#![no_std]` at the top) or a module (drop that line).
 
 use super::{
-    About, Body, ClauseCode, ClauseTables, Program, VoteSum, flat_cuts, signed_bits, unsigned_bits,
+    About, Body, ClauseCode, ClauseTables, Program, Syntax, VoteSum, flat_cuts, signed_bits,
+    sum_columns, unsigned_bits,
 };
 
 fn float(x: f32) -> String {
     format!("{x:?}_f32")
 }
 
+/// How Rust writes tests and lists.
+const RUST: Syntax = Syntax {
+    yes: "true",
+    no: "false",
+    and: "&&",
+    or: "||",
+    open: "[",
+    close: "]",
+    float,
+};
+
 fn double(x: f64) -> String {
     format!("{x:?}_f64")
-}
-
-fn test_expression(program: &Program, t: usize) -> String {
-    let test = &program.tests[t];
-    if test.spans.is_empty() {
-        return "false".to_string();
-    }
-    let x = format!("x[{}]", test.feature);
-    let parts: Vec<String> = test
-        .spans
-        .iter()
-        .map(|s| match (s.low, s.high) {
-            (None, None) => "true".to_string(),
-            (Some(lo), None) => format!("{x} >= {}", float(lo)),
-            (None, Some(hi)) => format!("{x} < {}", float(hi)),
-            (Some(lo), Some(hi)) => format!("({x} >= {} && {x} < {})", float(lo), float(hi)),
-        })
-        .collect();
-    parts.join(" || ")
-}
-
-fn list<T>(items: &[T], show: impl Fn(&T) -> String) -> String {
-    let items: Vec<String> = items.iter().map(show).collect();
-    format!("[{}]", items.join(", "))
 }
 
 /// The program as a `no_std` Rust source file.
@@ -54,7 +42,7 @@ pub fn source(program: &Program, about: &About) -> String {
     ));
     out.push_str(&format!(
         "/// The action names, by index.\npub const ACTION_NAMES: [&str; ACTIONS] = {};\n\n",
-        list(&program.actions, |a| format!("{a:?}"))
+        RUST.list(&program.actions, |a| format!("{a:?}"))
     ));
     match &program.body {
         Body::Rules {
@@ -69,7 +57,7 @@ pub fn source(program: &Program, about: &About) -> String {
             for (t, test) in program.tests.iter().enumerate() {
                 out.push_str(&format!(
                     "        {}, // {t}: {}\n",
-                    test_expression(program, t),
+                    RUST.test(program, t),
                     test.text
                 ));
             }
@@ -139,7 +127,7 @@ fn machine(
     }
     out.push_str(&format!(
         "];\nconst CUT_START: [usize; FEATURES + 1] = {};\n\n",
-        list(&cut_starts, |s| s.to_string())
+        RUST.list(&cut_starts, |s| s.to_string())
     ));
     out.push_str("/// Clause j fires when every feature among its terms `TERM[TERM_START[j]..TERM_START[j + 1]]` (grouped by\n/// feature) has its piece in one of that feature's terms `(feature, low, high)`, low to high inclusive.\n");
     out.push_str(&format!(
@@ -159,7 +147,7 @@ fn machine(
     }
     out.push_str(&format!(
         "];\nconst TERM_START: [usize; CLAUSES + 1] = {};\n",
-        list(&tables.starts, |s| s.to_string())
+        RUST.list(&tables.starts, |s| s.to_string())
     ));
     out.push_str(&format!(
         "/// Each clause's weight in each vote sum.\nconst CLAUSE_WEIGHT: [[i{weight_bits}; SUMS]; CLAUSES] = [\n"
@@ -167,23 +155,18 @@ fn machine(
     for clause in clauses {
         out.push_str(&format!(
             "    {},\n",
-            list(&clause.weights, |w| w.to_string())
+            RUST.list(&clause.weights, |w| w.to_string())
         ));
     }
     out.push_str("];\n/// Each vote sum is clamped to [0, T] and mapped to Y_MIN + v * Y_SPAN / T, clamped to [LOW, HIGH].\n");
     out.push_str(&format!(
         "const SUM_T: [i64; SUMS] = {};\n",
-        list(sums, |s| s.threshold.to_string())
+        RUST.list(sums, |s| s.threshold.to_string())
     ));
-    for (name, value) in [
-        ("SUM_Y_MIN", (|s: &VoteSum| s.y_min) as fn(&VoteSum) -> f64),
-        ("SUM_Y_SPAN", |s| s.y_span),
-        ("SUM_LOW", |s| s.low),
-        ("SUM_HIGH", |s| s.high),
-    ] {
+    for (name, values) in sum_columns(sums) {
         out.push_str(&format!(
             "const {name}: [f64; SUMS] = {};\n",
-            list(sums, |s| double(value(s)))
+            RUST.list(&values, |&v| double(v))
         ));
     }
     out.push_str(&format!(
