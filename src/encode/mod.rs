@@ -14,7 +14,7 @@ mod thermometer;
 mod thesis;
 
 pub use ranges::{RangeSpec, default_ranges, quantile_bounds, thesis_ranges};
-pub use spans::{Span, first_where, span_between};
+pub use spans::{Span, span_between};
 
 use serde::{Deserialize, Serialize};
 

@@ -59,7 +59,7 @@ fn from_key(k: i64) -> f32 {
 
 /// The smallest finite float32 where `rises` holds, for a predicate that is false then true along
 /// the float32 line; none when it holds nowhere.
-pub fn first_where(rises: impl Fn(f32) -> bool) -> Option<f32> {
+fn first_where(rises: impl Fn(f32) -> bool) -> Option<f32> {
     let (mut lo, mut hi) = (key(-f32::MAX), key(f32::MAX));
     if !rises(from_key(hi)) {
         return None;

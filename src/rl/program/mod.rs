@@ -68,8 +68,10 @@ impl Test {
 }
 
 /// A feature's *piece* for a value: how many of its cuts (ascending) the value is at or above.
-/// Every test of the feature is constant on a piece, so a machine's clauses read pieces only.
-pub fn piece(cuts: &[f32], x: f32) -> usize {
+/// Every test of the feature is constant on a piece, so a machine's clauses read pieces only. (The
+/// exported code computes it; here it serves the tests' model of that code.)
+#[cfg(test)]
+fn piece(cuts: &[f32], x: f32) -> usize {
     cuts.partition_point(|&c| x >= c)
 }
 
@@ -441,8 +443,10 @@ impl Program {
         cuts_of(&self.tests, self.features.len())
     }
 
-    /// Q-values of a machine program (none for rules), as the exported code computes them.
-    pub fn q_values(&self, obs: &[f32]) -> Option<Vec<f64>> {
+    /// Q-values of a machine program (none for rules), as the exported code computes them: the
+    /// tests' model of that code, held bit for bit to the server's.
+    #[cfg(test)]
+    fn q_values(&self, obs: &[f32]) -> Option<Vec<f64>> {
         let Body::Machine {
             cuts,
             clauses,
@@ -475,8 +479,9 @@ impl Program {
         )
     }
 
-    /// The action the program takes, as the exported code decides it.
-    pub fn act(&self, obs: &[f32]) -> usize {
+    /// The action the program takes, as the exported code decides it (the tests' model).
+    #[cfg(test)]
+    fn act(&self, obs: &[f32]) -> usize {
         match &self.body {
             Body::Machine { .. } => {
                 crate::rl::approximator::greedy(&self.q_values(obs).expect("a machine"))
@@ -570,9 +575,10 @@ fn terms(literals: &[(usize, bool)], tests: &[Test], cuts: &[Vec<f32>]) -> Optio
     Some(terms)
 }
 
+#[cfg(test)]
 impl ClauseCode {
     /// Whether it fires for an observation's pieces.
-    pub fn fires(&self, pieces: &[usize]) -> bool {
+    fn fires(&self, pieces: &[usize]) -> bool {
         self.terms
             .chunk_by(|a, b| a.feature == b.feature)
             .all(|group| {
