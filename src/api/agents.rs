@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
+use super::caller::Caller;
 use super::cursor::{PageParams, keyed_page, page};
 use super::errors::{ApiError, ApiJson, from_value};
 use super::extract::{ApiQuery, count};
@@ -233,12 +234,14 @@ pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<Ag
 /// the first one made (its current view, and `Idempotent-Replayed: true`).
 pub(super) async fn create(
     State(state): State<AppState>,
+    caller: Caller,
     headers: header::HeaderMap,
     ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
     let key = idempotent::key(&headers)?;
     let body: CreateAgent = from_value(&document)?;
     let config = preset_list::resolve(body.preset.as_deref(), body.config.as_ref())?;
+    caller.may_create(&state.hub, body.name.as_ref().map(AgentName::as_str))?;
     let hub = state.hub.clone();
     let made = state
         .blocking(move || {
@@ -252,7 +255,10 @@ pub(super) async fn create(
         })
         .await??;
     match made {
-        Once::Made(agent) => Ok(created(&state.hub, &agent)),
+        Once::Made(agent) => {
+            caller.made(&state.hub, agent.id());
+            Ok(created(&state.hub, &agent))
+        }
         Once::Replay(id) => {
             let agent = state.hub.get(&id).map_err(|_| {
                 ApiError::not_found(format!(
@@ -266,6 +272,7 @@ pub(super) async fn create(
 
 pub(super) async fn list(
     State(state): State<AppState>,
+    caller: Caller,
     ApiQuery(query): ApiQuery<AgentListQuery>,
 ) -> Result<Json<Value>, ApiError> {
     let storage = state.hub.storage_health();
@@ -274,10 +281,11 @@ pub(super) async fn list(
         .list()
         .into_iter()
         .filter(|a| {
-            query
-                .sweep
-                .as_ref()
-                .is_none_or(|s| a.sweep().is_some_and(|t| t.sweep == *s))
+            caller.reaches(a)
+                && query
+                    .sweep
+                    .as_ref()
+                    .is_none_or(|s| a.sweep().is_some_and(|t| t.sweep == *s))
                 && query.env.as_ref().is_none_or(|e| a.config().env == *e)
                 && query.status.is_none_or(|s| a.state().status == s)
         })
@@ -311,27 +319,38 @@ pub(super) async fn delete(
 
 pub(super) async fn train(
     State(state): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
     ApiJson(job): ApiJson<TrainRequest>,
 ) -> Result<(StatusCode, Json<AgentView>), ApiError> {
+    caller.may_start_job(&state.hub)?;
     let agent = state
         .off_runtime(move |hub| hub.train(&id, job).and_then(|()| hub.get(&id)))
         .await??;
+    caller.started(&state.hub, agent.id());
     Ok((StatusCode::ACCEPTED, agent_json(&state.hub, &agent, false)))
 }
 
-/// A `POST` route that sends one lifecycle command (pause, resume, stop) and answers 202 with the agent.
+/// A `POST` route that sends one lifecycle command (pause, resume, stop) and answers 202 with the
+/// agent; a command that `starts_job` (resume) counts against the key's `max_training_jobs`.
 pub(super) fn control(
     command: fn(&crate::hub::Hub, &str) -> Result<crate::hub::Applied, crate::hub::HubError>,
+    starts_job: bool,
 ) -> axum::routing::MethodRouter<AppState> {
     axum::routing::post(
-        move |State(state): State<AppState>, Path(id): Path<String>| async move {
+        move |State(state): State<AppState>, caller: Caller, Path(id): Path<String>| async move {
+            if starts_job {
+                caller.may_start_job(&state.hub)?;
+            }
             let (applied, agent) = state
                 .off_runtime(move |hub| {
                     let applied = command(hub, &id)?;
                     Ok::<_, crate::hub::HubError>((applied, hub.get(&id)?))
                 })
                 .await??;
+            if starts_job {
+                caller.started(&state.hub, agent.id());
+            }
             // A repeated pause or stop changes nothing: 200, so a retry is safe to tell apart.
             let code = match applied {
                 crate::hub::Applied::Accepted => StatusCode::ACCEPTED,

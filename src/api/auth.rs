@@ -1,86 +1,238 @@
-//! Optional bearer-token authentication: with a token set, every `/v1` route but `/v1/health` needs
-//! `Authorization: Bearer <token>`, compared in constant time. The WebSocket routes (whose browser
-//! clients cannot set headers) also take it as a percent-encoded `token` query parameter; no other
-//! route does, so a token never has to appear in the URLs of ordinary requests and their logs.
+//! Authentication and authorization of every request, and the audit trail.
 //!
-//! `/metrics` lists every agent, so it is protected too: it takes the API token or a metrics token of
-//! its own (which opens nothing else), and is open to anyone only when the server says so
-//! (`--public-metrics`) or has no token at all.
+//! With a master token set (`--token`), every `/v1` route but `/v1/health` needs
+//! `Authorization: Bearer <token>`: the master token (all-powerful, compared in constant time), or a
+//! scoped key's token `<key id>.<secret>` (its secret's digest compared in constant time). A key must
+//! grant the route's action ([`super::scopes`]); a route about an agent the key does not reach
+//! answers 404, as for an agent that does not exist, so ids do not leak. A key over its request rate
+//! gets 429 with `Retry-After`. Without a master token everything is open, as it always was, but a
+//! key given is still held to its scopes.
+//!
+//! The WebSocket routes (whose browser clients cannot set headers) also take the token as a
+//! percent-encoded `token` query parameter; no other route does. `/metrics` takes the master token,
+//! a key granting `metrics.read`, or a metrics token of its own (which opens nothing else), and is
+//! open when the server says so (`--public-metrics`) or has no token at all.
+//!
+//! Every request a route marks as changing state is appended to the audit trail with its caller and
+//! outcome, refused ones too.
 
-use axum::extract::{Request, State};
-use axum::http::header::AUTHORIZATION;
+use axum::extract::{MatchedPath, Request, State};
+use axum::http::header::{AUTHORIZATION, HeaderValue, RETRY_AFTER};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
+use super::caller::Caller;
+use super::scopes::{self, Need, Resource, RouteScope};
 use super::{ApiError, AppState};
 use crate::api::errors::ErrorCode;
+use crate::hub::HubError;
+use crate::hub::access::audit::AuditEntry;
+use crate::hub::access::{Lapse, Refusal};
+use crate::timestamp::Timestamp;
 
 /// Compares two byte strings in time that depends only on their lengths.
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
 }
 
-/// Whether `path` is a WebSocket route (an event stream or a remote environment's).
-fn is_stream(path: &str) -> bool {
-    path == "/v1/stream"
-        || (path.starts_with("/v1/agents/")
-            && (path.ends_with("/stream") || path.ends_with("/env")))
+/// Whether `route` is a WebSocket route (an event stream or a remote environment's).
+fn is_stream(route: &str) -> bool {
+    route == "/v1/stream" || route == "/v1/agents/{id}/stream" || route == "/v1/agents/{id}/env"
 }
 
 /// The percent-decoded `token` parameter of a query string.
-fn query_token(query: &str) -> Option<Vec<u8>> {
+fn query_token(query: &str) -> Option<String> {
     form_urlencoded::parse(query.as_bytes())
         .find(|(key, _)| key == "token")
-        .map(|(_, value)| value.as_bytes().to_vec())
+        .map(|(_, value)| value.into_owned())
 }
 
-/// The middleware.
-pub async fn require_token(
-    State(state): State<AppState>,
-    request: Request,
-    next: Next,
-) -> Response {
-    let options = &state.options;
-    let path = request.uri().path();
-    // The tokens that open this route; none: it is open.
-    let accepted: [Option<&String>; 2] = if path == "/metrics" && !options.public_metrics {
-        [options.token.as_ref(), options.metrics_token.as_ref()]
-    } else if path.starts_with("/v1/") && path != "/v1/health" {
-        [options.token.as_ref(), None]
-    } else {
-        [None, None]
-    };
-    if accepted.iter().all(Option::is_none) {
-        return next.run(request).await;
-    }
-    let given = request
+/// The token a request carries: its bearer header, or on a stream route its `token` parameter.
+fn given_token(request: &Request, route: &str) -> Option<String> {
+    let header = request
         .headers()
         .get(AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::as_bytes);
-    let from_query = is_stream(path)
-        .then(|| query_token(request.uri().query()?))
-        .flatten();
-    match given
-        .map(std::borrow::Cow::Borrowed)
-        .or(from_query.map(std::borrow::Cow::Owned))
-    {
-        Some(given)
-            if accepted
-                .iter()
-                .flatten()
-                .any(|t| constant_time_eq(&given, t.as_bytes())) =>
-        {
-            next.run(request).await
+        .map(str::to_string);
+    header.or_else(|| {
+        is_stream(route)
+            .then(|| query_token(request.uri().query()?))
+            .flatten()
+    })
+}
+
+/// The middleware: who calls, whether they may, within their rate; then the audit entry.
+pub async fn authorize(
+    State(state): State<AppState>,
+    mut request: Request,
+    next: Next,
+) -> Response {
+    let route = request
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string());
+    let path = request.uri().path().to_string();
+    let scope = route
+        .as_deref()
+        .and_then(|r| scopes::find(request.method(), r));
+    let need = match scope {
+        Some(scope) => scope.need,
+        // Unknown /v1 paths and methods answer 404 or 405 to callers with a token only.
+        None if path.starts_with("/v1/") => Need::AnyKey,
+        None => Need::Open,
+    };
+    let route_name = route.clone().unwrap_or_else(|| path.clone());
+    let token = given_token(&request, &route_name);
+    let outcome = match identify(&state, need, &route_name, token.as_deref()) {
+        Ok(caller) => permit(&state, &caller, need, &route_name, &path).map(|()| caller),
+        Err(refusal) => Err(refusal),
+    };
+    let (caller, response) = match outcome {
+        Ok(caller) => {
+            request.extensions_mut().insert(caller.clone());
+            (Some(caller), next.run(request).await)
         }
-        Some(_) => {
-            ApiError::new(ErrorCode::Unauthorized, "the bearer token is wrong").into_response()
-        }
-        None => ApiError::new(
-            ErrorCode::Unauthorized,
-            "this server needs an Authorization: Bearer <token> header",
-        )
-        .into_response(),
+        Err((caller, response)) => (caller, response),
+    };
+    if let Some(scope) = scope.filter(|s| s.changes) {
+        audit(&state, scope, caller.as_ref(), &path, &response);
     }
+    response
+}
+
+/// A refusal, with the caller when it is known.
+type Refused = (Option<Caller>, Response);
+
+/// The caller a token makes, or 401.
+fn identify(
+    state: &AppState,
+    need: Need,
+    route: &str,
+    token: Option<&str>,
+) -> Result<Caller, Refused> {
+    let options = &state.options;
+    let open = Caller::Admin { audited_as: None };
+    if need == Need::Open || (route == "/metrics" && options.public_metrics) {
+        return Ok(open);
+    }
+    let Some(master) = options.token.as_deref() else {
+        // A server without a token is open; a key given is still held to its scopes.
+        return Ok(token
+            .and_then(|t| state.hub.access().authenticate(t).ok())
+            .map_or(open, Caller::Key));
+    };
+    let Some(token) = token else {
+        return Err((
+            None,
+            unauthorized("this server needs an Authorization: Bearer <token> header"),
+        ));
+    };
+    if constant_time_eq(token.as_bytes(), master.as_bytes()) {
+        return Ok(Caller::Admin {
+            audited_as: Some("master"),
+        });
+    }
+    if route == "/metrics"
+        && let Some(metrics) = options.metrics_token.as_deref()
+        && constant_time_eq(token.as_bytes(), metrics.as_bytes())
+    {
+        return Ok(Caller::Metrics);
+    }
+    match state.hub.access().authenticate(token) {
+        Ok(key) => Ok(Caller::Key(key)),
+        Err(Refusal::Unknown) => Err((None, unauthorized("the bearer token is wrong"))),
+        Err(Refusal::Lapsed(Lapse::Revoked)) => Err((None, unauthorized("this key was revoked"))),
+        Err(Refusal::Lapsed(Lapse::Expired)) => Err((None, unauthorized("this key has expired"))),
+    }
+}
+
+fn unauthorized(message: &str) -> Response {
+    ApiError::new(ErrorCode::Unauthorized, message).into_response()
+}
+
+/// Whether `caller` may take this route: the action, the agent or sweep it names, the rate.
+fn permit(
+    state: &AppState,
+    caller: &Caller,
+    need: Need,
+    route: &str,
+    path: &str,
+) -> Result<(), Refused> {
+    let refuse = |error: ApiError| (Some(caller.clone()), error.into_response());
+    let key = match caller {
+        Caller::Admin { .. } => return Ok(()),
+        Caller::Metrics if route == "/metrics" => return Ok(()),
+        Caller::Metrics => {
+            return Err(refuse(ApiError::new(
+                ErrorCode::Unauthorized,
+                "the metrics token opens /metrics only",
+            )));
+        }
+        Caller::Key(key) => key,
+    };
+    if let Need::Action(action) = need
+        && !key.allows(action)
+    {
+        return Err(refuse(ApiError::new(
+            ErrorCode::Forbidden,
+            format!("this key does not grant {action}"),
+        )));
+    }
+    let hub = &state.hub;
+    match scopes::named_resource(route, path) {
+        Some((Resource::Agent, id)) if hub.get(&id).is_ok_and(|a| !caller.reaches(&a)) => {
+            return Err(refuse(HubError::NotFound(id).into()));
+        }
+        Some((Resource::Sweep, id)) if hub.sweep(&id).is_ok() && !caller.sees_sweep(hub, &id) => {
+            return Err(refuse(ApiError::not_found(
+                crate::hub::sweep::SweepError::NotFound(id).to_string(),
+            )));
+        }
+        _ => {}
+    }
+    if let Err(wait) = hub.access().admit(key) {
+        let seconds = wait.as_secs_f64().ceil().max(1.0) as u64;
+        let mut response = ApiError::new(
+            ErrorCode::RateLimited,
+            format!(
+                "this key may send {} requests a minute; retry in {seconds} s",
+                key.limits.requests_per_minute.unwrap_or_default()
+            ),
+        )
+        .into_response();
+        response.headers_mut().insert(
+            RETRY_AFTER,
+            HeaderValue::from_str(&seconds.to_string()).expect("digits are a header value"),
+        );
+        return Err((Some(caller.clone()), response));
+    }
+    Ok(())
+}
+
+/// Appends the audit entry of a state-changing request.
+fn audit(
+    state: &AppState,
+    scope: &RouteScope,
+    caller: Option<&Caller>,
+    path: &str,
+    response: &Response,
+) {
+    let (key, key_name) = caller.map(Caller::audited_as).unwrap_or_default();
+    let error = response
+        .extensions()
+        .get::<ErrorCode>()
+        .map(|code| serde_json::to_value(code).ok())
+        .and_then(|v| v?.as_str().map(str::to_string));
+    state.hub.access().audit(AuditEntry {
+        id: String::new(),
+        at: Timestamp::now(),
+        key,
+        key_name,
+        method: scope.method.to_string(),
+        route: scope.route.to_string(),
+        resource: scopes::named_resource(scope.route, path).map(|(_, id)| id),
+        status: response.status().as_u16(),
+        error,
+    });
 }

@@ -18,6 +18,10 @@ pub enum ErrorCode {
     EnvMismatch,
     /// 409: a remote environment already has a client connected.
     EnvironmentConnected,
+    /// 403: the request's key does not grant what the route does.
+    Forbidden,
+    /// 429: the key already holds as many agents or training jobs as its limits allow.
+    KeyLimitReached,
     /// 422: a sweep asks for an executor the server was not started with.
     ExecutorUnavailable,
     /// 422: an `Idempotency-Key` already used with another request body.
@@ -54,6 +58,8 @@ pub enum ErrorCode {
     RequestInFlight,
     /// 503: what was asked could not be stored, so it was not done.
     StorageFailed,
+    /// 429: the key sent more requests than its rate allows; `Retry-After` says when to retry.
+    RateLimited,
     /// 408: the request took longer than the server's request timeout.
     Timeout,
     /// 429: the server hosts as many agents as it may.
@@ -72,13 +78,14 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in the catalogue's order.
-    pub const ALL: [ErrorCode; 30] = [
+    pub const ALL: [ErrorCode; 33] = [
         ErrorCode::BadRequest,
         ErrorCode::BodyTooLarge,
         ErrorCode::CorruptCheckpoint,
         ErrorCode::EnvMismatch,
         ErrorCode::EnvironmentConnected,
         ErrorCode::ExecutorUnavailable,
+        ErrorCode::Forbidden,
         ErrorCode::IdempotencyKeyReused,
         ErrorCode::Internal,
         ErrorCode::InvalidConfig,
@@ -86,6 +93,7 @@ impl ErrorCode {
         ErrorCode::InvalidState,
         ErrorCode::InvalidSweep,
         ErrorCode::InvalidValue,
+        ErrorCode::KeyLimitReached,
         ErrorCode::MalformedJson,
         ErrorCode::MethodNotAllowed,
         ErrorCode::NoEnvironment,
@@ -94,6 +102,7 @@ impl ErrorCode {
         ErrorCode::NotInterpretable,
         ErrorCode::NotRemote,
         ErrorCode::NothingLearned,
+        ErrorCode::RateLimited,
         ErrorCode::RequestInFlight,
         ErrorCode::StorageFailed,
         ErrorCode::Timeout,
@@ -112,6 +121,7 @@ impl ErrorCode {
                 StatusCode::BAD_REQUEST
             }
             ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+            ErrorCode::Forbidden => StatusCode::FORBIDDEN,
             ErrorCode::NotFound => StatusCode::NOT_FOUND,
             ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ErrorCode::Timeout => StatusCode::REQUEST_TIMEOUT,
@@ -133,7 +143,9 @@ impl ErrorCode {
             | ErrorCode::InvalidSweep
             | ErrorCode::InvalidValue
             | ErrorCode::UnknownPreset => StatusCode::UNPROCESSABLE_ENTITY,
-            ErrorCode::TooManyAgents => StatusCode::TOO_MANY_REQUESTS,
+            ErrorCode::KeyLimitReached | ErrorCode::RateLimited | ErrorCode::TooManyAgents => {
+                StatusCode::TOO_MANY_REQUESTS
+            }
             ErrorCode::CorruptCheckpoint | ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
             ErrorCode::StorageFailed | ErrorCode::Unavailable => StatusCode::SERVICE_UNAVAILABLE,
         }

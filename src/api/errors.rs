@@ -87,6 +87,8 @@ impl IntoResponse for ApiError {
         }
         let body = json!({ "error": error });
         let mut response = (self.status, axum::Json(body)).into_response();
+        // The audit trail reads the code from here rather than from the body.
+        response.extensions_mut().insert(self.code);
         if matches!(
             self.status,
             StatusCode::TOO_MANY_REQUESTS | StatusCode::SERVICE_UNAVAILABLE

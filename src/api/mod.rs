@@ -7,18 +7,21 @@
 
 mod agents;
 mod auth;
+mod caller;
 mod cursor;
 pub mod dashboard;
 mod error_codes;
 pub mod errors;
 mod extract;
 mod idempotent;
+mod keys;
 mod metrics;
 mod policy;
 mod policy_map;
 mod prometheus_text;
 mod prune;
 mod remote_env;
+pub mod scopes;
 mod ship;
 mod stream;
 mod sweeps;
@@ -209,9 +212,9 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
             get(agents::detail).delete(agents::delete),
         ),
         ("/v1/agents/{id}/train", post(agents::train)),
-        ("/v1/agents/{id}/pause", agents::control(Hub::pause)),
-        ("/v1/agents/{id}/resume", agents::control(Hub::resume)),
-        ("/v1/agents/{id}/stop", agents::control(Hub::stop)),
+        ("/v1/agents/{id}/pause", agents::control(Hub::pause, false)),
+        ("/v1/agents/{id}/resume", agents::control(Hub::resume, true)),
+        ("/v1/agents/{id}/stop", agents::control(Hub::stop, false)),
         ("/v1/agents/{id}/episodes", get(agents::episodes)),
         ("/v1/agents/{id}/evaluations", get(agents::evaluations)),
         ("/v1/agents/{id}/evaluate", post(agents::evaluate)),
@@ -237,6 +240,12 @@ pub fn routes() -> Vec<(&'static str, MethodRouter<AppState>)> {
         ("/v1/sweeps/{id}", get(sweeps::get).delete(sweeps::delete)),
         ("/v1/sweeps/{id}/cancel", post(sweeps::cancel)),
         ("/v1/stream", get(stream::all_stream)),
+        ("/v1/keys", post(keys::create).get(keys::list)),
+        (
+            "/v1/keys/{id}",
+            get(keys::get).patch(keys::update).delete(keys::revoke),
+        ),
+        ("/v1/audit", get(keys::audit)),
         ("/metrics", get(metrics::render)),
     ]
 }
@@ -267,7 +276,7 @@ fn with_layers(api: Router<AppState>, state: AppState) -> Router {
     ))
     .layer(axum::middleware::from_fn_with_state(
         state.clone(),
-        auth::require_token,
+        auth::authorize,
     ))
     .layer(DefaultBodyLimit::max(state.options.max_body_bytes))
     .layer(axum::middleware::from_fn_with_state(

@@ -7,6 +7,7 @@ use serde::Deserialize;
 
 use super::AppState;
 use super::agents::created;
+use super::caller::Caller;
 use super::errors::{ApiError, ApiJson};
 use crate::hub::agent::AgentName;
 use crate::hub::job::{Budget, DEFAULT_EVAL_EPISODES, TrainRequest, Whole};
@@ -27,6 +28,7 @@ pub(super) struct PruneBody {
 
 pub(super) async fn prune(
     State(state): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
     ApiJson(body): ApiJson<PruneBody>,
 ) -> Result<Response, ApiError> {
@@ -38,6 +40,7 @@ pub(super) async fn prune(
                 .map_err(|e| ApiError::invalid(format!("fine_tune_steps: {e}")))
         })
         .transpose()?;
+    caller.may_create(&state.hub, body.name.as_ref().map(AgentName::as_str))?;
     let request = PruneRequest {
         fine_tune,
         max_clauses: usize::try_from(body.max_clauses.0).unwrap_or(usize::MAX),
@@ -48,5 +51,6 @@ pub(super) async fn prune(
     let agent = state
         .cancellable(move |cancelled| hub.prune(&id, request, cancelled))
         .await??;
+    caller.made(&state.hub, agent.id());
     Ok(created(&state.hub, &agent))
 }

@@ -34,6 +34,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 use tokio::sync::broadcast::error::RecvError;
 
+use super::caller::Caller;
 use super::stream::handshake;
 use super::{ApiError, AppState};
 use crate::api::errors::ErrorCode;
@@ -70,6 +71,7 @@ impl Handshake {
 
 pub(super) async fn env_socket(
     State(state): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
     query: Result<Query<Handshake>, axum::extract::rejection::QueryRejection>,
     headers: HeaderMap,
@@ -114,6 +116,7 @@ pub(super) async fn env_socket(
                 agent: id.clone(),
                 link,
                 protocol,
+                caller,
             };
             serve(socket, state, connection, attachment, hello).await;
             // `serve` has dropped the attachment: the link is free again.
@@ -280,6 +283,8 @@ struct Connection {
     agent: String,
     link: Arc<RemoteLink>,
     protocol: u8,
+    /// Who connected: the socket closes when their key lapses.
+    caller: Caller,
 }
 
 /// An `error` frame refusing a client frame, naming the oldest waiting call.
@@ -303,7 +308,10 @@ async fn serve(
         agent,
         link,
         protocol,
+        caller,
     } = connection;
+    let lapsed = caller.lapsed(&state.hub);
+    tokio::pin!(lapsed);
     let mut events = state.hub.bus().subscribe();
     if !send_json(&mut socket, &hello).await {
         return;
@@ -317,6 +325,10 @@ async fn serve(
             _ = state.shutdown.cancelled() => {
                 let close = CloseFrame { code: 1001, reason: Utf8Bytes::from_static("server shutting down") };
                 let _ = socket.send(Message::Close(Some(close))).await;
+                return;
+            }
+            frame = &mut lapsed => {
+                let _ = socket.send(Message::Close(Some(frame))).await;
                 return;
             }
             _ = ping.tick() => vec![Message::Ping(Default::default())],

@@ -15,6 +15,7 @@ use base64::Engine;
 use base64::engine::general_purpose::STANDARD as BASE64;
 use tokio::sync::broadcast::error::RecvError;
 
+use super::caller::Caller;
 use super::{ApiError, AppState};
 use crate::api::errors::ErrorCode;
 
@@ -60,6 +61,7 @@ pub(super) fn handshake(
 
 pub(super) async fn all_stream(
     State(state): State<AppState>,
+    caller: Caller,
     headers: HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
@@ -68,11 +70,12 @@ pub(super) async fn all_stream(
     Ok(upgrade
         .max_message_size(limit)
         .max_frame_size(limit)
-        .on_upgrade(move |socket| forward(socket, state, None)))
+        .on_upgrade(move |socket| forward(socket, state, caller, None)))
 }
 
 pub(super) async fn agent_stream(
     State(state): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
     headers: HeaderMap,
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
@@ -83,11 +86,15 @@ pub(super) async fn agent_stream(
     Ok(upgrade
         .max_message_size(limit)
         .max_frame_size(limit)
-        .on_upgrade(move |socket| forward(socket, state, Some(id))))
+        .on_upgrade(move |socket| forward(socket, state, caller, Some(id))))
 }
 
-async fn forward(mut socket: WebSocket, state: AppState, agent: Option<String>) {
+/// Forwards the events of `agent` (every agent the caller reaches, when `None`) until the client or
+/// the server leaves, or the caller's key lapses (closed with 4401 or 4403).
+async fn forward(mut socket: WebSocket, state: AppState, caller: Caller, agent: Option<String>) {
     let mut events = state.hub.bus().subscribe();
+    let lapsed = caller.lapsed(&state.hub);
+    tokio::pin!(lapsed);
     let mut ping = tokio::time::interval(PING_EVERY);
     ping.tick().await;
     loop {
@@ -98,13 +105,18 @@ async fn forward(mut socket: WebSocket, state: AppState, agent: Option<String>) 
                     .await;
                 return;
             }
+            frame = &mut lapsed => {
+                let _ = socket.send(Message::Close(Some(frame))).await;
+                return;
+            }
             _ = ping.tick() => Message::Ping(Default::default()),
             incoming = socket.recv() => match incoming {
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => return,
                 Some(Ok(_)) => continue,
             },
             event = events.recv() => match event {
-                Ok(event) if agent.as_ref().is_none_or(|a| *a == event.agent) => Message::Text(event.json.as_ref().into()),
+                Ok(event) if agent.as_ref().is_none_or(|a| *a == event.agent)
+                    && caller.reaches_id(&state.hub, &event.agent) => Message::Text(event.json.as_ref().into()),
                 Ok(_) => continue,
                 Err(RecvError::Lagged(skipped)) => {
                     Message::Text(format!("{{\"type\":\"lagged\",\"skipped\":{skipped}}}").into())

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::AppState;
+use super::caller::Caller;
 use super::cursor::{PageParams, keyed_page};
 use super::errors::{ApiError, ApiJson, from_value};
 use super::extract::ApiQuery;
@@ -92,6 +93,7 @@ fn detail(sweep: &Sweep, curves: bool) -> Value {
 /// the first one started (as it is now, and `Idempotent-Replayed: true`).
 pub(super) async fn create(
     State(state): State<AppState>,
+    caller: Caller,
     headers: axum::http::HeaderMap,
     ApiJson(document): ApiJson<Value>,
 ) -> Result<Response, ApiError> {
@@ -110,7 +112,10 @@ pub(super) async fn create(
         })
         .await??;
     Ok(match made {
-        Once::Made(sweep) => accepted(&sweep),
+        Once::Made(sweep) => {
+            caller.made(&state.hub, sweep.id());
+            accepted(&sweep)
+        }
         Once::Replay(id) => {
             let sweep = state.hub.sweep(&id).map_err(|_| {
                 ApiError::not_found(format!(
@@ -135,9 +140,11 @@ fn accepted(sweep: &Sweep) -> Response {
 
 pub(super) async fn list(
     State(state): State<AppState>,
+    caller: Caller,
     ApiQuery(params): ApiQuery<PageParams>,
 ) -> Result<Json<Value>, ApiError> {
-    let sweeps = state.hub.sweeps();
+    let mut sweeps = state.hub.sweeps();
+    sweeps.retain(|s| caller.sees_sweep(&state.hub, s.id()));
     let summaries: Vec<SweepSummary> = sweeps.iter().map(|s| summary(s)).collect();
     let keys: Vec<(f64, &str)> = sweeps
         .iter()

@@ -1,6 +1,7 @@
 //! `GET …/export` and `POST /v1/agents/import`: the hub's export file over HTTP. The file format and
 //! its checks live in [`crate::hub::transfer`]; these handlers only move bytes and map errors.
 
+use super::caller::Caller;
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{HeaderValue, header};
@@ -46,6 +47,7 @@ impl From<ImportError> for ApiError {
 /// with 503 instead of holding many files in memory at once.
 pub(super) async fn import(
     State(state): State<AppState>,
+    caller: Caller,
     body: Body,
 ) -> Result<Response, ApiError> {
     let slot = state.blocking_slot().await?;
@@ -59,9 +61,13 @@ pub(super) async fn import(
         )
     })?;
     let hub = state.hub.clone();
+    let importer = caller.clone();
     let agent = super::run_in_slot(slot, move || -> Result<_, ApiError> {
-        Ok(hub.import(parse_import(&body)?)?)
+        let imported = parse_import(&body)?;
+        importer.may_create(&hub, imported.name.as_ref().map(|n| n.as_str()))?;
+        Ok(hub.import(imported)?)
     })
     .await??;
+    caller.made(&state.hub, agent.id());
     Ok(super::agents::created(&state.hub, &agent))
 }

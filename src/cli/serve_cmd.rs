@@ -30,7 +30,8 @@ pub struct ServeArgs {
     /// Largest export file `POST /v1/agents/import` takes, in bytes.
     #[arg(long, default_value_t = clausal::api::DEFAULT_MAX_IMPORT_BYTES)]
     max_import_bytes: usize,
-    /// Require `Authorization: Bearer <token>` on every /v1 route but health, and on /metrics.
+    /// The master token: require `Authorization: Bearer <token>` on every /v1 route but health, and
+    /// on /metrics. It is all-powerful and makes scoped keys (`POST /v1/keys`).
     #[arg(long, env = "CLAUSAL_TOKEN", hide_env_values = true)]
     token: Option<String>,
     /// A bearer token that opens /metrics only, for a Prometheus scraper (the API token opens it
@@ -40,6 +41,9 @@ pub struct ServeArgs {
     /// Serve /metrics to anyone, without a token, even when the API has one.
     #[arg(long, conflicts_with = "metrics_token")]
     public_metrics: bool,
+    /// Days the audit trail keeps an entry.
+    #[arg(long, default_value_t = clausal::hub::access::DEFAULT_AUDIT_DAYS)]
+    audit_days: u32,
     /// Agents hosted at once.
     #[arg(long, default_value_t = 100)]
     max_agents: usize,
@@ -101,6 +105,7 @@ pub fn run(args: ServeArgs) -> Result<(), CliError> {
 async fn serve(args: ServeArgs, blocking_slots: usize) -> Result<(), CliError> {
     let mut hub = HubOptions {
         max_agents: args.max_agents,
+        audit_days: args.audit_days,
         ..HubOptions::default()
     };
     if let Some(workers) = args.workers {

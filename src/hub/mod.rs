@@ -8,6 +8,7 @@
 //! Serving (`act`, `explain`, `clauses`, `rollout`, `evaluate`) reads the latest snapshot and never
 //! waits for training.
 
+pub mod access;
 pub mod agent;
 pub mod compact;
 pub mod events;
@@ -197,6 +198,8 @@ pub struct HubOptions {
     /// A directory every cluster node shares, where sweeps with the Slurm executor keep their plans
     /// (one folder per sweep); without one, the Slurm executor is refused.
     pub sweep_dir: Option<std::path::PathBuf>,
+    /// Days the audit trail keeps an entry.
+    pub audit_days: u32,
 }
 
 impl Default for HubOptions {
@@ -211,6 +214,7 @@ impl Default for HubOptions {
             checkpoint_interval: std::time::Duration::from_secs(2),
             checkpoint_replay: true,
             sweep_dir: None,
+            audit_days: access::DEFAULT_AUDIT_DAYS,
         }
     }
 }
@@ -231,6 +235,8 @@ pub(crate) struct HubInner {
     sweeps: RwLock<Vec<Arc<sweep::Sweep>>>,
     /// The idempotency keys of creates.
     keys: idempotency::IdempotencyKeys,
+    /// API keys, owners and the audit trail.
+    access: access::Access,
     /// Counts status changes; sweep schedulers wait on it.
     changes: Mutex<u64>,
     changed: Condvar,
@@ -300,8 +306,12 @@ impl Hub {
         let records = repository.load()?;
         let sweeps = repository.load_sweeps()?;
         let keys = repository.load_idempotency_keys()?;
+        let access = repository.load_access()?;
         let hub = Self::attached(options, repository, HashSet::new());
         hub.inner.keys.restore(keys, Timestamp::now());
+        hub.inner
+            .access
+            .restore(access.keys, access.owners, access.audit);
         let mut failures = Vec::new();
         for record in records {
             let id = record.id.clone();
@@ -349,6 +359,7 @@ impl Hub {
             inner: Arc::new(HubInner {
                 slots: slots::Slots::new(options.workers.max(1)),
                 bus: EventBus::new(options.event_capacity.max(16)),
+                access: access::Access::new(recorder.clone(), options.audit_days),
                 options,
                 agents: RwLock::new(Vec::new()),
                 shutdown: AtomicBool::new(false),
@@ -368,6 +379,11 @@ impl Hub {
     /// The hub's options.
     pub fn options(&self) -> &HubOptions {
         &self.inner.options
+    }
+
+    /// API keys, who made what, and the audit trail.
+    pub fn access(&self) -> &access::Access {
+        &self.inner.access
     }
 
     /// The event bus.

@@ -4,6 +4,8 @@
 
 use std::sync::Arc;
 
+use super::access::ApiKey;
+use super::access::audit::AuditEntry;
 use super::agent::Derivation;
 use super::idempotency::KeyRecord;
 use super::job::Job;
@@ -62,6 +64,17 @@ pub struct AgentRecord {
     pub policy: Option<CompactPolicy>,
     /// The agent it was derived from, and how.
     pub derivation: Option<Derivation>,
+}
+
+/// What the store keeps of [`super::access`].
+#[derive(Debug, Clone, Default)]
+pub struct AccessRecords {
+    /// Every key, revoked ones too.
+    pub keys: Vec<ApiKey>,
+    /// (agent or sweep id, id of the key that made it).
+    pub owners: Vec<(String, String)>,
+    /// Audit entries, oldest first.
+    pub audit: Vec<AuditEntry>,
 }
 
 /// One thing that must survive a restart: a new stored thing is a variant here and one arm of the
@@ -190,6 +203,22 @@ pub enum Record {
     },
     /// An idempotency key whose create succeeded.
     IdempotencyKey(KeyRecord),
+    /// An API key, new or changed (name, description, revocation).
+    ApiKey(Box<ApiKey>),
+    /// The key that made an agent or sweep.
+    Owner {
+        /// The agent or sweep.
+        resource: String,
+        /// The key's id.
+        key: String,
+    },
+    /// An audit entry; entries older than `retention_seconds` go.
+    Audit {
+        /// The entry.
+        entry: Box<AuditEntry>,
+        /// How long entries are kept.
+        retention_seconds: f64,
+    },
 }
 
 impl Record {
@@ -211,6 +240,9 @@ impl Record {
             Record::SweepDeleted { id } => ("sweep deletion", id),
             Record::SweepCluster { id, .. } => ("sweep cluster job", id),
             Record::IdempotencyKey(record) => ("idempotency key", &record.key),
+            Record::ApiKey(key) => ("API key", &key.id),
+            Record::Owner { resource, .. } => ("owner", resource),
+            Record::Audit { entry, .. } => ("audit entry", &entry.id),
         };
         format!("{kind} of {id}")
     }
@@ -275,6 +307,10 @@ pub trait Repository: Recorder {
     /// Every stored idempotency key (none, for a repository that keeps none).
     fn load_idempotency_keys(&self) -> Result<Vec<KeyRecord>, RepositoryError> {
         Ok(Vec::new())
+    }
+    /// Every stored API key, owner and kept audit entry (none, for a repository that keeps none).
+    fn load_access(&self) -> Result<AccessRecords, RepositoryError> {
+        Ok(AccessRecords::default())
     }
 }
 

@@ -9,7 +9,7 @@ use crate::hub::sweep::SweepStatus;
 use crate::timestamp::Timestamp;
 
 /// A value as its JSON column holds it.
-fn json(value: &impl serde::Serialize) -> String {
+pub(super) fn json(value: &impl serde::Serialize) -> String {
     serde_json::to_string(value).expect("stored values serialize")
 }
 
@@ -167,6 +167,9 @@ pub(super) fn apply(
         }
         Record::Deleted { id } => {
             tx.execute("DELETE FROM agents WHERE id = ?1", [id])?;
+        }
+        Record::ApiKey(_) | Record::Owner { .. } | Record::Audit { .. } => {
+            super::access::apply(tx, record)?;
         }
     }
     Ok(())

@@ -13,12 +13,12 @@ use crate::rl::AgentConfig;
 use crate::timestamp::Timestamp;
 
 /// The JSON columns of one stored row, read with errors that name the column and the row's owner.
-struct Columns {
-    owner: String,
+pub(super) struct Columns {
+    pub(super) owner: String,
 }
 
 impl Columns {
-    fn corrupt(&self, what: &'static str, e: &dyn std::fmt::Display) -> StoreError {
+    pub(super) fn corrupt(&self, what: &'static str, e: &dyn std::fmt::Display) -> StoreError {
         StoreError::Corrupt {
             what,
             owner: self.owner.clone(),
@@ -27,7 +27,11 @@ impl Columns {
     }
 
     /// A JSON column.
-    fn json<T: DeserializeOwned>(&self, what: &'static str, text: &str) -> Result<T, StoreError> {
+    pub(super) fn json<T: DeserializeOwned>(
+        &self,
+        what: &'static str,
+        text: &str,
+    ) -> Result<T, StoreError> {
         serde_json::from_str(text).map_err(|e| self.corrupt(what, &e))
     }
 

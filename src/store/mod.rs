@@ -18,6 +18,7 @@ use std::time::Duration;
 
 use rusqlite::Connection;
 
+mod access;
 mod apply;
 mod loaders;
 mod writer;
@@ -25,7 +26,7 @@ mod writer;
 use writer::{FLUSH_TIMEOUT, Failures, QUEUE_CAPACITY, WAL_SIZE_LIMIT, Write, write_loop};
 
 use crate::hub::idempotency::KeyRecord;
-use crate::hub::repository::{RepositoryError, StorageError, StorageHealth};
+use crate::hub::repository::{AccessRecords, RepositoryError, StorageError, StorageHealth};
 use crate::hub::sweep::SweepRecord;
 use crate::hub::{AgentRecord, Record, Recorder, Repository};
 
@@ -37,6 +38,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("migrations/004_sweep_cluster.sql"),
     include_str!("migrations/005_derivations.sql"),
     include_str!("migrations/006_idempotency_keys.sql"),
+    include_str!("migrations/007_access.sql"),
 ];
 
 /// Why the store could not do something.
@@ -212,6 +214,10 @@ impl Repository for Store {
 
     fn load_idempotency_keys(&self) -> Result<Vec<KeyRecord>, RepositoryError> {
         Ok(self.idempotency_keys()?)
+    }
+    fn load_access(&self) -> Result<AccessRecords, RepositoryError> {
+        let _ = self.flush();
+        Ok(access::load(&open_connection(&self.path)?)?)
     }
 }
 

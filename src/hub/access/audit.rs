@@ -1,0 +1,200 @@
+//! The audit trail: one entry per state-changing request (who, with which key, what, when, and the
+//! outcome), kept for a configurable number of days, in memory for queries and in the store for
+//! restarts.
+
+use std::collections::VecDeque;
+use std::sync::{Mutex, PoisonError};
+
+use serde::Serialize;
+
+use crate::timestamp::Timestamp;
+
+/// One state-changing request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AuditEntry {
+    /// Its id: a number that grows with every entry, as text.
+    pub id: String,
+    /// When the request was answered.
+    pub at: Timestamp,
+    /// The key that made it: a key id, `master` for the server's token, or null on a server without
+    /// one (or when no valid key was given).
+    pub key: Option<String>,
+    /// That key's name when it was made.
+    pub key_name: Option<String>,
+    /// The HTTP method.
+    pub method: String,
+    /// The route's path template, e.g. `/v1/agents/{id}/train`.
+    pub route: String,
+    /// The agent, sweep or key the request named, if any.
+    pub resource: Option<String>,
+    /// The HTTP status it was answered with.
+    pub status: u16,
+    /// The error code, when it was refused or failed.
+    pub error: Option<String>,
+}
+
+impl AuditEntry {
+    /// `ok` (2xx), `refused` (401, 403, 404, 429) or `failed` (anything else).
+    pub fn outcome(&self) -> &'static str {
+        match self.status {
+            200..=299 => "ok",
+            401 | 403 | 404 | 429 => "refused",
+            _ => "failed",
+        }
+    }
+}
+
+/// What `GET /v1/audit` filters on (every field optional).
+#[derive(Debug, Clone, Default)]
+pub struct AuditFilter {
+    /// Only this key's requests.
+    pub key: Option<String>,
+    /// Only requests about this agent, sweep or key.
+    pub resource: Option<String>,
+    /// Only this method.
+    pub method: Option<String>,
+    /// Only this outcome (`ok`, `refused`, `failed`).
+    pub outcome: Option<String>,
+    /// Only requests answered at or after this time.
+    pub since: Option<Timestamp>,
+    /// Only requests answered before this time.
+    pub until: Option<Timestamp>,
+}
+
+impl AuditFilter {
+    /// Whether `entry` passes every filter set.
+    pub fn admits(&self, entry: &AuditEntry) -> bool {
+        let at = entry.at.unix_seconds();
+        self.key
+            .as_ref()
+            .is_none_or(|k| entry.key.as_ref() == Some(k))
+            && self
+                .resource
+                .as_ref()
+                .is_none_or(|r| entry.resource.as_ref() == Some(r))
+            && self
+                .method
+                .as_ref()
+                .is_none_or(|m| m.eq_ignore_ascii_case(&entry.method))
+            && self.outcome.as_ref().is_none_or(|o| o == entry.outcome())
+            && self.since.is_none_or(|s| at >= s.unix_seconds())
+            && self.until.is_none_or(|u| at < u.unix_seconds())
+    }
+}
+
+/// The entries of the last `retention_days`, oldest first.
+#[derive(Debug)]
+pub struct AuditLog {
+    retention_seconds: f64,
+    entries: Mutex<(u64, VecDeque<AuditEntry>)>,
+}
+
+impl AuditLog {
+    /// An empty log keeping entries `retention_days` days.
+    pub fn new(retention_days: u32) -> Self {
+        Self {
+            retention_seconds: f64::from(retention_days) * 86_400.0,
+            entries: Mutex::new((0, VecDeque::new())),
+        }
+    }
+
+    /// How long entries are kept, in seconds.
+    pub fn retention_seconds(&self) -> f64 {
+        self.retention_seconds
+    }
+
+    /// Restores stored entries (oldest first), dropping those past retention.
+    pub fn restore(&self, stored: Vec<AuditEntry>, now: Timestamp) {
+        let mut guard = self.entries.lock().unwrap_or_else(PoisonError::into_inner);
+        for entry in stored {
+            guard.0 = guard.0.max(entry.id.parse::<u64>().unwrap_or(0));
+            guard.1.push_back(entry);
+        }
+        self.expire(&mut guard.1, now);
+    }
+
+    /// Adds an entry answered at `at`, giving it the next id; the entry as kept.
+    pub fn append(&self, mut entry: AuditEntry) -> AuditEntry {
+        let mut guard = self.entries.lock().unwrap_or_else(PoisonError::into_inner);
+        guard.0 += 1;
+        entry.id = format!("{:012}", guard.0);
+        guard.1.push_back(entry.clone());
+        self.expire(&mut guard.1, entry.at);
+        entry
+    }
+
+    /// The kept entries `filter` admits, oldest first.
+    pub fn query(&self, filter: &AuditFilter) -> Vec<AuditEntry> {
+        let mut guard = self.entries.lock().unwrap_or_else(PoisonError::into_inner);
+        self.expire(&mut guard.1, Timestamp::now());
+        guard
+            .1
+            .iter()
+            .filter(|e| filter.admits(e))
+            .cloned()
+            .collect()
+    }
+
+    fn expire(&self, entries: &mut VecDeque<AuditEntry>, now: Timestamp) {
+        let oldest = now.unix_seconds() - self.retention_seconds;
+        while entries
+            .front()
+            .is_some_and(|e| e.at.unix_seconds() < oldest)
+        {
+            entries.pop_front();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(at: f64, key: &str, status: u16) -> AuditEntry {
+        AuditEntry {
+            id: String::new(),
+            at: Timestamp::from_unix_seconds(at),
+            key: Some(key.into()),
+            key_name: None,
+            method: "POST".into(),
+            route: "/v1/agents".into(),
+            resource: None,
+            status,
+            error: None,
+        }
+    }
+
+    #[test]
+    fn entries_are_numbered_filtered_and_expire_after_retention() {
+        let log = AuditLog::new(1);
+        let now = Timestamp::now().unix_seconds();
+        let first = log.append(entry(now - 2.0 * 86_400.0, "k-a", 201));
+        assert_eq!(first.id, "000000000001");
+        log.append(entry(now, "k-a", 403));
+        log.append(entry(now, "k-b", 201));
+        // The first is past a day old: the next append dropped it.
+        let all = log.query(&AuditFilter::default());
+        assert_eq!(all.len(), 2);
+        assert_eq!(all[0].id, "000000000002");
+        let refused = AuditFilter {
+            outcome: Some("refused".into()),
+            ..AuditFilter::default()
+        };
+        assert_eq!(log.query(&refused).len(), 1);
+        let of_b = AuditFilter {
+            key: Some("k-b".into()),
+            ..AuditFilter::default()
+        };
+        assert_eq!(log.query(&of_b)[0].status, 201);
+    }
+
+    #[test]
+    fn restored_entries_keep_their_ids_and_numbering_goes_on() {
+        let log = AuditLog::new(30);
+        let mut stored = entry(Timestamp::now().unix_seconds(), "k-a", 201);
+        stored.id = format!("{:012}", 41);
+        log.restore(vec![stored], Timestamp::now());
+        let next = log.append(entry(Timestamp::now().unix_seconds(), "k-a", 201));
+        assert_eq!(next.id, "000000000042");
+    }
+}
