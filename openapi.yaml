@@ -7,8 +7,9 @@ info:
     Train and serve interpretable reinforcement-learning agents built on Regression Tsetlin Machines.
     Every error has the body `{"error": {"code", "message", "field"?}}` (`field`: the path of a wrong value in the body). With a token configured, every `/v1`
     route but `/v1/health` needs `Authorization: Bearer <token>` (WebSocket clients may pass
-    `?token=`). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
-    (1..=1000) and `cursor`.
+    `?token=`): the master token, or a scoped key's token, which must grant the action each
+    operation's `security` names (bearer roles such as `agents.read`; see /v1/keys). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
+    (1..=1000) and `cursor`. Times are RFC 3339 in UTC (`Z`).
 servers:
   - url: http://127.0.0.1:8080
 security:
@@ -17,6 +18,7 @@ security:
 tags:
   - {name: system, description: "Health, the embedded environments, presets and metrics."}
   - {name: agents, description: "Create, list, read and delete agents."}
+  - {name: keys, description: "Scoped API keys and the audit trail (keys.admin)."}
   - {name: training, description: "Training requests, the lifecycle (pause, resume, stop), episodes and evaluations."}
   - {name: decisions, description: "Act and explain: Q-values, fired clauses, clause summaries, rollouts and policy maps."}
   - {name: policies, description: "Compact rule policies and pruned agents."}
@@ -51,6 +53,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EnvironmentPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/presets:
     get:
@@ -66,10 +70,13 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/PresetPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents:
     post:
       operationId: createAgent
+      security: [{bearer: [agents.write]}, {}]
       tags: [agents]
       summary: Create an agent from a preset, a full config, or a preset with a merge-patch config.
       parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
@@ -88,6 +95,7 @@ paths:
               schema: {$ref: "#/components/schemas/Agent"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "409": {$ref: "#/components/responses/InFlight"}
@@ -96,6 +104,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listAgents
+      security: [{bearer: [agents.read]}, {}]
       tags: [agents]
       summary: Every agent, in creation order.
       parameters:
@@ -121,11 +130,14 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/AgentPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getAgent
+      security: [{bearer: [agents.read]}, {}]
       tags: [agents]
       summary: One agent with configuration, status and progress.
       responses:
@@ -136,20 +148,26 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
     delete:
       operationId: deleteAgent
+      security: [{bearer: [agents.write]}, {}]
       tags: [agents]
       summary: Stop (if training) and remove an agent.
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
   /v1/agents/{id}/train:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: trainAgent
+      security: [{bearer: [agents.train]}, {}]
       tags: [training]
       summary: Start a training request; the agent becomes queued, then training.
       requestBody:
@@ -162,6 +180,8 @@ paths:
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/TooLarge"}
@@ -172,6 +192,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pauseAgent
+      security: [{bearer: [agents.train]}, {}]
       tags: [training]
       summary: Pause a queued or training agent at its next step boundary (an agent already paused answers 200 and stays as it is, so a retry is safe).
       responses:
@@ -179,24 +200,30 @@ paths:
         "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
   /v1/agents/{id}/resume:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: resumeAgent
+      security: [{bearer: [agents.train]}, {}]
       tags: [training]
       summary: Resume a paused agent.
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
   /v1/agents/{id}/stop:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: stopAgent
+      security: [{bearer: [agents.train]}, {}]
       tags: [training]
       summary: Stop a queued, training or paused agent (an agent already stopped answers 200 and stays as it is, so a retry is safe).
       responses:
@@ -204,12 +231,15 @@ paths:
         "200": {$ref: "#/components/responses/AgentUnchanged"}
         "202": {$ref: "#/components/responses/AgentAccepted"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
   /v1/agents/{id}/episodes:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEpisodes
+      security: [{bearer: [agents.read]}, {}]
       tags: [training]
       summary: Training episodes, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -221,12 +251,15 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EpisodePage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}/evaluations:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEvaluations
+      security: [{bearer: [agents.read]}, {}]
       tags: [training]
       summary: Greedy evaluations made during training, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -238,12 +271,15 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EvaluationPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/agents/{id}/evaluate:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: evaluateAgent
+      security: [{bearer: [agents.read]}, {}]
       tags: [training]
       summary: Run greedy episodes on the latest policy snapshot (off the async runtime).
       requestBody:
@@ -262,6 +298,8 @@ paths:
               schema: {$ref: "#/components/schemas/EvaluationResult"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
@@ -271,6 +309,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: act
+      security: [{bearer: [agents.act]}, {}]
       tags: [decisions]
       summary: The greedy action for an observation, all Q-values, and optionally the clauses behind them.
       requestBody:
@@ -288,6 +327,8 @@ paths:
         "409": {$ref: "#/components/responses/Conflict"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
@@ -297,6 +338,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: buildPolicy
+      security: [{bearer: [agents.write]}, {}]
       tags: [policies]
       summary: Distil the agent's served policy into a compact rule policy (synchronous, a few seconds, off the async runtime).
       requestBody:
@@ -313,6 +355,8 @@ paths:
               schema: {$ref: "#/components/schemas/CompactPolicy"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "408": {$ref: "#/components/responses/Timeout"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -321,6 +365,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: getPolicy
+      security: [{bearer: [agents.read]}, {}]
       tags: [policies]
       summary: The agent's compact policy, as JSON or as dependency-free source code.
       parameters:
@@ -339,6 +384,8 @@ paths:
             text/x-python: {schema: {type: string}}
             text/x-rust: {schema: {type: string}}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "The agent has no compact policy yet (code no_policy, as on every route that needs one).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -346,6 +393,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: exportPolicy
+      security: [{bearer: [agents.read]}, {}]
       tags: [policies]
       summary: "The served, compact or full policy as one dependency-free source file that decides exactly as the server does on finite float32 observations: C99 (int clausal_act(const float x[N]), and void clausal_q(const float x[N], double q[A]) for machines; no allocation, no libm), no_std Rust (act, q) or Python (act, q_values). Thresholds, clauses and weights are baked in; the file says the agent, its training episode and its evaluation."
       parameters:
@@ -360,6 +408,8 @@ paths:
             text/x-rust: {schema: {type: string}}
             text/x-python: {schema: {type: string}}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {description: "No compact policy yet (no_policy), or the machine is an MLP (not_interpretable).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -368,6 +418,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: verifyPolicy
+      security: [{bearer: [agents.read]}, {}]
       tags: [policies]
       summary: "Check a property of a policy on every observation in a box, exactly: the decision is constant between consecutive thresholds of the policy's input, so the box splits into finitely many cells and each is checked (cells no test the decision reads tells apart are checked once); no sampling. Answers holds, or a counterexample that act reproduces. CPU work on the blocking pool, cancelled with the request."
       requestBody:
@@ -384,6 +435,8 @@ paths:
               schema: {$ref: "#/components/schemas/Verification"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "408": {$ref: "#/components/responses/Timeout"}
         "409": {description: "No compact policy yet (no_policy), or the machine is an MLP (not_interpretable).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
@@ -395,6 +448,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pruneAgent
+      security: [{bearer: [agents.write]}, {}]
       tags: [policies]
       summary: "Prune the agent's served policy to at most max_clauses clauses in all (synchronous, seconds, off the async runtime): a new agent derived from it, with the same environment and encoder, whose kept clauses are re-weighted to act as the parent does."
       requestBody:
@@ -412,6 +466,7 @@ paths:
               schema: {$ref: "#/components/schemas/Agent"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "408": {$ref: "#/components/responses/Timeout"}
         "409": {description: "The agent learned nothing yet (nothing_learned), is an MLP (not_interpretable), or its remote environment has no client (no_environment).", content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}}
@@ -424,6 +479,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: clauses
+      security: [{bearer: [agents.read]}, {}]
       tags: [decisions]
       summary: Clause summaries per action (rules, literals, weights, recent firing counts) and literal importance.
       parameters:
@@ -447,6 +503,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/ClauseReport"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -455,6 +513,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: rollout
+      security: [{bearer: [agents.read]}, {}]
       tags: [decisions]
       summary: One greedy episode's frames (state, action, Q-values, fired clauses) for replay.
       parameters:
@@ -470,6 +529,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Rollout"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -478,6 +539,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: policyMap
+      security: [{bearer: [agents.read]}, {}]
       tags: [decisions]
       summary: >-
         A policy map as an SVG image: the action the served (full or compact) policy chooses over a grid of
@@ -499,6 +561,8 @@ paths:
             image/svg+xml:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
@@ -507,6 +571,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentStream
+      security: [{bearer: [agents.read]}, {}]
       tags: [streams]
       summary: WebSocket stream of one agent's events (see x-websocket-events).
       parameters:
@@ -519,12 +584,15 @@ paths:
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
       x-websocket-events: {$ref: "#/components/schemas/Event"}
   /v1/agents/{id}/env:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentEnvironment
+      security: [{bearer: [env.connect]}, {}]
       tags: [streams]
       summary: WebSocket a remote environment's client attaches to (see x-websocket-messages and docs/remote-environments.md).
       description: |
@@ -553,6 +621,8 @@ paths:
         "101": {description: Switching to the WebSocket protocol; text frames carry RemoteServerMessage and RemoteClientMessage objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
       x-websocket-messages:
@@ -562,6 +632,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: exportAgent
+      security: [{bearer: [agents.read]}, {}]
       tags: [transfer]
       summary: One self-contained file (checkpoint with configuration, plus history) to import elsewhere.
       responses:
@@ -572,12 +643,15 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/ExportFile"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /v1/agents/import:
     post:
       operationId: importAgent
+      security: [{bearer: [agents.write]}, {}]
       tags: [transfer]
       summary: A new agent (new id) from an export file; a corrupt, truncated or foreign file changes nothing.
       requestBody:
@@ -594,6 +668,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Agent"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
         "429": {$ref: "#/components/responses/OverCapacity"}
@@ -601,6 +676,7 @@ paths:
   /v1/sweeps:
     post:
       operationId: createSweep
+      security: [{bearer: [sweeps.write]}, {}]
       tags: [sweeps]
       summary: Start a sweep (settings × seeds); every trial runs as an agent tagged with the sweep.
       parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
@@ -624,6 +700,8 @@ paths:
               schema: {$ref: "#/components/schemas/Sweep"}
         "400": {$ref: "#/components/responses/Malformed"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "409": {$ref: "#/components/responses/InFlight"}
@@ -631,6 +709,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listSweeps
+      security: [{bearer: [sweeps.read]}, {}]
       tags: [sweeps]
       summary: Every sweep, in creation order, with its progress.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -642,11 +721,14 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/SweepPage"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "422": {$ref: "#/components/responses/Invalid"}
   /v1/sweeps/{id}:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getSweep
+      security: [{bearer: [sweeps.read]}, {}]
       tags: [sweeps]
       summary: One sweep with its spec, settings, trials and results table.
       parameters:
@@ -662,21 +744,27 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Sweep"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
     delete:
       operationId: deleteSweep
+      security: [{bearer: [sweeps.write]}, {}]
       tags: [sweeps]
       summary: Cancel (if running) and remove a sweep with its trial agents.
       responses:
         "500": {$ref: "#/components/responses/Internal"}
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
   /v1/sweeps/{id}/cancel:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: cancelSweep
+      security: [{bearer: [sweeps.write]}, {}]
       tags: [sweeps]
       summary: Cancel a running sweep; running trials stop and the rest never start (then status cancelled).
       responses:
@@ -687,11 +775,14 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Sweep"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
   /v1/stream:
     get:
       operationId: stream
+      security: [{bearer: [agents.read]}, {}]
       tags: [streams]
       summary: WebSocket stream of every agent's events (see x-websocket-events).
       parameters:
@@ -704,10 +795,136 @@ paths:
         "101": {description: Switching to the WebSocket protocol; text frames carry Event objects.}
         "400": {$ref: "#/components/responses/NotWebSocket"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
       x-websocket-events: {$ref: "#/components/schemas/Event"}
+  /v1/keys:
+    post:
+      operationId: createKey
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: Make a scoped API key; the answer holds its token this once, and no answer after does.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/CreateKeyRequest"}
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "201":
+          description: The key, with its token.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/CreatedKey"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+    get:
+      operationId: listKeys
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: Every key, revoked and expired ones too, in creation order; never a secret.
+      parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: A page of keys.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/KeyPage"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /v1/keys/{id}:
+    parameters: [{$ref: "#/components/parameters/id"}]
+    get:
+      operationId: getKey
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: One key; never its secret.
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: The key.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Key"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    patch:
+      operationId: updateKey
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: Rename a key or change its description (a null description clears it); its scopes never change.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/UpdateKeyRequest"}
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: The key as it is now.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Key"}
+        "400": {$ref: "#/components/responses/Malformed"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/Invalid"}
+    delete:
+      operationId: revokeKey
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: Revoke a key for good; its next request gets 401 and its open streams close with 4403. It stays listed as revoked.
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "204": {description: Revoked.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/audit:
+    get:
+      operationId: listAudit
+      security: [{bearer: [keys.admin]}, {}]
+      tags: [keys]
+      summary: The audit trail of state-changing requests (refused ones too), oldest first, kept --audit-days days.
+      parameters:
+        - {$ref: "#/components/parameters/limit"}
+        - {$ref: "#/components/parameters/cursor"}
+        - {name: key, in: query, description: "Only this key's requests (a key id, or master).", schema: {type: string}}
+        - {name: resource, in: query, description: Only requests about this agent, sweep or key., schema: {type: string}}
+        - {name: method, in: query, description: Only this HTTP method., schema: {type: string}}
+        - {name: outcome, in: query, description: Only this outcome., schema: {type: string, enum: [ok, refused, failed]}}
+        - {name: since, in: query, description: Only requests answered at or after this time (RFC 3339)., schema: {type: string, format: date-time, pattern: "Z$"}}
+        - {name: until, in: query, description: Only requests answered before this time (RFC 3339)., schema: {type: string, format: date-time, pattern: "Z$"}}
+      responses:
+        "500": {$ref: "#/components/responses/Internal"}
+        "200":
+          description: A page of audit entries.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/AuditPage"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /metrics:
     get:
       operationId: metrics
+      security: [{bearer: [metrics.read]}, {}]
       tags: [system]
       summary: >-
         Prometheus metrics, in the OpenMetrics text format to a scraper whose Accept header prefers it
@@ -726,6 +943,8 @@ paths:
             text/plain:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "429": {$ref: "#/components/responses/RateLimited"}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
@@ -776,7 +995,7 @@ components:
       name: id
       in: path
       required: true
-      description: The agent's or sweep's id.
+      description: The agent's, sweep's or key's id.
       schema: {type: string}
     limit:
       name: limit
@@ -795,6 +1014,13 @@ components:
     Unauthorized:
       description: A token is configured and the request lacks it or has a wrong one.
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
+    Forbidden:
+      description: The request's key does not grant the action this route needs (code forbidden; the operation's security names it), or a key limited to some agents creates one without a name they reach (field name).
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
+    RateLimited:
+      description: The key sent more requests than its requests_per_minute allows (code rate_limited); Retry-After says when to retry.
+      headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
+      content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     NotFound:
       description: No such agent or route.
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
@@ -811,7 +1037,7 @@ components:
       description: "A value is out of range, of the wrong type or unknown (invalid_value, invalid_config, unknown_preset, idempotency_key_reused); error.field names it where it can (its path in the body, or the header)."
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     OverCapacity:
-      description: The server hosts as many agents as it may.
+      description: The server hosts as many agents as it may (too_many_agents), the key holds as many agents or jobs as its limits allow (key_limit_reached), or the key's request rate is spent (rate_limited).
       headers: {Retry-After: {$ref: "#/components/headers/RetryAfter"}}
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Unavailable:
@@ -871,7 +1097,7 @@ components:
     ErrorCode:
       type: string
       description: "What went wrong, for programs (docs/api.md#error-codes has the catalogue: each code's status and meaning)."
-      enum: [bad_request, body_too_large, corrupt_checkpoint, env_mismatch, environment_connected, executor_unavailable, idempotency_key_reused, internal, invalid_config, invalid_import, invalid_state, invalid_sweep, invalid_value, malformed_json, method_not_allowed, no_environment, no_policy, not_found, not_interpretable, not_remote, nothing_learned, request_in_flight, storage_failed, timeout, too_many_agents, unauthorized, unknown_preset, unavailable, unsupported_media_type, websocket_required]
+      enum: [bad_request, body_too_large, corrupt_checkpoint, env_mismatch, environment_connected, executor_unavailable, forbidden, idempotency_key_reused, internal, invalid_config, invalid_import, invalid_state, invalid_sweep, invalid_value, key_limit_reached, malformed_json, method_not_allowed, no_environment, no_policy, not_found, not_interpretable, not_remote, nothing_learned, rate_limited, request_in_flight, storage_failed, timeout, too_many_agents, unauthorized, unknown_preset, unavailable, unsupported_media_type, websocket_required]
     Feature:
       type: object
       required: [name, unit, low, high]
@@ -2261,6 +2487,85 @@ components:
       required: [items, next_cursor]
       properties:
         items: {type: array, items: {$ref: "#/components/schemas/Evaluation"}}
+        next_cursor: {type: [string, "null"]}
+    Action:
+      description: "What a key grants: an action, a group of them (agents.*) or everything (*)."
+      type: string
+      pattern: "^(\\*|agents\\.(read|act|train|write|\\*)|sweeps\\.(read|write|\\*)|env\\.(connect|\\*)|metrics\\.(read|\\*)|keys\\.(admin|\\*))$"
+    AgentPattern:
+      description: An agent id or name; * stands for any run of characters.
+      type: string
+      minLength: 1
+      maxLength: 64
+      pattern: "^[^\\u0000-\\u001f\\u007f-\\u009f]+$"
+    CreateKeyRequest:
+      type: object
+      additionalProperties: false
+      required: [name, actions, agents]
+      properties:
+        name: {type: string, minLength: 1, maxLength: 64}
+        description: {type: [string, "null"], maxLength: 1000}
+        actions: {type: array, minItems: 1, items: {$ref: "#/components/schemas/Action"}}
+        agents: {type: array, minItems: 1, items: {$ref: "#/components/schemas/AgentPattern"}}
+        expires_at: {type: [string, "null"], format: date-time, pattern: "Z$", description: In the future, in UTC.}
+        max_agents: {type: [integer, "null"], minimum: 1, maximum: 4294967295}
+        max_training_jobs: {type: [integer, "null"], minimum: 1, maximum: 4294967295}
+        requests_per_minute: {type: [integer, "null"], minimum: 1, maximum: 4294967295}
+    UpdateKeyRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        name: {type: string, minLength: 1, maxLength: 64}
+        description: {type: [string, "null"], maxLength: 1000}
+    Key:
+      type: object
+      required: [id, name, description, actions, agents, expires_at, created_at, revoked_at, status]
+      properties:
+        id: {type: string, description: "k- and 8 hex digits: the part of the token before the dot."}
+        name: {type: string}
+        description: {type: [string, "null"]}
+        actions: {type: array, items: {$ref: "#/components/schemas/Action"}}
+        agents: {type: array, items: {$ref: "#/components/schemas/AgentPattern"}}
+        expires_at: {type: [string, "null"], format: date-time}
+        created_at: {type: string, format: date-time}
+        revoked_at: {type: [string, "null"], format: date-time}
+        status: {type: string, enum: [active, expired, revoked]}
+        max_agents: {type: integer, minimum: 1}
+        max_training_jobs: {type: integer, minimum: 1}
+        requests_per_minute: {type: integer, minimum: 1}
+    CreatedKey:
+      allOf:
+        - {$ref: "#/components/schemas/Key"}
+      type: object
+      required: [token]
+      properties:
+        token: {type: string, description: "The bearer token, <id>.<64 hex digits>; shown in this answer only."}
+    KeyPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/Key"}}
+        next_cursor: {type: [string, "null"]}
+    AuditEntry:
+      type: object
+      additionalProperties: false
+      required: [id, at, key, key_name, method, route, resource, status, error, outcome]
+      properties:
+        id: {type: string}
+        at: {type: string, format: date-time}
+        key: {type: [string, "null"], description: "The key id, master for the master token, metrics for the metrics token, null on a server without a token or when no valid token was given."}
+        key_name: {type: [string, "null"]}
+        method: {type: string}
+        route: {type: string, description: "The route's template, e.g. /v1/agents/{id}/train."}
+        resource: {type: [string, "null"], description: The agent, sweep or key id the path named.}
+        status: {type: integer}
+        error: {type: [string, "null"], description: The error code of a refused or failed request.}
+        outcome: {type: string, enum: [ok, refused, failed]}
+    AuditPage:
+      type: object
+      required: [items, next_cursor]
+      properties:
+        items: {type: array, items: {$ref: "#/components/schemas/AuditEntry"}}
         next_cursor: {type: [string, "null"]}
     SweepPage:
       type: object

@@ -64,7 +64,7 @@ pub enum ErrorCode {
     Timeout,
     /// 429: the server hosts as many agents as it may.
     TooManyAgents,
-    /// 401: a missing or wrong token.
+    /// 401: a missing or wrong token, or a revoked or expired key.
     Unauthorized,
     /// 422: no preset has this name.
     UnknownPreset,

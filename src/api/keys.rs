@@ -14,9 +14,10 @@ use super::AppState;
 use super::cursor::{PageParams, keyed_page};
 use super::errors::{ApiError, ApiJson, from_value};
 use super::extract::ApiQuery;
+use crate::hub::HubError;
 use crate::hub::access::audit::AuditFilter;
 use crate::hub::access::scope::{ActionGrant, AgentPattern};
-use crate::hub::access::{ApiKey, KeyLimits, NewKey};
+use crate::hub::access::{ApiKey, KeyError, KeyLimits, NewKey};
 use crate::hub::agent::AgentName;
 use crate::timestamp::Timestamp;
 
@@ -162,10 +163,7 @@ pub(super) async fn create(
     let (key, token) = state
         .off_runtime(move |hub| hub.access().create(new))
         .await?
-        .map_err(|e| {
-            tracing::error!(error = %e, "could not make a key");
-            ApiError::internal()
-        })?;
+        .map_err(key_error)?;
     Ok((
         StatusCode::CREATED,
         Json(CreatedKey {
@@ -193,6 +191,24 @@ fn not_found(id: &str) -> ApiError {
     ApiError::not_found(format!("no key with id {id:?}"))
 }
 
+/// A key error as the API answers it: 503 when storage failed, 500 otherwise.
+fn key_error(e: KeyError) -> ApiError {
+    match e {
+        KeyError::Storage(e) => HubError::Storage(e).into(),
+        KeyError::Randomness(message) => {
+            tracing::error!(error = %message, "could not make a key");
+            ApiError::internal()
+        }
+    }
+}
+
+/// The key a change found (with the id asked for), or 404.
+fn found(
+    (key, id): (Result<Option<Arc<ApiKey>>, KeyError>, String),
+) -> Result<Arc<ApiKey>, ApiError> {
+    key.map_err(key_error)?.ok_or_else(|| not_found(&id))
+}
+
 pub(super) async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -210,9 +226,12 @@ pub(super) async fn update(
     check_description(body.description.as_ref().and_then(Option::as_ref))?;
     let name = body.name.map(|n| n.as_str().to_string());
     let key = state
-        .off_runtime(move |hub| hub.access().update(&id, name, body.description).ok_or(id))
-        .await?
-        .map_err(|id| not_found(&id))?;
+        .off_runtime(move |hub| {
+            let key = hub.access().update(&id, name, body.description);
+            (key, id)
+        })
+        .await?;
+    let key = found(key)?;
     Ok(Json(view(&key)))
 }
 
@@ -220,10 +239,10 @@ pub(super) async fn revoke(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    state
-        .off_runtime(move |hub| hub.access().revoke(&id).ok_or(id))
-        .await?
-        .map_err(|id| not_found(&id))?;
+    let key = state
+        .off_runtime(move |hub| (hub.access().revoke(&id), id))
+        .await?;
+    found(key)?;
     Ok(StatusCode::NO_CONTENT)
 }
 

@@ -6,6 +6,7 @@ mod contract;
 mod dashboard;
 mod env;
 mod fuzz;
+mod keys;
 mod lifecycle;
 mod openapi;
 mod persist;

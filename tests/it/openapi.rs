@@ -194,3 +194,59 @@ fn the_reason_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
     let (_, listed) = catalogue("## Reason codes");
     assert_eq!(listed, codes, "docs/api.md's reason catalogue");
 }
+
+/// Each operation's bearer role in `openapi.yaml` (`security: [{bearer: [agents.read]}, {}]`), by
+/// method and path; `None` for operations that keep the spec's default or are open.
+fn documented_roles() -> BTreeMap<(String, String), Option<String>> {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
+    let mut roles = BTreeMap::new();
+    let (mut path, mut method, mut in_paths) = (None::<String>, None::<String>, false);
+    for line in text.lines() {
+        if !line.starts_with(' ') {
+            in_paths = line.starts_with("paths:");
+            continue;
+        }
+        if !in_paths {
+            continue;
+        }
+        if let Some(p) = line.strip_prefix("  /").and_then(|l| l.strip_suffix(':')) {
+            path = Some(format!("/{p}"));
+        } else if let Some(m) = line.strip_prefix("    ").and_then(|l| l.strip_suffix(':'))
+            && ["get", "post", "put", "delete", "patch"].contains(&m)
+        {
+            method = Some(m.to_uppercase());
+            roles.insert((m.to_uppercase(), path.clone().unwrap()), None);
+        } else if let Some(role) = line
+            .strip_prefix("      security: [{bearer: [")
+            .and_then(|l| l.strip_suffix("]}, {}]"))
+        {
+            roles.insert(
+                (method.clone().unwrap(), path.clone().unwrap()),
+                Some(role.to_string()),
+            );
+        }
+    }
+    roles
+}
+
+#[test]
+fn every_operation_names_the_action_the_scope_table_needs() {
+    use clausal::api::scopes::{Need, SCOPES};
+    let documented = documented_roles();
+    for scope in SCOPES {
+        let wanted = match scope.need {
+            Need::Action(action) => Some(action.as_str().to_string()),
+            Need::Open | Need::AnyKey => None,
+        };
+        let key = (scope.method.to_string(), scope.route.to_string());
+        assert_eq!(
+            documented.get(&key),
+            Some(&wanted),
+            "{} {} in openapi.yaml",
+            key.0,
+            key.1
+        );
+    }
+    assert_eq!(documented.len(), SCOPES.len());
+}

@@ -1,13 +1,15 @@
 //! Nothing is lost: restarts, crashes, export and import, and unusable data directories.
 
-use std::process::{Child, Command};
+use std::process::Command;
 use std::time::Duration;
 
 use clausal::hub::HubOptions;
 use clausal::rl::{AgentConfig, Trainer};
 use serde_json::{Value, json};
 
-use crate::support::{TempDir, TestApp, small_agent, spawn_app, spawn_persistent_app};
+use crate::support::{
+    TempDir, TestApp, send_sigterm, small_agent, spawn_app, spawn_persistent_app,
+};
 
 fn options() -> HubOptions {
     HubOptions {
@@ -361,15 +363,6 @@ async fn wait_for_count(http: &reqwest::Client, base: &str, id: &str, n: u64) {
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
     panic!("agent {id} never reached {n} episodes");
-}
-
-/// Sends SIGTERM to a child process.
-fn send_sigterm(child: &Child) {
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

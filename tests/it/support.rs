@@ -354,3 +354,12 @@ pub async fn wait_for_status(app: &TestApp, id: &str, status: &str) {
     .unwrap();
     assert_eq!(state.status.name(), status, "agent {id}");
 }
+
+/// Sends SIGTERM to a child process (a server shuts down gracefully on it).
+pub fn send_sigterm(child: &std::process::Child) {
+    let status = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}

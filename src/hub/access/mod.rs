@@ -19,7 +19,7 @@ use self::audit::{AuditEntry, AuditLog};
 use self::bucket::TokenBucket;
 use self::scope::{Action, ActionGrant, AgentPattern};
 use self::secret::SecretHash;
-use super::repository::{Record, Recorder};
+use super::repository::{Record, Recorder, StorageError};
 use crate::timestamp::Timestamp;
 
 /// Optional limits on what one key may hold and how fast it may ask.
@@ -118,6 +118,17 @@ pub struct NewKey {
     pub limits: KeyLimits,
 }
 
+/// Why a key could not be made or changed.
+#[derive(Debug, thiserror::Error)]
+pub enum KeyError {
+    /// The operating system gave no randomness for a secret.
+    #[error("{0}")]
+    Randomness(String),
+    /// The change could not be stored (a revocation holds in memory all the same).
+    #[error("{0}")]
+    Storage(#[from] StorageError),
+}
+
 /// Why a token does not open anything.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Refusal {
@@ -177,11 +188,15 @@ impl Access {
     }
 
     /// Makes a key; returns it with its token, which is shown this once and kept nowhere.
-    pub fn create(&self, new: NewKey) -> Result<(Arc<ApiKey>, String), String> {
-        let secret = secret::generate()?;
+    /// Answers once the key is stored.
+    pub fn create(&self, new: NewKey) -> Result<(Arc<ApiKey>, String), KeyError> {
+        let secret = secret::generate().map_err(KeyError::Randomness)?;
         let mut keys = self.keys.write().unwrap_or_else(PoisonError::into_inner);
         let id = loop {
-            let id = format!("k-{}", &secret::generate()?[..8]);
+            let id = format!(
+                "k-{}",
+                &secret::generate().map_err(KeyError::Randomness)?[..8]
+            );
             if !keys.contains_key(&id) {
                 break id;
             }
@@ -199,7 +214,10 @@ impl Access {
             hash: SecretHash::of(&secret),
         });
         keys.insert(id.clone(), key.clone());
-        self.recorder.record(Record::ApiKey(Box::new((*key).clone())));
+        self.recorder
+            .record(Record::ApiKey(Box::new((*key).clone())));
+        drop(keys);
+        self.recorder.flush()?;
         Ok((key, secret::token(&id, &secret)))
     }
 
@@ -223,13 +241,13 @@ impl Access {
     }
 
     /// Changes a key's name and description (`None`: unchanged; `Some(None)`: cleared); the key as
-    /// it is now, or `None` when there is no such key.
+    /// it is now (once stored), or `None` when there is no such key.
     pub fn update(
         &self,
         id: &str,
         name: Option<String>,
         description: Option<Option<String>>,
-    ) -> Option<Arc<ApiKey>> {
+    ) -> Result<Option<Arc<ApiKey>>, KeyError> {
         self.replace(id, |key| {
             if let Some(name) = name {
                 key.name = name;
@@ -241,23 +259,37 @@ impl Access {
     }
 
     /// Revokes a key for good: every request with it is refused from now on and its streams close.
-    /// The key as it is now, or `None` when there is no such key.
-    pub fn revoke(&self, id: &str) -> Option<Arc<ApiKey>> {
-        let key = self.replace(id, |key| {
+    /// The key as it is now (once stored), or `None` when there is no such key.
+    pub fn revoke(&self, id: &str) -> Result<Option<Arc<ApiKey>>, KeyError> {
+        let revoked = self.replace(id, |key| {
             key.revoked_at.get_or_insert_with(Timestamp::now);
-        })?;
-        self.revocations.send_modify(|n| *n += 1);
-        Some(key)
+        });
+        if revoked.as_ref().is_ok_and(Option::is_some) {
+            self.revocations.send_modify(|n| *n += 1);
+        }
+        revoked
     }
 
-    fn replace(&self, id: &str, change: impl FnOnce(&mut ApiKey)) -> Option<Arc<ApiKey>> {
-        let mut keys = self.keys.write().unwrap_or_else(PoisonError::into_inner);
-        let slot = keys.get_mut(id)?;
-        let mut key = (**slot).clone();
-        change(&mut key);
-        *slot = Arc::new(key);
-        self.recorder.record(Record::ApiKey(Box::new((**slot).clone())));
-        Some(slot.clone())
+    /// Applies `change` to key `id` and stores it; `None` when there is no such key.
+    fn replace(
+        &self,
+        id: &str,
+        change: impl FnOnce(&mut ApiKey),
+    ) -> Result<Option<Arc<ApiKey>>, KeyError> {
+        let changed = {
+            let mut keys = self.keys.write().unwrap_or_else(PoisonError::into_inner);
+            let Some(slot) = keys.get_mut(id) else {
+                return Ok(None);
+            };
+            let mut key = (**slot).clone();
+            change(&mut key);
+            *slot = Arc::new(key);
+            self.recorder
+                .record(Record::ApiKey(Box::new((**slot).clone())));
+            slot.clone()
+        };
+        self.recorder.flush()?;
+        Ok(Some(changed))
     }
 
     /// The live key a token opens.
