@@ -11,6 +11,12 @@ info:
     events leave gaps), and `time`. A subscriber that falls behind gets a `lagged` event saying how many
     it missed; the stream goes on. After a reconnect, the agent's episodes and evaluations that were
     missed are in `GET /v1/agents/{id}/episodes` and `…/evaluations`.
+
+    A stream opened with a scoped key (see `/v1/keys` in `openapi.yaml`) needs the key's action at
+    the handshake (`agents.read` for the event streams, `env.connect` for a remote environment) and
+    forwards only the events of agents the key reaches. When the key is revoked the server closes the
+    connection with code 4403 ("the key was revoked"); when its `expires_at` passes, with 4401 ("the
+    key expired"). Code 1001 means the server is shutting down.
   license: {name: MIT, url: "https://opensource.org/licenses/MIT"}
 defaultContentType: application/json
 servers:
@@ -88,7 +94,7 @@ components:
     bearer:
       type: http
       scheme: bearer
-      description: "`Authorization: Bearer <token>` when the server has a token."
+      description: "`Authorization: Bearer <token>` when the server has a token: the master token or a scoped key's."
     queryToken:
       type: httpApiKey
       name: token
@@ -104,7 +110,7 @@ components:
         query:
           type: object
           properties:
-            token: {type: string, description: "The API token, for clients that cannot send an Authorization header."}
+            token: {type: string, description: "The API token or a scoped key's token, for clients that cannot send an Authorization header."}
         bindingVersion: 0.1.0
   messages:
     event:

@@ -8,7 +8,7 @@ info:
     Every error has the body `{"error": {"code", "message", "field"?}}` (`field`: the path of a wrong value in the body). With a token configured, every `/v1`
     route but `/v1/health` needs `Authorization: Bearer <token>` (WebSocket clients may pass
     `?token=`): the master token, or a scoped key's token, which must grant the action each
-    operation's `security` names (bearer roles such as `agents.read`; see /v1/keys). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
+    operation's `x-required-action` names (such as `agents.read`; see /v1/keys). Lists answer `{"items": [...], "next_cursor": "..." | null}` and take `limit`
     (1..=1000) and `cursor`. Times are RFC 3339 in UTC (`Z`).
 servers:
   - url: http://127.0.0.1:8080
@@ -76,7 +76,7 @@ paths:
   /v1/agents:
     post:
       operationId: createAgent
-      security: [{bearer: [agents.write]}, {}]
+      x-required-action: agents.write
       tags: [agents]
       summary: Create an agent from a preset, a full config, or a preset with a merge-patch config.
       parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
@@ -104,7 +104,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listAgents
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [agents]
       summary: Every agent, in creation order.
       parameters:
@@ -137,7 +137,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getAgent
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [agents]
       summary: One agent with configuration, status and progress.
       responses:
@@ -153,7 +153,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
     delete:
       operationId: deleteAgent
-      security: [{bearer: [agents.write]}, {}]
+      x-required-action: agents.write
       tags: [agents]
       summary: Stop (if training) and remove an agent.
       responses:
@@ -167,7 +167,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: trainAgent
-      security: [{bearer: [agents.train]}, {}]
+      x-required-action: agents.train
       tags: [training]
       summary: Start a training request; the agent becomes queued, then training.
       requestBody:
@@ -192,7 +192,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pauseAgent
-      security: [{bearer: [agents.train]}, {}]
+      x-required-action: agents.train
       tags: [training]
       summary: Pause a queued or training agent at its next step boundary (an agent already paused answers 200 and stays as it is, so a retry is safe).
       responses:
@@ -208,7 +208,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: resumeAgent
-      security: [{bearer: [agents.train]}, {}]
+      x-required-action: agents.train
       tags: [training]
       summary: Resume a paused agent.
       responses:
@@ -223,7 +223,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: stopAgent
-      security: [{bearer: [agents.train]}, {}]
+      x-required-action: agents.train
       tags: [training]
       summary: Stop a queued, training or paused agent (an agent already stopped answers 200 and stays as it is, so a retry is safe).
       responses:
@@ -239,7 +239,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEpisodes
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [training]
       summary: Training episodes, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -259,7 +259,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: listEvaluations
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [training]
       summary: Greedy evaluations made during training, oldest first.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -279,7 +279,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: evaluateAgent
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [training]
       summary: Run greedy episodes on the latest policy snapshot (off the async runtime).
       requestBody:
@@ -309,7 +309,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: act
-      security: [{bearer: [agents.act]}, {}]
+      x-required-action: agents.act
       tags: [decisions]
       summary: The greedy action for an observation, all Q-values, and optionally the clauses behind them.
       requestBody:
@@ -338,7 +338,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: buildPolicy
-      security: [{bearer: [agents.write]}, {}]
+      x-required-action: agents.write
       tags: [policies]
       summary: Distil the agent's served policy into a compact rule policy (synchronous, a few seconds, off the async runtime).
       requestBody:
@@ -365,7 +365,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: getPolicy
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [policies]
       summary: The agent's compact policy, as JSON or as dependency-free source code.
       parameters:
@@ -393,7 +393,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: exportPolicy
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [policies]
       summary: "The served, compact or full policy as one dependency-free source file that decides exactly as the server does on finite float32 observations: C99 (int clausal_act(const float x[N]), and void clausal_q(const float x[N], double q[A]) for machines; no allocation, no libm), no_std Rust (act, q) or Python (act, q_values). Thresholds, clauses and weights are baked in; the file says the agent, its training episode and its evaluation."
       parameters:
@@ -418,7 +418,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: verifyPolicy
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [policies]
       summary: "Check a property of a policy on every observation in a box, exactly: the decision is constant between consecutive thresholds of the policy's input, so the box splits into finitely many cells and each is checked (cells no test the decision reads tells apart are checked once); no sampling. Answers holds, or a counterexample that act reproduces. CPU work on the blocking pool, cancelled with the request."
       requestBody:
@@ -448,7 +448,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: pruneAgent
-      security: [{bearer: [agents.write]}, {}]
+      x-required-action: agents.write
       tags: [policies]
       summary: "Prune the agent's served policy to at most max_clauses clauses in all (synchronous, seconds, off the async runtime): a new agent derived from it, with the same environment and encoder, whose kept clauses are re-weighted to act as the parent does."
       requestBody:
@@ -479,7 +479,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: clauses
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [decisions]
       summary: Clause summaries per action (rules, literals, weights, recent firing counts) and literal importance.
       parameters:
@@ -513,7 +513,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: rollout
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [decisions]
       summary: One greedy episode's frames (state, action, Q-values, fired clauses) for replay.
       parameters:
@@ -539,7 +539,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: policyMap
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [decisions]
       summary: >-
         A policy map as an SVG image: the action the served (full or compact) policy chooses over a grid of
@@ -571,7 +571,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentStream
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [streams]
       summary: WebSocket stream of one agent's events (see x-websocket-events).
       parameters:
@@ -592,7 +592,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: agentEnvironment
-      security: [{bearer: [env.connect]}, {}]
+      x-required-action: env.connect
       tags: [streams]
       summary: WebSocket a remote environment's client attaches to (see x-websocket-messages and docs/remote-environments.md).
       description: |
@@ -632,7 +632,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: exportAgent
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [transfer]
       summary: One self-contained file (checkpoint with configuration, plus history) to import elsewhere.
       responses:
@@ -651,7 +651,7 @@ paths:
   /v1/agents/import:
     post:
       operationId: importAgent
-      security: [{bearer: [agents.write]}, {}]
+      x-required-action: agents.write
       tags: [transfer]
       summary: A new agent (new id) from an export file; a corrupt, truncated or foreign file changes nothing.
       requestBody:
@@ -676,7 +676,7 @@ paths:
   /v1/sweeps:
     post:
       operationId: createSweep
-      security: [{bearer: [sweeps.write]}, {}]
+      x-required-action: sweeps.write
       tags: [sweeps]
       summary: Start a sweep (settings × seeds); every trial runs as an agent tagged with the sweep.
       parameters: [{$ref: "#/components/parameters/idempotencyKey"}]
@@ -709,7 +709,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
     get:
       operationId: listSweeps
-      security: [{bearer: [sweeps.read]}, {}]
+      x-required-action: sweeps.read
       tags: [sweeps]
       summary: Every sweep, in creation order, with its progress.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -728,7 +728,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getSweep
-      security: [{bearer: [sweeps.read]}, {}]
+      x-required-action: sweeps.read
       tags: [sweeps]
       summary: One sweep with its spec, settings, trials and results table.
       parameters:
@@ -750,7 +750,7 @@ paths:
         "422": {$ref: "#/components/responses/Invalid"}
     delete:
       operationId: deleteSweep
-      security: [{bearer: [sweeps.write]}, {}]
+      x-required-action: sweeps.write
       tags: [sweeps]
       summary: Cancel (if running) and remove a sweep with its trial agents.
       responses:
@@ -764,7 +764,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     post:
       operationId: cancelSweep
-      security: [{bearer: [sweeps.write]}, {}]
+      x-required-action: sweeps.write
       tags: [sweeps]
       summary: Cancel a running sweep; running trials stop and the rest never start (then status cancelled).
       responses:
@@ -782,7 +782,7 @@ paths:
   /v1/stream:
     get:
       operationId: stream
-      security: [{bearer: [agents.read]}, {}]
+      x-required-action: agents.read
       tags: [streams]
       summary: WebSocket stream of every agent's events (see x-websocket-events).
       parameters:
@@ -801,7 +801,7 @@ paths:
   /v1/keys:
     post:
       operationId: createKey
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: Make a scoped API key; the answer holds its token this once, and no answer after does.
       requestBody:
@@ -813,6 +813,7 @@ paths:
         "500": {$ref: "#/components/responses/Internal"}
         "201":
           description: The key, with its token.
+          headers: {Location: {description: "The new key's path, /v1/keys/{id}.", schema: {type: string}}}
           content:
             application/json:
               schema: {$ref: "#/components/schemas/CreatedKey"}
@@ -825,7 +826,7 @@ paths:
         "422": {$ref: "#/components/responses/Invalid"}
     get:
       operationId: listKeys
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: Every key, revoked and expired ones too, in creation order; never a secret.
       parameters: [{$ref: "#/components/parameters/limit"}, {$ref: "#/components/parameters/cursor"}]
@@ -844,7 +845,7 @@ paths:
     parameters: [{$ref: "#/components/parameters/id"}]
     get:
       operationId: getKey
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: One key; never its secret.
       responses:
@@ -860,7 +861,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
     patch:
       operationId: updateKey
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: Rename a key or change its description (a null description clears it); its scopes never change.
       requestBody:
@@ -885,7 +886,7 @@ paths:
         "422": {$ref: "#/components/responses/Invalid"}
     delete:
       operationId: revokeKey
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: Revoke a key for good; its next request gets 401 and its open streams close with 4403. It stays listed as revoked.
       responses:
@@ -898,14 +899,14 @@ paths:
   /v1/audit:
     get:
       operationId: listAudit
-      security: [{bearer: [keys.admin]}, {}]
+      x-required-action: keys.admin
       tags: [keys]
       summary: The audit trail of state-changing requests (refused ones too), oldest first, kept --audit-days days.
       parameters:
         - {$ref: "#/components/parameters/limit"}
         - {$ref: "#/components/parameters/cursor"}
         - {name: key, in: query, description: "Only this key's requests (a key id, or master).", schema: {type: string}}
-        - {name: resource, in: query, description: Only requests about this agent, sweep or key., schema: {type: string}}
+        - {name: resource, in: query, description: "Only requests about this agent, sweep or key.", schema: {type: string}}
         - {name: method, in: query, description: Only this HTTP method., schema: {type: string}}
         - {name: outcome, in: query, description: Only this outcome., schema: {type: string, enum: [ok, refused, failed]}}
         - {name: since, in: query, description: Only requests answered at or after this time (RFC 3339)., schema: {type: string, format: date-time, pattern: "Z$"}}
@@ -924,7 +925,7 @@ paths:
   /metrics:
     get:
       operationId: metrics
-      security: [{bearer: [metrics.read]}, {}]
+      x-required-action: metrics.read
       tags: [system]
       summary: >-
         Prometheus metrics, in the OpenMetrics text format to a scraper whose Accept header prefers it
@@ -1015,7 +1016,7 @@ components:
       description: A token is configured and the request lacks it or has a wrong one.
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     Forbidden:
-      description: The request's key does not grant the action this route needs (code forbidden; the operation's security names it), or a key limited to some agents creates one without a name they reach (field name).
+      description: The request's key does not grant the action this route needs (code forbidden; the operation's x-required-action names it), or a key limited to some agents creates one without a name they reach (field name).
       content: {application/json: {schema: {$ref: "#/components/schemas/ErrorResponse"}}}
     RateLimited:
       description: The key sent more requests than its requests_per_minute allows (code rate_limited); Retry-After says when to retry.

@@ -17,7 +17,7 @@
 //! outcome, refused ones too.
 
 use axum::extract::{MatchedPath, Request, State};
-use axum::http::header::{AUTHORIZATION, HeaderValue, RETRY_AFTER};
+use axum::http::header::{AUTHORIZATION, HeaderValue, LOCATION, RETRY_AFTER};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 
@@ -210,6 +210,13 @@ fn permit(
     Ok(())
 }
 
+/// The id of what a create made, from its `Location` header (`/v1/agents/{id}`, `/v1/sweeps/{id}`,
+/// `/v1/keys/{id}`).
+fn made_resource(response: &Response) -> Option<String> {
+    let location = response.headers().get(LOCATION)?.to_str().ok()?;
+    location.rsplit('/').next().map(str::to_string)
+}
+
 /// Appends the audit entry of a state-changing request.
 fn audit(
     state: &AppState,
@@ -231,7 +238,9 @@ fn audit(
         key_name,
         method: scope.method.to_string(),
         route: scope.route.to_string(),
-        resource: scopes::named_resource(scope.route, path).map(|(_, id)| id),
+        resource: scopes::named_resource(scope.route, path)
+            .map(|(_, id)| id)
+            .or_else(|| made_resource(response)),
         status: response.status().as_u16(),
         error,
     });

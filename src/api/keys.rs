@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use axum::Json;
 use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::http::{StatusCode, header};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -44,7 +44,7 @@ struct CreateKey {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct UpdateKey {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::hub::job::not_null")]
     name: Option<AgentName>,
     #[serde(default, with = "serde_with_null")]
     description: Option<Option<String>>,
@@ -130,7 +130,14 @@ fn positive(field: &str, value: Option<u32>) -> Result<(), ApiError> {
 pub(super) async fn create(
     State(state): State<AppState>,
     ApiJson(document): ApiJson<Value>,
-) -> Result<(StatusCode, Json<CreatedKey>), ApiError> {
+) -> Result<
+    (
+        StatusCode,
+        [(header::HeaderName, String); 1],
+        Json<CreatedKey>,
+    ),
+    ApiError,
+> {
     let body: CreateKey = from_value(&document)?;
     if body.actions.is_empty() {
         return Err(ApiError::invalid("actions must name at least one action").at("actions"));
@@ -166,6 +173,7 @@ pub(super) async fn create(
         .map_err(key_error)?;
     Ok((
         StatusCode::CREATED,
+        [(header::LOCATION, format!("/v1/keys/{}", key.id))],
         Json(CreatedKey {
             key: view(&key),
             token,

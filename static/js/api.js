@@ -34,12 +34,13 @@ function setRefused(value) {
 /** Notes whether an answer's status says the server refuses the token. */
 const noteStatus = (status) => setRefused(status === 401);
 
-/** An API error: HTTP status, machine-readable code, message. */
+/** An API error: HTTP status, machine-readable code, message, and the field it is about, if any. */
 export class ApiError extends Error {
-  constructor(status, code, message) {
+  constructor(status, code, message, field) {
     super(message);
     this.status = status;
     this.code = code;
+    this.field = field;
   }
 }
 
@@ -63,7 +64,7 @@ export async function call(method, path, body) {
   }
   if (!response.ok || data === undefined) {
     const error = data && data.error ? data.error : { code: `http_${response.status}`, message: httpMessage(response, text) };
-    throw new ApiError(response.status, error.code, error.message);
+    throw new ApiError(response.status, error.code, error.message, error.field);
   }
   return data;
 }

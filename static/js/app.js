@@ -9,6 +9,7 @@ import { compactFrameText, policyPanel } from "./policy.js";
 import { policyMapPanel } from "./policy_map.js";
 import { verifyPanel } from "./verify.js";
 import { prunePanel } from "./prune.js";
+import { keysView } from "./keys.js";
 import { sweepsView, sweepView } from "./sweeps.js";
 import { compareChart, lineChart, RATE_WINDOW_S, ReturnChart, trainingRates, xLabel, xOf } from "./charts.js";
 import { drawFrame, drawMessage } from "./replay.js";
@@ -590,6 +591,7 @@ async function route() {
   await attempt(async () => {
     if (page === "agent" && id) await agentView(id, current);
     else if (page === "compare") compareView(current);
+    else if (page === "keys") await keysView(view, current);
     else if (page === "sweeps" || page === "sweep") {
       if (id) await sweepView(view, id, state.cleanup, current);
       else await sweepsView(view, state.cleanup, current);

@@ -398,5 +398,41 @@ test("a server with a token says it needs one, not that there are no agents", as
     await waitForText(page, "#view", "No agents yet: create one below.");
     assert.ok(await page.locator("#token-refused").isHidden());
     assert.equal(await page.locator("#token").getAttribute("aria-invalid"), "false");
+
+    // The master token manages keys: one made here shows its token once and works as a key.
+    await page.goto(`${base}/#/keys`);
+    await waitForText(page, "#keys-table", "No keys yet");
+    await page.fill("#key-name", "student");
+    await page.check("#key-form input[name='agents.read']");
+    await page.fill("#key-agents", "team-a-*");
+    await page.click("#make-key");
+    await page.waitForSelector("#key-token");
+    const studentToken = await page.textContent("#key-token");
+    await waitForText(page, "#keys-table", "team-a-*");
+    await waitForText(page, "#audit-table", "POST /v1/keys");
+    await page.screenshot({ path: join(artifacts, "keys.png"), fullPage: true });
+    // A bad key is refused naming its field, and nothing is made.
+    await page.fill("#key-name", "nothing");
+    await page.click("#make-key");
+    await waitForText(page, "#key-error", "actions");
+    assert.equal(await page.locator("#keys-table tbody tr").count(), 1);
+    // The student's key lists agents but may not manage keys, and the page says so.
+    await page.fill("#token", studentToken);
+    await page.click("#token-form button");
+    await page.goto(`${base}/#/agents`);
+    await waitForText(page, "#view", "No agents yet");
+    await page.goto(`${base}/#/keys`);
+    await waitForText(page, "#keys-forbidden", "needs keys.admin");
+    // Revoked by the master token, the key is refused at its next request.
+    await page.fill("#token", "s3cret");
+    await page.click("#token-form button");
+    await page.goto(`${base}/#/agents`);
+    await page.goto(`${base}/#/keys`);
+    await page.click("#keys-table button.revoke");
+    await waitForText(page, "#keys-table", "revoked");
+    await page.fill("#token", studentToken);
+    await page.click("#token-form button");
+    await page.goto(`${base}/#/agents`);
+    await waitForText(page, "#token-refused", "The server refused this token");
   });
 });

@@ -247,6 +247,10 @@ async fn a_key_sees_only_the_agents_its_patterns_reach_and_makes_only_those() {
             ("POST", "ok", 201),
         ]
     );
+    let entries = audit["items"].as_array().unwrap();
+    assert_eq!(entries[0]["resource"], ids[1].as_str(), "the path's agent");
+    assert_eq!(entries[3]["resource"], made["id"], "what the create made");
+    assert_eq!(entries[3]["key_name"], "team a");
     server.stop();
     // The trail survives a restart.
     let server = Server::start(&dir);

@@ -195,8 +195,8 @@ fn the_reason_codes_are_one_list_in_the_server_the_spec_and_the_docs() {
     assert_eq!(listed, codes, "docs/api.md's reason catalogue");
 }
 
-/// Each operation's bearer role in `openapi.yaml` (`security: [{bearer: [agents.read]}, {}]`), by
-/// method and path; `None` for operations that keep the spec's default or are open.
+/// Each operation's `x-required-action` in `openapi.yaml`, by method and path; `None` for
+/// operations that need no action (open, or any token).
 fn documented_roles() -> BTreeMap<(String, String), Option<String>> {
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
@@ -217,10 +217,7 @@ fn documented_roles() -> BTreeMap<(String, String), Option<String>> {
         {
             method = Some(m.to_uppercase());
             roles.insert((m.to_uppercase(), path.clone().unwrap()), None);
-        } else if let Some(role) = line
-            .strip_prefix("      security: [{bearer: [")
-            .and_then(|l| l.strip_suffix("]}, {}]"))
-        {
+        } else if let Some(role) = line.strip_prefix("      x-required-action: ") {
             roles.insert(
                 (method.clone().unwrap(), path.clone().unwrap()),
                 Some(role.to_string()),

@@ -79,8 +79,9 @@ def schema_shape(schema: dict[str, Any]) -> Shape:
     if "$ref" in schema:
         name = schema["$ref"].rsplit("/", 1)[-1]
         target = SCHEMAS[name]
-        if "enum" in target or "oneOf" in target:  # an alias: spelt out
-            return schema_shape(target)
+        primitive = target.get("type") in PRIMITIVES and "properties" not in target
+        if "enum" in target or "oneOf" in target or primitive:
+            return schema_shape(target)  # an alias or a constrained value
         if name in UNTYPED:
             return ("object",)
         assert name in TYPED, f"no TypedDict for the schema {name}"
@@ -207,6 +208,12 @@ METHODS = [
      response_schema(AGENT + "/policy", "post", "200")),
     (clausal.Agent.export, response_schema(AGENT + "/export", "get", "200")),
     (clausal.Agent.verify, response_schema(AGENT + "/verify", "post", "200")),
+    (clausal.Client.create_key, response_schema("/v1/keys", "post", "201")),
+    (clausal.Client.keys, page_items("/v1/keys")),
+    (clausal.Client.key, response_schema("/v1/keys/{id}", "get", "200")),
+    (clausal.Client.update_key,
+     response_schema("/v1/keys/{id}", "patch", "200")),
+    (clausal.Client.audit, page_items("/v1/audit")),
 ]
 
 

@@ -16,7 +16,15 @@ from .spec import env_name, remote_spec, resolve_env
 
 if TYPE_CHECKING:
     from .spec import EnvLike
-    from .types import Environment, ExportFile, Health, Preset
+    from .types import (
+        AuditEntry,
+        CreatedKey,
+        Environment,
+        ExportFile,
+        Health,
+        Key,
+        Preset,
+    )
 
 #: Items asked for per page when a list is followed to its end.
 PAGE_SIZE = 1000
@@ -30,8 +38,12 @@ class Client:
     ``localhost:8080``) raises :class:`ClausalError` (code
     ``invalid_url``).
 
-    With a ``token``, every request (and every WebSocket handshake) sends
-    ``Authorization: Bearer <token>``. ``timeout`` bounds each HTTP request
+    With a ``token`` (the server's master token) or a ``key`` (a scoped
+    key's token, see :meth:`create_key`), every request (and every
+    WebSocket handshake) sends ``Authorization: Bearer <token>``; a key's
+    refusals are :class:`ClausalError` too (``forbidden``, ``rate_limited``,
+    ``key_limit_reached``, or ``unauthorized`` once it is revoked or
+    expired). ``timeout`` bounds each HTTP request
     in seconds (evaluations and policy builds can take a while; the server
     has its own limit, 60 s by default). ``transport`` replaces httpx's
     (for tests). Every refusal raises :class:`ClausalError`, and so does a
@@ -43,11 +55,14 @@ class Client:
         url: str,
         token: str | None = None,
         *,
+        key: str | None = None,
         timeout: float | None = 120.0,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
+        if token and key:
+            raise ValueError("give a token or a key, not both")
         self.url = _checked_url(url)
-        self.token = token or None
+        self.token = token or key or None
         self._http = httpx.Client(
             base_url=self.url,
             headers=self.auth_headers(),
@@ -217,6 +232,72 @@ class Client:
         """A new agent from an export file (see :meth:`Agent.export`)."""
         return Agent(self, self.request("POST", "/v1/agents/import",
                                         json=dict(export)))
+
+    # -- keys and the audit trail (keys.admin) -------------------------------
+
+    def create_key(
+        self,
+        name: str,
+        actions: Sequence[str],
+        agents: Sequence[str] = ("*",),
+        *,
+        description: str | None = None,
+        expires_at: str | None = None,
+        max_agents: int | None = None,
+        max_training_jobs: int | None = None,
+        requests_per_minute: int | None = None,
+    ) -> CreatedKey:
+        """Makes a scoped key; its ``token`` is in this answer only.
+
+        ``actions`` are names such as ``agents.read`` or ``agents.*``,
+        ``agents`` ids or names with ``*`` for any run of characters, and
+        ``expires_at`` an RFC 3339 time in UTC (``2027-01-01T00:00:00Z``).
+        """
+        body: dict[str, Any] = {"name": name, "actions": list(actions),
+                                "agents": list(agents)}
+        optional = {"description": description, "expires_at": expires_at,
+                    "max_agents": max_agents,
+                    "max_training_jobs": max_training_jobs,
+                    "requests_per_minute": requests_per_minute}
+        body.update({k: v for k, v in optional.items() if v is not None})
+        created: CreatedKey = self.request("POST", "/v1/keys", json=body)
+        return created
+
+    def keys(self) -> list[Key]:
+        """Every key, revoked and expired ones too, in creation order."""
+        return list(self.pages("/v1/keys"))
+
+    def key(self, key_id: str) -> Key:
+        """The key with this id (never its secret)."""
+        found: Key = self.request("GET", f"/v1/keys/{key_id}")
+        return found
+
+    def update_key(self, key_id: str, name: str | None = None,
+                   description: str | None = None) -> Key:
+        """Renames a key or changes its description."""
+        body = {k: v for k, v in (("name", name),
+                                  ("description", description))
+                if v is not None}
+        updated: Key = self.request("PATCH", f"/v1/keys/{key_id}", json=body)
+        return updated
+
+    def revoke_key(self, key_id: str) -> None:
+        """Revokes a key for good (its open streams close with 4403)."""
+        self.request("DELETE", f"/v1/keys/{key_id}")
+
+    def audit(
+        self,
+        key: str | None = None,
+        resource: str | None = None,
+        method: str | None = None,
+        outcome: str | None = None,
+        since: str | None = None,
+        until: str | None = None,
+    ) -> list[AuditEntry]:
+        """The audit trail's entries, oldest first, as filtered."""
+        params = {"key": key, "resource": resource, "method": method,
+                  "outcome": outcome, "since": since, "until": until}
+        return list(self.pages("/v1/audit", params))
 
 
 def _checked_url(url: str) -> str:

@@ -733,3 +733,41 @@ class RemoteError(TypedDict):
                   "unexpected_reply", "invalid_observation", "timeout"]
     message: str
     id: NotRequired[int | None]
+
+
+class Key(TypedDict):
+    """A scoped API key (``GET /v1/keys/{id}``); never its secret."""
+
+    id: str
+    name: str
+    description: str | None
+    actions: list[str]
+    agents: list[str]
+    expires_at: str | None
+    created_at: str
+    revoked_at: str | None
+    status: Literal["active", "expired", "revoked"]
+    max_agents: NotRequired[int]
+    max_training_jobs: NotRequired[int]
+    requests_per_minute: NotRequired[int]
+
+
+class CreatedKey(Key):
+    """``POST /v1/keys``: the new key and, this once, its bearer token."""
+
+    token: str
+
+
+class AuditEntry(TypedDict):
+    """One state-changing request in the audit trail (``GET /v1/audit``)."""
+
+    id: str
+    at: str
+    key: str | None
+    key_name: str | None
+    method: str
+    route: str
+    resource: str | None
+    status: int
+    error: str | None
+    outcome: Literal["ok", "refused", "failed"]
