@@ -1690,6 +1690,7 @@ components:
       required: [id, name, preset, env, approximator, status, requested_status, allowed, reason, reason_code, created_at, progress, derived_from, serves]
       properties:
         id: {type: string}
+        created_by: {type: string, description: "The id of the scoped key that made it; absent when the master token (or anyone, on a server without one) did."}
         name: {type: [string, "null"]}
         preset: {type: [string, "null"]}
         env: {type: string}

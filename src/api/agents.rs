@@ -143,6 +143,10 @@ pub(super) struct AgentView {
     serves: PolicyChoice,
     /// The agent it was pruned from, if it was.
     derived_from: Option<String>,
+    /// The id of the scoped key that made it (absent when the master token, or anyone on a server
+    /// without one, did).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    created_by: Option<String>,
     /// What the pruning that made it did (pruned agents).
     #[serde(skip_serializing_if = "Option::is_none")]
     pruning: Option<crate::rl::prune::PruneReport>,
@@ -152,7 +156,7 @@ pub(super) struct AgentView {
 }
 
 /// An agent's view; `storage` turns a checkpoint that could not be stored into its status reason.
-fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView {
+fn view(agent: &Agent, with_config: bool, storage: &StorageHealth, hub: &Hub) -> AgentView {
     let state = agent.state();
     let reason = match storage.unsaved_checkpoints.get(agent.id()) {
         Some(error) => Some(match &state.reason {
@@ -201,6 +205,7 @@ fn view(agent: &Agent, with_config: bool, storage: &StorageHealth) -> AgentView 
         }),
         serves: agent.resolve(PolicyChoice::Served),
         derived_from: agent.derivation().map(|d| d.derived_from.clone()),
+        created_by: hub.access().owner(agent.id()),
         pruning: agent.derivation().map(|d| d.pruning.clone()),
         progress: json!({
             "episodes": state.episodes,
@@ -227,7 +232,7 @@ pub(super) fn created(hub: &Hub, agent: &Agent) -> Response {
 
 /// One agent's JSON view (with its configuration when `with_config`).
 pub(super) fn agent_json(hub: &Hub, agent: &Agent, with_config: bool) -> Json<AgentView> {
-    Json(view(agent, with_config, &hub.storage_health()))
+    Json(view(agent, with_config, &hub.storage_health(), hub))
 }
 
 /// `POST /v1/agents`; with an `Idempotency-Key`, a retry of the same request answers with the agent
@@ -290,7 +295,10 @@ pub(super) async fn list(
                 && query.status.is_none_or(|s| a.state().status == s)
         })
         .collect();
-    let views: Vec<AgentView> = agents.iter().map(|a| view(a, false, &storage)).collect();
+    let views: Vec<AgentView> = agents
+        .iter()
+        .map(|a| view(a, false, &storage, &state.hub))
+        .collect();
     let keys: Vec<(f64, &str)> = agents
         .iter()
         .map(|a| (a.created_at().unix_seconds(), a.id()))

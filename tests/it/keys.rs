@@ -219,6 +219,7 @@ async fn a_key_sees_only_the_agents_its_patterns_reach_and_makes_only_those() {
         )
         .await;
     assert_eq!(status, 201, "{made}");
+    assert_eq!(made["created_by"], key_id.as_str());
     // The master sees all three, and the audit trail knows who made what.
     let (_, all) = server.master(Method::GET, "/v1/agents", None).await;
     assert_eq!(all["items"].as_array().unwrap().len(), 3);
@@ -453,4 +454,159 @@ async fn a_secret_is_in_the_answer_that_made_it_and_nowhere_else() {
         }
     }
     assert!(dir.0.join("data/clausal.db").exists());
+}
+
+/// The next close frame's code on a WebSocket (waiting for the event, at most a minute).
+async fn close_code<S>(stream: &mut S) -> Option<u16>
+where
+    S: futures_util::Stream<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+{
+    tokio::time::timeout(Duration::from_secs(60), async {
+        while let Some(Ok(message)) = stream.next().await {
+            if let Message::Close(frame) = message {
+                return frame.map(|f| u16::from(f.code));
+            }
+        }
+        None
+    })
+    .await
+    .expect("the socket closes")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_remote_environment_needs_env_connect_and_its_socket_closes_when_the_key_is_revoked() {
+    let dir = TempDir::new("keys-remote");
+    let server = Server::start(&dir);
+    let (_, environments) = server.master(Method::GET, "/v1/environments", None).await;
+    let spec = environments["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "CartPole-v1")
+        .unwrap()
+        .clone();
+    let remote = json!({
+        "observations": spec["observations"], "actions": spec["actions"],
+        "max_episode_steps": spec["max_episode_steps"], "solved_threshold": spec["solved_threshold"],
+        "win": spec["win"], "reward_per_step": spec["reward_per_step"],
+    });
+    let body = json!({"name": "bot-cartpole", "preset": "cartpole-tm",
+                      "config": {"env": "CartPole-v1", "remote": remote}});
+    let (status, agent) = server.master(Method::POST, "/v1/agents", Some(body)).await;
+    assert_eq!(status, 201, "{agent}");
+    let path = format!("/v1/agents/{}/env", agent["id"].as_str().unwrap());
+    let (_, reader) = server
+        .key(json!({"name": "reader", "actions": ["agents.read"], "agents": ["*"]}))
+        .await;
+    match tokio_tungstenite::connect_async(server.ws_url(&path, &reader)).await {
+        Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
+            assert_eq!(response.status().as_u16(), 403)
+        }
+        other => panic!("a key without env.connect must be refused, got {other:?}"),
+    }
+    let (robot_id, robot) = server
+        .key(json!({"name": "robot", "actions": ["env.connect"], "agents": ["bot-*"]}))
+        .await;
+    let (mut socket, _) = tokio_tungstenite::connect_async(server.ws_url(&path, &robot))
+        .await
+        .expect("env.connect opens the environment socket");
+    let hello = socket.next().await.unwrap().unwrap();
+    assert!(hello.to_text().unwrap().contains("\"hello\""), "{hello:?}");
+    let (status, _) = server
+        .master(Method::DELETE, &format!("/v1/keys/{robot_id}"), None)
+        .await;
+    assert_eq!(status, 204);
+    assert_eq!(close_code(&mut socket).await, Some(4403));
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_event_stream_forwards_only_the_agents_a_key_reaches() {
+    let dir = TempDir::new("keys-stream");
+    let server = Server::start(&dir);
+    let (_, token) = server
+        .key(json!({"name": "team a", "actions": ["agents.read"], "agents": ["team-a-*"]}))
+        .await;
+    let (mut stream, _) = tokio_tungstenite::connect_async(server.ws_url("/v1/stream", &token))
+        .await
+        .expect("the stream opens");
+    // Creating an agent publishes its status; the other team's comes first on the bus.
+    let mut made = Vec::new();
+    for name in ["team-b-one", "team-a-one"] {
+        let (status, agent) = server
+            .master(Method::POST, "/v1/agents", Some(small_agent(name)))
+            .await;
+        assert_eq!(status, 201);
+        made.push(agent["id"].as_str().unwrap().to_string());
+    }
+    let first = tokio::time::timeout(Duration::from_secs(60), async {
+        loop {
+            if let Some(Ok(Message::Text(text))) = stream.next().await {
+                return serde_json::from_str::<Value>(&text).unwrap();
+            }
+        }
+    })
+    .await
+    .expect("an event arrives");
+    assert_eq!(first["agent"], made[1].as_str(), "{first}");
+    server.stop();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_key_at_its_max_training_jobs_starts_no_more() {
+    let dir = TempDir::new("keys-jobs");
+    let server = Server::start(&dir);
+    let (_, trainer) = server
+        .key(json!({"name": "trainer", "actions": ["agents.*"], "agents": ["*"], "max_training_jobs": 1}))
+        .await;
+    let mut ids = Vec::new();
+    for name in ["first", "second"] {
+        let (_, agent, _) = server
+            .call(
+                &trainer,
+                Method::POST,
+                "/v1/agents",
+                Some(small_agent(name)),
+            )
+            .await;
+        ids.push(agent["id"].as_str().unwrap().to_string());
+    }
+    let long = Some(json!({"episodes": 100000}));
+    let train = |id: &str| format!("/v1/agents/{id}/train");
+    let (status, _, _) = server
+        .call(&trainer, Method::POST, &train(&ids[0]), long.clone())
+        .await;
+    assert_eq!(status, 202);
+    let (status, answer, _) = server
+        .call(&trainer, Method::POST, &train(&ids[1]), long.clone())
+        .await;
+    assert_eq!(status, 429, "{answer}");
+    assert_eq!(answer["error"]["code"], "key_limit_reached");
+    // Once the first job is stopped (its status event awaited) the key may start another.
+    let (mut events, _) = tokio_tungstenite::connect_async(
+        server.ws_url(&format!("/v1/agents/{}/stream", ids[0]), MASTER),
+    )
+    .await
+    .expect("the agent's stream opens");
+    let (status, _) = server
+        .master(Method::POST, &format!("/v1/agents/{}/stop", ids[0]), None)
+        .await;
+    assert!(status == 202 || status == 200);
+    tokio::time::timeout(Duration::from_secs(60), async {
+        while let Some(Ok(message)) = events.next().await {
+            let event: Value =
+                serde_json::from_str(message.to_text().unwrap_or("null")).unwrap_or(Value::Null);
+            if event["type"] == "status" && event["status"] == "stopped" {
+                return;
+            }
+        }
+        panic!("the stream ended before the agent stopped");
+    })
+    .await
+    .expect("the first job stops");
+    let (status, answer, _) = server
+        .call(&trainer, Method::POST, &train(&ids[1]), long)
+        .await;
+    assert_eq!(status, 202, "{answer}");
+    server.stop();
 }

@@ -252,6 +252,7 @@ class AgentInfo(TypedDict):
     policy: NotRequired[PolicySummary | None]
     serves: Literal["full", "compact"]
     derived_from: str | None
+    created_by: NotRequired[str]
     pruning: NotRequired[PruneReport]
     sweep: NotRequired[SweepTrialRef | None]
     progress: Progress
