@@ -212,12 +212,14 @@ pub enum Record {
         /// The key's id.
         key: String,
     },
-    /// An audit entry; entries older than `retention_seconds` go.
+    /// An audit entry; entries older than `retention_seconds`, or with ids below `kept_from`, go.
     Audit {
         /// The entry.
         entry: Box<AuditEntry>,
         /// How long entries are kept.
         retention_seconds: f64,
+        /// The oldest id kept (older ones are past the most entries kept).
+        kept_from: String,
     },
 }
 

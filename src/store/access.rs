@@ -45,11 +45,12 @@ pub(super) fn apply(tx: &rusqlite::Transaction<'_>, record: &Record) -> rusqlite
         Record::Audit {
             entry,
             retention_seconds,
+            kept_from,
         } => {
             let at = entry.at.unix_seconds();
             tx.execute(
-                "DELETE FROM audit WHERE at < ?1",
-                params![at - retention_seconds],
+                "DELETE FROM audit WHERE at < ?1 OR id < ?2",
+                params![at - retention_seconds, kept_from],
             )?;
             tx.execute(
                 "INSERT OR REPLACE INTO audit (id, at, key_id, key_name, method, route, resource,

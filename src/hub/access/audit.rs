@@ -82,7 +82,15 @@ impl AuditFilter {
     }
 }
 
-/// The entries of the last `retention_days`, oldest first.
+/// The most entries kept, however young: a flood of refused requests cannot fill memory or the disk.
+pub const MAX_ENTRIES: u64 = 200_000;
+
+/// An entry id as text: its number, zero-padded so that ids sort as numbers do.
+fn entry_id(n: u64) -> String {
+    format!("{n:012}")
+}
+
+/// The entries of the last `retention_days` (at most [`MAX_ENTRIES`]), oldest first.
 #[derive(Debug)]
 pub struct AuditLog {
     retention_seconds: f64,
@@ -113,14 +121,19 @@ impl AuditLog {
         self.expire(&mut guard.1, now);
     }
 
-    /// Adds an entry answered at `at`, giving it the next id; the entry as kept.
-    pub fn append(&self, mut entry: AuditEntry) -> AuditEntry {
+    /// Adds an entry answered at `at`, giving it the next id; the entry as kept, and the id below
+    /// which entries are no longer kept because there are too many.
+    pub fn append(&self, mut entry: AuditEntry) -> (AuditEntry, String) {
         let mut guard = self.entries.lock().unwrap_or_else(PoisonError::into_inner);
         guard.0 += 1;
-        entry.id = format!("{:012}", guard.0);
+        let newest = guard.0;
+        entry.id = entry_id(newest);
         guard.1.push_back(entry.clone());
+        while guard.1.len() as u64 > MAX_ENTRIES {
+            guard.1.pop_front();
+        }
         self.expire(&mut guard.1, entry.at);
-        entry
+        (entry, entry_id((newest + 1).saturating_sub(MAX_ENTRIES)))
     }
 
     /// The kept entries `filter` admits, oldest first.
@@ -168,8 +181,12 @@ mod tests {
     fn entries_are_numbered_filtered_and_expire_after_retention() {
         let log = AuditLog::new(1);
         let now = Timestamp::now().unix_seconds();
-        let first = log.append(entry(now - 2.0 * 86_400.0, "k-a", 201));
+        let (first, kept_from) = log.append(entry(now - 2.0 * 86_400.0, "k-a", 201));
         assert_eq!(first.id, "000000000001");
+        assert_eq!(
+            kept_from, "000000000000",
+            "far from the cap, everything is kept"
+        );
         log.append(entry(now, "k-a", 403));
         log.append(entry(now, "k-b", 201));
         // The first is past a day old: the next append dropped it.
@@ -192,9 +209,9 @@ mod tests {
     fn restored_entries_keep_their_ids_and_numbering_goes_on() {
         let log = AuditLog::new(30);
         let mut stored = entry(Timestamp::now().unix_seconds(), "k-a", 201);
-        stored.id = format!("{:012}", 41);
+        stored.id = entry_id(41);
         log.restore(vec![stored], Timestamp::now());
-        let next = log.append(entry(Timestamp::now().unix_seconds(), "k-a", 201));
+        let (next, _) = log.append(entry(Timestamp::now().unix_seconds(), "k-a", 201));
         assert_eq!(next.id, "000000000042");
     }
 }

@@ -397,10 +397,11 @@ impl Access {
 
     /// Appends an audit entry (and stores it).
     pub fn audit(&self, entry: AuditEntry) {
-        let entry = self.audit.append(entry);
+        let (entry, kept_from) = self.audit.append(entry);
         self.recorder.record(Record::Audit {
             entry: Box::new(entry),
             retention_seconds: self.audit.retention_seconds(),
+            kept_from,
         });
     }
 
