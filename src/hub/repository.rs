@@ -4,8 +4,8 @@
 
 use std::sync::Arc;
 
-use super::access::ApiKey;
 use super::access::audit::AuditEntry;
+use super::access::key::ApiKey;
 use super::agent::Derivation;
 use super::idempotency::KeyRecord;
 use super::job::Job;

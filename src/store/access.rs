@@ -4,11 +4,10 @@
 use rusqlite::{Connection, params};
 
 use super::StoreError;
-use super::apply::json;
-use super::loaders::Columns;
+use super::columns::{Columns, json};
 use crate::hub::Record;
-use crate::hub::access::ApiKey;
 use crate::hub::access::audit::AuditEntry;
+use crate::hub::access::key::ApiKey;
 use crate::hub::access::secret::SecretHash;
 use crate::hub::repository::AccessRecords;
 use crate::timestamp::Timestamp;

@@ -3,15 +3,12 @@
 
 use rusqlite::params;
 
+use super::columns::json;
+
 use crate::hub::Record;
 use crate::hub::reason::Reason;
 use crate::hub::sweep::SweepStatus;
 use crate::timestamp::Timestamp;
-
-/// A value as its JSON column holds it.
-pub(super) fn json(value: &impl serde::Serialize) -> String {
-    serde_json::to_string(value).expect("stored values serialize")
-}
 
 /// Executes one record inside `tx`.
 pub(super) fn apply(

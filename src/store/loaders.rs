@@ -2,8 +2,8 @@
 //! their trials, idempotency keys. A row that does not parse is an error naming what it belongs to.
 
 use rusqlite::OptionalExtension;
-use serde::de::DeserializeOwned;
 
+use super::columns::Columns;
 use super::{Store, StoreError, open_connection};
 use crate::hub::idempotency::{KeyRecord, KeyScope};
 use crate::hub::reason::Reason;
@@ -11,44 +11,6 @@ use crate::hub::sweep::{ClusterJob, SweepRecord, SweepSpec, SweepStatus, SweepTa
 use crate::hub::{AgentRecord, CheckpointRecord, Job, Recorder, Status, TrainRequest};
 use crate::rl::AgentConfig;
 use crate::timestamp::Timestamp;
-
-/// The JSON columns of one stored row, read with errors that name the column and the row's owner.
-pub(super) struct Columns {
-    pub(super) owner: String,
-}
-
-impl Columns {
-    pub(super) fn corrupt(&self, what: &'static str, e: &dyn std::fmt::Display) -> StoreError {
-        StoreError::Corrupt {
-            what,
-            owner: self.owner.clone(),
-            message: e.to_string(),
-        }
-    }
-
-    /// A JSON column.
-    pub(super) fn json<T: DeserializeOwned>(
-        &self,
-        what: &'static str,
-        text: &str,
-    ) -> Result<T, StoreError> {
-        serde_json::from_str(text).map_err(|e| self.corrupt(what, &e))
-    }
-
-    /// A nullable JSON column.
-    fn optional<T: DeserializeOwned>(
-        &self,
-        what: &'static str,
-        text: Option<String>,
-    ) -> Result<Option<T>, StoreError> {
-        text.map(|t| self.json(what, &t)).transpose()
-    }
-
-    /// A column holding an enumeration's name.
-    fn name<T: DeserializeOwned>(&self, what: &'static str, name: String) -> Result<T, StoreError> {
-        serde_json::from_value(serde_json::Value::String(name)).map_err(|e| self.corrupt(what, &e))
-    }
-}
 
 impl Store {
     /// Reads every stored agent with its history and checkpoint, in creation order.

@@ -20,6 +20,7 @@ use rusqlite::Connection;
 
 mod access;
 mod apply;
+mod columns;
 mod loaders;
 mod writer;
 
