@@ -1482,6 +1482,7 @@ components:
         terminal_reservoir: {type: integer, minimum: 0, maximum: 10000000, default: 0, description: "Terminal transitions (their return ends in a termination) kept in a reservoir beside the replay memory after the main memory has overwritten them (0: none); set with terminal_share."}
         terminal_share: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0, description: "Share of each batch drawn from the terminal reservoir once it holds any (rounded down, so at least one transition comes from the main memory); non-zero exactly when terminal_reservoir is."}
         overlap_env_step: {type: boolean, default: false, description: Train a step's round before its environment step, so a remote client steps while the server learns.}
+        envs: {type: integer, minimum: 1, maximum: 256, default: 1, description: "Copies of an embedded environment stepped together as one vector (Gymnasium's SyncVectorEnv, SAME_STEP autoreset): one action each per vector step, train_every counted in vector steps, copy i's first reset seeded seed + i. Remote environments take 1."}
     RemoteDecl:
       type: object
       description: "A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator."
@@ -1760,6 +1761,7 @@ components:
         win: {type: boolean}
         wall_s: {type: number, description: Seconds since the trainer was created (a duration).}
         time: {type: string, format: date-time, description: "When the episode ended, RFC 3339 in UTC (absent in records from before timestamps were kept)."}
+        sub_env: {type: integer, minimum: 0, description: "The sub-environment it ran on, for an agent stepping several copies (training.envs > 1); absent with one."}
         td_error: {type: number, description: "Mean |TD error| (target minus Q, in return units) of the samples of the episode's updates; absent without updates."}
         mean_max_q: {type: number, description: "Mean of max_a Q(s, a) at the states where the agent acted greedily; absent when it never did."}
         literals_per_clause: {type: number, description: "Tsetlin machines: mean literals a clause includes at the episode's end."}

@@ -241,16 +241,19 @@ fn train(
     let mut last_snapshot = Instant::now();
     let mut last_clauses: Option<Instant> = None;
     let mut last_checkpoint = Instant::now();
+    let mut evaluation_owed = false;
     loop {
-        if hub.shutting_down() {
+        // The episodes a vector step ended are all recorded before anything ends the job.
+        let between_steps = !trainer.has_pending_episodes();
+        if between_steps && hub.shutting_down() {
             return Ending::Interrupted;
         }
         match agent.command() {
-            Command::Stop => return Ending::Stopped,
-            Command::Pause => return Ending::Paused,
-            Command::Run => {}
+            Command::Stop if between_steps => return Ending::Stopped,
+            Command::Pause if between_steps => return Ending::Paused,
+            _ => {}
         }
-        if job.spent(trainer.episodes(), trainer.steps()) {
+        if between_steps && job.spent(trainer.episodes(), trainer.steps()) {
             if !trainer.evaluation_affordable() {
                 return Ending::Finished;
             }
@@ -284,20 +287,24 @@ fn train(
             last_clauses = Some(Instant::now());
             publish_clauses(hub, agent, report.episode);
         }
-        if job.evaluation_due(report.episode)
-            && !job.spent(trainer.episodes(), trainer.steps())
-            && trainer.evaluation_affordable()
-        {
-            match evaluate(hub, agent, trainer, job) {
-                Ok(true) => return Ending::Solved,
-                Ok(false) => {}
-                Err(lost) => return lost,
+        // An evaluation due at an episode a vector step ended waits until that step's episodes are
+        // all recorded (with one environment there is never a wait).
+        evaluation_owed |= job.evaluation_due(report.episode);
+        if evaluation_owed && !trainer.has_pending_episodes() {
+            evaluation_owed = false;
+            if !job.spent(trainer.episodes(), trainer.steps()) && trainer.evaluation_affordable() {
+                match evaluate(hub, agent, trainer, job) {
+                    Ok(true) => return Ending::Solved,
+                    Ok(false) => {}
+                    Err(lost) => return lost,
+                }
             }
         }
         let periodic = report
             .episode
             .is_multiple_of(hub.options.checkpoint_every.max(1))
-            && last_checkpoint.elapsed() >= hub.options.checkpoint_interval;
+            && last_checkpoint.elapsed() >= hub.options.checkpoint_interval
+            && !trainer.has_pending_episodes();
         if periodic {
             save_checkpoint(hub, agent, trainer, Some(job));
             last_checkpoint = Instant::now();

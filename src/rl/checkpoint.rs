@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::approximator::{Approximator, IntegrityError};
 use super::config::ValidConfig;
 use super::eval::EvaluationReport;
+use super::lane::LaneState;
 use super::replay::{NStep, Replay, ReplayError};
 use crate::env::EnvSnapshot;
 use crate::tm::random::TmRng;
@@ -43,6 +44,9 @@ pub enum CheckpointError {
     /// The current observation does not fit the environment.
     #[error("observation does not fit the environment")]
     Observation,
+    /// Its sub-environments are not `training.envs`.
+    #[error("the checkpoint's sub-environments do not match training.envs")]
+    Lanes,
     /// The environment state cannot be restored.
     #[error("environment: {0}")]
     Environment(#[from] crate::env::EnvError),
@@ -90,6 +94,9 @@ pub struct Checkpoint {
     pub obs: Vec<f32>,
     /// The environment.
     pub env: EnvSnapshot,
+    /// Sub-environments 1.. of a vector (`training.envs` > 1); sub-environment 0 is the fields above.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lanes: Vec<LaneState>,
     /// The best evaluated policy so far (kept with `selection.keep_best`).
     #[serde(default)]
     pub best: Option<BestPolicy>,

@@ -347,6 +347,12 @@ pub struct TrainingConfig {
     /// client then steps while the server learns, instead of one waiting for the other. The action
     /// is still chosen by the learner as it stands after the previous step's round.
     pub overlap_env_step: bool,
+    /// Copies of the environment stepped together as one vector, as Gymnasium's `SyncVectorEnv`
+    /// steps them: each vector step acts on every copy, puts their transitions into replay, and
+    /// counts once for `train_every` (as Stable-Baselines3 counts `train_freq`); copy i's first reset
+    /// takes seed + i. An episode that ends resets at the next vector step, so every copy acts at
+    /// every step (Gymnasium's `SAME_STEP` autoreset). 1: one environment.
+    pub envs: usize,
 }
 
 impl TrainingConfig {
@@ -382,6 +388,7 @@ impl Default for TrainingConfig {
             terminal_reservoir: 0,
             terminal_share: 0.0,
             overlap_env_step: false,
+            envs: 1,
         }
     }
 }
@@ -491,6 +498,9 @@ pub struct Distill {
 pub const CONFIRM_SEED_OFFSET: u64 = 2_000_000;
 /// Most episodes a keep-best confirmation runs.
 pub const MAX_CONFIRM_EPISODES: u32 = 1000;
+
+/// The most copies of an environment stepped together (`training.envs`).
+pub const MAX_ENVS: usize = 256;
 /// Most snapshots `selection.average_snapshots` may pool.
 pub const MAX_AVERAGE_SNAPSHOTS: u32 = 16;
 
@@ -641,6 +651,18 @@ impl AgentConfig {
         }
         self.exploration.validate()?;
         let t = &self.training;
+        if !(1..=MAX_ENVS).contains(&t.envs) {
+            return Err(error(
+                "training.envs",
+                format!("must be in 1..={MAX_ENVS}, got {}", t.envs),
+            ));
+        }
+        if t.envs > 1 && self.remote.is_some() {
+            return Err(error(
+                "training.envs",
+                "a remote environment is stepped by one client, one copy at a time: envs must be 1",
+            ));
+        }
         if !(1..=4096).contains(&t.batch_size) {
             return Err(error(
                 "training.batch_size",

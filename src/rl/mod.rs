@@ -33,6 +33,7 @@ pub mod config_error;
 pub mod drift;
 pub mod eval;
 pub mod interpret;
+pub mod lane;
 pub mod margin;
 pub mod mlp;
 pub mod policy_map;

@@ -11,6 +11,7 @@
 //! Everything random is drawn from seeded generators, so the same configuration gives the same
 //! episodes, run after run.
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
@@ -20,10 +21,11 @@ use super::approximator::{Approximator, greedy};
 pub use super::checkpoint::{BestPolicy, Checkpoint, CheckpointDecodeError, CheckpointError};
 use super::config::{AgentConfig, CONFIRM_SEED_OFFSET, ConfigError, ValidConfig};
 use super::eval::{self, EvaluationReport, confirm, warmup_observations};
+use super::lane::{Lane, LaneState};
 use super::replay::{NStep, Replay, Sampled};
 use super::snapshots::SnapshotPool;
 use crate::encode::EncoderConfig;
-use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, Slot};
+use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, Slot, StepOutcome};
 use crate::timestamp::Timestamp;
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
@@ -49,6 +51,9 @@ pub struct EpisodeReport {
     /// When the episode ended (absent in records from before timestamps were kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<Timestamp>,
+    /// The sub-environment it ran on, with several (`training.envs`); absent with one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sub_env: Option<u32>,
     /// What the learner did during the episode (absent in records from before they were kept).
     #[serde(default, flatten)]
     pub learning: LearningStats,
@@ -89,10 +94,10 @@ pub struct Trainer {
     spec: &'static EnvSpec,
     /// Where the training and evaluation episodes run.
     source: EnvSource,
-    env: Box<dyn Environment>,
-    /// The seed of the next reset, when the episode under way has ended (`None` continues the
-    /// environment's random stream).
-    next_reset: Option<Option<u64>>,
+    /// The sub-environments stepped together (`training.envs`; one lane without a vector).
+    lanes: Vec<Lane>,
+    /// Episodes a vector step ended that [`Self::step`] has not returned yet.
+    pending: VecDeque<EpisodeReport>,
     /// The machines still wait for the warm-up observations their encoder is fitted on (a remote
     /// environment's, drawn at the first step, when a client is there to give them).
     needs_warmup: bool,
@@ -104,15 +109,10 @@ pub struct Trainer {
     /// Greedy steps of its evaluations and confirmations so far (`selection.eval_share`).
     greedy_steps: u64,
     replay: Replay,
-    nstep: NStep,
     rng: TmRng,
     episodes: u64,
     steps: u64,
     updates: u64,
-    episode_return: f64,
-    episode_steps: u32,
-    obs: Vec<f32>,
-    next_obs: Vec<f32>,
     started: Instant,
     scratch: Literals,
     q: Vec<f64>,
@@ -127,6 +127,10 @@ pub struct Trainer {
     td: Vec<f64>,
     /// What the learner did in the episode under way.
     learning: LearningSums,
+    /// The actions of the vector step under way, one per lane (kept to reuse its allocation).
+    actions: Vec<usize>,
+    /// The lanes whose episodes the vector step under way ended, with their last outcome.
+    ended: Vec<(usize, StepOutcome)>,
 }
 
 impl Trainer {
@@ -153,11 +157,28 @@ impl Trainer {
         };
         let online = Approximator::build(&config, &warmup)?;
         let target = config.training.has_target().then(|| online.clone());
-        let env = source.make(Slot::Training).map_err(|e| ConfigError {
-            field: "env".into(),
-            message: e.to_string(),
-        })?;
+        let make_env = || {
+            source.make(Slot::Training).map_err(|e| ConfigError {
+                field: "env".into(),
+                message: e.to_string(),
+            })
+        };
+        let env = make_env()?;
         let dim = spec.obs_dim();
+        let fresh_lane = |env: &dyn Environment| LaneState {
+            nstep: NStep::new(config.training.n_step, config.gamma, dim),
+            episode_return: 0.0,
+            episode_steps: 0,
+            obs: vec![0.0; dim],
+            env: env.snapshot(),
+        };
+        let mut extra_envs = Vec::new();
+        let mut lanes = Vec::new();
+        for _ in 1..config.training.envs {
+            let env = make_env()?;
+            lanes.push(fresh_lane(env.as_ref()));
+            extra_envs.push(env);
+        }
         let fresh = Checkpoint {
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
             rng: TmRng::seed_from_u64(config.seed ^ 0x0c1a_05a1),
@@ -168,6 +189,7 @@ impl Trainer {
             episode_steps: 0,
             obs: vec![0.0; dim],
             env: env.snapshot(),
+            lanes,
             best: None,
             snapshots: Vec::new(),
             greedy_steps: 0,
@@ -181,7 +203,8 @@ impl Trainer {
             dim,
             fresh.config.training.reservoir(),
         );
-        let mut trainer = Self::assemble(spec, fresh, replay, env, source);
+        let envs = std::iter::once(env).chain(extra_envs).collect();
+        let mut trainer = Self::assemble(spec, fresh, replay, envs, source);
         trainer.needs_warmup = remote && trainer.fits_on_warmup();
         Ok(trainer)
     }
@@ -211,15 +234,16 @@ impl Trainer {
             online: self.online.clone(),
             target: self.target.clone(),
             replay: include_replay.then(|| self.replay.clone()),
-            nstep: self.nstep.clone(),
+            nstep: self.lanes[0].nstep.clone(),
             rng: self.rng.clone(),
             episodes: self.episodes,
             steps: self.steps,
             updates: self.updates,
-            episode_return: self.episode_return,
-            episode_steps: self.episode_steps,
-            obs: self.obs.clone(),
-            env: self.env.snapshot(),
+            episode_return: self.lanes[0].episode_return,
+            episode_steps: self.lanes[0].episode_steps,
+            obs: self.lanes[0].obs.clone(),
+            env: self.lanes[0].env.snapshot(),
+            lanes: self.lanes[1..].iter().map(Lane::state).collect(),
             best: self.best.clone(),
             snapshots: self.snapshots.members().to_vec(),
             greedy_steps: self.greedy_steps,
@@ -281,49 +305,69 @@ impl Trainer {
             }
             None => Replay::new(config.replay.clone(), dim, config.training.reservoir()),
         };
-        checkpoint
-            .nstep
-            .check_integrity(config.training.n_step, dim)?;
-        if checkpoint.obs.len() != dim || checkpoint.obs.iter().any(|x| !x.is_finite()) {
-            return Err(CheckpointError::Observation);
+        if checkpoint.lanes.len() + 1 != config.training.envs {
+            return Err(CheckpointError::Lanes);
         }
-        let mut env = source.make(Slot::Training)?;
-        env.restore(&checkpoint.env)?;
-        let mut trainer = Self::assemble(spec, checkpoint, replay, env, source);
-        if !trainer.env.is_running() && trainer.episode_steps > 0 {
-            // A remote episode cannot be continued: it ends here, unrecorded.
-            trainer.abandon_episode();
+        let mut envs = Vec::new();
+        let lane_zero = (&checkpoint.nstep, &checkpoint.obs, &checkpoint.env);
+        let others = checkpoint.lanes.iter().map(|l| (&l.nstep, &l.obs, &l.env));
+        for (nstep, obs, snapshot) in std::iter::once(lane_zero).chain(others) {
+            nstep.check_integrity(config.training.n_step, dim)?;
+            if obs.len() != dim || obs.iter().any(|x| !x.is_finite()) {
+                return Err(CheckpointError::Observation);
+            }
+            let mut env = source.make(Slot::Training)?;
+            env.restore(snapshot)?;
+            envs.push(env);
+        }
+        let mut trainer = Self::assemble(spec, checkpoint, replay, envs, source);
+        for lane in &mut trainer.lanes {
+            if !lane.env.is_running() && lane.episode_steps > 0 {
+                // A remote episode cannot be continued: it ends here, unrecorded.
+                lane.abandon();
+            }
         }
         trainer.needs_warmup =
             spec.kind == EnvKind::Remote && trainer.steps == 0 && trainer.fits_on_warmup();
         Ok(trainer)
     }
 
-    /// A trainer from a checked state (its replay memory given apart, its environment restored).
+    /// A trainer from a checked state (its replay memory given apart, its environments restored:
+    /// one per lane, lane 0's state at the checkpoint's top level). Sub-environment i's first reset
+    /// takes seed + i, as Gymnasium seeds a vector's reset.
     fn assemble(
         spec: &'static EnvSpec,
-        state: Checkpoint,
+        mut state: Checkpoint,
         replay: Replay,
-        env: Box<dyn Environment>,
+        envs: Vec<Box<dyn Environment>>,
         source: EnvSource,
     ) -> Self {
-        let dim = spec.obs_dim();
         let first = state.steps == 0 && state.episodes == 0;
-        let next_reset = (!env.is_running()).then_some(first.then_some(state.config.seed));
+        let lane_zero = LaneState {
+            nstep: state.nstep.clone(),
+            episode_return: state.episode_return,
+            episode_steps: state.episode_steps,
+            obs: std::mem::take(&mut state.obs),
+            env: state.env.clone(),
+        };
+        let lanes = std::iter::once(lane_zero)
+            .chain(std::mem::take(&mut state.lanes))
+            .zip(envs)
+            .enumerate()
+            .map(|(i, (lane, env))| {
+                Lane::restore(lane, env, first, state.config.seed.wrapping_add(i as u64))
+            })
+            .collect();
         Self {
             source,
-            next_reset,
+            lanes,
+            pending: VecDeque::new(),
             needs_warmup: false,
             replay,
-            nstep: state.nstep,
             rng: state.rng,
             episodes: state.episodes,
             steps: state.steps,
             updates: state.updates,
-            episode_return: state.episode_return,
-            episode_steps: state.episode_steps,
-            obs: state.obs,
-            next_obs: vec![0.0; dim],
             started: Instant::now(),
             scratch: state.online.scratch(),
             q: vec![0.0; spec.n_actions()],
@@ -334,7 +378,8 @@ impl Trainer {
             targets: Vec::new(),
             td: Vec::new(),
             learning: LearningSums::default(),
-            env,
+            actions: Vec::new(),
+            ended: Vec::new(),
             online: state.online,
             target: state.target,
             best: state.best,
@@ -477,27 +522,25 @@ impl Trainer {
         &self.source
     }
 
-    /// Ends the episode under way without a report: its return and pending n-step transitions are
-    /// dropped (the transitions already in replay stay: they happened), and the next step resets.
-    fn abandon_episode(&mut self) {
-        self.episode_return = 0.0;
-        self.episode_steps = 0;
-        self.nstep.clear();
-        self.next_reset = Some(None);
+    /// Ends the episodes under way without reports (see [`Lane::abandon`]); the next step resets.
+    fn abandon_episodes(&mut self) {
+        self.lanes.iter_mut().for_each(Lane::abandon);
     }
 
     /// Prepares a training job: an episode under way that cannot go on (its remote client left, and
     /// the job steps through another one) ends here unrecorded, as a lost client's does, so the job's
     /// first step resets on the connection it has.
     pub fn begin_job(&mut self) {
-        if self.next_reset.is_none() && !self.env.is_running() {
-            self.abandon_episode();
+        for lane in &mut self.lanes {
+            if lane.next_reset.is_none() && !lane.env.is_running() {
+                lane.abandon();
+            }
         }
     }
 
-    /// Starts the next episode if the last one ended, and fits a remote encoder first if it waits
-    /// for its warm-up.
-    fn ensure_episode(&mut self) -> Result<(), EnvError> {
+    /// Starts the next episode on every lane whose last one ended, and fits a remote encoder first
+    /// if it waits for its warm-up.
+    fn ensure_episodes(&mut self) -> Result<(), EnvError> {
         if self.needs_warmup {
             let warmup = Self::warmup(&self.config, &self.source)?;
             let online = Approximator::build(&self.config, &warmup)
@@ -507,20 +550,26 @@ impl Trainer {
             self.online = online;
             self.needs_warmup = false;
         }
-        if let Some(seed) = self.next_reset {
-            self.env.try_reset(seed)?;
-            self.obs.copy_from_slice(self.env.observation());
-            self.next_reset = None;
-        }
-        Ok(())
+        self.lanes.iter_mut().try_for_each(Lane::ensure_episode)
+    }
+
+    /// Whether episodes a vector step ended are still to be returned by [`Self::step`] (a job neither
+    /// ends nor checkpoints before they are).
+    pub fn has_pending_episodes(&self) -> bool {
+        !self.pending.is_empty()
     }
 
     /// Takes one environment step (and trains when the cadence says so); returns the episode's report
-    /// when this step ended it. An environment that fails (a remote client that left or stopped
-    /// answering) ends the episode under way unrecorded; the next step starts a new one.
+    /// when this step ended it. With several sub-environments (`training.envs`) one vector step
+    /// steps them all, and the episodes it ended are returned one per call before the next vector
+    /// step. An environment that fails (a remote client that left or stopped answering) ends the
+    /// episodes under way unrecorded; the next step starts new ones.
     pub fn step(&mut self) -> Result<Option<EpisodeReport>, EnvError> {
+        if let Some(report) = self.pending.pop_front() {
+            return Ok(Some(report));
+        }
         // A reset that failed leaves the pending one as it was (the first episode keeps its seed).
-        self.ensure_episode()?;
+        self.ensure_episodes()?;
         let training = &self.config.training;
         let epsilon =
             if training.random_until_learning_starts && self.steps < training.learning_starts {
@@ -529,81 +578,116 @@ impl Trainer {
                 self.epsilon()
             };
         let n_actions = self.spec.n_actions();
-        let action = if self.rng.random::<f64>() < epsilon {
-            self.rng.random_range(0..n_actions)
-        } else {
-            self.online
-                .q_values_with(&self.obs, &mut self.scratch, &mut self.q)
-                .expect("environment observations are valid");
-            let action = greedy(&self.q);
-            self.learning.max_q += self.q[action];
-            self.learning.greedy_steps += 1;
-            action
-        };
+        let width = self.lanes.len() as u64;
+        let mut actions = std::mem::take(&mut self.actions);
+        actions.clear();
+        for lane in &self.lanes {
+            let action = if self.rng.random::<f64>() < epsilon {
+                self.rng.random_range(0..n_actions)
+            } else {
+                self.online
+                    .q_values_with(&lane.obs, &mut self.scratch, &mut self.q)
+                    .expect("environment observations are valid");
+                let action = greedy(&self.q);
+                self.learning.max_q += self.q[action];
+                self.learning.greedy_steps += 1;
+                action
+            };
+            actions.push(action);
+        }
+        // Training rounds are counted in vector steps, as Stable-Baselines3 counts `train_freq` with
+        // a vector of environments; `learning_starts` in environment steps.
         let training = &self.config.training;
+        let vector_steps = self.steps / width + 1;
         let trains = !training.per_episode
-            && self.steps + 1 >= training.learning_starts
-            && (self.steps + 1).is_multiple_of(training.train_every);
+            && self.steps + width >= training.learning_starts
+            && vector_steps.is_multiple_of(training.train_every);
         let overlap = training.overlap_env_step;
         if overlap && trains {
-            self.env.begin_step(action);
+            for (lane, &action) in self.lanes.iter_mut().zip(&actions) {
+                lane.env.begin_step(action);
+            }
             self.train_round();
         }
-        let outcome = match self.env.step(action) {
-            Ok(outcome) => outcome,
-            Err(e) => {
-                self.abandon_episode();
-                return Err(e);
+        let steps_before = self.steps;
+        let mut ended = std::mem::take(&mut self.ended);
+        ended.clear();
+        for (index, (lane, &action)) in self.lanes.iter_mut().zip(&actions).enumerate() {
+            let outcome = match lane.env.step(action) {
+                Ok(outcome) => outcome,
+                Err(e) => {
+                    self.actions = actions;
+                    self.ended = ended;
+                    self.abandon_episodes();
+                    return Err(e);
+                }
+            };
+            lane.next_obs.copy_from_slice(lane.env.observation());
+            let Lane {
+                nstep,
+                obs,
+                next_obs,
+                ..
+            } = lane;
+            let replay = &mut self.replay;
+            nstep.push(
+                obs,
+                action,
+                outcome.reward,
+                outcome.terminated,
+                outcome.truncated,
+                |t| replay.push(t.obs, t.action, t.ret, next_obs, t.discount),
+            );
+            self.steps += 1;
+            lane.episode_return += outcome.reward;
+            lane.episode_steps += 1;
+            std::mem::swap(&mut lane.obs, &mut lane.next_obs);
+            if outcome.done() {
+                ended.push((index, outcome));
             }
-        };
-        self.next_obs.copy_from_slice(self.env.observation());
-        let Self {
-            nstep,
-            replay,
-            obs,
-            next_obs,
-            ..
-        } = self;
-        nstep.push(
-            obs,
-            action,
-            outcome.reward,
-            outcome.terminated,
-            outcome.truncated,
-            |t| replay.push(t.obs, t.action, t.ret, next_obs, t.discount),
-        );
-        self.steps += 1;
-        self.episode_return += outcome.reward;
-        self.episode_steps += 1;
+        }
+        self.actions = actions;
         if trains && !overlap {
             self.train_round();
         }
-        // Synced by the step clock, skipping copies of an online approximator unchanged since the last.
+        // Synced by the step clock (when a vector step passes a multiple of it), skipping copies of
+        // an online approximator unchanged since the last.
         let sync_steps = self.config.training.target_sync_steps;
-        if sync_steps > 0 && self.steps.is_multiple_of(sync_steps) && self.synced_at != self.updates
+        if sync_steps > 0
+            && self.steps / sync_steps != steps_before / sync_steps
+            && self.synced_at != self.updates
         {
             self.target = Some(self.online.clone());
             self.synced_at = self.updates;
         }
-        std::mem::swap(&mut self.obs, &mut self.next_obs);
-        if !outcome.done() {
-            return Ok(None);
+        for &(index, outcome) in &ended {
+            let report = self.end_episode(index, outcome, epsilon);
+            self.pending.push_back(report);
         }
+        self.ended = ended;
+        Ok(self.pending.pop_front())
+    }
+
+    /// Records the end of lane `index`'s episode (its last step's `outcome`): the report, a training
+    /// round for per-episode training, the snapshot pool; the lane resets at the next step.
+    fn end_episode(&mut self, index: usize, outcome: StepOutcome, epsilon: f64) -> EpisodeReport {
         self.episodes += 1;
+        let lane = &self.lanes[index];
         let mut report = EpisodeReport {
             episode: self.episodes,
-            episode_return: self.episode_return,
-            steps: self.episode_steps,
+            episode_return: lane.episode_return,
+            steps: lane.episode_steps,
             total_steps: self.steps,
             epsilon,
             win: self.spec.win.is_win(
                 self.spec,
                 outcome.terminated,
                 outcome.truncated,
-                self.episode_return,
+                lane.episode_return,
             ),
             wall_s: self.started.elapsed().as_secs_f64(),
             time: Some(Timestamp::now()),
+            sub_env: (self.lanes.len() > 1).then_some(index as u32),
             learning: LearningStats::default(),
         };
         let training = &self.config.training;
@@ -613,10 +697,11 @@ impl Trainer {
         report.learning = self.learning_stats();
         self.snapshots
             .after_episode(self.episodes, &self.online, &self.config.selection);
-        self.episode_return = 0.0;
-        self.episode_steps = 0;
-        self.next_reset = Some(None);
-        Ok(Some(report))
+        let lane = &mut self.lanes[index];
+        lane.episode_return = 0.0;
+        lane.episode_steps = 0;
+        lane.next_reset = Some(None);
+        report
     }
 
     /// Runs steps until the current episode ends.

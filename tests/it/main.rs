@@ -20,3 +20,4 @@ mod stalled_store;
 mod support;
 mod sweeps;
 mod tm;
+mod vector;

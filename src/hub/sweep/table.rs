@@ -261,6 +261,7 @@ mod tests {
                 win: false,
                 wall_s: 0.0,
                 time: None,
+                sub_env: None,
                 learning: Default::default(),
             })
             .collect();

@@ -106,6 +106,7 @@ _EpisodeFields = TypedDict("_EpisodeFields", {
     "mean_max_q": NotRequired[float],
     "literals_per_clause": NotRequired[float],
     "firing_share": NotRequired[float],
+    "sub_env": NotRequired[int],
 })
 
 
