@@ -68,22 +68,28 @@ pub async fn authorize(
     mut request: Request,
     next: Next,
 ) -> Response {
-    let route = request
-        .extensions()
-        .get::<MatchedPath>()
-        .map(|m| m.as_str().to_string());
-    let path = request.uri().path().to_string();
+    let route = request.extensions().get::<MatchedPath>().cloned();
     let scope = route
-        .as_deref()
-        .and_then(|r| scopes::find(request.method(), r));
+        .as_ref()
+        .and_then(|r| scopes::find(request.method(), r.as_str()));
     let need = match scope {
         Some(scope) => scope.need,
         // Unknown /v1 paths and methods answer 404 or 405 to callers with a token only.
-        None if path.starts_with("/v1/") => Need::AnyKey,
+        None if request.uri().path().starts_with("/v1/") => Need::AnyKey,
         None => Need::Open,
     };
-    let route_name = route.clone().unwrap_or_else(|| path.clone());
-    let token = given_token(&request, &route_name);
+    let route_name = route.as_ref().map_or(request.uri().path(), |r| r.as_str());
+    let token = given_token(&request, route_name);
+    let audited = scope.filter(|s| s.changes);
+    // An open route, or a server without a token asked without one, with nothing to audit: as before
+    // keys existed, nothing to check.
+    if audited.is_none()
+        && (need == Need::Open || (state.options.token.is_none() && token.is_none()))
+    {
+        return next.run(request).await;
+    }
+    let route_name = route_name.to_string();
+    let path = request.uri().path().to_string();
     let outcome = match identify(&state, need, &route_name, token.as_deref()) {
         Ok(caller) => permit(&state, &caller, need, &route_name, &path).map(|()| caller),
         Err(refusal) => Err(refusal),
@@ -95,7 +101,7 @@ pub async fn authorize(
         }
         Err((caller, response)) => (caller, response),
     };
-    if let Some(scope) = scope.filter(|s| s.changes) {
+    if let Some(scope) = audited {
         audit(&state, scope, caller.as_ref(), &path, &response);
     }
     response

@@ -2,6 +2,9 @@
 //! anything (and so goes into the audit trail). `docs/api.md`'s scope table is checked against this
 //! one, and so is every route of the router.
 
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
 use axum::http::Method;
 
 use crate::hub::access::scope::Action;
@@ -104,15 +107,21 @@ pub const SCOPES: &[RouteScope] = &[
     read("/metrics", MetricsRead),
 ];
 
-/// The row of `method` on `route`, if the route has one.
+/// The row of `method` on `route`, if the route has one (HEAD is GET's).
 pub fn find(method: &Method, route: &str) -> Option<&'static RouteScope> {
-    SCOPES
-        .iter()
-        .find(|s| s.route == route && (s.method == *method || is_head_of(method, s)))
-}
-
-fn is_head_of(method: &Method, scope: &RouteScope) -> bool {
-    *method == Method::HEAD && scope.method == Method::GET
+    static INDEX: OnceLock<HashMap<(&'static str, Method), &'static RouteScope>> = OnceLock::new();
+    let index = INDEX.get_or_init(|| {
+        SCOPES
+            .iter()
+            .map(|s| ((s.route, s.method.clone()), s))
+            .collect()
+    });
+    let method = if *method == Method::HEAD {
+        Method::GET
+    } else {
+        method.clone()
+    };
+    index.get(&(route, method)).copied()
 }
 
 /// What a route names, when its template has `{id}`: which kind of thing and the id in `path`.
