@@ -191,9 +191,7 @@ fn permit(
             return Err(refuse(HubError::NotFound(id).into()));
         }
         Some((Resource::Sweep, id)) if hub.sweep(&id).is_ok() && !caller.sees_sweep(hub, &id) => {
-            return Err(refuse(ApiError::not_found(
-                crate::hub::sweep::SweepError::NotFound(id).to_string(),
-            )));
+            return Err(refuse(crate::hub::sweep::SweepError::NotFound(id).into()));
         }
         _ => {}
     }

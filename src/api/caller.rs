@@ -101,7 +101,7 @@ impl Caller {
         let Some(key) = self.key() else {
             return Ok(());
         };
-        if !key.reaches_everything() && !name.is_some_and(|n| key.reaches("", Some(n))) {
+        if !key.reaches_everything() && !name.is_some_and(|n| key.reaches_name(n)) {
             let patterns: Vec<&str> = key.agents.iter().map(|p| p.as_str()).collect();
             return Err(ApiError::new(
                 ErrorCode::Forbidden,
@@ -113,12 +113,12 @@ impl Caller {
             .at("name"));
         }
         if let Some(max) = key.limits.max_agents {
-            let ids = hub
-                .list()
-                .iter()
-                .map(|a| a.id().to_string())
-                .collect::<Vec<_>>();
-            if hub.access().owned_by(&key.id, ids) >= max as usize {
+            let agents = hub.list();
+            if hub
+                .access()
+                .owned_by(&key.id, agents.iter().map(|a| a.id()))
+                >= max as usize
+            {
                 return Err(ApiError::new(
                     ErrorCode::KeyLimitReached,
                     format!("this key holds {max} agents, its max_agents; delete one first"),
@@ -136,12 +136,11 @@ impl Caller {
         else {
             return Ok(());
         };
-        let running = hub
-            .list()
+        let agents = hub.list();
+        let running = agents
             .iter()
             .filter(|a| matches!(a.state().status, Status::Queued | Status::Training))
-            .map(|a| a.id().to_string())
-            .collect::<Vec<_>>();
+            .map(|a| a.id());
         if hub.access().jobs_started_by(&key.id, running) >= max as usize {
             return Err(ApiError::new(
                 ErrorCode::KeyLimitReached,

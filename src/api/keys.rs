@@ -15,7 +15,7 @@ use super::cursor::{PageParams, keyed_page};
 use super::errors::{ApiError, ApiJson, from_value};
 use super::extract::ApiQuery;
 use crate::hub::HubError;
-use crate::hub::access::audit::AuditFilter;
+use crate::hub::access::audit::{AuditEntry, AuditFilter, Outcome};
 use crate::hub::access::scope::{ActionGrant, AgentPattern};
 use crate::hub::access::{ApiKey, KeyError, KeyLimits, NewKey};
 use crate::hub::agent::AgentName;
@@ -268,13 +268,12 @@ pub(super) struct AuditQuery {
     cursor: Option<String>,
 }
 
-/// An audit entry's outcome, as a filter.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(rename_all = "snake_case")]
-enum Outcome {
-    Ok,
-    Refused,
-    Failed,
+/// An audit entry as the API shows it: with its outcome.
+#[derive(Serialize)]
+struct AuditView<'a> {
+    #[serde(flatten)]
+    entry: &'a AuditEntry,
+    outcome: Outcome,
 }
 
 pub(super) async fn audit(
@@ -285,14 +284,7 @@ pub(super) async fn audit(
         key: query.key,
         resource: query.resource,
         method: query.method,
-        outcome: query.outcome.map(|o| {
-            match o {
-                Outcome::Ok => "ok",
-                Outcome::Refused => "refused",
-                Outcome::Failed => "failed",
-            }
-            .to_string()
-        }),
+        outcome: query.outcome,
         since: query.since,
         until: query.until,
     };
@@ -301,12 +293,11 @@ pub(super) async fn audit(
         .iter()
         .map(|e| (e.at.unix_seconds(), e.id.as_str()))
         .collect();
-    let views: Vec<Value> = entries
+    let views: Vec<AuditView> = entries
         .iter()
-        .map(|e| {
-            let mut v = serde_json::to_value(e).expect("entries serialize");
-            v["outcome"] = e.outcome().into();
-            v
+        .map(|entry| AuditView {
+            entry,
+            outcome: entry.outcome(),
         })
         .collect();
     let params = PageParams {

@@ -136,13 +136,10 @@ pub fn named_resource(route: &str, path: &str) -> Option<(Resource, String)> {
         return None;
     };
     let id = path.split('/').nth(3)?;
-    Some((kind, percent_decoded(id)))
-}
-
-fn percent_decoded(segment: &str) -> String {
-    form_urlencoded::parse(format!("x={segment}").as_bytes())
-        .next()
-        .map_or_else(|| segment.to_string(), |(_, v)| v.into_owned())
+    // A path segment's percent-decoding, as the router's `Path` gives it (`+` is a plus here, not
+    // the space it is in a query).
+    let id = percent_encoding::percent_decode_str(id).decode_utf8_lossy();
+    Some((kind, id.into_owned()))
 }
 
 /// The kind of thing a route's `{id}` names.
@@ -219,6 +216,10 @@ mod tests {
         assert_eq!(
             named_resource("/v1/sweeps/{id}", "/v1/sweeps/s-1"),
             Some((Resource::Sweep, "s-1".into()))
+        );
+        assert_eq!(
+            named_resource("/v1/keys/{id}", "/v1/keys/a+b"),
+            Some((Resource::Key, "a+b".into()))
         );
         assert_eq!(named_resource("/v1/agents", "/v1/agents"), None);
         assert_eq!(

@@ -337,21 +337,21 @@ impl Trainer {
     /// takes seed + i, as Gymnasium seeds a vector's reset.
     fn assemble(
         spec: &'static EnvSpec,
-        mut state: Checkpoint,
+        state: Checkpoint,
         replay: Replay,
         envs: Vec<Box<dyn Environment>>,
         source: EnvSource,
     ) -> Self {
         let first = state.steps == 0 && state.episodes == 0;
         let lane_zero = LaneState {
-            nstep: state.nstep.clone(),
+            nstep: state.nstep,
             episode_return: state.episode_return,
             episode_steps: state.episode_steps,
-            obs: std::mem::take(&mut state.obs),
-            env: state.env.clone(),
+            obs: state.obs,
+            env: state.env,
         };
         let lanes = std::iter::once(lane_zero)
-            .chain(std::mem::take(&mut state.lanes))
+            .chain(state.lanes)
             .zip(envs)
             .enumerate()
             .map(|(i, (lane, env))| {

@@ -13,7 +13,7 @@ use reqwest::Method;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
-use crate::support::{ServerProcess, TempDir, send_sigterm, small_agent};
+use crate::support::{ServerProcess, TempDir, remote_declaration, send_sigterm, small_agent};
 
 const MASTER: &str = "master-token-for-tests";
 
@@ -276,17 +276,7 @@ async fn a_revoked_key_is_refused_at_its_next_request_and_its_stream_closes_with
         .master(Method::DELETE, &format!("/v1/keys/{key_id}"), None)
         .await;
     assert_eq!(status, 204);
-    let close = tokio::time::timeout(Duration::from_secs(60), async {
-        while let Some(Ok(message)) = stream.next().await {
-            if let Message::Close(frame) = message {
-                return frame;
-            }
-        }
-        None
-    })
-    .await
-    .expect("the stream closes");
-    assert_eq!(close.map(|f| u16::from(f.code)), Some(4403));
+    assert_eq!(close_code(&mut stream).await, Some(4403));
     let (status, answer, _) = server.call(&token, Method::GET, "/v1/agents", None).await;
     assert_eq!(status, 401);
     assert!(
@@ -315,17 +305,7 @@ async fn an_expiring_key_closes_its_stream_with_4401_when_its_time_comes() {
     let (mut stream, _) = tokio_tungstenite::connect_async(server.ws_url("/v1/stream", &token))
         .await
         .expect("the stream opens before the expiry");
-    let close = tokio::time::timeout(Duration::from_secs(60), async {
-        while let Some(Ok(message)) = stream.next().await {
-            if let Message::Close(frame) = message {
-                return frame;
-            }
-        }
-        None
-    })
-    .await
-    .expect("the stream closes");
-    assert_eq!(close.map(|f| u16::from(f.code)), Some(4401));
+    assert_eq!(close_code(&mut stream).await, Some(4401));
     let (status, answer, _) = server.call(&token, Method::GET, "/v1/agents", None).await;
     assert_eq!(status, 401);
     assert!(
@@ -478,18 +458,7 @@ async fn a_remote_environment_needs_env_connect_and_its_socket_closes_when_the_k
     let dir = TempDir::new("keys-remote");
     let server = Server::start(&dir);
     let (_, environments) = server.master(Method::GET, "/v1/environments", None).await;
-    let spec = environments["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["name"] == "CartPole-v1")
-        .unwrap()
-        .clone();
-    let remote = json!({
-        "observations": spec["observations"], "actions": spec["actions"],
-        "max_episode_steps": spec["max_episode_steps"], "solved_threshold": spec["solved_threshold"],
-        "win": spec["win"], "reward_per_step": spec["reward_per_step"],
-    });
+    let remote = remote_declaration(&environments, "CartPole-v1");
     let body = json!({"name": "bot-cartpole", "preset": "cartpole-tm",
                       "config": {"env": "CartPole-v1", "remote": remote}});
     let (status, agent) = server.master(Method::POST, "/v1/agents", Some(body)).await;
@@ -512,11 +481,34 @@ async fn a_remote_environment_needs_env_connect_and_its_socket_closes_when_the_k
         .expect("env.connect opens the environment socket");
     let hello = socket.next().await.unwrap().unwrap();
     assert!(hello.to_text().unwrap().contains("\"hello\""), "{hello:?}");
+    let agent_id = agent["id"].as_str().unwrap();
+    let (mut events, _) = tokio_tungstenite::connect_async(
+        server.ws_url(&format!("/v1/agents/{agent_id}/stream"), MASTER),
+    )
+    .await
+    .expect("the agent's stream opens");
     let (status, _) = server
         .master(Method::DELETE, &format!("/v1/keys/{robot_id}"), None)
         .await;
     assert_eq!(status, 204);
     assert_eq!(close_code(&mut socket).await, Some(4403));
+    // For the agent it is a client that leaves: its stream says so, as for any client.
+    tokio::time::timeout(Duration::from_secs(60), async {
+        while let Some(Ok(message)) = events.next().await {
+            let event: Value =
+                serde_json::from_str(message.to_text().unwrap_or("null")).unwrap_or(Value::Null);
+            if event["type"] == "remote" && event["connected"] == false {
+                return;
+            }
+        }
+        panic!("the stream ended before the client was gone");
+    })
+    .await
+    .expect("the agent's client is gone");
+    let (_, view) = server
+        .master(Method::GET, &format!("/v1/agents/{agent_id}"), None)
+        .await;
+    assert_eq!(view["remote"]["connected"], false, "{view}");
     server.stop();
 }
 

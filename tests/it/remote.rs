@@ -10,7 +10,7 @@ use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
-use crate::support::{TestApp, spawn_app};
+use crate::support::{TestApp, remote_declaration, spawn_app};
 
 type Ws =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
@@ -33,22 +33,9 @@ fn cartpole_config(seed: u64) -> Value {
 /// CartPole-v1's description as `GET /v1/environments` gives it, as a remote declaration.
 async fn cartpole_decl(app: &TestApp, timeout_ms: u64) -> Value {
     let (_, page) = app.get("/v1/environments").await;
-    let spec = page["items"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["name"] == "CartPole-v1")
-        .unwrap()
-        .clone();
-    json!({
-        "observations": spec["observations"],
-        "actions": spec["actions"],
-        "max_episode_steps": spec["max_episode_steps"],
-        "solved_threshold": spec["solved_threshold"],
-        "win": spec["win"],
-        "reward_per_step": spec["reward_per_step"],
-        "timeout_ms": timeout_ms,
-    })
+    let mut declaration = remote_declaration(&page, "CartPole-v1");
+    declaration["timeout_ms"] = json!(timeout_ms);
+    declaration
 }
 
 async fn create_remote(app: &TestApp, seed: u64, timeout_ms: u64) -> String {

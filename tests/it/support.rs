@@ -363,3 +363,22 @@ pub fn send_sigterm(child: &std::process::Child) {
         .unwrap();
     assert!(status.success());
 }
+
+/// An embedded environment's description from a `GET /v1/environments` page, as a remote
+/// declaration (the same spaces, limit, threshold, win rule and reward).
+pub fn remote_declaration(environments: &serde_json::Value, name: &str) -> serde_json::Value {
+    let spec = environments["items"]
+        .as_array()
+        .expect("a page of environments")
+        .iter()
+        .find(|s| s["name"] == name)
+        .unwrap_or_else(|| panic!("{name} is embedded"));
+    serde_json::json!({
+        "observations": spec["observations"],
+        "actions": spec["actions"],
+        "max_episode_steps": spec["max_episode_steps"],
+        "solved_threshold": spec["solved_threshold"],
+        "win": spec["win"],
+        "reward_per_step": spec["reward_per_step"],
+    })
+}

@@ -33,13 +33,25 @@ pub struct AuditEntry {
     pub error: Option<String>,
 }
 
+/// How a request ended, as the audit trail says it and filters on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Answered 2xx.
+    Ok,
+    /// Refused: 401, 403, 404 or 429.
+    Refused,
+    /// Any other status.
+    Failed,
+}
+
 impl AuditEntry {
-    /// `ok` (2xx), `refused` (401, 403, 404, 429) or `failed` (anything else).
-    pub fn outcome(&self) -> &'static str {
+    /// How the request ended, by its status.
+    pub fn outcome(&self) -> Outcome {
         match self.status {
-            200..=299 => "ok",
-            401 | 403 | 404 | 429 => "refused",
-            _ => "failed",
+            200..=299 => Outcome::Ok,
+            401 | 403 | 404 | 429 => Outcome::Refused,
+            _ => Outcome::Failed,
         }
     }
 }
@@ -53,8 +65,8 @@ pub struct AuditFilter {
     pub resource: Option<String>,
     /// Only this method.
     pub method: Option<String>,
-    /// Only this outcome (`ok`, `refused`, `failed`).
-    pub outcome: Option<String>,
+    /// Only this outcome.
+    pub outcome: Option<Outcome>,
     /// Only requests answered at or after this time.
     pub since: Option<Timestamp>,
     /// Only requests answered before this time.
@@ -76,7 +88,7 @@ impl AuditFilter {
                 .method
                 .as_ref()
                 .is_none_or(|m| m.eq_ignore_ascii_case(&entry.method))
-            && self.outcome.as_ref().is_none_or(|o| o == entry.outcome())
+            && self.outcome.is_none_or(|o| o == entry.outcome())
             && self.since.is_none_or(|s| at >= s.unix_seconds())
             && self.until.is_none_or(|u| at < u.unix_seconds())
     }
@@ -94,6 +106,8 @@ fn entry_id(n: u64) -> String {
 #[derive(Debug)]
 pub struct AuditLog {
     retention_seconds: f64,
+    /// The most entries kept ([`MAX_ENTRIES`]).
+    max_entries: u64,
     entries: Mutex<(u64, VecDeque<AuditEntry>)>,
 }
 
@@ -102,6 +116,7 @@ impl AuditLog {
     pub fn new(retention_days: u32) -> Self {
         Self {
             retention_seconds: f64::from(retention_days) * 86_400.0,
+            max_entries: MAX_ENTRIES,
             entries: Mutex::new((0, VecDeque::new())),
         }
     }
@@ -129,11 +144,14 @@ impl AuditLog {
         let newest = guard.0;
         entry.id = entry_id(newest);
         guard.1.push_back(entry.clone());
-        while guard.1.len() as u64 > MAX_ENTRIES {
+        while guard.1.len() as u64 > self.max_entries {
             guard.1.pop_front();
         }
         self.expire(&mut guard.1, entry.at);
-        (entry, entry_id((newest + 1).saturating_sub(MAX_ENTRIES)))
+        (
+            entry,
+            entry_id((newest + 1).saturating_sub(self.max_entries)),
+        )
     }
 
     /// The kept entries `filter` admits, oldest first.
@@ -194,7 +212,7 @@ mod tests {
         assert_eq!(all.len(), 2);
         assert_eq!(all[0].id, "000000000002");
         let refused = AuditFilter {
-            outcome: Some("refused".into()),
+            outcome: Some(Outcome::Refused),
             ..AuditFilter::default()
         };
         assert_eq!(log.query(&refused).len(), 1);
@@ -203,6 +221,30 @@ mod tests {
             ..AuditFilter::default()
         };
         assert_eq!(log.query(&of_b)[0].status, 201);
+    }
+
+    #[test]
+    fn past_the_most_entries_kept_the_oldest_go_and_the_store_is_told_from_which_id() {
+        let log = AuditLog {
+            max_entries: 3,
+            ..AuditLog::new(30)
+        };
+        let now = Timestamp::now().unix_seconds();
+        let mut kept_from = String::new();
+        for _ in 0..5 {
+            kept_from = log.append(entry(now, "k-a", 201)).1;
+        }
+        let ids: Vec<String> = log
+            .query(&AuditFilter::default())
+            .into_iter()
+            .map(|e| e.id)
+            .collect();
+        assert_eq!(ids, [entry_id(3), entry_id(4), entry_id(5)]);
+        assert_eq!(
+            kept_from,
+            entry_id(3),
+            "the store drops ids below the oldest kept"
+        );
     }
 
     #[test]

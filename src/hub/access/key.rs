@@ -53,9 +53,12 @@ impl ApiKey {
 
     /// Whether it reaches the agent with `id` and `name`.
     pub fn reaches(&self, id: &str, name: Option<&str>) -> bool {
-        self.agents
-            .iter()
-            .any(|p| p.matches(id) || name.is_some_and(|n| p.matches(n)))
+        self.reaches_name(id) || name.is_some_and(|n| self.reaches_name(n))
+    }
+
+    /// Whether one of its patterns matches `text` (an agent's id or name).
+    pub fn reaches_name(&self, text: &str) -> bool {
+        self.agents.iter().any(|p| p.matches(text))
     }
 
     /// Whether it reaches every agent, whatever its name.

@@ -76,6 +76,17 @@ pub struct Access {
     recorder: Arc<dyn Recorder>,
 }
 
+/// How many of `ids` `by_id` maps to `key`.
+fn count_of_key<'a>(
+    by_id: &HashMap<String, String>,
+    key: &str,
+    ids: impl IntoIterator<Item = &'a str>,
+) -> usize {
+    ids.into_iter()
+        .filter(|id| by_id.get(*id).is_some_and(|k| k == key))
+        .count()
+}
+
 /// Days audit entries are kept by default.
 pub const DEFAULT_AUDIT_DAYS: u32 = 30;
 
@@ -294,12 +305,9 @@ impl Access {
     }
 
     /// How many of `resources` the key `key` made.
-    pub fn owned_by(&self, key: &str, resources: impl IntoIterator<Item = String>) -> usize {
+    pub fn owned_by<'a>(&self, key: &str, resources: impl IntoIterator<Item = &'a str>) -> usize {
         let owners = self.owners.read().unwrap_or_else(PoisonError::into_inner);
-        resources
-            .into_iter()
-            .filter(|r| owners.get(r).is_some_and(|k| k == key))
-            .count()
+        count_of_key(&owners, key, resources)
     }
 
     /// Records that `key` started agent `agent`'s current job.
@@ -311,12 +319,13 @@ impl Access {
     }
 
     /// How many of `running` (agents whose jobs run or wait) had their job started by `key`.
-    pub fn jobs_started_by(&self, key: &str, running: impl IntoIterator<Item = String>) -> usize {
+    pub fn jobs_started_by<'a>(
+        &self,
+        key: &str,
+        running: impl IntoIterator<Item = &'a str>,
+    ) -> usize {
         let jobs = self.jobs.lock().unwrap_or_else(PoisonError::into_inner);
-        running
-            .into_iter()
-            .filter(|a| jobs.get(a).is_some_and(|k| k == key))
-            .count()
+        count_of_key(&jobs, key, running)
     }
 
     /// Appends an audit entry (and stores it).
