@@ -39,21 +39,40 @@ use super::stream::handshake;
 use super::{ApiError, AppState};
 use crate::api::errors::ErrorCode;
 use crate::env::RemoteLink;
-use crate::env::remote::{Attachment, Batch, Call, Request};
+use crate::env::remote::{Attachment, Autoreset, Batch, Call, Request};
+use crate::env::remote_vector::VectorAnswer;
 
 const PING_EVERY: Duration = Duration::from_secs(20);
 
 /// The newest protocol version this server speaks.
-pub const PROTOCOL: u8 = 2;
+pub const PROTOCOL: u8 = 3;
 
-/// The handshake's query: the protocol the client speaks (the token, if any, is the auth layer's).
+/// The first protocol version with vector calls.
+const VECTOR_PROTOCOL: u8 = 3;
+
+/// The handshake's query: the protocol the client speaks and how its vector resets (the token, if
+/// any, is the auth layer's).
 #[derive(Debug, Deserialize)]
 pub(super) struct Handshake {
     #[serde(default)]
     protocol: Option<String>,
+    #[serde(default)]
+    autoreset: Option<String>,
 }
 
 impl Handshake {
+    /// How the client's vector starts a sub-environment's next episode: `same_step` when absent.
+    fn autoreset(&self) -> Result<Autoreset, ApiError> {
+        let Some(asked) = &self.autoreset else {
+            return Ok(Autoreset::SameStep);
+        };
+        Autoreset::parse(asked).ok_or_else(|| {
+            ApiError::bad_request(format!(
+                "autoreset must be same_step or next_step, got {asked:?}"
+            ))
+        })
+    }
+
     /// The protocol asked for: 1 when absent.
     fn protocol(&self) -> Result<u8, ApiError> {
         let Some(asked) = &self.protocol else {
@@ -78,10 +97,17 @@ pub(super) async fn env_socket(
     upgrade: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let agent = state.hub.get(&id)?;
-    let protocol = query
-        .map_err(|e| ApiError::bad_request(e.body_text()))?
-        .protocol()?;
+    let query = query.map_err(|e| ApiError::bad_request(e.body_text()))?;
+    let protocol = query.protocol()?;
+    let autoreset = query.autoreset()?;
     let upgrade = handshake(&headers, upgrade)?;
+    let envs = agent.config().training.envs;
+    if envs > 1 && protocol < VECTOR_PROTOCOL {
+        return Err(ApiError::bad_request(format!(
+            "agent {id} trains on a vector of {envs} environments (training.envs): connect with \
+             ?protocol={VECTOR_PROTOCOL} and serve a vector of {envs}"
+        )));
+    }
     let link = agent.remote_link().cloned().ok_or_else(|| {
         ApiError::new(
             ErrorCode::NotRemote,
@@ -92,7 +118,7 @@ pub(super) async fn env_socket(
             ),
         )
     })?;
-    let attachment = link.attach().ok_or_else(|| {
+    let attachment = link.attach(autoreset).ok_or_else(|| {
         ApiError::new(
             ErrorCode::EnvironmentConnected,
             format!("agent {id} already has an environment client; one may be connected at a time"),
@@ -102,6 +128,7 @@ pub(super) async fn env_socket(
         "type": "hello",
         "protocol": protocol,
         "agent": id,
+        "envs": envs,
         "spec": agent.config().remote,
         "timeout_ms": link.timeout().as_millis() as u64,
     });
@@ -116,6 +143,7 @@ pub(super) async fn env_socket(
                 agent: id.clone(),
                 link,
                 protocol,
+                autoreset,
                 caller,
             };
             serve(socket, state, connection, attachment, hello).await;
@@ -131,13 +159,15 @@ fn announce_connection(bus: &crate::hub::EventBus, id: &str, connected: bool) {
 
 /// The frame the engine's call becomes.
 fn request_value(request: &Request) -> Value {
-    let env = request.slot.number();
-    match request.call {
-        Call::Reset { seed } => {
-            json!({"type": "reset", "id": request.id, "env": env, "seed": seed})
+    let (id, env, kind) = (request.id, request.slot.number(), request.call.kind());
+    match &request.call {
+        Call::Reset { seed } => json!({"type": kind, "id": id, "env": env, "seed": seed}),
+        Call::Step { action } => json!({"type": kind, "id": id, "env": env, "action": action}),
+        Call::VectorReset { seeds, mask } => {
+            json!({"type": kind, "id": id, "env": env, "seeds": seeds, "mask": mask})
         }
-        Call::Step { action } => {
-            json!({"type": "step", "id": request.id, "env": env, "action": action})
+        Call::VectorStep { actions } => {
+            json!({"type": kind, "id": id, "env": env, "actions": actions})
         }
     }
 }
@@ -153,27 +183,25 @@ fn request_frames(batch: &Batch, protocol: u8) -> Vec<Message> {
     batch.iter().map(|r| text(request_value(r))).collect()
 }
 
-/// A client's answer, as it arrives (other fields, such as Gymnasium's `info`, are ignored).
+/// A client's answer to a call on one environment, as it arrives (other fields, such as
+/// Gymnasium's `info`, are ignored).
 #[derive(Debug, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-enum ClientFrame {
-    /// The observation after a reset.
-    ResetResult {
-        id: u64,
-        #[serde(default)]
-        env: Option<u32>,
-        observation: Vec<f64>,
-    },
-    /// The outcome of a step.
-    StepResult {
-        id: u64,
-        #[serde(default)]
-        env: Option<u32>,
-        observation: Vec<f64>,
-        reward: f64,
-        terminated: bool,
-        truncated: bool,
-    },
+struct SingleAnswer {
+    observation: Vec<f64>,
+    #[serde(default)]
+    reward: f64,
+    #[serde(default)]
+    terminated: bool,
+    #[serde(default)]
+    truncated: bool,
+}
+
+/// The fields every result frame has: the call it answers and, optionally, the slot.
+#[derive(Debug, Deserialize)]
+struct ResultHead {
+    id: u64,
+    #[serde(default)]
+    env: Option<u32>,
 }
 
 /// Why a client frame was refused: its code and message.
@@ -189,13 +217,18 @@ fn oldest(waiting: &Waiting) -> Option<u64> {
 
 /// Answers the waiting calls that `text` replies to (one result, or a `batch_result` of several):
 /// every valid answer is taken, and each refused one gives its refusal.
-fn take_answers(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Vec<Refusal> {
+fn take_answers(
+    link: &RemoteLink,
+    autoreset: Autoreset,
+    waiting: &mut Waiting,
+    text: &str,
+) -> Vec<Refusal> {
     let mut value: Value = match serde_json::from_str(text) {
         Ok(value) => value,
         Err(e) => return vec![("invalid_json", format!("not JSON: {e}"))],
     };
     if value.get("type").and_then(Value::as_str) != Some("batch_result") {
-        return take_answer(link, waiting, value)
+        return take_answer(link, autoreset, waiting, value)
             .err()
             .into_iter()
             .collect();
@@ -203,33 +236,45 @@ fn take_answers(link: &RemoteLink, waiting: &mut Waiting, text: &str) -> Vec<Ref
     let Some(Value::Array(results)) = value.get_mut("results").map(Value::take) else {
         return vec![(
             "invalid_frame",
-            "a batch_result has results, a list of reset_result and step_result frames".into(),
+            "a batch_result has results, a list of result frames".into(),
         )];
     };
     results
         .into_iter()
-        .filter_map(|result| take_answer(link, waiting, result).err())
+        .filter_map(|result| take_answer(link, autoreset, waiting, result).err())
         .collect()
 }
 
+/// The result frame types a client sends, each the answer to the call of the type it names.
+const RESULTS: [&str; 4] = [
+    "reset_result",
+    "step_result",
+    "vector_reset_result",
+    "vector_step_result",
+];
+
 /// Answers the waiting call that `value` replies to, if it is its valid answer.
-fn take_answer(link: &RemoteLink, waiting: &mut Waiting, value: Value) -> Result<(), Refusal> {
+fn take_answer(
+    link: &RemoteLink,
+    autoreset: Autoreset,
+    waiting: &mut Waiting,
+    value: Value,
+) -> Result<(), Refusal> {
     let kind = value.get("type").and_then(Value::as_str).unwrap_or("");
-    if !matches!(kind, "reset_result" | "step_result") {
+    let Some(answers) = RESULTS
+        .contains(&kind)
+        .then(|| kind.trim_end_matches("_result"))
+    else {
         return Err((
             "unknown_message",
             format!(
-                "unknown message type {kind:?}; a client sends reset_result, step_result or \
-                 batch_result"
+                "unknown message type {kind:?}; a client sends {} or batch_result",
+                RESULTS.join(", ")
             ),
         ));
-    }
-    let frame: ClientFrame =
-        serde_json::from_value(value).map_err(|e| ("invalid_frame", e.to_string()))?;
-    let (id, env, call) = match &frame {
-        ClientFrame::ResetResult { id, env, .. } => (*id, *env, "reset"),
-        ClientFrame::StepResult { id, env, .. } => (*id, *env, "step"),
     };
+    let head = ResultHead::deserialize(&value).map_err(|e| ("invalid_frame", e.to_string()))?;
+    let id = head.id;
     let Some(request) = waiting.get(&id) else {
         let message = match oldest(waiting) {
             None => "no call is waiting for an answer".to_string(),
@@ -240,34 +285,35 @@ fn take_answer(link: &RemoteLink, waiting: &mut Waiting, value: Value) -> Result
         };
         return Err(("unexpected_reply", message));
     };
-    let waiting_call = match request.call {
-        Call::Reset { .. } => "reset",
-        Call::Step { .. } => "step",
-    };
-    if env.is_some_and(|e| e != request.slot.number()) || call != waiting_call {
+    let waiting_call = request.call.kind();
+    if head.env.is_some_and(|e| e != request.slot.number()) || answers != waiting_call {
         return Err((
             "unexpected_reply",
             format!(
-                "call {id} is a {waiting_call} on env {}; got a {call}_result for env {}",
+                "call {id} is a {waiting_call} on env {}; got a {kind} for env {}",
                 request.slot.number(),
-                env.map_or("(none)".to_string(), |e| e.to_string())
+                head.env.map_or("(none)".to_string(), |e| e.to_string())
             ),
         ));
     }
-    let reply = match frame {
-        ClientFrame::ResetResult { observation, .. } => {
-            link.check_reply(request.call, &observation, 0.0, false, false)
-        }
-        ClientFrame::StepResult {
+    let replies = if matches!(request.call, Call::Reset { .. } | Call::Step { .. }) {
+        let answer =
+            SingleAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
+        let SingleAnswer {
             observation,
             reward,
             terminated,
             truncated,
-            ..
-        } => link.check_reply(request.call, &observation, reward, terminated, truncated),
+        } = answer;
+        link.check_reply(&request.call, &observation, reward, terminated, truncated)
+            .map(|reply| vec![reply])
+    } else {
+        let answer =
+            VectorAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
+        link.check_vector_reply(&request.call, autoreset, answer)
     };
-    let reply = reply.map_err(|e| ("invalid_observation", e.0))?;
-    waiting.remove(&id).expect("checked above").answer(reply);
+    let replies = replies.map_err(|e| ("invalid_observation", e.0))?;
+    waiting.remove(&id).expect("checked above").answer(replies);
     Ok(())
 }
 
@@ -283,6 +329,8 @@ struct Connection {
     agent: String,
     link: Arc<RemoteLink>,
     protocol: u8,
+    /// How the client's vector resets its sub-environments.
+    autoreset: Autoreset,
     /// Who connected: the socket closes when their key lapses.
     caller: Caller,
 }
@@ -308,6 +356,7 @@ async fn serve(
         agent,
         link,
         protocol,
+        autoreset,
         caller,
     } = connection;
     let lapsed = caller.lapsed(&state.hub);
@@ -348,7 +397,7 @@ async fn serve(
                 frames
             }
             incoming = socket.recv() => match incoming {
-                Some(Ok(Message::Text(text))) => take_answers(&link, &mut waiting, text.as_str())
+                Some(Ok(Message::Text(text))) => take_answers(&link, autoreset, &mut waiting, text.as_str())
                     .into_iter()
                     .map(|refusal| refusal_frame(refusal, &waiting))
                     .collect(),

@@ -12,6 +12,7 @@ mod cartpole;
 mod mountain_car;
 mod numpy_f32;
 pub mod remote;
+pub mod remote_vector;
 pub mod seeding;
 mod source;
 
@@ -227,6 +228,15 @@ pub trait Environment: Send {
     fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
         self.reset(seed);
         Ok(())
+    }
+    /// Announces a [`Environment::try_reset`] with `seed` that follows, so that the sub-environments
+    /// of a remote vector that reset together are asked in one call. Others do nothing.
+    fn begin_reset(&mut self, _seed: Option<u64>) {}
+    /// Whether the environment starts its next episode in the next step instead of a reset (a
+    /// remote vector with `next_step` autoreset: that step ignores its action, rewards nothing and
+    /// returns the next episode's first observation).
+    fn resets_with_next_step(&self) -> bool {
+        false
     }
     /// Starts an episode from an explicit float64 state.
     fn reset_to(&mut self, state: &[f64]) -> Result<(), EnvError>;

@@ -296,7 +296,7 @@ pub enum RemoteFault {
 }
 
 /// What the server asks of the client.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Call {
     /// Start an episode, seeded or continuing the environment's own random stream.
     Reset {
@@ -308,12 +308,74 @@ pub enum Call {
         /// The action index.
         action: usize,
     },
+    /// Start an episode on the sub-environments of a vector that `mask` marks, sub-environment `i`
+    /// with `seeds[i]` (`None` continues its stream); the others are left as they are.
+    VectorReset {
+        /// A seed per sub-environment.
+        seeds: Vec<Option<u64>>,
+        /// Which sub-environments reset.
+        mask: Vec<bool>,
+    },
+    /// Apply one action to every sub-environment of a vector.
+    VectorStep {
+        /// The action of each sub-environment.
+        actions: Vec<usize>,
+    },
 }
 
-/// A checked answer of the client.
+impl Call {
+    /// What the call is, as its frame's `type` says.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Call::Reset { .. } => "reset",
+            Call::Step { .. } => "step",
+            Call::VectorReset { .. } => "vector_reset",
+            Call::VectorStep { .. } => "vector_step",
+        }
+    }
+
+    /// How many sub-environments answer it (1 for a call on a single environment).
+    pub fn width(&self) -> usize {
+        match self {
+            Call::Reset { .. } | Call::Step { .. } => 1,
+            Call::VectorReset { mask, .. } => mask.len(),
+            Call::VectorStep { actions } => actions.len(),
+        }
+    }
+
+    fn steps(&self) -> bool {
+        matches!(self, Call::Step { .. } | Call::VectorStep { .. })
+    }
+}
+
+/// How a client's vector starts the next episode of a sub-environment whose episode ended (the
+/// modes of Gymnasium's `AutoresetMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Autoreset {
+    /// In the step that ended it (`SAME_STEP`): that step's `observations` hold the next episode's
+    /// first observation and `final_observations` the ended episode's last.
+    #[default]
+    SameStep,
+    /// At the next vector step (`NEXT_STEP`), which ignores the sub-environment's action and
+    /// answers with the next episode's first observation, reward 0.
+    NextStep,
+}
+
+impl Autoreset {
+    /// The mode a handshake names (`same_step` or `next_step`).
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "same_step" => Some(Autoreset::SameStep),
+            "next_step" => Some(Autoreset::NextStep),
+            _ => None,
+        }
+    }
+}
+
+/// A checked answer of the client for one (sub-)environment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reply {
-    /// The observation after the call.
+    /// The observation after the call (after a step that ended the episode, its last one).
     pub observation: Vec<f32>,
     /// Reward of a step (0 after a reset).
     pub reward: f64,
@@ -321,6 +383,9 @@ pub struct Reply {
     pub terminated: bool,
     /// The step was cut by the environment's own time limit.
     pub truncated: bool,
+    /// The first observation of the next episode, when a vector's sub-environment reset itself in
+    /// the step that ended its episode (`same_step` autoreset).
+    pub next: Option<Vec<f32>>,
 }
 
 /// One call waiting for its answer.
@@ -332,13 +397,14 @@ pub struct Request {
     pub slot: Slot,
     /// The call.
     pub call: Call,
-    reply: SyncSender<Reply>,
+    reply: SyncSender<Vec<Reply>>,
 }
 
 impl Request {
-    /// Hands the checked reply to the waiting environment (which may have given up already).
-    pub fn answer(self, reply: Reply) {
-        let _ = self.reply.try_send(reply);
+    /// Hands the checked replies (one per sub-environment the call is for) to the waiting
+    /// environment (which may have given up already).
+    pub fn answer(self, replies: Vec<Reply>) {
+        let _ = self.reply.try_send(replies);
     }
 }
 
@@ -354,6 +420,7 @@ pub type Batch = Vec<Request>;
 #[derive(Debug)]
 struct Attached {
     connection: u64,
+    autoreset: Autoreset,
     requests: UnboundedSender<Batch>,
     dropped: Arc<Notify>,
 }
@@ -430,12 +497,21 @@ impl RemoteLink {
     }
 
     /// The number of the attached client's connection, if one is attached.
-    fn attached_connection(&self) -> Option<u64> {
+    pub(super) fn attached_connection(&self) -> Option<u64> {
         self.lock().attached.as_ref().map(|a| a.connection)
     }
 
-    /// Attaches a client, or `None` when one is attached already.
-    pub fn attach(self: &Arc<Self>) -> Option<Attachment> {
+    /// How the attached client's vector resets its sub-environments, if one is attached.
+    pub(super) fn autoreset(&self) -> Option<(u64, Autoreset)> {
+        self.lock()
+            .attached
+            .as_ref()
+            .map(|a| (a.connection, a.autoreset))
+    }
+
+    /// Attaches a client whose vector (if it serves one) resets as `autoreset` says, or `None` when
+    /// a client is attached already.
+    pub fn attach(self: &Arc<Self>, autoreset: Autoreset) -> Option<Attachment> {
         let mut state = self.lock();
         if state.attached.is_some() {
             return None;
@@ -446,6 +522,7 @@ impl RemoteLink {
         let dropped = Arc::new(Notify::new());
         state.attached = Some(Attached {
             connection,
+            autoreset,
             requests,
             dropped: dropped.clone(),
         });
@@ -473,12 +550,14 @@ impl RemoteLink {
     /// Sends `call` to the attached client and waits for its reply; returns it with the connection
     /// that answered.
     fn call(&self, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
-        self.send(slot, call)?.wait(self)
+        let (mut replies, connection) = self.send(slot, call)?.wait(self)?;
+        let reply = replies.pop().ok_or(RemoteFault::Disconnected)?;
+        Ok((reply, connection))
     }
 
     /// Sends `call` to the attached client (or holds it for the batch [`RemoteLink::together`] is
     /// making); its reply is awaited with [`PendingCall::wait`].
-    fn send(&self, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
+    pub(super) fn send(&self, slot: Slot, call: Call) -> Result<PendingCall, RemoteFault> {
         let (reply, answer) = sync_channel(1);
         let mut state = self.lock();
         let LinkState { attached, held, .. } = &mut *state;
@@ -538,28 +617,14 @@ impl RemoteLink {
     /// finite float32, and a finite reward. Values are converted to float32 as Gymnasium's are.
     pub fn check_reply(
         &self,
-        call: Call,
+        call: &Call,
         observation: &[f64],
         reward: f64,
         terminated: bool,
         truncated: bool,
     ) -> Result<Reply, ReplyError> {
-        let spec = self.spec;
-        if observation.len() != spec.obs_dim() {
-            return Err(ReplyError(format!(
-                "observation must have {} values, got {}",
-                spec.obs_dim(),
-                observation.len()
-            )));
-        }
-        let obs: Vec<f32> = observation.iter().map(|&v| v as f32).collect();
-        if let Some(i) = observation.iter().position(|v| !super::fits_f32(*v)) {
-            return Err(ReplyError(format!(
-                "observation value {i} ({}) is not a finite float32: {}",
-                spec.observations[i].name, observation[i]
-            )));
-        }
-        let step = matches!(call, Call::Step { .. });
+        let obs = self.check_observation(observation)?;
+        let step = call.steps();
         if step && !reward.is_finite() {
             return Err(ReplyError(format!("reward must be finite, got {reward}")));
         }
@@ -568,21 +633,42 @@ impl RemoteLink {
             reward: if step { reward } else { 0.0 },
             terminated: step && terminated,
             truncated: step && truncated,
+            next: None,
         })
+    }
+
+    /// Checks an observation: the declared length, every value a finite float32; converts it to
+    /// float32 as Gymnasium does.
+    pub(super) fn check_observation(&self, observation: &[f64]) -> Result<Vec<f32>, ReplyError> {
+        let spec = self.spec;
+        if observation.len() != spec.obs_dim() {
+            return Err(ReplyError(format!(
+                "observation must have {} values, got {}",
+                spec.obs_dim(),
+                observation.len()
+            )));
+        }
+        if let Some(i) = observation.iter().position(|v| !super::fits_f32(*v)) {
+            return Err(ReplyError(format!(
+                "observation value {i} ({}) is not a finite float32: {}",
+                spec.observations[i].name, observation[i]
+            )));
+        }
+        Ok(observation.iter().map(|&v| v as f32).collect())
     }
 }
 
 /// A call sent to the client whose reply has not been taken yet.
 #[derive(Debug)]
-struct PendingCall {
+pub(super) struct PendingCall {
     connection: u64,
-    answer: Receiver<Reply>,
+    answer: Receiver<Vec<Reply>>,
 }
 
 impl PendingCall {
-    /// Waits for the reply on `link`, the link it was sent on (at most its timeout, after which the
-    /// client is dropped); returns it with the connection that answered.
-    fn wait(self, link: &RemoteLink) -> Result<(Reply, u64), RemoteFault> {
+    /// Waits for the replies on `link`, the link it was sent on (at most its timeout, after which
+    /// the client is dropped); returns them with the connection that answered.
+    pub(super) fn wait(self, link: &RemoteLink) -> Result<(Vec<Reply>, u64), RemoteFault> {
         match self.answer.recv_timeout(link.timeout) {
             Ok(reply) => Ok((reply, self.connection)),
             Err(RecvTimeoutError::Disconnected) => Err(RemoteFault::Disconnected),
@@ -685,7 +771,12 @@ impl Environment for RemoteEnv {
         let started = self.started.take();
         super::check_step(spec, self.running, action)?;
         let result = match started {
-            Some((begun, sent)) if begun == action => sent.and_then(|p| p.wait(&self.link)),
+            Some((begun, sent)) if begun == action => sent
+                .and_then(|p| p.wait(&self.link))
+                .and_then(|(mut replies, connection)| {
+                    let reply = replies.pop().ok_or(RemoteFault::Disconnected)?;
+                    Ok((reply, connection))
+                }),
             _ => self.link.call(self.slot, Call::Step { action }),
         };
         // A reply from another connection than the episode's reset is from a client that never saw

@@ -7,6 +7,7 @@ use super::acrobot::Acrobot;
 use super::cartpole::CartPole;
 use super::mountain_car::MountainCar;
 use super::remote::{RemoteEnv, RemoteLink};
+use super::remote_vector::RemoteVector;
 use super::{EnvError, EnvKind, EnvSpec, Environment};
 
 /// Which of an agent's environments a use takes. Embedded environments are made fresh either way; a
@@ -67,6 +68,17 @@ impl EnvSource {
                 return Err(super::remote::RemoteFault::NotConnected.into());
             }
         })
+    }
+
+    /// The environments of `width` training lanes: `width` instances, or for a remote environment
+    /// stepped as a vector (`width` > 1), the sub-environments of one [`RemoteVector`].
+    pub fn make_training(&self, width: usize) -> Result<Vec<Box<dyn Environment>>, EnvError> {
+        match self {
+            EnvSource::Remote(link) if width > 1 => {
+                Ok(RemoteVector::new(link.clone(), width).lanes())
+            }
+            _ => (0..width).map(|_| self.make(Slot::Training)).collect(),
+        }
     }
 
     /// Runs `f`; the calls it sends to a remote client reach it as one batch when `f` returns (see

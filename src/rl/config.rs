@@ -351,7 +351,8 @@ pub struct TrainingConfig {
     /// steps them: each vector step acts on every copy, puts their transitions into replay, and
     /// counts once for `train_every` (as Stable-Baselines3 counts `train_freq`); copy i's first reset
     /// takes seed + i. An episode that ends resets at the next vector step, so every copy acts at
-    /// every step (Gymnasium's `SAME_STEP` autoreset). 1: one environment.
+    /// every step (Gymnasium's `SAME_STEP` autoreset). 1: one environment. A remote agent with
+    /// K > 1 is served a vector of K by its client, one call per vector step.
     pub envs: usize,
 }
 
@@ -655,12 +656,6 @@ impl AgentConfig {
             return Err(error(
                 "training.envs",
                 format!("must be in 1..={MAX_ENVS}, got {}", t.envs),
-            ));
-        }
-        if t.envs > 1 && self.remote.is_some() {
-            return Err(error(
-                "training.envs",
-                "a remote environment is stepped by one client, one copy at a time: envs must be 1",
             ));
         }
         if !(1..=4096).contains(&t.batch_size) {

@@ -24,6 +24,9 @@ pub(super) struct Lane {
     pub episode_return: f64,
     /// The episode's steps so far.
     pub episode_steps: u32,
+    /// The lane's environment starts its next episode in the coming step, whose action it ignores
+    /// (a remote vector with `next_step` autoreset).
+    pub idle: bool,
 }
 
 /// A lane as a checkpoint keeps it.
@@ -54,6 +57,7 @@ impl Lane {
             nstep: state.nstep,
             episode_return: state.episode_return,
             episode_steps: state.episode_steps,
+            idle: false,
         }
     }
 
@@ -75,10 +79,17 @@ impl Lane {
         self.episode_steps = 0;
         self.nstep.clear();
         self.next_reset = Some(None);
+        self.idle = false;
     }
 
-    /// Starts the next episode if the last one ended.
+    /// Starts the next episode if the last one ended (or marks the lane idle for the step in which
+    /// its environment starts it, see [`Environment::resets_with_next_step`]).
     pub fn ensure_episode(&mut self) -> Result<(), crate::env::EnvError> {
+        if self.next_reset == Some(None) && self.env.resets_with_next_step() {
+            self.idle = true;
+            self.next_reset = None;
+            return Ok(());
+        }
         if let Some(seed) = self.next_reset {
             self.env.try_reset(seed)?;
             self.obs.copy_from_slice(self.env.observation());

@@ -25,7 +25,7 @@ use super::lane::{Lane, LaneState};
 use super::replay::{NStep, Replay, Sampled};
 use super::snapshots::SnapshotPool;
 use crate::encode::EncoderConfig;
-use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, Slot, StepOutcome};
+use crate::env::{EnvError, EnvKind, EnvSource, EnvSpec, Environment, StepOutcome};
 use crate::timestamp::Timestamp;
 use crate::tm::Literals;
 use crate::tm::random::TmRng;
@@ -157,13 +157,12 @@ impl Trainer {
         };
         let online = Approximator::build(&config, &warmup)?;
         let target = config.training.has_target().then(|| online.clone());
-        let make_env = || {
-            source.make(Slot::Training).map_err(|e| ConfigError {
+        let envs = source
+            .make_training(config.training.envs)
+            .map_err(|e| ConfigError {
                 field: "env".into(),
                 message: e.to_string(),
-            })
-        };
-        let env = make_env()?;
+            })?;
         let dim = spec.obs_dim();
         let fresh_lane = |env: &dyn Environment| LaneState {
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
@@ -172,13 +171,10 @@ impl Trainer {
             obs: vec![0.0; dim],
             env: env.snapshot(),
         };
-        let mut extra_envs = Vec::new();
-        let mut lanes = Vec::new();
-        for _ in 1..config.training.envs {
-            let env = make_env()?;
-            lanes.push(fresh_lane(env.as_ref()));
-            extra_envs.push(env);
-        }
+        let lanes = envs[1..]
+            .iter()
+            .map(|env| fresh_lane(env.as_ref()))
+            .collect();
         let fresh = Checkpoint {
             nstep: NStep::new(config.training.n_step, config.gamma, dim),
             rng: TmRng::seed_from_u64(config.seed ^ 0x0c1a_05a1),
@@ -188,7 +184,7 @@ impl Trainer {
             episode_return: 0.0,
             episode_steps: 0,
             obs: vec![0.0; dim],
-            env: env.snapshot(),
+            env: envs[0].snapshot(),
             lanes,
             best: None,
             snapshots: Vec::new(),
@@ -203,7 +199,6 @@ impl Trainer {
             dim,
             fresh.config.training.reservoir(),
         );
-        let envs = std::iter::once(env).chain(extra_envs).collect();
         let mut trainer = Self::assemble(spec, fresh, replay, envs, source);
         trainer.needs_warmup = remote && trainer.fits_on_warmup();
         Ok(trainer)
@@ -308,17 +303,16 @@ impl Trainer {
         if checkpoint.lanes.len() + 1 != config.training.envs {
             return Err(CheckpointError::Lanes);
         }
-        let mut envs = Vec::new();
+        let mut envs = source.make_training(config.training.envs)?;
         let lane_zero = (&checkpoint.nstep, &checkpoint.obs, &checkpoint.env);
         let others = checkpoint.lanes.iter().map(|l| (&l.nstep, &l.obs, &l.env));
-        for (nstep, obs, snapshot) in std::iter::once(lane_zero).chain(others) {
+        for ((nstep, obs, snapshot), env) in std::iter::once(lane_zero).chain(others).zip(&mut envs)
+        {
             nstep.check_integrity(config.training.n_step, dim)?;
             if obs.len() != dim || obs.iter().any(|x| !x.is_finite()) {
                 return Err(CheckpointError::Observation);
             }
-            let mut env = source.make(Slot::Training)?;
             env.restore(snapshot)?;
-            envs.push(env);
         }
         let mut trainer = Self::assemble(spec, checkpoint, replay, envs, source);
         for lane in &mut trainer.lanes {
@@ -550,6 +544,11 @@ impl Trainer {
             self.online = online;
             self.needs_warmup = false;
         }
+        for lane in &mut self.lanes {
+            if let Some(seed) = lane.next_reset {
+                lane.env.begin_reset(seed);
+            }
+        }
         self.lanes.iter_mut().try_for_each(Lane::ensure_episode)
     }
 
@@ -582,6 +581,11 @@ impl Trainer {
         let mut actions = std::mem::take(&mut self.actions);
         actions.clear();
         for lane in &self.lanes {
+            if lane.idle {
+                // Its environment ignores this step's action (it starts the next episode).
+                actions.push(0);
+                continue;
+            }
             let action = if self.rng.random::<f64>() < epsilon {
                 self.rng.random_range(0..n_actions)
             } else {
@@ -603,10 +607,11 @@ impl Trainer {
             && self.steps + width >= training.learning_starts
             && vector_steps.is_multiple_of(training.train_every);
         let overlap = training.overlap_env_step;
+        // Every step is begun before any is awaited, so a remote vector's are sent as one call.
+        for (lane, &action) in self.lanes.iter_mut().zip(&actions) {
+            lane.env.begin_step(action);
+        }
         if overlap && trains {
-            for (lane, &action) in self.lanes.iter_mut().zip(&actions) {
-                lane.env.begin_step(action);
-            }
             self.train_round();
         }
         let steps_before = self.steps;
@@ -622,6 +627,12 @@ impl Trainer {
                     return Err(e);
                 }
             };
+            self.steps += 1;
+            if std::mem::take(&mut lane.idle) {
+                // The step that started the lane's next episode: nothing to learn from.
+                lane.obs.copy_from_slice(lane.env.observation());
+                continue;
+            }
             lane.next_obs.copy_from_slice(lane.env.observation());
             let Lane {
                 nstep,
@@ -638,7 +649,6 @@ impl Trainer {
                 outcome.truncated,
                 |t| replay.push(t.obs, t.action, t.ret, next_obs, t.discount),
             );
-            self.steps += 1;
             lane.episode_return += outcome.reward;
             lane.episode_steps += 1;
             std::mem::swap(&mut lane.obs, &mut lane.next_obs);

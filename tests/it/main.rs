@@ -13,6 +13,7 @@ mod persist;
 mod policy;
 mod prune;
 mod remote;
+mod remote_vector;
 mod rl;
 mod selection;
 mod ship;

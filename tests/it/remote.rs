@@ -12,13 +12,13 @@ use tokio_tungstenite::tungstenite::Message;
 
 use crate::support::{TestApp, remote_declaration, spawn_app};
 
-type Ws =
+pub(crate) type Ws =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 /// The thermometer ranges cartpole-tm uses by default, given explicitly so that a remote CartPole
 /// (whose velocities are declared unbounded, as Gymnasium's are) encodes the same way, and an
 /// evaluation budget, so that the two agents are also seen to skip the same evaluations.
-fn cartpole_config(seed: u64) -> Value {
+pub(crate) fn cartpole_config(seed: u64) -> Value {
     json!({
         "seed": seed,
         "selection": {"eval_share": 1.0},
@@ -43,7 +43,11 @@ async fn create_remote(app: &TestApp, seed: u64, timeout_ms: u64) -> String {
 }
 
 /// A remote CartPole agent of `config` (a patch over cartpole-tm).
-async fn create_remote_with(app: &TestApp, mut config: Value, timeout_ms: u64) -> String {
+pub(crate) async fn create_remote_with(
+    app: &TestApp,
+    mut config: Value,
+    timeout_ms: u64,
+) -> String {
     config["env"] = json!("CartPole-v1");
     config["remote"] = cartpole_decl(app, timeout_ms).await;
     app.create(json!({"preset": "cartpole-tm", "config": config}))
@@ -63,7 +67,7 @@ async fn paused_for_want_of_a_client(app: &TestApp, id: &str) {
 }
 
 /// The HTTP refusal of a WebSocket handshake to `path`: its status and error code.
-async fn refusal(app: &TestApp, path: &str) -> (u16, Value) {
+pub(crate) async fn refusal(app: &TestApp, path: &str) -> (u16, Value) {
     match tokio_tungstenite::connect_async(format!("{}{path}", app.ws_base)).await {
         Err(tokio_tungstenite::tungstenite::Error::Http(response)) => {
             let body: Value = serde_json::from_slice(response.body().as_deref().unwrap()).unwrap();
@@ -95,7 +99,7 @@ async fn connect_speaking(app: &TestApp, id: &str, protocol: u8) -> Ws {
     ws
 }
 
-async fn next_json(ws: &mut Ws) -> Value {
+pub(crate) async fn next_json(ws: &mut Ws) -> Value {
     let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
     loop {
         let frame = tokio::time::timeout_at(deadline, ws.next())
@@ -109,24 +113,94 @@ async fn next_json(ws: &mut Ws) -> Value {
     }
 }
 
-async fn send(ws: &mut Ws, value: Value) {
+pub(crate) async fn send(ws: &mut Ws, value: Value) {
     ws.send(Message::Text(value.to_string().into()))
         .await
         .unwrap();
 }
 
 /// A client whose environments are Clausal's own CartPole-v1, one per slot, as a Gymnasium client
-/// keeps one `gymnasium.make("CartPole-v1")` per slot.
+/// keeps one `gymnasium.make("CartPole-v1")` per slot; for vector calls, a vector of them on the
+/// training slot that resets an ended sub-environment as Gymnasium's `SAME_STEP` does, or with
+/// `next_step` as `NEXT_STEP` does.
 #[derive(Default)]
-struct CartPoleClient {
+pub(crate) struct CartPoleClient {
     envs: HashMap<u64, Box<dyn Environment>>,
-    steps: u64,
-    actions: Vec<u64>,
+    pub(crate) steps: u64,
+    pub(crate) actions: Vec<u64>,
+    vector: Vec<Box<dyn Environment>>,
+    /// Steps of the vector's sub-environments answered.
+    pub(crate) sub_steps: u64,
+    /// The vector resets in the step after an episode ends (and which sub-environments do next).
+    pub(crate) next_step: bool,
+    resets_next: Vec<bool>,
 }
 
 impl CartPoleClient {
+    /// The answer to a vector request.
+    fn answer_vector(&mut self, request: &Value) -> Value {
+        let id = request["id"].clone();
+        if request["type"] == "vector_reset" {
+            let seeds = request["seeds"].as_array().unwrap();
+            let mask = request["mask"].as_array().unwrap();
+            if self.vector.len() != seeds.len() {
+                self.vector = (0..seeds.len())
+                    .map(|_| env::make("CartPole-v1").unwrap())
+                    .collect();
+                self.resets_next = vec![false; seeds.len()];
+            }
+            for (i, env) in self.vector.iter_mut().enumerate() {
+                if mask[i] == true {
+                    env.reset(seeds[i].as_u64());
+                    self.resets_next[i] = false;
+                }
+            }
+            let observations: Vec<&[f32]> = self.vector.iter().map(|e| e.observation()).collect();
+            return json!({"type": "vector_reset_result", "id": id, "env": 0,
+                          "observations": observations});
+        }
+        let actions = request["actions"].as_array().unwrap();
+        let (mut observations, mut finals, mut rewards, mut terminated, mut truncated) =
+            (vec![], vec![], vec![], vec![], vec![]);
+        for (i, env) in self.vector.iter_mut().enumerate() {
+            self.sub_steps += 1;
+            if std::mem::take(&mut self.resets_next[i]) {
+                env.reset(None);
+                observations.push(env.observation().to_vec());
+                finals.push(Value::Null);
+                rewards.push(0.0);
+                terminated.push(false);
+                truncated.push(false);
+                continue;
+            }
+            let action = actions[i].as_u64().unwrap();
+            self.actions.push(action);
+            let outcome = env.step(action as usize).unwrap();
+            let done = outcome.terminated || outcome.truncated;
+            finals.push(if done && !self.next_step {
+                json!(env.observation())
+            } else {
+                Value::Null
+            });
+            if done && !self.next_step {
+                env.reset(None);
+            }
+            self.resets_next[i] = done && self.next_step;
+            observations.push(env.observation().to_vec());
+            rewards.push(outcome.reward);
+            terminated.push(outcome.terminated);
+            truncated.push(outcome.truncated);
+        }
+        json!({"type": "vector_step_result", "id": id, "env": 0, "observations": observations,
+               "final_observations": finals, "rewards": rewards, "terminated": terminated,
+               "truncated": truncated})
+    }
+
     /// The answer to a request frame.
-    fn answer(&mut self, request: &Value) -> Value {
+    pub(crate) fn answer(&mut self, request: &Value) -> Value {
+        if request["type"].as_str().unwrap().starts_with("vector_") {
+            return self.answer_vector(request);
+        }
         let slot = request["env"].as_u64().unwrap();
         let env = self
             .envs
@@ -154,12 +228,17 @@ impl CartPoleClient {
     }
 
     /// Answers requests until a status frame says `until`, or `stop_after` steps were answered.
-    async fn serve(&mut self, ws: &mut Ws, until: &str, stop_after: Option<u64>) -> Vec<Value> {
+    pub(crate) async fn serve(
+        &mut self,
+        ws: &mut Ws,
+        until: &str,
+        stop_after: Option<u64>,
+    ) -> Vec<Value> {
         let mut statuses = Vec::new();
         loop {
             let frame = next_json(ws).await;
             match frame["type"].as_str().unwrap() {
-                "reset" | "step" => {
+                "reset" | "step" | "vector_reset" | "vector_step" => {
                     if stop_after.is_some_and(|n| self.steps >= n) {
                         return statuses;
                     }
@@ -185,7 +264,7 @@ impl CartPoleClient {
     }
 }
 
-async fn all_pages(app: &TestApp, path: &str) -> Vec<Value> {
+pub(crate) async fn all_pages(app: &TestApp, path: &str) -> Vec<Value> {
     let mut items = Vec::new();
     let mut cursor: Option<String> = None;
     loop {
@@ -204,7 +283,7 @@ async fn all_pages(app: &TestApp, path: &str) -> Vec<Value> {
 }
 
 /// The fields of an episode or evaluation that do not depend on the clock.
-fn without_time(mut items: Vec<Value>) -> Vec<Value> {
+pub(crate) fn without_time(mut items: Vec<Value>) -> Vec<Value> {
     for item in &mut items {
         let object = item.as_object_mut().unwrap();
         object.remove("time");
@@ -213,7 +292,7 @@ fn without_time(mut items: Vec<Value>) -> Vec<Value> {
     items
 }
 
-async fn wait_status(app: &TestApp, id: &str, status: &str) -> Value {
+pub(crate) async fn wait_status(app: &TestApp, id: &str, status: &str) -> Value {
     let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
     let mut events =
         tokio_tungstenite::connect_async(format!("{}/v1/agents/{id}/stream", app.ws_base))
@@ -1057,7 +1136,8 @@ async fn on_protocol_2_an_evaluation_steps_its_lanes_in_one_batch_and_plays_as_o
     assert_eq!(one["returns"], two["returns"]);
     served.abort();
 
-    let (status, code) = refusal(&app, &format!("/v1/agents/{remote}/env?protocol=3")).await;
+    // A protocol newer than the server's (3) is refused.
+    let (status, code) = refusal(&app, &format!("/v1/agents/{remote}/env?protocol=4")).await;
     assert_eq!((status, code), (400, json!("bad_request")));
     app.stop().await;
 }

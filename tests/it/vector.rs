@@ -8,7 +8,7 @@ use clausal::rl::trainer::Checkpoint;
 use clausal::rl::{AgentConfig, Trainer, presets};
 use serde_json::json;
 
-use crate::support::{remote_declaration, small_agent, spawn_app};
+use crate::support::{small_agent, spawn_app};
 
 /// A small cartpole-tm with `envs` copies, one-step returns (so replay holds each step as it
 /// happened) and learning from step 200.
@@ -158,12 +158,4 @@ async fn an_agent_with_a_vector_trains_its_budget_and_records_each_copys_episode
         assert_eq!(status, 422, "{answer}");
         assert_eq!(answer["error"]["field"], field);
     }
-    // A remote environment is one client's, stepped one copy at a time.
-    let (_, page) = app.get("/v1/environments").await;
-    let remote = remote_declaration(&page, "CartPole-v1");
-    let body = json!({"preset": "cartpole-tm", "config": {"env": "Mine-v0", "remote": remote,
-                      "training": {"envs": 2}}});
-    let (status, answer) = app.post("/v1/agents", body).await;
-    assert_eq!(status, 422, "{answer}");
-    assert_eq!(answer["error"]["field"], "config.training.envs");
 }

@@ -142,3 +142,79 @@ def test_remote_cartpole_matches_the_embedded_one(
     finally:
         embedded.delete()
         remote.delete()
+
+
+VECTOR_ENVS = 3
+VECTOR_STEPS = 2400
+
+
+@pytest.mark.parametrize(
+    "autoreset",
+    [
+        gymnasium.vector.AutoresetMode.SAME_STEP,
+        # Served as SAME_STEP: the client resets ended sub-environments
+        # itself with a reset_mask.
+        gymnasium.vector.AutoresetMode.NEXT_STEP,
+    ],
+)
+def test_remote_vector_matches_the_embedded_vector(
+    client: clausal.Client, autoreset: gymnasium.vector.AutoresetMode
+) -> None:
+    spec = embedded_spec(client, "CartPole-v1")
+    patch = {**cartpole_config(SEED), "training": {"envs": VECTOR_ENVS}}
+    embedded = client.create_agent(preset="cartpole-tm", config=patch)
+
+    def vector() -> gymnasium.vector.VectorEnv[Any, Any, Any]:
+        return gymnasium.make_vec(
+            "CartPole-v1",
+            num_envs=VECTOR_ENVS,
+            vectorization_mode="sync",
+            vector_kwargs={"autoreset_mode": autoreset},
+        )
+
+    # The declaration comes from the embedded environment (as above); the
+    # width from the vector, which create_agent reads off it.
+    remote = client.create_agent(
+        preset="cartpole-tm",
+        env=vector(),
+        config={
+            **cartpole_config(SEED),
+            "env": "CartPole-v1",
+            "remote": declaration(spec),
+        },
+    )
+    try:
+        r_config = remote.refresh()["config"]
+        assert r_config["training"]["envs"] == VECTOR_ENVS
+        assert without(r_config, "remote") == without(
+            embedded.refresh()["config"], "remote"
+        )
+        embedded.train(
+            steps=VECTOR_STEPS,
+            eval_every=EVAL_EVERY,
+            eval_episodes=EVAL_EPISODES,
+        )
+        e_info = embedded.wait(timeout=600)
+        r_info = remote.train(
+            vector(),
+            steps=VECTOR_STEPS,
+            eval_every=EVAL_EVERY,
+            eval_episodes=EVAL_EPISODES,
+            progress=False,
+        )
+        assert e_info["status"] == r_info["status"] == "finished", r_info
+        for count in ("steps", "episodes"):
+            assert r_info["progress"][count] == e_info["progress"][count]
+        e_episodes = [
+            without(e, "wall_s", "time") for e in embedded.episodes()
+        ]
+        r_episodes = [without(e, "wall_s", "time") for e in remote.episodes()]
+        # Every sub-environment finished episodes of its own.
+        assert {e["sub_env"] for e in e_episodes} == set(range(VECTOR_ENVS))
+        assert r_episodes == e_episodes
+        e_evals = [without(e, "time") for e in embedded.evaluations()]
+        assert len(e_evals) >= 1
+        assert [without(e, "time") for e in remote.evaluations()] == e_evals
+    finally:
+        embedded.delete()
+        remote.delete()

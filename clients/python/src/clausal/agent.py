@@ -142,25 +142,32 @@ class Agent:
         """Serves ``env`` while ``start()`` launches a job, until it ends;
         returns the agent's JSON if it finished, else raises."""
         bar = progress_bar(progress, total, unit, self.id)
-        returns = {"episodes": 0, "return": 0.0}
+        # The return of each sub-environment's episode under way: a vector
+        # step reports every sub-environment once, in order.
+        returns: list[float] = [0.0]
+        counts = {"episodes": 0, "steps": 0}
 
         def on_step(slot: int, reward: float, terminated: bool,
                     truncated: bool) -> None:
             if slot != 0 or bar is None:
                 return
-            returns["return"] += reward
+            lane = counts["steps"] % len(returns)
+            counts["steps"] += 1
+            returns[lane] += reward
             if unit == "step":
                 bar.update(1)
             if terminated or truncated:
-                returns["episodes"] += 1
-                bar.set_postfix(episodes=int(returns["episodes"]),
-                                last_return=f"{returns['return']:g}",
+                counts["episodes"] += 1
+                bar.set_postfix(episodes=counts["episodes"],
+                                last_return=f"{returns[lane]:g}",
                                 refresh=False)
-                returns["return"] = 0.0
+                returns[lane] = 0.0
                 if unit == "episode":
                     bar.update(1)
 
         server = self.connect(env, on_step=on_step)
+        hello = server.hello
+        returns[:] = [0.0] * max(1, hello.get("envs", 1) if hello else 1)
         try:
             seen = len(server.statuses)
             try:

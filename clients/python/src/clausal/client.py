@@ -12,9 +12,12 @@ import httpx
 from .agent import Agent
 from .errors import ClausalError
 from .events import EventStream
-from .spec import env_name, remote_spec, resolve_env
+from .spec import env_name, is_vector, remote_spec, resolve_env
 
 if TYPE_CHECKING:
+    import gymnasium
+    from gymnasium.vector import VectorEnv
+
     from .spec import EnvLike
     from .types import (
         AuditEntry,
@@ -199,7 +202,9 @@ class Client:
         ones, and an ``env`` already in ``config`` is kept. With an ``env``
         and neither a preset nor a whole configuration (one that has an
         ``approximator``), the preset is ``auto-tm``, which the server derives
-        from the declared spaces.
+        from the declared spaces. With a ``gymnasium.vector.VectorEnv`` of K
+        environments, its single-environment spaces are declared and
+        ``training.envs`` defaults to K (the agent trains on that vector).
         """
         body: dict[str, Any] = {}
         if name is not None:
@@ -210,15 +215,15 @@ class Client:
         if preset is not None:
             body["preset"] = preset
         merged: dict[str, Any] = copy.deepcopy(dict(config or {}))
-        if env is not None:
+        if is_vector(env):
+            self._declare(merged, env, feature_names, action_names)
+            training = merged.setdefault("training", {})
+            if isinstance(training, dict):
+                training.setdefault("envs", int(env.num_envs))
+        elif env is not None:
             instance, _, owned = resolve_env(env)
             try:
-                merged.setdefault("env", env_name(instance))
-                declared = remote_spec(instance, feature_names, action_names)
-                extra = merged.get("remote")
-                merged["remote"] = (
-                    {**declared, **extra} if isinstance(extra, Mapping)
-                    else declared)
+                self._declare(merged, instance, feature_names, action_names)
             finally:
                 if owned:
                     instance.close()
@@ -227,6 +232,21 @@ class Client:
         if merged or preset is None:
             body["config"] = merged
         return Agent(self, self.request("POST", "/v1/agents", json=body))
+
+    @staticmethod
+    def _declare(
+        config: dict[str, Any],
+        env: gymnasium.Env[Any, Any] | VectorEnv[Any, Any, Any],
+        feature_names: Sequence[str] | None,
+        action_names: Sequence[str] | None,
+    ) -> None:
+        """Declares ``env`` at ``config["remote"]`` (fields already there
+        win) and names it at ``config["env"]`` unless named already."""
+        config.setdefault("env", env_name(env))
+        declared = remote_spec(env, feature_names, action_names)
+        extra = config.get("remote")
+        config["remote"] = (
+            {**declared, **extra} if isinstance(extra, Mapping) else declared)
 
     def import_agent(self, export: ExportFile | Mapping[str, Any]) -> Agent:
         """A new agent from an export file (see :meth:`Agent.export`)."""

@@ -16,11 +16,18 @@ import threading
 import time
 from collections.abc import Callable
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, TypeGuard, cast
+from typing import TYPE_CHECKING, Any, cast
 
 from websockets.exceptions import ConnectionClosed
 
 from ._rawws import BlockingSocket
+from ._vector import (
+    VectorRequestError,
+    VectorSlot,
+    is_vector,
+    single_factory,
+    whole,
+)
 from .errors import ClausalError
 from .spec import float32_list, resolve_env
 
@@ -34,11 +41,16 @@ if TYPE_CHECKING:
 log = logging.getLogger("clausal.env")
 
 #: The protocol this client speaks: 2 takes a ``batch`` of calls in one frame
-#: and answers it with one ``batch_result``.
-PROTOCOL = 2
+#: and answers it with one ``batch_result``; 3 serves a vector of
+#: environments on the training slot (``vector_reset``, ``vector_step``).
+PROTOCOL = 3
+
+#: The first protocol with vector calls.
+VECTOR_PROTOCOL = 3
 
 #: Called after every step the server asks for: (slot, reward, terminated,
-#: truncated). It runs on the EnvServer's thread.
+#: truncated); for a vector step, once per sub-environment in their order,
+#: with slot 0. It runs on the EnvServer's thread.
 StepCallback = Callable[[int, float, bool, bool], None]
 
 
@@ -72,9 +84,16 @@ class EnvServer:
     copy, made by the factory, else ``gymnasium.make(env.spec)``, else
     ``copy.deepcopy(env)``.
 
-    ``protocol`` is the protocol version to speak (2, the default, takes
-    the steps of side-by-side greedy episodes in one frame; 1 takes every
-    request in a frame of its own).
+    ``env`` may also be a ``gymnasium.vector.VectorEnv`` of K environments
+    for an agent with ``training.envs`` K: slot 0 is the vector, stepped
+    in lockstep, and the other slots get single copies (the vector's first
+    environment function, else its spec). A vector of another width, or a
+    single environment for an agent that trains on a vector, raises
+    :class:`ClausalError` (``vector_mismatch``) at :meth:`start`.
+
+    ``protocol`` is the protocol version to speak (3, the default, serves
+    vectors; 2 takes the steps of side-by-side greedy episodes in one
+    frame; 1 takes every request in a frame of its own).
 
     Use it as a context manager, or call :meth:`start` and :meth:`close`.
     An exception raised by the environment stops the server (the socket is
@@ -103,7 +122,17 @@ class EnvServer:
         self._protocol = protocol
         self._client = client
         self.agent_id = agent_id
-        self._env, self._factory, self._owns_env = resolve_env(env)
+        self._vector: VectorSlot | None = None
+        self._env: gymnasium.Env[Any, Any] | None
+        if is_vector(env):
+            if protocol < VECTOR_PROTOCOL:
+                raise ValueError(
+                    f"serving a vector needs protocol {VECTOR_PROTOCOL}")
+            self._vector = VectorSlot(env)
+            self._env, self._factory, self._owns_env = (
+                None, single_factory(self._vector.venv), False)
+        else:
+            self._env, self._factory, self._owns_env = resolve_env(env)
         self._on_step = on_step
         self._open_timeout = open_timeout
         self._envs: dict[int, gymnasium.Env[Any, Any]] = {}
@@ -132,11 +161,13 @@ class EnvServer:
         """
         if self._conn is not None:
             raise RuntimeError("this EnvServer was already started")
+        query = {"protocol": str(self._protocol)}
+        if self._vector is not None:
+            query["autoreset"] = self._vector.autoreset
         try:
             conn = BlockingSocket.open(self._client,
                                        f"/v1/agents/{self.agent_id}/env",
-                                       self._open_timeout,
-                                       {"protocol": str(self._protocol)})
+                                       self._open_timeout, query)
         except BaseException:
             self._close_envs()
             raise
@@ -159,12 +190,32 @@ class EnvServer:
         message = _parse(first)
         if message is not None and message.get("type") == "hello":
             self.hello = cast("RemoteHello", message)
+            mismatch = self._vector_mismatch(message)
+            if mismatch is not None:
+                conn.close()
+                self._close_envs()
+                raise ClausalError(0, "vector_mismatch", mismatch)
         else:
             self._first = first
         self._thread = threading.Thread(
             target=self._run, name=f"clausal-env-{self.agent_id}", daemon=True)
         self._thread.start()
         return self.hello
+
+    def _vector_mismatch(self, hello: dict[str, Any]) -> str | None:
+        """Why what this client serves does not fit the agent's
+        ``training.envs`` (the hello's ``envs``), if it does not."""
+        envs = hello.get("envs", 1)
+        served = 1 if self._vector is None else self._vector.num_envs
+        if envs == served:
+            return None
+        if self._vector is None:
+            return (f"agent {self.agent_id} trains on a vector of {envs} "
+                    "environments (training.envs): serve a "
+                    f"gymnasium.vector.VectorEnv of {envs}, such as "
+                    f"gymnasium.make_vec(env_id, num_envs={envs})")
+        return (f"agent {self.agent_id} trains on {envs} environment(s) "
+                f"(training.envs) and this vector has {served}")
 
     def close(self, timeout: float = 10.0) -> None:
         """Closes the connection and waits for the thread to end.
@@ -318,7 +369,7 @@ class EnvServer:
                         "object: %.200r", raw)
             return
         kind = message.get("type")
-        if kind in ("reset", "step"):
+        if kind in ("reset", "step", "vector_reset", "vector_step"):
             result = self._answer(message)
             if result is not None:
                 self._send(conn, result)
@@ -342,10 +393,14 @@ class EnvServer:
             log.debug("ignoring a server frame of type %r", kind)
 
     def _answer(self, message: dict[str, Any]) -> dict[str, Any] | None:
-        """The result frame of a ``reset`` or ``step`` request (``None``
-        for one this client cannot read, which is logged and skipped)."""
-        answer = {"reset": self._reset, "step": self._step}.get(
-            str(message.get("type")))
+        """The result frame of a ``reset``, ``step``, ``vector_reset`` or
+        ``vector_step`` request (``None`` for one this client cannot read,
+        which is logged and skipped)."""
+        answers: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
+            "reset": self._reset, "step": self._step,
+            "vector_reset": self._vector_call, "vector_step": self._vector_call,
+        }
+        answer = answers.get(str(message.get("type")))
         try:
             if answer is None:
                 raise _ProtocolError(
@@ -354,6 +409,20 @@ class EnvServer:
         except _ProtocolError as e:
             log.warning("ignoring a server request: %s", e)
             return None
+
+    def _vector_call(self, message: dict[str, Any]) -> dict[str, Any]:
+        """The answer of the vector on slot 0 to a vector request."""
+        _request_id(message)
+        if self._vector is None or message.get("env", 0) != 0:
+            raise _ProtocolError(
+                f"a vector request for a client serving no vector there: "
+                f"{message!r}")
+        try:
+            if message["type"] == "vector_reset":
+                return self._vector.reset(message)
+            return self._vector.step(message)
+        except VectorRequestError as e:
+            raise _ProtocolError(str(e)) from None
 
     def _stepped(self, results: list[dict[str, Any]]) -> None:
         """Reports the steps among ``results`` to ``on_step``, once they
@@ -364,6 +433,10 @@ class EnvServer:
             if result["type"] == "step_result":
                 self._on_step(result["env"], result["reward"],
                               result["terminated"], result["truncated"])
+            elif result["type"] == "vector_step_result":
+                for step in zip(result["rewards"], result["terminated"],
+                                result["truncated"]):
+                    self._on_step(result["env"], *step)
 
     def _answer_batch(self, conn: BlockingSocket,
                       message: dict[str, Any]) -> None:
@@ -383,22 +456,33 @@ class EnvServer:
         self, message: dict[str, Any]
     ) -> tuple[int, gymnasium.Env[Any, Any]]:
         slot = message.get("env")
-        if not _whole(slot):
+        if not whole(slot):
             raise _ProtocolError(f"bad env slot {slot!r} in {message!r}")
         env = self._envs.get(slot)
         if env is None:
-            env = self._env if slot == 0 else self._fresh()
+            if slot == 0 and self._vector is not None:
+                raise _ProtocolError(
+                    f"slot 0 is a vector, stepped by vector requests: "
+                    f"{message!r}")
+            env = (self._env if slot == 0 and self._env is not None
+                   else self._fresh())
             self._envs[slot] = env
         return slot, env
 
     def _fresh(self) -> gymnasium.Env[Any, Any]:
         env: gymnasium.Env[Any, Any] | None = None
+        original = self._env
         if self._factory is not None:
             env = self._factory()
-        elif self._env.spec is not None:
+        elif original is None:
+            raise ValueError(
+                "the server steps one environment at a time here (a greedy "
+                "evaluation) and this vector has neither env_fns nor a spec "
+                "to make a single copy from")
+        elif original.spec is not None:
             import gymnasium
 
-            spec = self._env.spec
+            spec = original.spec
             try:
                 env = gymnasium.make(spec)
             except Exception as e:  # noqa: BLE001 - fall back to a copy
@@ -407,7 +491,8 @@ class EnvServer:
                 log.debug("cannot make %s from its spec (%s); copying it",
                           spec.id, e)
         if env is None:
-            env = copy.deepcopy(self._env)
+            assert original is not None  # else refused above
+            env = copy.deepcopy(original)
         self._owned.append(env)
         return env
 
@@ -415,7 +500,7 @@ class EnvServer:
         request = _request_id(message)
         slot, env = self._slot(message)
         seed = message.get("seed")
-        if seed is not None and not _whole(seed):
+        if seed is not None and not whole(seed):
             raise _ProtocolError(f"bad seed {seed!r} in {message!r}")
         observation, _info = env.reset(seed=seed)
         return {
@@ -427,7 +512,7 @@ class EnvServer:
         request = _request_id(message)
         slot, env = self._slot(message)
         action = message.get("action")
-        if not _whole(action):
+        if not whole(action):
             raise _ProtocolError(f"bad action {action!r} in {message!r}")
         # The server numbers actions from 0; a Discrete space may start
         # elsewhere.
@@ -452,7 +537,7 @@ class EnvServer:
 
     def _close_envs(self) -> None:
         owned, self._owned = self._owned, []
-        if self._owns_env:
+        if self._owns_env and self._env is not None:
             owned.append(self._env)
             self._owns_env = False
         for env in owned:
@@ -474,12 +559,6 @@ def _request_id(message: dict[str, Any]) -> Any:
     if "id" not in message:
         raise _ProtocolError(f"no id in {message!r}")
     return message["id"]
-
-
-def _whole(value: Any) -> TypeGuard[int]:
-    """Whether a JSON value is a non-negative integer."""
-    return (isinstance(value, int) and not isinstance(value, bool)
-            and value >= 0)
 
 
 def _describe(e: ConnectionClosed) -> str:

@@ -4,7 +4,8 @@ A remote agent is told what its environment looks like when it is created:
 the observation features with their bounds, the action names and the
 episode limits. :func:`remote_spec` reads them off a Gymnasium environment
 whose observation space is a ``Box`` and whose action space is a
-``Discrete``.
+``Discrete``, or off a Gymnasium ``VectorEnv``'s single-environment
+spaces.
 """
 
 from __future__ import annotations
@@ -15,11 +16,16 @@ from typing import TYPE_CHECKING, Any, Union
 
 if TYPE_CHECKING:
     import gymnasium
+    from gymnasium.vector import VectorEnv
+    from typing_extensions import TypeIs
 
     from .types import RemoteDecl
 
     EnvLike = Union[
-        gymnasium.Env[Any, Any], Callable[[], gymnasium.Env[Any, Any]], str
+        gymnasium.Env[Any, Any],
+        Callable[[], gymnasium.Env[Any, Any]],
+        str,
+        VectorEnv[Any, Any, Any],
     ]
 
 #: Bounds at least this large in magnitude count as unbounded: Gymnasium
@@ -38,8 +44,17 @@ def _gymnasium() -> Any:
     return gymnasium
 
 
+def is_vector(env: object) -> TypeIs[VectorEnv[Any, Any, Any]]:
+    """Whether ``env`` is a Gymnasium ``VectorEnv``."""
+    try:
+        from gymnasium.vector import VectorEnv
+    except ImportError:  # pragma: no cover - depends on the install
+        return False
+    return isinstance(env, VectorEnv)
+
+
 def resolve_env(
-    env: EnvLike,
+    env: gymnasium.Env[Any, Any] | Callable[[], gymnasium.Env[Any, Any]] | str,
 ) -> tuple[
     gymnasium.Env[Any, Any],
     Callable[[], gymnasium.Env[Any, Any]] | None,
@@ -76,7 +91,7 @@ def resolve_env(
     )
 
 
-def env_name(env: gymnasium.Env[Any, Any]) -> str:
+def env_name(env: gymnasium.Env[Any, Any] | VectorEnv[Any, Any, Any]) -> str:
     """The id of ``env``'s spec, or the class name of an unregistered env."""
     spec = env.spec
     if spec is not None:
@@ -108,15 +123,19 @@ def _bound(value: float) -> float | None:
 
 
 def _declaration(
-    env: gymnasium.Env[Any, Any],
+    env: gymnasium.Env[Any, Any] | VectorEnv[Any, Any, Any],
     feature_names: Sequence[str] | None,
     action_names: Sequence[str] | None,
 ) -> RemoteDecl:
     gym = _gymnasium()
     import numpy as np
 
-    obs_space = env.observation_space
-    act_space = env.action_space
+    if is_vector(env):
+        obs_space = env.single_observation_space
+        act_space = env.single_action_space
+    else:
+        obs_space = env.observation_space
+        act_space = env.action_space
     if not isinstance(obs_space, gym.spaces.Box):
         raise ValueError(
             "a remote environment needs a Box observation space, got "
@@ -171,8 +190,9 @@ def remote_spec(
 ) -> RemoteDecl:
     """The remote-environment declaration of a Gymnasium environment.
 
-    ``env`` is an environment, a zero-argument factory or a registered id.
-    Its observation space must be a ``Box`` (of any shape: observations
+    ``env`` is an environment, a zero-argument factory, a registered id or
+    a ``VectorEnv`` (whose single-environment spaces are declared). Its
+    observation space must be a ``Box`` (of any shape: observations
     are flattened in C order) and its action space a ``Discrete``; any
     other raises :class:`ValueError`. Bounds that are infinite or at least
     1e30 in magnitude are declared ``None`` (unbounded); the others are the
@@ -182,6 +202,8 @@ def remote_spec(
     ``max_episode_steps`` and ``solved_threshold`` come from the env's
     spec and are left out when it has none.
     """
+    if is_vector(env):
+        return _declaration(env, feature_names, action_names)
     instance, _, owned = resolve_env(env)
     try:
         return _declaration(instance, feature_names, action_names)

@@ -708,9 +708,12 @@ class RemoteHello(TypedDict):
     """The frame the server sends when an environment client connects."""
 
     type: Literal["hello"]
-    #: The protocol the server speaks on this connection (1 or 2).
-    protocol: NotRequired[Literal[1, 2]]
+    #: The protocol the server speaks on this connection (1 to 3).
+    protocol: NotRequired[Literal[1, 2, 3]]
     agent: str
+    #: How many environments the agent steps together on the training slot
+    #: (its ``training.envs``; protocol 3 servers say so).
+    envs: NotRequired[int]
     spec: RemoteDecl
     timeout_ms: int
 
