@@ -56,7 +56,10 @@ channels:
       `timeout_ms`, after which the client gets an `error` of code `timeout` and is disconnected, and
       the agent is paused. With `?protocol=2` at the handshake, requests the server makes together
       (the steps of side-by-side greedy episodes) come as one `batch` frame, which the client may
-      answer with one `batch_result`. docs/remote-environments.md has the whole protocol.
+      answer with one `batch_result`. With `?protocol=3` (and `autoreset=same_step` or `next_step`),
+      an agent with `training.envs` K > 1 steps a vector of K environments on slot 0, one
+      `vector_reset` or `vector_step` frame per call, answered with `vector_reset_result` or
+      `vector_step_result`; `hello` says `envs`. docs/remote-environments.md has the whole protocol.
     parameters:
       id: {$ref: "#/components/parameters/agentId"}
     messages:
@@ -80,7 +83,7 @@ operations:
   driveEnvironment:
     action: send
     channel: {$ref: "#/channels/agentEnvironment"}
-    summary: The server sends hello, reset and step requests, status changes and errors.
+    summary: The server sends hello, reset, step and vector requests, status changes and errors.
     messages:
       - $ref: "#/channels/agentEnvironment/messages/serverMessage"
   receiveEnvironmentResults:

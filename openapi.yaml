@@ -606,12 +606,20 @@ paths:
         of code `timeout`, disconnected, and the agent paused. One client at a time per agent.
         With `?protocol=2` requests the server makes together (the steps of side-by-side greedy
         episodes) come as one `batch` frame, which the client may answer with one `batch_result`.
+        With `?protocol=3`, an agent with `training.envs` K > 1 steps a vector of K environments on
+        slot 0: `vector_reset` and `vector_step` requests, answered with `vector_reset_result` and
+        `vector_step_result` (K entries in every list); such an agent refuses protocols 1 and 2.
       parameters:
         - name: protocol
           in: query
           required: false
           description: The protocol version the client speaks (1 when absent); any other value is a 400 bad_request.
-          schema: {type: string, enum: ["1", "2"]}
+          schema: {type: string, enum: ["1", "2", "3"]}
+        - name: autoreset
+          in: query
+          required: false
+          description: "How the client's vector starts a sub-environment's next episode: same_step (the default; the step that ends an episode resets it and reports its final observation) or next_step (the following step resets it, ignoring its action). Any other value is a 400 bad_request."
+          schema: {type: string, enum: [same_step, next_step]}
         - {$ref: "#/components/parameters/wsUpgrade"}
         - {$ref: "#/components/parameters/wsConnection"}
         - {$ref: "#/components/parameters/wsVersion"}
@@ -1482,7 +1490,7 @@ components:
         terminal_reservoir: {type: integer, minimum: 0, maximum: 10000000, default: 0, description: "Terminal transitions (their return ends in a termination) kept in a reservoir beside the replay memory after the main memory has overwritten them (0: none); set with terminal_share."}
         terminal_share: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.0, description: "Share of each batch drawn from the terminal reservoir once it holds any (rounded down, so at least one transition comes from the main memory); non-zero exactly when terminal_reservoir is."}
         overlap_env_step: {type: boolean, default: false, description: Train a step's round before its environment step, so a remote client steps while the server learns.}
-        envs: {type: integer, minimum: 1, maximum: 256, default: 1, description: "Copies of an embedded environment stepped together as one vector (Gymnasium's SyncVectorEnv, SAME_STEP autoreset): one action each per vector step, train_every counted in vector steps, copy i's first reset seeded seed + i. Remote environments take 1."}
+        envs: {type: integer, minimum: 1, maximum: 256, default: 1, description: "Copies of an embedded environment stepped together as one vector (Gymnasium's SyncVectorEnv, SAME_STEP autoreset): one action each per vector step, train_every counted in vector steps, copy i's first reset seeded seed + i. A remote environment is then one client's vector of K (protocol 3)."}
     RemoteDecl:
       type: object
       description: "A remote environment, stepped by a client over GET /v1/agents/{id}/env instead of an embedded simulator."
@@ -1516,6 +1524,8 @@ components:
         - {$ref: "#/components/schemas/RemoteReset"}
         - {$ref: "#/components/schemas/RemoteStep"}
         - {$ref: "#/components/schemas/RemoteBatch"}
+        - {$ref: "#/components/schemas/RemoteVectorReset"}
+        - {$ref: "#/components/schemas/RemoteVectorStep"}
         - {$ref: "#/components/schemas/RemoteStatus"}
         - {$ref: "#/components/schemas/RemoteError"}
       discriminator:
@@ -1525,6 +1535,8 @@ components:
           reset: "#/components/schemas/RemoteReset"
           step: "#/components/schemas/RemoteStep"
           batch: "#/components/schemas/RemoteBatch"
+          vector_reset: "#/components/schemas/RemoteVectorReset"
+          vector_step: "#/components/schemas/RemoteVectorStep"
           status: "#/components/schemas/RemoteStatus"
           error: "#/components/schemas/RemoteError"
     RemoteHello:
@@ -1533,8 +1545,9 @@ components:
       required: [type, agent, spec, timeout_ms]
       properties:
         type: {type: string, enum: [hello]}
-        protocol: {type: integer, enum: [1, 2], description: The protocol version of this connection.}
+        protocol: {type: integer, enum: [1, 2, 3], description: The protocol version of this connection.}
         agent: {type: string}
+        envs: {type: integer, minimum: 1, description: "The agent's training.envs: how many environments slot 0 steps together (protocol 3)."}
         spec: {$ref: "#/components/schemas/RemoteDecl"}
         timeout_ms: {type: integer}
     RemoteReset:
@@ -1566,6 +1579,25 @@ components:
             oneOf:
               - {$ref: "#/components/schemas/RemoteReset"}
               - {$ref: "#/components/schemas/RemoteStep"}
+    RemoteVectorReset:
+      type: object
+      description: "Protocol 3: reset the sub-environments of slot 0's vector that `mask` marks, sub-environment i with `seeds[i]` (null continues its stream); the others are left as they are."
+      required: [type, id, env, seeds, mask]
+      properties:
+        type: {type: string, enum: [vector_reset]}
+        id: {type: integer}
+        env: {type: integer, enum: [0]}
+        seeds: {type: array, items: {type: [integer, "null"]}}
+        mask: {type: array, items: {type: boolean}}
+    RemoteVectorStep:
+      type: object
+      description: "Protocol 3: step every sub-environment of slot 0's vector, sub-environment i with `actions[i]`."
+      required: [type, id, env, actions]
+      properties:
+        type: {type: string, enum: [vector_step]}
+        id: {type: integer}
+        env: {type: integer, enum: [0]}
+        actions: {type: array, items: {type: integer}}
     RemoteStatus:
       type: object
       description: The agent's status changed.
@@ -1595,12 +1627,16 @@ components:
         - {$ref: "#/components/schemas/RemoteResetResult"}
         - {$ref: "#/components/schemas/RemoteStepResult"}
         - {$ref: "#/components/schemas/RemoteBatchResult"}
+        - {$ref: "#/components/schemas/RemoteVectorResetResult"}
+        - {$ref: "#/components/schemas/RemoteVectorStepResult"}
       discriminator:
         propertyName: type
         mapping:
           reset_result: "#/components/schemas/RemoteResetResult"
           step_result: "#/components/schemas/RemoteStepResult"
           batch_result: "#/components/schemas/RemoteBatchResult"
+          vector_reset_result: "#/components/schemas/RemoteVectorResetResult"
+          vector_step_result: "#/components/schemas/RemoteVectorStepResult"
     RemoteBatchResult:
       type: object
       description: Any number of results at once, in any order; each is checked as if it came alone.
@@ -1613,6 +1649,30 @@ components:
             oneOf:
               - {$ref: "#/components/schemas/RemoteResetResult"}
               - {$ref: "#/components/schemas/RemoteStepResult"}
+              - {$ref: "#/components/schemas/RemoteVectorResetResult"}
+              - {$ref: "#/components/schemas/RemoteVectorStepResult"}
+    RemoteVectorResetResult:
+      type: object
+      description: "Every sub-environment's observation after a vector_reset (those not reset too)."
+      required: [type, id, observations]
+      properties:
+        type: {type: string, enum: [vector_reset_result]}
+        id: {type: integer}
+        env: {type: integer}
+        observations: {type: array, items: {type: array, items: {type: number}}}
+    RemoteVectorStepResult:
+      type: object
+      description: "A vector step's outcome, entry i for sub-environment i. With same_step autoreset, observations[i] of an ended episode is the next episode's first and final_observations[i] the ended one's last."
+      required: [type, id, observations, rewards, terminated, truncated]
+      properties:
+        type: {type: string, enum: [vector_step_result]}
+        id: {type: integer}
+        env: {type: integer}
+        observations: {type: array, items: {type: array, items: {type: number}}}
+        final_observations: {type: array, items: {type: [array, "null"], items: {type: number}}}
+        rewards: {type: array, items: {type: number}}
+        terminated: {type: array, items: {type: boolean}}
+        truncated: {type: array, items: {type: boolean}}
     RemoteResetResult:
       type: object
       required: [type, id, observation]

@@ -3,7 +3,10 @@
 # CartPole-v1 for a Clausal agent over the agent's WebSocket on loopback. First what a user gets: the
 # preset with its defaults, evaluations included, as wall-clock training steps per second over the
 # client's whole train() call, and the greedy steps per second of a 200-episode evaluation of that
-# agent on each protocol version (1: a frame per request; 2: side-by-side steps batched). Then, with
+# agent on each protocol version (1: a frame per request; 2: side-by-side steps batched), and the
+# preset with its defaults on one client's vector of 8 CartPoles (protocol 3, training.envs 8): as
+# gymnasium.make_vec gives it by default (CartPoleVectorEnv, next_step autoreset) and as a
+# SyncVectorEnv (same_step), each as a ratio to the single environment's rate. Then, with
 # keep-best evaluations off, beside the same configuration trained on the
 # embedded CartPole-v1 in the same server: both rates (training steps per second, as the agent
 # reports them; the one evaluation at the end of each job counts in the time, not the steps) and
@@ -56,6 +59,14 @@ defaults = client.create_agent(preset=preset, config={"seed": 1}, env=env)
 started = time.perf_counter()
 defaults.train(env=env, steps=steps, progress=False)
 defaults_wall = time.perf_counter() - started
+vector_rates = {}
+for mode in ("vector_entry_point", "sync"):
+    venv = gym.make_vec("CartPole-v1", num_envs=8, vectorization_mode=mode)
+    # create_agent reads training.envs (8) off the vector.
+    vector = client.create_agent(preset=preset, config={"seed": 1}, env=venv)
+    started = time.perf_counter()
+    vector.train(env=venv, steps=steps, progress=False)
+    vector_rates[type(venv).__name__] = steps / (time.perf_counter() - started)
 evaluation_rates = {}
 for version in (1, 2):
     with clausal.EnvServer(client, defaults.id, gym.make("CartPole-v1"), protocol=version):
@@ -96,6 +107,9 @@ protocol_rate = protocol.refresh()["progress"]["steps_per_s"]
 print(f"preset {preset}, {steps} training steps each")
 print(f"remote Gymnasium CartPole-v1, the preset's defaults, evaluations included: "
       f"{steps / defaults_wall:.0f} steps/s wall-clock")
+for name, rate in vector_rates.items():
+    print(f"the same on one client's vector of 8 ({name}, training.envs 8): {rate:.0f} steps/s "
+          f"wall-clock, {rate * defaults_wall / steps:.2f}x the single environment")
 print(f"a 200-episode evaluation of it: protocol 1 {evaluation_rates[1]:.0f} greedy steps/s, "
       f"protocol 2 {evaluation_rates[2]:.0f}")
 print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")

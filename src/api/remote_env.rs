@@ -188,11 +188,16 @@ fn request_frames(batch: &Batch, protocol: u8) -> Vec<Message> {
 #[derive(Debug, Deserialize)]
 struct SingleAnswer {
     observation: Vec<f64>,
-    #[serde(default)]
+    /// A step's outcome: a `step_result` must have all three, a `reset_result` none.
+    #[serde(flatten)]
+    outcome: Option<StepFields>,
+}
+
+/// The outcome fields of a `step_result`.
+#[derive(Debug, Deserialize)]
+struct StepFields {
     reward: f64,
-    #[serde(default)]
     terminated: bool,
-    #[serde(default)]
     truncated: bool,
 }
 
@@ -299,14 +304,33 @@ fn take_answer(
     let replies = if matches!(request.call, Call::Reset { .. } | Call::Step { .. }) {
         let answer =
             SingleAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
-        let SingleAnswer {
-            observation,
+        let outcome = match (answer.outcome, &request.call) {
+            (Some(outcome), _) => outcome,
+            (None, Call::Reset { .. }) => StepFields {
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+            },
+            (None, _) => {
+                return Err((
+                    "invalid_frame",
+                    "a step_result has reward, terminated and truncated".into(),
+                ));
+            }
+        };
+        let StepFields {
             reward,
             terminated,
             truncated,
-        } = answer;
-        link.check_reply(&request.call, &observation, reward, terminated, truncated)
-            .map(|reply| vec![reply])
+        } = outcome;
+        link.check_reply(
+            &request.call,
+            &answer.observation,
+            reward,
+            terminated,
+            truncated,
+        )
+        .map(|reply| vec![reply])
     } else {
         let answer =
             VectorAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;

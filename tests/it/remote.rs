@@ -682,6 +682,20 @@ async fn malformed_frames_get_error_frames_and_a_valid_answer_still_counts() {
     let mut client = CartPoleClient::default();
     let answer = client.answer(&request);
     send(&mut ws, answer).await;
+    let step = loop {
+        let frame = next_json(&mut ws).await;
+        if frame["type"] == "step" {
+            break frame;
+        }
+    };
+    // A step's answer without its outcome is malformed, not a reward of 0.
+    let outcomeless = json!({"type": "step_result", "id": step["id"], "env": 0,
+                             "observation": [0.0, 0.0, 0.0, 0.0], "terminated": false});
+    send(&mut ws, outcomeless).await;
+    let error = next_json(&mut ws).await;
+    assert_eq!(error["code"], "invalid_frame", "{error}");
+    let answer = client.answer(&step);
+    send(&mut ws, answer).await;
     client.serve(&mut ws, "finished", None).await;
     let (_, agent) = app.get(&format!("/v1/agents/{remote}")).await;
     assert_eq!(agent["progress"]["steps"], 50, "{agent}");
