@@ -550,9 +550,7 @@ impl RemoteLink {
     /// Sends `call` to the attached client and waits for its reply; returns it with the connection
     /// that answered.
     fn call(&self, slot: Slot, call: Call) -> Result<(Reply, u64), RemoteFault> {
-        let (mut replies, connection) = self.send(slot, call)?.wait(self)?;
-        let reply = replies.pop().ok_or(RemoteFault::Disconnected)?;
-        Ok((reply, connection))
+        self.send(slot, call)?.wait_one(self)
     }
 
     /// Sends `call` to the attached client (or holds it for the batch [`RemoteLink::together`] is
@@ -680,6 +678,13 @@ impl PendingCall {
             }
         }
     }
+
+    /// Waits for the reply to a call on one environment, as [`PendingCall::wait`] does.
+    fn wait_one(self, link: &RemoteLink) -> Result<(Reply, u64), RemoteFault> {
+        let (mut replies, connection) = self.wait(link)?;
+        let reply = replies.pop().ok_or(RemoteFault::Disconnected)?;
+        Ok((reply, connection))
+    }
 }
 
 /// One client-side environment (a slot) seen as an [`Environment`]. A reset without a seed on a
@@ -688,11 +693,7 @@ impl PendingCall {
 pub struct RemoteEnv {
     link: Arc<RemoteLink>,
     slot: Slot,
-    obs: Vec<f32>,
-    state: Vec<f64>,
-    elapsed: u32,
-    running: bool,
-    connection: Option<u64>,
+    episode: RemoteEpisode,
     resets: u64,
     /// A step sent by `begin_step`, with its action, for `step` to complete.
     started: Option<(usize, Result<PendingCall, RemoteFault>)>,
@@ -701,25 +702,121 @@ pub struct RemoteEnv {
 impl RemoteEnv {
     /// The environment of `slot` behind `link`.
     pub fn new(link: Arc<RemoteLink>, slot: Slot) -> Self {
-        let dim = link.spec.obs_dim();
+        let episode = RemoteEpisode::new(link.spec.obs_dim());
         Self {
             link,
             slot,
+            episode,
+            resets: 0,
+            started: None,
+        }
+    }
+}
+
+/// The episode under way on an environment of the client's, as the server sees it: its last
+/// observation (and as float64 the state), its steps so far, whether it runs, and which connection's
+/// client reset it.
+#[derive(Debug)]
+pub(super) struct RemoteEpisode {
+    pub(super) obs: Vec<f32>,
+    pub(super) state: Vec<f64>,
+    pub(super) elapsed: u32,
+    pub(super) running: bool,
+    /// The connection whose client reset the episode.
+    pub(super) connection: Option<u64>,
+}
+
+impl RemoteEpisode {
+    /// No episode, observations of `dim` values.
+    pub(super) fn new(dim: usize) -> Self {
+        Self {
             obs: vec![0.0; dim],
             state: vec![0.0; dim],
             elapsed: 0,
             running: false,
             connection: None,
-            resets: 0,
-            started: None,
         }
     }
 
-    fn take(&mut self, reply: &Reply) {
-        self.obs.copy_from_slice(&reply.observation);
-        for (s, &o) in self.state.iter_mut().zip(&reply.observation) {
+    fn take(&mut self, observation: &[f32]) {
+        self.obs.copy_from_slice(observation);
+        for (s, &o) in self.state.iter_mut().zip(observation) {
             *s = f64::from(o);
         }
+    }
+
+    /// Starts an episode at `observation`, reset by the client on `connection`.
+    pub(super) fn start(&mut self, observation: &[f32], connection: Option<u64>) {
+        self.take(observation);
+        self.elapsed = 0;
+        self.running = true;
+        self.connection = connection;
+    }
+
+    /// The reply to a step of this episode: a reply from another connection than the episode's
+    /// reset is from a client that never saw it, and like a fault ends the episode.
+    pub(super) fn accept(
+        &mut self,
+        answer: Result<(Reply, u64), EnvError>,
+    ) -> Result<Reply, EnvError> {
+        match answer {
+            Ok((reply, connection)) if Some(connection) == self.connection => Ok(reply),
+            Ok(_) => {
+                self.running = false;
+                Err(RemoteFault::Disconnected.into())
+            }
+            Err(e) => {
+                self.running = false;
+                Err(e)
+            }
+        }
+    }
+
+    /// Takes a step's reply; its outcome, truncated at the declared step limit.
+    pub(super) fn advance(&mut self, reply: &Reply, spec: &EnvSpec) -> StepOutcome {
+        self.take(&reply.observation);
+        self.elapsed = self.elapsed.saturating_add(1);
+        let truncated = reply.truncated || self.elapsed >= spec.max_episode_steps;
+        self.running = !(reply.terminated || truncated);
+        StepOutcome {
+            reward: reply.reward,
+            terminated: reply.terminated,
+            truncated,
+        }
+    }
+
+    /// Whether the episode's client is the one `link` has attached.
+    pub(super) fn on_attached(&self, link: &RemoteLink) -> bool {
+        self.connection.is_some() && self.connection == link.attached_connection()
+    }
+
+    /// A snapshot of an environment of `spec`'s: nothing of the client's can be kept.
+    pub(super) fn snapshot(spec: &EnvSpec) -> EnvSnapshot {
+        EnvSnapshot {
+            env: spec.name.to_string(),
+            state: Vec::new(),
+            elapsed: 0,
+            running: false,
+            rng: seeding::NumpyRng::from_seed(0),
+        }
+    }
+
+    /// Restores a snapshot of an environment of `spec`: the client's environment cannot be
+    /// restored, so the episode under way is over.
+    pub(super) fn restore(
+        &mut self,
+        spec: &'static EnvSpec,
+        snapshot: &EnvSnapshot,
+    ) -> Result<(), EnvError> {
+        if snapshot.env != spec.name {
+            return Err(EnvError::InvalidState {
+                env: spec.name,
+                reason: format!("snapshot is of {}", snapshot.env),
+            });
+        }
+        self.running = false;
+        self.connection = None;
+        Ok(())
     }
 }
 
@@ -735,20 +832,16 @@ impl Environment for RemoteEnv {
     }
 
     fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
-        self.running = false;
-        let current = self.link.attached_connection();
+        self.episode.running = false;
         let seed = match seed {
-            None if self.connection.is_none() || self.connection != current => {
+            None if !self.episode.on_attached(&self.link) => {
                 Some(FALLBACK_SEED.wrapping_add(self.resets))
             }
             seed => seed,
         };
         self.resets += 1;
         let (reply, connection) = self.link.call(self.slot, Call::Reset { seed })?;
-        self.connection = Some(connection);
-        self.take(&reply);
-        self.elapsed = 0;
-        self.running = true;
+        self.episode.start(&reply.observation, Some(connection));
         Ok(())
     }
 
@@ -760,7 +853,7 @@ impl Environment for RemoteEnv {
     }
 
     fn begin_step(&mut self, action: usize) {
-        if super::check_step(self.link.spec, self.running, action).is_ok() {
+        if super::check_step(self.link.spec, self.episode.running, action).is_ok() {
             let sent = self.link.send(self.slot, Call::Step { action });
             self.started = Some((action, sent));
         }
@@ -769,80 +862,38 @@ impl Environment for RemoteEnv {
     fn step(&mut self, action: usize) -> Result<StepOutcome, EnvError> {
         let spec = self.link.spec;
         let started = self.started.take();
-        super::check_step(spec, self.running, action)?;
+        super::check_step(spec, self.episode.running, action)?;
         let result = match started {
-            Some((begun, sent)) if begun == action => sent
-                .and_then(|p| p.wait(&self.link))
-                .and_then(|(mut replies, connection)| {
-                    let reply = replies.pop().ok_or(RemoteFault::Disconnected)?;
-                    Ok((reply, connection))
-                }),
+            Some((begun, sent)) if begun == action => sent.and_then(|p| p.wait_one(&self.link)),
             _ => self.link.call(self.slot, Call::Step { action }),
         };
-        // A reply from another connection than the episode's reset is from a client that never saw
-        // this episode.
-        let reply = match result {
-            Ok((reply, connection)) if Some(connection) == self.connection => reply,
-            Ok(_) => {
-                self.running = false;
-                return Err(RemoteFault::Disconnected.into());
-            }
-            Err(fault) => {
-                self.running = false;
-                return Err(fault.into());
-            }
-        };
-        self.take(&reply);
-        self.elapsed = self.elapsed.saturating_add(1);
-        let truncated = reply.truncated || self.elapsed >= spec.max_episode_steps;
-        self.running = !(reply.terminated || truncated);
-        Ok(StepOutcome {
-            reward: reply.reward,
-            terminated: reply.terminated,
-            truncated,
-        })
+        let reply = self.episode.accept(result.map_err(EnvError::from))?;
+        Ok(self.episode.advance(&reply, spec))
     }
 
     fn state(&self) -> &[f64] {
-        &self.state
+        &self.episode.state
     }
 
     fn observation(&self) -> &[f32] {
-        &self.obs
+        &self.episode.obs
     }
 
     fn elapsed_steps(&self) -> u32 {
-        self.elapsed
+        self.episode.elapsed
     }
 
     fn snapshot(&self) -> EnvSnapshot {
-        EnvSnapshot {
-            env: self.link.spec.name.to_string(),
-            state: Vec::new(),
-            elapsed: 0,
-            running: false,
-            rng: seeding::NumpyRng::from_seed(0),
-        }
+        RemoteEpisode::snapshot(self.link.spec)
     }
 
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
-        if snapshot.env != self.link.spec.name {
-            return Err(EnvError::InvalidState {
-                env: self.link.spec.name,
-                reason: format!("snapshot is of {}", snapshot.env),
-            });
-        }
-        // The client's environment cannot be restored: the episode under way is over.
-        self.running = false;
-        self.connection = None;
-        Ok(())
+        self.episode.restore(self.link.spec, snapshot)
     }
 
     /// Running only while the client that reset the episode is still the attached one: a client
     /// that connects later never saw the episode, so it cannot be continued.
     fn is_running(&self) -> bool {
-        self.running
-            && self.connection.is_some()
-            && self.connection == self.link.attached_connection()
+        self.episode.running && self.episode.on_attached(&self.link)
     }
 }

@@ -13,8 +13,8 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use serde::Deserialize;
 
-use super::remote::{Autoreset, Call, RemoteFault, RemoteLink, Reply, ReplyError};
-use super::{EnvError, EnvSnapshot, EnvSpec, Environment, Slot, StepOutcome, seeding};
+use super::remote::{Autoreset, Call, RemoteEpisode, RemoteFault, RemoteLink, Reply, ReplyError};
+use super::{EnvError, EnvSnapshot, EnvSpec, Environment, Slot, StepOutcome};
 
 /// First seed of the resets a remote vector seeds itself (after a reconnection, when the client's
 /// random streams are not the ones the episodes ran on); sub-environment `i` gets this plus `i`,
@@ -156,11 +156,7 @@ impl RemoteVector {
                 Box::new(VectorLane {
                     vector: self.clone(),
                     index,
-                    obs: vec![0.0; dim],
-                    state: vec![0.0; dim],
-                    elapsed: 0,
-                    running: false,
-                    connection: None,
+                    episode: RemoteEpisode::new(dim),
                     next: None,
                     resets_at_next_step: false,
                 }) as Box<dyn Environment>
@@ -218,12 +214,7 @@ impl RemoteVector {
 pub struct VectorLane {
     vector: Arc<RemoteVector>,
     index: usize,
-    obs: Vec<f32>,
-    state: Vec<f64>,
-    elapsed: u32,
-    running: bool,
-    /// The connection whose client reset the episode under way.
-    connection: Option<u64>,
+    episode: RemoteEpisode,
     /// The next episode's first observation, when the client's vector reset it already
     /// (`same_step`).
     next: Option<Vec<f32>>,
@@ -239,19 +230,12 @@ impl VectorLane {
     /// Whether the episode the client started on its own (`next`, or at the next step) is on the
     /// connection attached now, so that an unseeded reset can take it.
     fn same_connection(&self) -> bool {
-        self.connection.is_some() && self.connection == self.link().attached_connection()
+        self.episode.on_attached(self.link())
     }
 
     /// Whether an unseeded reset takes the episode the client's vector started itself.
     fn adopts(&self, seed: Option<u64>) -> bool {
         seed.is_none() && self.next.is_some() && self.same_connection()
-    }
-
-    fn take(&mut self, observation: &[f32]) {
-        self.obs.copy_from_slice(observation);
-        for (s, &o) in self.state.iter_mut().zip(observation) {
-            *s = f64::from(o);
-        }
     }
 
     /// The seed a reset sends: the one asked for, or on a connection the episodes did not run on,
@@ -292,14 +276,13 @@ impl Environment for VectorLane {
     }
 
     fn try_reset(&mut self, seed: Option<u64>) -> Result<(), EnvError> {
-        self.running = false;
+        self.episode.running = false;
         self.resets_at_next_step = false;
         if self.adopts(seed)
             && let Some(next) = self.next.take()
         {
-            self.take(&next);
-            self.elapsed = 0;
-            self.running = true;
+            let connection = self.episode.connection;
+            self.episode.start(&next, connection);
             return Ok(());
         }
         self.next = None;
@@ -327,10 +310,7 @@ impl Environment for VectorLane {
                 mask,
             ))
         })?;
-        self.connection = Some(connection);
-        self.take(&reply.observation);
-        self.elapsed = 0;
-        self.running = true;
+        self.episode.start(&reply.observation, Some(connection));
         Ok(())
     }
 
@@ -342,7 +322,7 @@ impl Environment for VectorLane {
     }
 
     fn begin_step(&mut self, action: usize) {
-        if self.running || self.resets_at_next_step {
+        if self.episode.running || self.resets_at_next_step {
             self.vector.lock().actions[self.index] = Some(action);
         }
     }
@@ -355,7 +335,7 @@ impl Environment for VectorLane {
         let spec = self.spec();
         let resetting = self.resets_with_next_step();
         if !resetting {
-            super::check_step(spec, self.running, action)?;
+            super::check_step(spec, self.episode.running, action)?;
         }
         let index = self.index;
         let result = self.vector.part(index, "step", |round| {
@@ -371,84 +351,51 @@ impl Environment for VectorLane {
             let all = vec![true; actions.len()];
             Ok((Call::VectorStep { actions }, all))
         });
-        let reply = match result {
-            Ok((reply, connection)) if Some(connection) == self.connection => reply,
-            Ok(_) => {
-                self.running = false;
-                self.resets_at_next_step = false;
-                return Err(RemoteFault::Disconnected.into());
-            }
-            Err(e) => {
-                self.running = false;
-                self.resets_at_next_step = false;
-                return Err(e);
-            }
-        };
-        self.take(&reply.observation);
+        let accepted = self.episode.accept(result);
+        self.resets_at_next_step = false;
+        let reply = accepted?;
         if resetting {
             // The client's vector ignored the action and started the next episode.
-            self.resets_at_next_step = false;
-            self.elapsed = 0;
-            self.running = true;
+            let connection = self.episode.connection;
+            self.episode.start(&reply.observation, connection);
             return Ok(StepOutcome {
                 reward: 0.0,
                 terminated: false,
                 truncated: false,
             });
         }
-        self.elapsed = self.elapsed.saturating_add(1);
-        let truncated = reply.truncated || self.elapsed >= spec.max_episode_steps;
-        self.running = !(reply.terminated || truncated);
-        let client_ended = reply.terminated || reply.truncated;
+        let outcome = self.episode.advance(&reply, spec);
         self.next = reply.next;
-        self.resets_at_next_step = client_ended
+        self.resets_at_next_step = (reply.terminated || reply.truncated)
             && self.next.is_none()
-            && self.link().autoreset() == self.connection.map(|c| (c, Autoreset::NextStep));
-        Ok(StepOutcome {
-            reward: reply.reward,
-            terminated: reply.terminated,
-            truncated,
-        })
+            && self.link().autoreset() == self.episode.connection.map(|c| (c, Autoreset::NextStep));
+        Ok(outcome)
     }
 
     fn state(&self) -> &[f64] {
-        &self.state
+        &self.episode.state
     }
 
     fn observation(&self) -> &[f32] {
-        &self.obs
+        &self.episode.obs
     }
 
     fn elapsed_steps(&self) -> u32 {
-        self.elapsed
+        self.episode.elapsed
     }
 
     fn snapshot(&self) -> EnvSnapshot {
-        EnvSnapshot {
-            env: self.spec().name.to_string(),
-            state: Vec::new(),
-            elapsed: 0,
-            running: false,
-            rng: seeding::NumpyRng::from_seed(0),
-        }
+        RemoteEpisode::snapshot(self.spec())
     }
 
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
-        if snapshot.env != self.spec().name {
-            return Err(EnvError::InvalidState {
-                env: self.spec().name,
-                reason: format!("snapshot is of {}", snapshot.env),
-            });
-        }
         // The client's vector cannot be restored: the episodes under way are over.
-        self.running = false;
-        self.connection = None;
         self.next = None;
         self.resets_at_next_step = false;
-        Ok(())
+        self.episode.restore(self.spec(), snapshot)
     }
 
     fn is_running(&self) -> bool {
-        self.running && self.same_connection()
+        self.episode.running && self.same_connection()
     }
 }

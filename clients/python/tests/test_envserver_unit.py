@@ -161,7 +161,7 @@ def test_protocol(fakes: list[Fake], caplog: pytest.LogCaptureFixture) -> None:
             assert server.wait(lambda: bool(server.statuses), timeout=10)
     fake.done.wait(10)
     assert not fake.errors, fake.errors
-    assert fake.paths == ["/v1/agents/a1/env?protocol=2"]
+    assert fake.paths == ["/v1/agents/a1/env?protocol=3"]
     assert fake.headers[0]["Authorization"] == "Bearer tok"
 
     reference = gymnasium.make("CartPole-v1")

@@ -8,6 +8,7 @@ is in test_exactness.py.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium
@@ -104,6 +105,15 @@ def test_a_vector_that_fails_mid_episode_then_resume(
         agent.delete()
 
 
+def disconnected(agent: clausal.Agent) -> None:
+    """Waits until the server has let the refused client go (it closes
+    the socket; the server detaches it a moment later)."""
+    deadline = time.monotonic() + 30
+    while agent.refresh()["remote"]["connected"]:
+        assert time.monotonic() < deadline, "the client stays attached"
+        time.sleep(0.05)
+
+
 def test_what_does_not_fit_the_agent_is_refused(
     client: clausal.Client,
 ) -> None:
@@ -116,6 +126,7 @@ def test_what_does_not_fit_the_agent_is_refused(
                         steps=100, progress=False)
         assert narrow.value.code == "vector_mismatch"
         assert f"{WIDTH}" in narrow.value.message
+        disconnected(agent)
         with pytest.raises(clausal.ClausalError) as one:
             agent.train("CartPole-v1", steps=100, progress=False)
         assert one.value.code == "vector_mismatch"
