@@ -13,7 +13,9 @@ use std::sync::{Arc, Mutex, PoisonError};
 
 use serde::Deserialize;
 
-use super::remote::{Autoreset, Call, RemoteEpisode, RemoteFault, RemoteLink, Reply, ReplyError};
+use super::remote::{
+    Autoreset, Call, PendingCall, RemoteEpisode, RemoteFault, RemoteLink, Reply, ReplyError,
+};
 use super::{EnvError, EnvSnapshot, EnvSpec, Environment, Slot, StepOutcome};
 
 /// First seed of the resets a remote vector seeds itself (after a reconnection, when the client's
@@ -113,6 +115,9 @@ impl RemoteLink {
 /// A sub-environment's part of the answer to the last vector call, until its lane takes it.
 type Part = Result<(Reply, u64), RemoteFault>;
 
+/// A call sent ahead: its kind, the call awaiting its answer, and which sub-environments it is for.
+type Sent = (&'static str, Result<PendingCall, RemoteFault>, Vec<bool>);
+
 /// What the lanes of a vector have asked for and not had answered.
 #[derive(Debug)]
 struct Round {
@@ -122,6 +127,9 @@ struct Round {
     actions: Vec<Option<usize>>,
     /// The last call's kind and each sub-environment's part of its answer, not taken yet.
     parts: Vec<Option<(&'static str, Part)>>,
+    /// A call sent before any lane awaited it (a vector step whose every action was begun), with
+    /// its kind and which sub-environments it is for.
+    sent: Option<Sent>,
     /// Vector resets sent so far (numbering the seeds of [`FALLBACK_SEED`]).
     fallback_resets: u64,
 }
@@ -142,6 +150,7 @@ impl RemoteVector {
                 resets: vec![None; width],
                 actions: vec![None; width],
                 parts: vec![None; width],
+                sent: None,
                 fallback_resets: 0,
             }),
         })
@@ -169,8 +178,8 @@ impl RemoteVector {
     }
 
     /// Sub-environment `index`'s part of the answer to a call of `kind`: the one waiting if there
-    /// is one, else the answer of the call `make` builds from the round (which also returns which
-    /// sub-environments it is for), sent now and awaited.
+    /// is one, else the answer of the call of that kind sent already, else of the call `make`
+    /// builds from the round (which also returns which sub-environments it is for), sent now.
     fn part(
         &self,
         index: usize,
@@ -184,11 +193,14 @@ impl RemoteVector {
             return part.map_err(EnvError::from);
         }
         round.parts.iter_mut().for_each(|p| *p = None);
-        let (call, answered) = make(&mut round)?;
-        let result = self
-            .link
-            .send(Slot::Training, call)
-            .and_then(|pending| pending.wait(&self.link));
+        let (sent, answered) = match round.sent.take() {
+            Some((was, sent, answered)) if was == kind => (sent, answered),
+            _ => {
+                let (call, answered) = make(&mut round)?;
+                (self.link.send(Slot::Training, call), answered)
+            }
+        };
+        let result = sent.and_then(|pending| pending.wait(&self.link));
         match result {
             Ok((replies, connection)) => {
                 for (i, reply) in replies.into_iter().enumerate() {
@@ -321,9 +333,21 @@ impl Environment for VectorLane {
         })
     }
 
+    /// Records the action; the lane that records the last one sends the vector step, so the
+    /// client steps while the trainer trains (`overlap_env_step`).
     fn begin_step(&mut self, action: usize) {
-        if self.episode.running || self.resets_at_next_step {
-            self.vector.lock().actions[self.index] = Some(action);
+        if !(self.episode.running || self.resets_at_next_step) {
+            return;
+        }
+        let mut round = self.vector.lock();
+        round.actions[self.index] = Some(action);
+        if round.actions.iter().all(Option::is_some) {
+            let actions: Vec<usize> = round.actions.iter_mut().filter_map(Option::take).collect();
+            let all = vec![true; actions.len()];
+            let sent = self
+                .link()
+                .send(Slot::Training, Call::VectorStep { actions });
+            round.sent = Some(("step", sent, all));
         }
     }
 

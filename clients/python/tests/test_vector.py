@@ -143,3 +143,26 @@ def test_what_does_not_fit_the_agent_is_refused(
     finally:
         agent.delete()
         single.delete()
+
+
+@pytest.mark.parametrize("mode", ["vector_entry_point", "sync"])
+def test_a_vector_of_one_serves_an_agent_of_one(
+    client: clausal.Client, mode: str
+) -> None:
+    """training.envs 1 takes single calls; a vector of one answers them
+    as its one environment, with the episode's last observation when it
+    ends whatever the vector's autoreset did."""
+    venv = gymnasium.make_vec("CartPole-v1", num_envs=1,
+                              vectorization_mode=mode)
+    agent = client.create_agent(
+        preset="cartpole-tm", config=cartpole_config(24), env=venv)
+    try:
+        assert agent.info["config"]["training"]["envs"] == 1
+        info = agent.train(venv, steps=600, progress=False)
+        assert info["status"] == "finished", info
+        assert info["progress"]["steps"] == 600
+        episodes = agent.episodes()
+        assert len(episodes) == info["progress"]["episodes"] >= 3
+        assert all(e["steps"] >= 8 for e in episodes)
+    finally:
+        agent.delete()

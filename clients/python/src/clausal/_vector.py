@@ -104,7 +104,7 @@ class VectorSlot:
         return {
             "type": "vector_reset_result", "id": message["id"],
             "env": message.get("env", 0),
-            "observations": [float32_list(o) for o in observations],
+            "observations": _rows(observations),
         }
 
     def _reset(self, seeds: list[Any], mask: list[bool]) -> tuple[Any, Any]:
@@ -165,12 +165,43 @@ class VectorSlot:
         return {
             "type": "vector_step_result", "id": message["id"],
             "env": message.get("env", 0),
-            "observations": [float32_list(o) for o in observations],
+            "observations": _rows(observations),
             "final_observations": finals,
             "rewards": [float(r) for r in rewards],
             "terminated": [bool(t) for t in terminated],
             "truncated": [bool(t) for t in truncated],
         }
+
+
+    def single_reset(self, seed: int | None) -> list[float]:
+        """A vector of one answering a ``reset`` as one environment would
+        (an agent with ``training.envs`` 1 sends single calls)."""
+        observations, _ = self.venv.reset(seed=seed)
+        return float32_list(observations[0])
+
+    def single_step(self, action: int) -> tuple[list[float], float, bool, bool]:
+        """A vector of one answering a ``step`` as one environment would:
+        the episode's last observation when it ends, whatever the vector's
+        autoreset did (the server resets it next)."""
+        import numpy as np
+
+        observations, rewards, terminated, truncated, info = self.venv.step(
+            np.asarray([action + self._start], dtype=np.int64))
+        ended = bool(terminated[0] or truncated[0])
+        last = info.get("final_obs") if ended else None
+        observation = observations[0] if last is None else last[0]
+        return (float32_list(observation), float(rewards[0]),
+                bool(terminated[0]), bool(truncated[0]))
+
+
+def _rows(observations: Any) -> list[list[float]]:
+    """A vector's observations as float32 rows, one per sub-environment,
+    each flattened (as :func:`float32_list` does one)."""
+    import numpy as np
+
+    batch = np.asarray(observations, dtype=np.float32)
+    rows: list[list[float]] = batch.reshape(batch.shape[0], -1).tolist()
+    return rows
 
 
 def _entries(message: dict[str, Any], key: str, width: int) -> list[Any]:

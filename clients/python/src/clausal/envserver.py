@@ -460,10 +460,6 @@ class EnvServer:
             raise _ProtocolError(f"bad env slot {slot!r} in {message!r}")
         env = self._envs.get(slot)
         if env is None:
-            if slot == 0 and self._vector is not None:
-                raise _ProtocolError(
-                    f"slot 0 is a vector, stepped by vector requests: "
-                    f"{message!r}")
             env = (self._env if slot == 0 and self._env is not None
                    else self._fresh())
             self._envs[slot] = env
@@ -496,12 +492,26 @@ class EnvServer:
         self._owned.append(env)
         return env
 
+    def _one_of_vector(self, message: dict[str, Any]) -> VectorSlot | None:
+        """The vector that answers a single call on slot 0 as one
+        environment: a vector of one, for an agent that trains on one."""
+        if message.get("env") != 0 or self._vector is None:
+            return None
+        if self._vector.num_envs != 1:
+            raise _ProtocolError(
+                f"slot 0 is a vector, stepped by vector requests: {message!r}")
+        return self._vector
+
     def _reset(self, message: dict[str, Any]) -> dict[str, Any]:
         request = _request_id(message)
-        slot, env = self._slot(message)
         seed = message.get("seed")
         if seed is not None and not whole(seed):
             raise _ProtocolError(f"bad seed {seed!r} in {message!r}")
+        vector = self._one_of_vector(message)
+        if vector is not None:
+            return {"type": "reset_result", "id": request, "env": 0,
+                    "observation": vector.single_reset(seed)}
+        slot, env = self._slot(message)
         observation, _info = env.reset(seed=seed)
         return {
             "type": "reset_result", "id": request, "env": slot,
@@ -510,10 +520,18 @@ class EnvServer:
 
     def _step(self, message: dict[str, Any]) -> dict[str, Any]:
         request = _request_id(message)
-        slot, env = self._slot(message)
         action = message.get("action")
         if not whole(action):
             raise _ProtocolError(f"bad action {action!r} in {message!r}")
+        vector = self._one_of_vector(message)
+        if vector is not None:
+            obs, gain, ended, cut = vector.single_step(action)
+            return {
+                "type": "step_result", "id": request, "env": 0,
+                "observation": obs, "reward": gain,
+                "terminated": ended, "truncated": cut,
+            }
+        slot, env = self._slot(message)
         # The server numbers actions from 0; a Discrete space may start
         # elsewhere.
         start = getattr(env.action_space, "start", 0)
