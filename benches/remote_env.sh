@@ -10,8 +10,8 @@
 # keep-best evaluations off, beside the same configuration trained on the
 # embedded CartPole-v1 in the same server: both rates (training steps per second, as the agent
 # reports them; the one evaluation at the end of each job counts in the time, not the steps) and
-# their ratio, then the remote rate with the training round after each step instead of overlapping
-# it, and with no training at all.
+# their ratio, the remote rate on a vector of 8, then the remote rate with the training round after
+# each step instead of overlapping it, and with no training at all.
 #   benches/remote_env.sh [--steps N] [--preset P]   (default auto-tm, what a client gets with no preset)
 # Installs the Python client and Gymnasium into a venv outside the repo on first use.
 set -euo pipefail
@@ -94,6 +94,11 @@ started = time.perf_counter()
 remote.train(env=env, steps=steps, progress=False)
 wall = time.perf_counter() - started
 remote_rate = remote.refresh()["progress"]["steps_per_s"]
+# The same configuration on one client's vector of 8 (make_vec's default, CartPoleVectorEnv).
+venv = gym.make_vec("CartPole-v1", num_envs=8)
+wide = client.create_agent(preset=preset, config=config, env=venv)
+wide.train(env=venv, steps=steps, progress=False)
+wide_rate = wide.refresh()["progress"]["steps_per_s"]
 # The same agent with each step's training round after the step, not overlapping it.
 serial_config = dict(config, training={"overlap_env_step": False})
 serial = client.create_agent(preset=preset, config=serial_config, env=env)
@@ -116,6 +121,8 @@ print(f"embedded CartPole-v1:                {embedded_rate:10.0f} steps/s")
 print(f"remote Gymnasium CartPole-v1 (Python): {remote_rate:8.0f} steps/s "
       f"({steps / wall:.0f} steps/s over the client's whole call)")
 print(f"remote / embedded: {remote_rate / embedded_rate:.3f}")
+print(f"remote, one client's vector of 8 (training.envs 8): {wide_rate:.0f} steps/s, "
+      f"{wide_rate / remote_rate:.2f}x the single environment")
 print(f"remote, training round after each step (overlap_env_step false): {serial_rate:.0f} steps/s")
 print(f"remote, no learning updates (the protocol and acting alone): {protocol_rate:.0f} steps/s")
 PY

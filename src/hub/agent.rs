@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::job::{Job, TrainRequest};
 use super::lifecycle::{Command, Effect, Refusal, Status, Trigger, transition};
 use super::reason::Reason;
-use super::sweep::SweepTag;
+use super::sweep::record::SweepTag;
 use crate::env::{EnvSource, EnvSpec, RemoteLink};
 use crate::rl::compact::CompactPolicy;
 use crate::rl::{
