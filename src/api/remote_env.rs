@@ -183,22 +183,28 @@ fn request_frames(batch: &Batch, protocol: u8) -> Vec<Message> {
     batch.iter().map(|r| text(request_value(r))).collect()
 }
 
-/// A client's answer to a call on one environment, as it arrives (other fields, such as
-/// Gymnasium's `info`, are ignored).
+/// A client's answer, as it arrives (other fields, such as `id`, `env` or Gymnasium's `info`, are
+/// ignored here).
 #[derive(Debug, Deserialize)]
-struct SingleAnswer {
-    observation: Vec<f64>,
-    /// A step's outcome: a `step_result` must have all three, a `reset_result` none.
-    #[serde(flatten)]
-    outcome: Option<StepFields>,
-}
-
-/// The outcome fields of a `step_result`.
-#[derive(Debug, Deserialize)]
-struct StepFields {
-    reward: f64,
-    terminated: bool,
-    truncated: bool,
+#[serde(tag = "type")]
+enum ClientAnswer {
+    /// The observation after a reset.
+    #[serde(rename = "reset_result")]
+    Reset { observation: Vec<f64> },
+    /// The outcome of a step.
+    #[serde(rename = "step_result")]
+    Step {
+        observation: Vec<f64>,
+        reward: f64,
+        terminated: bool,
+        truncated: bool,
+    },
+    /// Every sub-environment's observation after a vector reset.
+    #[serde(rename = "vector_reset_result")]
+    VectorReset(VectorAnswer),
+    /// Every sub-environment's outcome of a vector step.
+    #[serde(rename = "vector_step_result")]
+    VectorStep(VectorAnswer),
 }
 
 /// The fields every result frame has: the call it answers and, optionally, the slot.
@@ -301,40 +307,23 @@ fn take_answer(
             ),
         ));
     }
-    let replies = if matches!(request.call, Call::Reset { .. } | Call::Step { .. }) {
-        let answer =
-            SingleAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
-        let outcome = match (answer.outcome, &request.call) {
-            (Some(outcome), _) => outcome,
-            (None, Call::Reset { .. }) => StepFields {
-                reward: 0.0,
-                terminated: false,
-                truncated: false,
-            },
-            (None, _) => {
-                return Err((
-                    "invalid_frame",
-                    "a step_result has reward, terminated and truncated".into(),
-                ));
-            }
-        };
-        let StepFields {
+    let answer = ClientAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
+    let call = &request.call;
+    let replies = match answer {
+        ClientAnswer::Reset { observation } => link
+            .check_reply(call, &observation, 0.0, false, false)
+            .map(|reply| vec![reply]),
+        ClientAnswer::Step {
+            observation,
             reward,
             terminated,
             truncated,
-        } = outcome;
-        link.check_reply(
-            &request.call,
-            &answer.observation,
-            reward,
-            terminated,
-            truncated,
-        )
-        .map(|reply| vec![reply])
-    } else {
-        let answer =
-            VectorAnswer::deserialize(value).map_err(|e| ("invalid_frame", e.to_string()))?;
-        link.check_vector_reply(&request.call, autoreset, answer)
+        } => link
+            .check_reply(call, &observation, reward, terminated, truncated)
+            .map(|reply| vec![reply]),
+        ClientAnswer::VectorReset(answer) | ClientAnswer::VectorStep(answer) => {
+            link.check_vector_reply(call, autoreset, answer)
+        }
     };
     let replies = replies.map_err(|e| ("invalid_observation", e.0))?;
     waiting.remove(&id).expect("checked above").answer(replies);

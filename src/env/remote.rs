@@ -790,6 +790,14 @@ impl RemoteEpisode {
         self.connection.is_some() && self.connection == link.attached_connection()
     }
 
+    /// Why an environment of the client's cannot start from a given state.
+    pub(super) fn reset_to_refused(spec: &'static EnvSpec) -> EnvError {
+        EnvError::InvalidState {
+            env: spec.name,
+            reason: "a remote environment cannot be reset to a given state".into(),
+        }
+    }
+
     /// A snapshot of an environment of `spec`'s: nothing of the client's can be kept.
     pub(super) fn snapshot(spec: &EnvSpec) -> EnvSnapshot {
         EnvSnapshot {
@@ -846,10 +854,7 @@ impl Environment for RemoteEnv {
     }
 
     fn reset_to(&mut self, _state: &[f64]) -> Result<(), EnvError> {
-        Err(EnvError::InvalidState {
-            env: self.link.spec.name,
-            reason: "a remote environment cannot be reset to a given state".into(),
-        })
+        Err(RemoteEpisode::reset_to_refused(self.link.spec))
     }
 
     fn begin_step(&mut self, action: usize) {

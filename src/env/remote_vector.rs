@@ -20,7 +20,7 @@ use super::{EnvError, EnvSnapshot, EnvSpec, Environment, Slot, StepOutcome};
 
 /// First seed of the resets a remote vector seeds itself (after a reconnection, when the client's
 /// random streams are not the ones the episodes ran on); sub-environment `i` gets this plus `i`,
-/// plus K for every such reset before.
+/// plus K for every vector reset before. Apart from a single remote environment's range.
 const FALLBACK_SEED: u64 = 3_500_000_000;
 
 /// A client's answer to a vector call, as it arrives: one entry per sub-environment.
@@ -118,6 +118,15 @@ type Part = Result<(Reply, u64), RemoteFault>;
 /// A call sent ahead: its kind, the call awaiting its answer, and which sub-environments it is for.
 type Sent = (&'static str, Result<PendingCall, RemoteFault>, Vec<bool>);
 
+/// Which sub-environments take their part of the answer to `call`: those a reset's mask marks,
+/// every one of a step.
+fn answered_by(call: &Call) -> Vec<bool> {
+    match call {
+        Call::VectorReset { mask, .. } => mask.clone(),
+        other => vec![true; other.width()],
+    }
+}
+
 /// What the lanes of a vector have asked for and not had answered.
 #[derive(Debug)]
 struct Round {
@@ -131,7 +140,18 @@ struct Round {
     /// its kind and which sub-environments it is for.
     sent: Option<Sent>,
     /// Vector resets sent so far (numbering the seeds of [`FALLBACK_SEED`]).
-    fallback_resets: u64,
+    resets_sent: u64,
+}
+
+impl Round {
+    /// The vector step of the actions begun, once every sub-environment's is.
+    fn take_step(&mut self) -> Option<Call> {
+        if self.actions.iter().any(Option::is_none) {
+            return None;
+        }
+        let actions = self.actions.iter_mut().filter_map(Option::take).collect();
+        Some(Call::VectorStep { actions })
+    }
 }
 
 /// The client's vector, shared by the lanes of its sub-environments.
@@ -151,7 +171,7 @@ impl RemoteVector {
                 actions: vec![None; width],
                 parts: vec![None; width],
                 sent: None,
-                fallback_resets: 0,
+                resets_sent: 0,
             }),
         })
     }
@@ -179,12 +199,13 @@ impl RemoteVector {
 
     /// Sub-environment `index`'s part of the answer to a call of `kind`: the one waiting if there
     /// is one, else the answer of the call of that kind sent already, else of the call `make`
-    /// builds from the round (which also returns which sub-environments it is for), sent now.
+    /// builds from the round, sent now. The round stays locked while the answer is awaited: only
+    /// the trainer's thread steps the lanes, one after another.
     fn part(
         &self,
         index: usize,
         kind: &'static str,
-        make: impl FnOnce(&mut Round) -> Result<(Call, Vec<bool>), EnvError>,
+        make: impl FnOnce(&mut Round) -> Result<Call, EnvError>,
     ) -> Result<(Reply, u64), EnvError> {
         let mut round = self.lock();
         if let Some((was, part)) = round.parts[index].take()
@@ -196,24 +217,21 @@ impl RemoteVector {
         let (sent, answered) = match round.sent.take() {
             Some((was, sent, answered)) if was == kind => (sent, answered),
             _ => {
-                let (call, answered) = make(&mut round)?;
+                let call = make(&mut round)?;
+                let answered = answered_by(&call);
                 (self.link.send(Slot::Training, call), answered)
             }
         };
-        let result = sent.and_then(|pending| pending.wait(&self.link));
-        match result {
+        let lanes = round.parts.iter_mut().zip(answered).filter(|(_, a)| *a);
+        match sent.and_then(|pending| pending.wait(&self.link)) {
             Ok((replies, connection)) => {
-                for (i, reply) in replies.into_iter().enumerate() {
-                    if answered.get(i).copied().unwrap_or(false) {
-                        round.parts[i] = Some((kind, Ok((reply, connection))));
-                    }
+                for ((part, _), reply) in lanes.zip(replies) {
+                    *part = Some((kind, Ok((reply, connection))));
                 }
             }
             Err(fault) => {
-                for (i, part) in round.parts.iter_mut().enumerate() {
-                    if answered[i] {
-                        *part = Some((kind, Err(fault.clone())));
-                    }
+                for (part, _) in lanes {
+                    *part = Some((kind, Err(fault.clone())));
                 }
             }
         }
@@ -259,7 +277,7 @@ impl VectorLane {
                 let width = round.actions.len() as u64;
                 Some(
                     FALLBACK_SEED
-                        .wrapping_add(round.fallback_resets * width)
+                        .wrapping_add(round.resets_sent * width)
                         .wrapping_add(self.index as u64),
                 )
             }
@@ -313,24 +331,15 @@ impl Environment for VectorLane {
                 .iter_mut()
                 .map(|r| r.take().flatten())
                 .collect();
-            round.fallback_resets += 1;
-            Ok((
-                Call::VectorReset {
-                    seeds,
-                    mask: mask.clone(),
-                },
-                mask,
-            ))
+            round.resets_sent += 1;
+            Ok(Call::VectorReset { seeds, mask })
         })?;
         self.episode.start(&reply.observation, Some(connection));
         Ok(())
     }
 
     fn reset_to(&mut self, _state: &[f64]) -> Result<(), EnvError> {
-        Err(EnvError::InvalidState {
-            env: self.spec().name,
-            reason: "a remote environment cannot be reset to a given state".into(),
-        })
+        Err(RemoteEpisode::reset_to_refused(self.spec()))
     }
 
     /// Records the action; the lane that records the last one sends the vector step, so the
@@ -341,13 +350,10 @@ impl Environment for VectorLane {
         }
         let mut round = self.vector.lock();
         round.actions[self.index] = Some(action);
-        if round.actions.iter().all(Option::is_some) {
-            let actions: Vec<usize> = round.actions.iter_mut().filter_map(Option::take).collect();
-            let all = vec![true; actions.len()];
-            let sent = self
-                .link()
-                .send(Slot::Training, Call::VectorStep { actions });
-            round.sent = Some(("step", sent, all));
+        if let Some(call) = round.take_step() {
+            let answered = answered_by(&call);
+            let sent = self.link().send(Slot::Training, call);
+            round.sent = Some(("step", sent, answered));
         }
     }
 
@@ -364,16 +370,13 @@ impl Environment for VectorLane {
         let index = self.index;
         let result = self.vector.part(index, "step", |round| {
             round.actions[index].get_or_insert(action);
-            if round.actions.iter().any(Option::is_none) {
+            round.take_step().ok_or_else(|| {
                 round.actions.iter_mut().for_each(|a| *a = None);
-                return Err(EnvError::InvalidState {
+                EnvError::InvalidState {
                     env: spec.name,
                     reason: "a remote vector steps all its sub-environments together".into(),
-                });
-            }
-            let actions: Vec<usize> = round.actions.iter_mut().filter_map(Option::take).collect();
-            let all = vec![true; actions.len()];
-            Ok((Call::VectorStep { actions }, all))
+                }
+            })
         });
         let accepted = self.episode.accept(result);
         self.resets_at_next_step = false;

@@ -254,6 +254,9 @@ async fn a_vector_lost_mid_episode_keeps_its_finished_episodes_and_a_new_one_res
     // Every episode under way is over: the new client starts them all.
     assert_eq!(first["type"], "vector_reset", "{first}");
     assert_eq!(first["mask"], json!([true, true, true]));
+    // The new client's streams are not the ones the episodes ran on: the server seeds every one.
+    let seeds = first["seeds"].as_array().unwrap();
+    assert!(seeds.iter().all(Value::is_u64), "{first}");
     let mut client = CartPoleClient::default();
     send(&mut ws, client.answer(&first)).await;
     client.serve(&mut ws, "finished", None).await;

@@ -149,16 +149,19 @@ VECTOR_STEPS = 2400
 
 
 @pytest.mark.parametrize(
-    "autoreset",
+    ("mode", "autoreset"),
     [
-        gymnasium.vector.AutoresetMode.SAME_STEP,
+        ("sync", gymnasium.vector.AutoresetMode.SAME_STEP),
         # Served as SAME_STEP: the client resets ended sub-environments
         # itself with a reset_mask.
-        gymnasium.vector.AutoresetMode.NEXT_STEP,
+        ("sync", gymnasium.vector.AutoresetMode.NEXT_STEP),
+        ("async", gymnasium.vector.AutoresetMode.NEXT_STEP),
     ],
 )
 def test_remote_vector_matches_the_embedded_vector(
-    client: clausal.Client, autoreset: gymnasium.vector.AutoresetMode
+    client: clausal.Client,
+    mode: str,
+    autoreset: gymnasium.vector.AutoresetMode,
 ) -> None:
     spec = embedded_spec(client, "CartPole-v1")
     patch = {**cartpole_config(SEED), "training": {"envs": VECTOR_ENVS}}
@@ -168,7 +171,7 @@ def test_remote_vector_matches_the_embedded_vector(
         return gymnasium.make_vec(
             "CartPole-v1",
             num_envs=VECTOR_ENVS,
-            vectorization_mode="sync",
+            vectorization_mode=mode,
             vector_kwargs={"autoreset_mode": autoreset},
         )
 

@@ -22,9 +22,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeGuard, cast
 
-from .spec import float32_list, is_vector
+from .spec import float32_list
 
-__all__ = ["VectorSlot", "is_vector", "single_factory", "whole"]
+__all__ = ["VectorRequestError", "VectorSlot", "single_factory", "whole"]
 
 if TYPE_CHECKING:
     import gymnasium
@@ -115,7 +115,8 @@ class VectorSlot:
             first = seeds[0]
             if all(s is None for s in seeds):
                 return self.venv.reset()
-            if first is not None and seeds == [first + i for i in range(width)]:
+            if first is not None and seeds == list(
+                    range(first, first + width)):
                 # As Gymnasium seeds a vector: sub-environment i with seed + i.
                 return self.venv.reset(seed=first)
             if self._maskable:
@@ -172,14 +173,15 @@ class VectorSlot:
             "truncated": [bool(t) for t in truncated],
         }
 
-
     def single_reset(self, seed: int | None) -> list[float]:
         """A vector of one answering a ``reset`` as one environment would
         (an agent with ``training.envs`` 1 sends single calls)."""
         observations, _ = self.venv.reset(seed=seed)
         return float32_list(observations[0])
 
-    def single_step(self, action: int) -> tuple[list[float], float, bool, bool]:
+    def single_step(
+        self, action: int
+    ) -> tuple[list[float], float, bool, bool]:
         """A vector of one answering a ``step`` as one environment would:
         the episode's last observation when it ends, whatever the vector's
         autoreset did (the server resets it next)."""

@@ -21,15 +21,9 @@ from typing import TYPE_CHECKING, Any, cast
 from websockets.exceptions import ConnectionClosed
 
 from ._rawws import BlockingSocket
-from ._vector import (
-    VectorRequestError,
-    VectorSlot,
-    is_vector,
-    single_factory,
-    whole,
-)
+from ._vector import VectorRequestError, VectorSlot, single_factory, whole
 from .errors import ClausalError
-from .spec import float32_list, resolve_env
+from .spec import float32_list, is_vector, resolve_env
 
 if TYPE_CHECKING:
     import gymnasium
@@ -398,7 +392,8 @@ class EnvServer:
         which is logged and skipped)."""
         answers: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
             "reset": self._reset, "step": self._step,
-            "vector_reset": self._vector_call, "vector_step": self._vector_call,
+            "vector_reset": self._vector_call,
+            "vector_step": self._vector_call,
         }
         answer = answers.get(str(message.get("type")))
         try:
